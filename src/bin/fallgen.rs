@@ -1,0 +1,77 @@
+//! The fallgen command line: inspect bodies and render pictures for the docs.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use fallgen::body::{Body, BodyKind};
+use fallgen::camera::OrbitCamera;
+use fallgen::kinematics::Pose;
+
+#[derive(Parser)]
+#[command(name = "fallgen", about = "Design falls for performance", version)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Print what a body file holds.
+    BodyInfo { file: PathBuf },
+    /// Render both shipped bodies, at rest and in a strong pose, from the front and the side.
+    RenderBodies {
+        #[arg(long, default_value = "data/bodies")]
+        bodies: PathBuf,
+        #[arg(long, default_value = "docs/bodies.png")]
+        out: PathBuf,
+    },
+}
+
+fn load(path: &std::path::Path) -> Result<Body, String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    Body::from_glb(&path.display().to_string(), &bytes).map_err(|e| e.to_string())
+}
+
+fn run(cli: Cli) -> Result<(), String> {
+    match cli.command {
+        Command::BodyInfo { file } => {
+            let b = load(&file)?;
+            println!("{}: {} vertices, {} triangles, height {:.3} m, pelvis {:.3} m",
+                b.name, b.positions.len(), b.indices.len() / 3, b.height(), b.rest.pelvis_height());
+            for (j, p) in b.rest.joints.iter().enumerate() {
+                println!("  {:>2} {:<15} {:7.3} {:7.3} {:7.3}", j, fallgen::skeleton::JOINT_NAMES[j], p.x, p.y, p.z);
+            }
+        }
+        Command::RenderBodies { bodies, out } => {
+            let mut panels = Vec::new();
+            for kind in BodyKind::ALL {
+                let body = load(&bodies.join(kind.file_name()))?;
+                for mut pose in [Pose::rest(), fallgen::demo::strong_pose()] {
+                    fallgen::demo::rest_on_floor(&body.rest, &mut pose);
+                    for yaw in [0.0f32, 1.2] {
+                        let cam = OrbitCamera { yaw, pitch: 0.12, distance: 3.6, target: glam::Vec3::new(0.0, 0.85, 0.0), follow: false };
+                        panels.push(fallgen::render::render(&body, &pose, &cam, 360, 480));
+                    }
+                }
+            }
+            if let Some(dir) = out.parent() {
+                std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+            }
+            fallgen::render::write_png(&fallgen::render::sheet(&panels, 4), &out)
+                .map_err(|e| format!("{}: {e}", out.display()))?;
+            println!("wrote {}", out.display());
+        }
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("fallgen: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,194 @@
+//! A skinned body read from glTF binary (the baked male and female bodies) and linear blend
+//! skinning on the CPU.
+
+use glam::{Mat4, Quat, Vec3};
+
+use crate::kinematics::{JointTransforms, RestSkeleton};
+use crate::skeleton::{JOINT_COUNT, JOINT_NAMES};
+
+/// Which of the shipped bodies.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BodyKind {
+    Male,
+    Female,
+}
+
+impl BodyKind {
+    pub const ALL: [BodyKind; 2] = [BodyKind::Male, BodyKind::Female];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            BodyKind::Male => "male",
+            BodyKind::Female => "female",
+        }
+    }
+
+    pub fn from_name(s: &str) -> Option<BodyKind> {
+        BodyKind::ALL.into_iter().find(|b| b.name() == s)
+    }
+
+    /// File name under the app's `bodies/` folder and the repo's `data/bodies/`.
+    pub fn file_name(self) -> String {
+        format!("{}.glb", self.name())
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct Body {
+    pub name: String,
+    pub rest: RestSkeleton,
+    pub positions: Vec<Vec3>,
+    pub normals: Vec<Vec3>,
+    /// Up to four SMPL joint indices a vertex; unused slots carry weight 0.
+    pub joints: Vec<[u8; 4]>,
+    pub weights: Vec<[f32; 4]>,
+    /// Triangle list.
+    pub indices: Vec<u32>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum BodyError {
+    #[error("{file}: not a readable glTF binary ({reason})")]
+    Format { file: String, reason: String },
+    #[error("{file}: {what}")]
+    Content { file: String, what: String },
+}
+
+fn content(file: &str, what: impl Into<String>) -> BodyError {
+    BodyError::Content { file: file.to_string(), what: what.into() }
+}
+
+impl Body {
+    /// Reads a body from `.glb` bytes; `file` names it in error messages. The file must hold one
+    /// skinned triangle mesh whose skin has SMPL's 24 joint names, with identity rest
+    /// orientations.
+    pub fn from_glb(file: &str, bytes: &[u8]) -> Result<Body, BodyError> {
+        let gltf = gltf::Gltf::from_slice(bytes)
+            .map_err(|e| BodyError::Format { file: file.to_string(), reason: e.to_string() })?;
+        let blob = gltf.blob.as_deref();
+        let doc = &gltf.document;
+
+        let skin = doc.skins().next().ok_or_else(|| content(file, "no skin: the body has no skeleton"))?;
+        let node_world = node_world_transforms(doc);
+        let mut slot_to_smpl = Vec::new();
+        let mut rest = [None::<Vec3>; JOINT_COUNT];
+        for node in skin.joints() {
+            let name = node.name().unwrap_or("");
+            let j = crate::skeleton::joint_index(name).ok_or_else(|| {
+                content(file, format!("skin joint '{name}' is not one of SMPL's 24 joint names"))
+            })?;
+            let (_, r, t) = node_world[node.index()].to_scale_rotation_translation();
+            if r.angle_between(Quat::IDENTITY) > 1e-3 {
+                return Err(content(file, format!("joint '{name}' has a rest rotation; rest frames must be axis-aligned (identity)")));
+            }
+            rest[j] = Some(t);
+            slot_to_smpl.push(j as u8);
+        }
+        let missing: Vec<&str> =
+            (0..JOINT_COUNT).filter(|&j| rest[j].is_none()).map(|j| JOINT_NAMES[j]).collect();
+        if !missing.is_empty() {
+            return Err(content(file, format!("skin lacks joints: {}", missing.join(", "))));
+        }
+        let rest = RestSkeleton { joints: rest.map(|r| r.unwrap()) };
+
+        let mesh_node = doc
+            .nodes()
+            .find(|n| n.mesh().is_some() && n.skin().is_some())
+            .ok_or_else(|| content(file, "no skinned mesh node"))?;
+        let mesh = mesh_node.mesh().unwrap();
+        let mut prims = mesh.primitives();
+        let prim = prims.next().ok_or_else(|| content(file, "mesh has no primitive"))?;
+        if prims.next().is_some() {
+            return Err(content(file, "mesh has more than one primitive; the body is one skin"));
+        }
+        if prim.mode() != gltf::mesh::Mode::Triangles {
+            return Err(content(file, "mesh is not a triangle list"));
+        }
+        let reader = prim.reader(|b| match b.source() {
+            gltf::buffer::Source::Bin => blob,
+            gltf::buffer::Source::Uri(_) => None,
+        });
+        let need = |what: &str| content(file, format!("mesh lacks {what} (or its data is missing)"));
+        let positions: Vec<Vec3> =
+            reader.read_positions().ok_or_else(|| need("POSITION"))?.map(Vec3::from_array).collect();
+        let normals: Vec<Vec3> =
+            reader.read_normals().ok_or_else(|| need("NORMAL"))?.map(Vec3::from_array).collect();
+        let slots: Vec<[u16; 4]> = reader.read_joints(0).ok_or_else(|| need("JOINTS_0"))?.into_u16().collect();
+        let weights: Vec<[f32; 4]> =
+            reader.read_weights(0).ok_or_else(|| need("WEIGHTS_0"))?.into_f32().collect();
+        let indices: Vec<u32> = reader.read_indices().ok_or_else(|| need("indices"))?.into_u32().collect();
+
+        let n = positions.len();
+        if n == 0 || normals.len() != n || slots.len() != n || weights.len() != n {
+            return Err(content(file, format!(
+                "vertex attributes disagree: {n} positions, {} normals, {} joint sets, {} weight sets",
+                normals.len(), slots.len(), weights.len()
+            )));
+        }
+        if indices.len() % 3 != 0 || indices.iter().any(|&i| i as usize >= n) {
+            return Err(content(file, "triangle indices are not a list of triangles over the vertices"));
+        }
+        let mut joints = Vec::with_capacity(n);
+        for (v, (s, w)) in slots.iter().zip(&weights).enumerate() {
+            let sum: f32 = w.iter().sum();
+            if !(0.98..=1.02).contains(&sum) {
+                return Err(content(file, format!("vertex {v}: skin weights sum to {sum}, not 1")));
+            }
+            let mut j = [0u8; 4];
+            for k in 0..4 {
+                j[k] = *slot_to_smpl
+                    .get(s[k] as usize)
+                    .ok_or_else(|| content(file, format!("vertex {v}: joint slot {} is not in the skin", s[k])))?;
+            }
+            joints.push(j);
+        }
+        Ok(Body { name: file.to_string(), rest, positions, normals, joints, weights, indices })
+    }
+
+    pub fn height(&self) -> f32 {
+        self.positions.iter().map(|p| p.y).fold(f32::MIN, f32::max)
+    }
+
+    /// Linear blend skinning of positions and normals by the joints' world transforms.
+    pub fn skin(&self, joints: &JointTransforms) -> (Vec<Vec3>, Vec<Vec3>) {
+        let mats = joints.skinning_matrices(&self.rest);
+        let mut pos = Vec::with_capacity(self.positions.len());
+        let mut nrm = Vec::with_capacity(self.positions.len());
+        for v in 0..self.positions.len() {
+            let mut m = Mat4::ZERO;
+            for k in 0..4 {
+                let w = self.weights[v][k];
+                if w > 0.0 {
+                    m += mats[self.joints[v][k] as usize] * w;
+                }
+            }
+            pos.push(m.transform_point3(self.positions[v]));
+            nrm.push(m.transform_vector3(self.normals[v]).normalize_or_zero());
+        }
+        (pos, nrm)
+    }
+}
+
+fn node_world_transforms(doc: &gltf::Document) -> Vec<Mat4> {
+    let mut world = vec![Mat4::IDENTITY; doc.nodes().count()];
+    fn visit(node: gltf::Node, parent: Mat4, world: &mut Vec<Mat4>) {
+        let m = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
+        world[node.index()] = m;
+        for c in node.children() {
+            visit(c, m, world);
+        }
+    }
+    let mut has_parent = vec![false; world.len()];
+    for n in doc.nodes() {
+        for c in n.children() {
+            has_parent[c.index()] = true;
+        }
+    }
+    for n in doc.nodes() {
+        if !has_parent[n.index()] {
+            visit(n, Mat4::IDENTITY, &mut world);
+        }
+    }
+    world
+}

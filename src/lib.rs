@@ -1,0 +1,17 @@
+//! fallgen: design falls for performance. The motion toolkit (SMPL's 24-joint tree, rotations,
+//! kinematics, clips), the bodies, and the browser viewer built on them.
+
+pub mod body;
+pub mod camera;
+pub mod clip;
+pub mod demo;
+pub mod kinematics;
+pub mod playback;
+pub mod rotation;
+pub mod skeleton;
+
+#[cfg(not(target_arch = "wasm32"))]
+pub mod render;
+
+#[cfg(target_arch = "wasm32")]
+pub mod app;
