@@ -80,7 +80,12 @@ impl Body {
             })?;
             let (_, r, t) = node_world[node.index()].to_scale_rotation_translation();
             if r.angle_between(Quat::IDENTITY) > 1e-3 {
-                return Err(content(file, format!("joint '{name}' has a rest rotation; rest frames must be axis-aligned (identity)")));
+                return Err(content(
+                    file,
+                    format!(
+                        "joint '{name}' has a rest rotation; rest frames must be axis-aligned (identity)"
+                    ),
+                ));
             }
             rest[j] = Some(t);
             slot_to_smpl.push(j as u8);
@@ -114,17 +119,23 @@ impl Body {
             reader.read_positions().ok_or_else(|| need("POSITION"))?.map(Vec3::from_array).collect();
         let normals: Vec<Vec3> =
             reader.read_normals().ok_or_else(|| need("NORMAL"))?.map(Vec3::from_array).collect();
-        let slots: Vec<[u16; 4]> = reader.read_joints(0).ok_or_else(|| need("JOINTS_0"))?.into_u16().collect();
+        let slots: Vec<[u16; 4]> =
+            reader.read_joints(0).ok_or_else(|| need("JOINTS_0"))?.into_u16().collect();
         let weights: Vec<[f32; 4]> =
             reader.read_weights(0).ok_or_else(|| need("WEIGHTS_0"))?.into_f32().collect();
         let indices: Vec<u32> = reader.read_indices().ok_or_else(|| need("indices"))?.into_u32().collect();
 
         let n = positions.len();
         if n == 0 || normals.len() != n || slots.len() != n || weights.len() != n {
-            return Err(content(file, format!(
-                "vertex attributes disagree: {n} positions, {} normals, {} joint sets, {} weight sets",
-                normals.len(), slots.len(), weights.len()
-            )));
+            return Err(content(
+                file,
+                format!(
+                    "vertex attributes disagree: {n} positions, {} normals, {} joint sets, {} weight sets",
+                    normals.len(),
+                    slots.len(),
+                    weights.len()
+                ),
+            ));
         }
         if indices.len() % 3 != 0 || indices.iter().any(|&i| i as usize >= n) {
             return Err(content(file, "triangle indices are not a list of triangles over the vertices"));
@@ -137,9 +148,9 @@ impl Body {
             }
             let mut j = [0u8; 4];
             for k in 0..4 {
-                j[k] = *slot_to_smpl
-                    .get(s[k] as usize)
-                    .ok_or_else(|| content(file, format!("vertex {v}: joint slot {} is not in the skin", s[k])))?;
+                j[k] = *slot_to_smpl.get(s[k] as usize).ok_or_else(|| {
+                    content(file, format!("vertex {v}: joint slot {} is not in the skin", s[k]))
+                })?;
             }
             joints.push(j);
         }

@@ -74,7 +74,9 @@ pub enum ClipError {
     Lengths { name: String, trans: usize, rotations: usize },
     #[error("clip '{name}': frame {frame} holds a value that is not finite")]
     NotFinite { name: String, frame: usize },
-    #[error("clip '{name}': phase '{phase}' spans frames {start}..{end}, outside 0..{frames} or out of order")]
+    #[error(
+        "clip '{name}': phase '{phase}' spans frames {start}..{end}, outside 0..{frames} or out of order"
+    )]
     Phase { name: String, phase: String, start: usize, end: usize, frames: usize },
 }
 
@@ -125,7 +127,11 @@ impl Clip {
             return Err(ClipError::FrameRate { name, fps: self.fps });
         }
         if self.trans.len() != self.rotations.len() {
-            return Err(ClipError::Lengths { name, trans: self.trans.len(), rotations: self.rotations.len() });
+            return Err(ClipError::Lengths {
+                name,
+                trans: self.trans.len(),
+                rotations: self.rotations.len(),
+            });
         }
         for (frame, (t, r)) in self.trans.iter().zip(&self.rotations).enumerate() {
             if !t.is_finite() || r.iter().any(|q| !q.is_finite()) {

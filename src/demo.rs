@@ -12,17 +12,15 @@ pub const DEMO_FPS: f32 = 30.0;
 /// Radius of flesh around each joint (metres): no joint comes closer than this to the floor.
 /// Rough adult values; enough to keep a keyed pose from sinking.
 pub const JOINT_FLOOR_RADIUS: [f32; JOINT_COUNT] = [
-    0.10, 0.08, 0.08, 0.10, 0.05, 0.05, 0.10, 0.05, 0.05, 0.10, 0.03, 0.03, 0.06, 0.08, 0.08, 0.10,
-    0.05, 0.05, 0.04, 0.04, 0.03, 0.03, 0.02, 0.02,
+    0.10, 0.08, 0.08, 0.10, 0.05, 0.05, 0.10, 0.05, 0.05, 0.10, 0.03, 0.03, 0.06, 0.08, 0.08, 0.10, 0.05,
+    0.05, 0.04, 0.04, 0.03, 0.03, 0.02, 0.02,
 ];
 
 /// Sets `pose.trans.y` so that the lowest joint, allowing for its flesh, touches the floor.
 pub fn rest_on_floor(rest: &RestSkeleton, pose: &mut Pose) {
     pose.trans.y = 0.0;
     let fk = forward(rest, pose);
-    let lift = (0..JOINT_COUNT)
-        .map(|j| JOINT_FLOOR_RADIUS[j] - fk.positions[j].y)
-        .fold(f32::MIN, f32::max);
+    let lift = (0..JOINT_COUNT).map(|j| JOINT_FLOOR_RADIUS[j] - fk.positions[j].y).fold(f32::MIN, f32::max);
     pose.trans.y = lift;
 }
 
@@ -152,18 +150,22 @@ fn keys() -> Vec<Key> {
                 (RIGHT_ELBOW, ry(0.2)),
             ],
         },
-        Key { frame: 149, travel_z: -0.6, joints: vec![
-            (PELVIS, rx(-1.57)),
-            (LEFT_HIP, rx(-0.12) * rz(0.1)),
-            (RIGHT_HIP, rx(-0.08) * rz(-0.1)),
-            (LEFT_KNEE, rx(0.15)),
-            (RIGHT_KNEE, rx(0.1)),
-            (HEAD, rx(0.05) * ry(0.3)),
-            (LEFT_SHOULDER, rz(-0.45)),
-            (RIGHT_SHOULDER, rz(0.45)),
-            (LEFT_ELBOW, ry(-0.2)),
-            (RIGHT_ELBOW, ry(0.2)),
-        ] },
+        Key {
+            frame: 149,
+            travel_z: -0.6,
+            joints: vec![
+                (PELVIS, rx(-1.57)),
+                (LEFT_HIP, rx(-0.12) * rz(0.1)),
+                (RIGHT_HIP, rx(-0.08) * rz(-0.1)),
+                (LEFT_KNEE, rx(0.15)),
+                (RIGHT_KNEE, rx(0.1)),
+                (HEAD, rx(0.05) * ry(0.3)),
+                (LEFT_SHOULDER, rz(-0.45)),
+                (RIGHT_SHOULDER, rz(0.45)),
+                (LEFT_ELBOW, ry(-0.2)),
+                (RIGHT_ELBOW, ry(0.2)),
+            ],
+        },
     ]
 }
 
@@ -243,7 +245,12 @@ pub fn demo_clip() -> Clip {
                 labels: vec![label("location", "head"), label("quality", "shot")],
             },
             PhaseSpan { phase: "glitch".into(), start: 30, end: 75, labels: vec![label("glitch", "shake")] },
-            PhaseSpan { phase: "fall".into(), start: 75, end: frames, labels: vec![label("fall", "release")] },
+            PhaseSpan {
+                phase: "fall".into(),
+                start: 75,
+                end: frames,
+                labels: vec![label("fall", "release")],
+            },
         ],
     }
 }

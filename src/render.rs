@@ -35,14 +35,18 @@ pub fn render(body: &Body, pose: &Pose, camera: &OrbitCamera, width: usize, heig
     // Floor and sky: cast a ray through each pixel.
     for y in 0..height {
         for x in 0..width {
-            let ndc = Vec3::new((x as f32 + 0.5) / width as f32 * 2.0 - 1.0, 1.0 - (y as f32 + 0.5) / height as f32 * 2.0, 1.0);
+            let ndc = Vec3::new(
+                (x as f32 + 0.5) / width as f32 * 2.0 - 1.0,
+                1.0 - (y as f32 + 0.5) / height as f32 * 2.0,
+                1.0,
+            );
             let far = inv.project_point3(ndc);
             let dir = (far - eye).normalize();
             let mut c = background(1.0 - y as f32 / height as f32);
             if dir.y < -1e-4 {
                 let t = -eye.y / dir.y;
                 let p = eye + dir * t;
-                let grid = grid_line(p.x) .max(grid_line(p.z));
+                let grid = grid_line(p.x).max(grid_line(p.z));
                 let fade = (-(p.x * p.x + p.z * p.z) / 40.0).exp();
                 let mut floor = Vec3::splat(0.36).lerp(Vec3::splat(0.5), grid * fade);
                 floor *= 1.0 - 0.55 * contact_shadow(p, &fk.positions);

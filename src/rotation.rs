@@ -107,11 +107,7 @@ impl EulerOrder {
     /// An extrinsic rotation about a,b,c equals the intrinsic one about c,b,a with the angles
     /// reversed; glam implements the intrinsic orders.
     fn as_intrinsic(self) -> ([Axis; 3], bool) {
-        if self.intrinsic {
-            (self.axes, false)
-        } else {
-            ([self.axes[2], self.axes[1], self.axes[0]], true)
-        }
+        if self.intrinsic { (self.axes, false) } else { ([self.axes[2], self.axes[1], self.axes[0]], true) }
     }
 
     fn glam(axes: [Axis; 3]) -> EulerRot {

@@ -37,7 +37,12 @@ fn rest_pose_is_a_t_pose_facing_plus_z_with_left_at_plus_x() {
         let b = load(kind);
         let j = &b.rest.joints;
         for (s, sign) in [(0usize, 1.0f32), (1, -1.0)] {
-            let chain = [joint::LEFT_SHOULDER + s, joint::LEFT_ELBOW + s, joint::LEFT_WRIST + s, joint::LEFT_HAND + s];
+            let chain = [
+                joint::LEFT_SHOULDER + s,
+                joint::LEFT_ELBOW + s,
+                joint::LEFT_WRIST + s,
+                joint::LEFT_HAND + s,
+            ];
             for w in chain.windows(2) {
                 let d = (j[w[1]] - j[w[0]]).normalize();
                 assert!(d.x * sign > 0.99, "{kind:?}: arm segment {w:?} not horizontal: {d:?}");
@@ -158,4 +163,11 @@ fn broken_files_give_errors_that_name_the_file() {
         let err = Body::from_glb(name, &bytes).expect_err(name).to_string();
         assert!(err.starts_with(name), "{err}");
     }
+}
+
+#[test]
+fn a_glb_header_followed_by_garbage_is_an_error_not_a_panic() {
+    let bytes = b"glTF\x02\x00\x00\x00garbage".repeat(40);
+    let err = Body::from_glb("male.glb", &bytes).unwrap_err().to_string();
+    assert!(err.contains("male.glb"), "{err}");
 }

@@ -37,10 +37,23 @@ fn run(cli: Cli) -> Result<(), String> {
     match cli.command {
         Command::BodyInfo { file } => {
             let b = load(&file)?;
-            println!("{}: {} vertices, {} triangles, height {:.3} m, pelvis {:.3} m",
-                b.name, b.positions.len(), b.indices.len() / 3, b.height(), b.rest.pelvis_height());
+            println!(
+                "{}: {} vertices, {} triangles, height {:.3} m, pelvis {:.3} m",
+                b.name,
+                b.positions.len(),
+                b.indices.len() / 3,
+                b.height(),
+                b.rest.pelvis_height()
+            );
             for (j, p) in b.rest.joints.iter().enumerate() {
-                println!("  {:>2} {:<15} {:7.3} {:7.3} {:7.3}", j, fallgen::skeleton::JOINT_NAMES[j], p.x, p.y, p.z);
+                println!(
+                    "  {:>2} {:<15} {:7.3} {:7.3} {:7.3}",
+                    j,
+                    fallgen::skeleton::JOINT_NAMES[j],
+                    p.x,
+                    p.y,
+                    p.z
+                );
             }
         }
         Command::RenderBodies { bodies, out } => {
@@ -50,7 +63,13 @@ fn run(cli: Cli) -> Result<(), String> {
                 for mut pose in [Pose::rest(), fallgen::demo::strong_pose()] {
                     fallgen::demo::rest_on_floor(&body.rest, &mut pose);
                     for yaw in [0.0f32, 1.2] {
-                        let cam = OrbitCamera { yaw, pitch: 0.12, distance: 3.6, target: glam::Vec3::new(0.0, 0.85, 0.0), follow: false };
+                        let cam = OrbitCamera {
+                            yaw,
+                            pitch: 0.12,
+                            distance: 3.6,
+                            target: glam::Vec3::new(0.0, 0.85, 0.0),
+                            follow: false,
+                        };
                         panels.push(fallgen::render::render(&body, &pose, &cam, 360, 480));
                     }
                 }

@@ -1,0 +1,112 @@
+//! `window.fallgen`: a small JavaScript API for automation and embedding. Calls queue commands
+//! that the app applies at its next frame; `state()` reads what the app last drew.
+//!
+//! ```js
+//! fallgen.state()        // {ready, body, frame, frames, time, duration, playing, ..., error}
+//! fallgen.play(); fallgen.pause();
+//! fallgen.seek(1.5);     // seconds
+//! fallgen.seekFrame(40);
+//! fallgen.setBody("female");
+//! fallgen.setCamera({yaw: 1.2, pitch: 0.3, distance: 4});
+//! fallgen.setSpeed(0.5); fallgen.setLoop(false);
+//! fallgen.redraw();      // draws two more frames (state().framesDrawn counts them)
+//! ```
+
+use std::cell::RefCell;
+
+use wasm_bindgen::JsCast;
+use wasm_bindgen::prelude::*;
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum Command {
+    Play,
+    Pause,
+    Seek(f32),
+    SeekFrame(usize),
+    SetBody(String),
+    SetCamera {
+        yaw: Option<f32>,
+        pitch: Option<f32>,
+        distance: Option<f32>,
+    },
+    SetSpeed(f32),
+    SetLoop(bool),
+    /// Draw again (a frame more after it), so a caller can wait for what is on screen.
+    Redraw,
+}
+
+thread_local! {
+    static COMMANDS: RefCell<Vec<Command>> = const { RefCell::new(Vec::new()) };
+    static STATE: RefCell<String> = RefCell::new("{\"ready\":false}".to_string());
+    static CONTEXT: RefCell<Option<egui::Context>> = const { RefCell::new(None) };
+}
+
+fn push(c: Command) {
+    COMMANDS.with(|q| q.borrow_mut().push(c));
+    CONTEXT.with(|ctx| {
+        if let Some(ctx) = ctx.borrow().as_ref() {
+            ctx.request_repaint();
+        }
+    });
+}
+
+/// Commands queued since the last frame.
+pub fn take_commands() -> Vec<Command> {
+    COMMANDS.with(|q| std::mem::take(&mut *q.borrow_mut()))
+}
+
+/// Publishes the state `state()` returns (a JSON object).
+pub fn publish_state(json: String) {
+    STATE.with(|s| *s.borrow_mut() = json);
+}
+
+fn number(v: &JsValue, field: &str) -> Option<f32> {
+    js_sys::Reflect::get(v, &field.into()).ok().and_then(|x| x.as_f64()).map(|x| x as f32)
+}
+
+fn set(obj: &js_sys::Object, name: &str, f: JsValue) {
+    let _ = js_sys::Reflect::set(obj, &name.into(), &f);
+}
+
+fn command(obj: &js_sys::Object, name: &str, make: impl Fn(JsValue) -> Option<Command> + 'static) {
+    let f = Closure::<dyn Fn(JsValue) -> bool>::new(move |arg: JsValue| match make(arg) {
+        Some(c) => {
+            push(c);
+            true
+        }
+        None => false,
+    });
+    set(obj, name, f.into_js_value());
+}
+
+/// Installs `window.fallgen`.
+pub fn install(ctx: &egui::Context) {
+    CONTEXT.with(|c| *c.borrow_mut() = Some(ctx.clone()));
+    let obj = js_sys::Object::new();
+    let state = Closure::<dyn Fn() -> JsValue>::new(|| {
+        STATE.with(|s| js_sys::JSON::parse(&s.borrow()).unwrap_or(JsValue::NULL))
+    });
+    set(&obj, "state", state.into_js_value());
+    command(&obj, "play", |_| Some(Command::Play));
+    command(&obj, "pause", |_| Some(Command::Pause));
+    command(&obj, "seek", |v| v.as_f64().filter(|x| x.is_finite()).map(|t| Command::Seek(t as f32)));
+    command(&obj, "seekFrame", |v| {
+        v.as_f64().filter(|x| x.is_finite() && *x >= 0.0).map(|f| Command::SeekFrame(f.round() as usize))
+    });
+    command(&obj, "setBody", |v| v.as_string().map(Command::SetBody));
+    command(&obj, "setCamera", |v| {
+        v.is_object().then(|| Command::SetCamera {
+            yaw: number(&v, "yaw"),
+            pitch: number(&v, "pitch"),
+            distance: number(&v, "distance"),
+        })
+    });
+    command(&obj, "setSpeed", |v| {
+        v.as_f64().filter(|x| *x > 0.0 && x.is_finite()).map(|s| Command::SetSpeed(s as f32))
+    });
+    command(&obj, "setLoop", |v| v.as_bool().map(Command::SetLoop));
+    command(&obj, "redraw", |_| Some(Command::Redraw));
+    if let Some(w) = web_sys::window() {
+        let _ = js_sys::Reflect::set(w.unchecked_ref(), &"fallgen".into(), &obj);
+    }
+}

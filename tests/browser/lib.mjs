@@ -1,0 +1,120 @@
+// Shared pieces of the browser tests: a static server for dist/, Chromium launch flags, PNG
+// decoding and pixel measures.
+import http from 'node:http';
+import { readFile, stat } from 'node:fs/promises';
+import path from 'node:path';
+import zlib from 'node:zlib';
+import { chromium } from 'playwright-core';
+
+const TYPES = {
+  '.html': 'text/html; charset=utf-8', '.js': 'text/javascript', '.wasm': 'application/wasm',
+  '.glb': 'model/gltf-binary', '.json': 'application/json', '.md': 'text/markdown',
+  '.webmanifest': 'application/manifest+json', '.png': 'image/png', '.svg': 'image/svg+xml',
+};
+
+/** Serves `root` on 127.0.0.1 at a free port, as a plain static host would. */
+export async function serve(root) {
+  const server = http.createServer(async (req, res) => {
+    try {
+      const url = new URL(req.url, 'http://x');
+      let file = path.join(root, decodeURIComponent(url.pathname));
+      if (!file.startsWith(root)) throw new Error('outside root');
+      if ((await stat(file)).isDirectory()) file = path.join(file, 'index.html');
+      const body = await readFile(file);
+      res.writeHead(200, { 'content-type': TYPES[path.extname(file)] ?? 'application/octet-stream' });
+      res.end(body);
+    } catch {
+      res.writeHead(404, { 'content-type': 'text/plain' });
+      res.end('not found');
+    }
+  });
+  await new Promise((ok) => server.listen(0, '127.0.0.1', ok));
+  return { server, origin: `http://127.0.0.1:${server.address().port}` };
+}
+
+const BASE_FLAGS = [
+  '--headless=new', '--no-sandbox', '--no-first-run', '--disable-background-networking',
+  '--disable-component-update', '--disable-sync', '--disable-quic',
+  '--disable-default-apps', '--disable-extensions',
+];
+export const MODES = {
+  // Checked in ENVIRONMENT.md: these four flags together give a WebGPU adapter (SwiftShader)
+  // that renders and computes.
+  webgpu: {
+    backend: 'WebGPU',
+    flags: ['--enable-unsafe-webgpu', '--enable-features=Vulkan', '--use-vulkan=swiftshader', '--use-angle=swiftshader'],
+  },
+  // No WebGPU adapter: eframe falls back to WebGL2 (ANGLE on SwiftShader).
+  webgl: {
+    backend: 'WebGL2',
+    flags: ['--disable-features=WebGPU', '--use-angle=swiftshader', '--enable-unsafe-swiftshader'],
+  },
+};
+
+/** A fresh browser; Playwright gives each launch a new, empty profile directory. */
+export async function launch(mode) {
+  return chromium.launch({
+    executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
+    headless: true,
+    args: [...BASE_FLAGS, ...MODES[mode].flags],
+  });
+}
+
+/** Decodes an 8-bit, non-interlaced RGB or RGBA PNG (what Chromium's screenshots are). */
+export function decodePng(buf) {
+  let pos = 8, width = 0, height = 0, channels = 0;
+  const idat = [];
+  while (pos < buf.length) {
+    const len = buf.readUInt32BE(pos);
+    const type = buf.toString('ascii', pos + 4, pos + 8);
+    const data = buf.subarray(pos + 8, pos + 8 + len);
+    if (type === 'IHDR') {
+      width = data.readUInt32BE(0); height = data.readUInt32BE(4);
+      if (data[8] !== 8 || data[12] !== 0) throw new Error('only 8-bit non-interlaced PNG');
+      channels = { 2: 3, 6: 4 }[data[9]];
+      if (!channels) throw new Error(`PNG colour type ${data[9]} not handled`);
+    } else if (type === 'IDAT') idat.push(data);
+    pos += 12 + len;
+  }
+  const raw = zlib.inflateSync(Buffer.concat(idat));
+  const stride = width * channels;
+  const out = Buffer.alloc(width * height * 3);
+  const prev = Buffer.alloc(stride), cur = Buffer.alloc(stride);
+  for (let y = 0; y < height; y++) {
+    const f = raw[y * (stride + 1)];
+    const line = raw.subarray(y * (stride + 1) + 1, (y + 1) * (stride + 1));
+    for (let i = 0; i < stride; i++) {
+      const a = i >= channels ? cur[i - channels] : 0, b = prev[i], c = i >= channels ? prev[i - channels] : 0;
+      let v = line[i];
+      if (f === 1) v += a;
+      else if (f === 2) v += b;
+      else if (f === 3) v += (a + b) >> 1;
+      else if (f === 4) { const p = a + b - c, pa = Math.abs(p - a), pb = Math.abs(p - b), pc = Math.abs(p - c); v += pa <= pb && pa <= pc ? a : pb <= pc ? b : c; }
+      cur[i] = v & 255;
+    }
+    for (let x = 0; x < width; x++) for (let k = 0; k < 3; k++) out[(y * width + x) * 3 + k] = cur[x * channels + k];
+    cur.copy(prev);
+  }
+  return { width, height, rgb: out };
+}
+
+/** Pixels of the body's skin colour (warm: red well above blue) inside `rect`. */
+export function skinPixels(img, rect) {
+  let n = 0;
+  for (let y = rect.y; y < rect.y + rect.h; y++) for (let x = rect.x; x < rect.x + rect.w; x++) {
+    const i = (y * img.width + x) * 3;
+    const [r, g, b] = [img.rgb[i], img.rgb[i + 1], img.rgb[i + 2]];
+    if (r > 90 && r - b > 35 && r >= g) n++;
+  }
+  return n;
+}
+
+/** Mean absolute difference (0-255) between two images inside `rect`. */
+export function meanDiff(a, b, rect) {
+  let s = 0;
+  for (let y = rect.y; y < rect.y + rect.h; y++) for (let x = rect.x; x < rect.x + rect.w; x++) {
+    const i = (y * a.width + x) * 3;
+    for (let k = 0; k < 3; k++) s += Math.abs(a.rgb[i + k] - b.rgb[i + k]);
+  }
+  return s / (rect.w * rect.h * 3);
+}
