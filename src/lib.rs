@@ -6,7 +6,10 @@ pub mod camera;
 pub mod clip;
 pub mod demo;
 pub mod kinematics;
+pub mod ontology;
+pub mod performer;
 pub mod playback;
+pub mod rng;
 pub mod rotation;
 pub mod skeleton;
 

@@ -148,6 +148,32 @@ pub fn sheet(panels: &[Image], cols: usize) -> Image {
     out
 }
 
+/// Frames of a clip side by side, every `step` frames, each framed on the body.
+pub fn film_strip(
+    body: &Body,
+    clip: &crate::clip::Clip,
+    frames: &[usize],
+    yaw: f32,
+    size: (usize, usize),
+) -> Image {
+    let panels: Vec<Image> = frames
+        .iter()
+        .map(|&f| {
+            let pose = clip.frame(f);
+            let pelvis = forward(&body.rest, &pose).positions[0];
+            let cam = OrbitCamera {
+                yaw,
+                pitch: 0.25,
+                distance: 3.4,
+                target: Vec3::new(pelvis.x, 0.7, pelvis.z),
+                follow: false,
+            };
+            render(body, &pose, &cam, size.0, size.1)
+        })
+        .collect();
+    sheet(&panels, panels.len())
+}
+
 pub fn write_png(img: &Image, path: &Path) -> std::io::Result<()> {
     let file = std::io::BufWriter::new(std::fs::File::create(path)?);
     let mut enc = png::Encoder::new(file, img.width as u32, img.height as u32);

@@ -19,6 +19,23 @@ struct Cli {
 enum Command {
     /// Print what a body file holds.
     BodyInfo { file: PathBuf },
+    /// Perform one fall with the virtual performer and render it as a film strip.
+    Perform {
+        /// e.g. impact=head.shot&glitch=shake.fast&fall=release.back.extended
+        labels: String,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, default_value = "male")]
+        body: String,
+        #[arg(long, default_value = "data/bodies")]
+        bodies: PathBuf,
+        #[arg(long, default_value = "perform.png")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 10)]
+        frames: usize,
+        #[arg(long, default_value_t = 1.1)]
+        yaw: f32,
+    },
     /// Render both shipped bodies, at rest and in a strong pose, from the front and the side.
     RenderBodies {
         #[arg(long, default_value = "data/bodies")]
@@ -55,6 +72,24 @@ fn run(cli: Cli) -> Result<(), String> {
                     p.z
                 );
             }
+        }
+        Command::Perform { labels, seed, body, bodies, out, frames, yaw } => {
+            let kind =
+                BodyKind::from_name(&body).ok_or_else(|| format!("no body named '{body}' (male, female)"))?;
+            let b = load(&bodies.join(kind.file_name()))?;
+            let o = fallgen::ontology::Ontology::falls();
+            let l = o.parse(&labels).map_err(|e| e.to_string())?;
+            let clip = fallgen::performer::perform(&o, &l, &b, seed).map_err(|e| e.to_string())?;
+            let n = clip.frame_count();
+            let picks: Vec<usize> = (0..frames).map(|i| i * (n - 1) / (frames - 1).max(1)).collect();
+            fallgen::render::write_png(
+                &fallgen::render::film_strip(&b, &clip, &picks, yaw, (200, 280)),
+                &out,
+            )
+            .map_err(|e| format!("{}: {e}", out.display()))?;
+            let spans: Vec<String> =
+                clip.phases.iter().map(|p| format!("{} {}..{}", p.phase, p.start, p.end)).collect();
+            println!("{}: {} frames ({}), wrote {}", clip.name, n, spans.join(", "), out.display());
         }
         Command::RenderBodies { bodies, out } => {
             let mut panels = Vec::new();
