@@ -7,7 +7,7 @@ use crate::kinematics::{JointTransforms, RestSkeleton};
 use crate::skeleton::{JOINT_COUNT, JOINT_NAMES};
 
 /// Which of the shipped bodies.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum BodyKind {
     Male,

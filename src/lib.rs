@@ -4,7 +4,9 @@
 pub mod body;
 pub mod camera;
 pub mod clip;
+pub mod dataset;
 pub mod demo;
+pub mod formats;
 pub mod kinematics;
 pub mod ontology;
 pub mod performer;

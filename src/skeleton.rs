@@ -144,3 +144,52 @@ mod tests {
         }
     }
 }
+
+/// Human range of each joint's local rotation from rest, as the largest angle (radians) a
+/// joint turns through; the root is free. Generous adult values, used to flag impossible poses.
+pub const JOINT_LIMIT: [f32; JOINT_COUNT] = [
+    std::f32::consts::TAU, // pelvis (the root: any orientation)
+    2.3,
+    2.3,  // hips
+    0.75, // spine1
+    2.65,
+    2.65, // knees
+    0.75, // spine2
+    1.2,
+    1.2,  // ankles
+    0.75, // spine3
+    0.9,
+    0.9, // feet (toes)
+    1.1, // neck
+    0.7,
+    0.7, // collars
+    1.1, // head
+    2.9,
+    2.9, // shoulders (from the T-pose)
+    2.75,
+    2.75, // elbows
+    1.6,
+    1.6, // wrists
+    1.6,
+    1.6, // hands
+];
+
+/// How far (radians) a knee or elbow may bend the wrong way or sideways.
+pub const HINGE_SLACK: f32 = 0.2;
+
+/// Whether a local rotation is within the joint's human range.
+pub fn within_limits(j: usize, q: glam::Quat) -> bool {
+    let aa = crate::rotation::quat_to_axis_angle(q);
+    if aa.length() > JOINT_LIMIT[j] {
+        return false;
+    }
+    use joint::*;
+    match j {
+        // Knees flex about +X only.
+        LEFT_KNEE | RIGHT_KNEE => aa.x > -HINGE_SLACK && aa.y.abs() < 0.5 && aa.z.abs() < 0.5,
+        // Elbows flex forward: about -Y on the left, +Y on the right.
+        LEFT_ELBOW => aa.y < HINGE_SLACK,
+        RIGHT_ELBOW => aa.y > -HINGE_SLACK,
+        _ => true,
+    }
+}

@@ -36,6 +36,11 @@ enum Command {
         #[arg(long, default_value_t = 1.1)]
         yaw: f32,
     },
+    /// The synthetic falls dataset.
+    Dataset {
+        #[command(subcommand)]
+        command: DatasetCommand,
+    },
     /// Render both shipped bodies, at rest and in a strong pose, from the front and the side.
     RenderBodies {
         #[arg(long, default_value = "data/bodies")]
@@ -43,6 +48,81 @@ enum Command {
         #[arg(long, default_value = "docs/bodies.png")]
         out: PathBuf,
     },
+}
+
+#[derive(Subcommand)]
+enum DatasetCommand {
+    /// Perform every trial and write the npz files and manifests (byte for byte reproducible).
+    Generate {
+        #[arg(long, default_value = "data/dataset")]
+        out: PathBuf,
+        #[arg(long, default_value_t = fallgen::dataset::DEFAULT_TRIALS)]
+        trials: usize,
+        #[arg(long, default_value_t = fallgen::dataset::DEFAULT_SEED)]
+        seed: u64,
+        #[arg(long, default_value = "data/bodies")]
+        bodies: PathBuf,
+    },
+    /// Measure every trial and print the table; fails if any trial misses a threshold.
+    Check {
+        #[arg(long, default_value = "data/dataset")]
+        dir: PathBuf,
+        #[arg(long, default_value = "data/bodies")]
+        bodies: PathBuf,
+        /// Also write the table here (Markdown).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+fn dataset(command: DatasetCommand) -> Result<(), String> {
+    let o = fallgen::ontology::Ontology::falls();
+    match command {
+        DatasetCommand::Generate { out, trials, seed, bodies } => {
+            let bodies = fallgen::dataset::load_bodies(&bodies)?;
+            let start = std::time::Instant::now();
+            let m = fallgen::dataset::generate(&o, &bodies, &out, trials, seed)?;
+            let frames: usize = m.trials.iter().map(|t| t.frames).sum();
+            println!(
+                "{} trials, {frames} frames, in {:.1} s: {}",
+                m.trials.len(),
+                start.elapsed().as_secs_f32(),
+                out.display()
+            );
+        }
+        DatasetCommand::Check { dir, bodies, out } => {
+            let bodies = fallgen::dataset::load_bodies(&bodies)?;
+            let m = fallgen::dataset::read_manifest(&dir)?;
+            let mut reports = Vec::new();
+            for t in &m.trials {
+                let clip = fallgen::dataset::load_trial(&o, &dir, t)?;
+                let labels = fallgen::dataset::entry_labels(&o, t)?;
+                reports.push(fallgen::dataset::check::TrialReport {
+                    trial: t.trial.clone(),
+                    labels: o.describe(&labels),
+                    measures: fallgen::dataset::check::check_trial(&bodies[&t.body], &clip),
+                });
+            }
+            let table = fallgen::dataset::check::markdown(&reports);
+            println!("{table}");
+            if let Some(out) = out {
+                let doc = format!(
+                    "# Dataset check\n\nMade by `fallgen dataset check --out {}` on the committed dataset (synthetic: the virtual performer).\n\n{table}",
+                    out.display()
+                );
+                std::fs::write(&out, doc).map_err(|e| format!("{}: {e}", out.display()))?;
+            }
+            let failed: Vec<String> = reports
+                .iter()
+                .filter(|r| !r.pass())
+                .map(|r| format!("{}: {}", r.trial, r.failures().join("; ")))
+                .collect();
+            if !failed.is_empty() {
+                return Err(format!("{} trials fail:\n{}", failed.len(), failed.join("\n")));
+            }
+        }
+    }
+    Ok(())
 }
 
 fn load(path: &std::path::Path) -> Result<Body, String> {
@@ -91,6 +171,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 clip.phases.iter().map(|p| format!("{} {}..{}", p.phase, p.start, p.end)).collect();
             println!("{}: {} frames ({}), wrote {}", clip.name, n, spans.join(", "), out.display());
         }
+        Command::Dataset { command } => dataset(command)?,
         Command::RenderBodies { bodies, out } => {
             let mut panels = Vec::new();
             for kind in BodyKind::ALL {

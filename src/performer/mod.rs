@@ -162,7 +162,9 @@ fn impact(score: &Score, stance: &Spec, r: &mut Rng) -> Vec<Spec> {
     let dir = r.sign();
     let amp = r.range(0.8, 1.2);
     let mut d = Spec::default();
-    // Delay (frames) of each part of the body after the impact: only an explosion radiates.
+    // Delay (frames) of each part of the body after the impact: the impacted area moves first,
+    // the rest reacts a moment later (an explosion radiates hop by hop).
+    let primary = ["head", "torso", "arms", "legs"].iter().position(|l| *l == score.location).unwrap_or(1);
     let mut spread = [0usize; 4]; // head, torso, arms, legs
     match (score.location, score.quality) {
         ("head", "push") => {
@@ -184,11 +186,12 @@ fn impact(score: &Score, stance: &Spec, r: &mut Rng) -> Vec<Spec> {
             d.pitch = -0.05;
         }
         ("head", "contraction") => {
-            d.neck_flex = 0.75;
-            d.spine_flex = 0.45;
-            d.collar = [0.2, 0.2];
-            d.arm_fwd = [0.7, 0.7];
-            d.elbow = [1.1, 1.1];
+            d.neck_flex = 0.8;
+            d.head_tilt = r.range(-0.2, 0.2);
+            d.spine_flex = 0.3;
+            d.collar = [0.15, 0.15];
+            d.arm_fwd = [0.4, 0.4];
+            d.elbow = [0.5, 0.5];
         }
         ("torso", "push") => {
             d.pitch = 0.2 * dir;
@@ -232,8 +235,9 @@ fn impact(score: &Score, stance: &Spec, r: &mut Rng) -> Vec<Spec> {
             d.collar[side] = 0.15;
         }
         ("arms", "shot") => {
-            d.arm_raise[side] = 1.5;
-            d.arm_fwd[side] = -0.7;
+            d.arm_raise[side] = 1.0;
+            d.arm_fwd[side] = -0.5;
+            d.elbow[side] = 0.3;
             d.spine_twist = if side == 0 { 0.4 } else { -0.4 };
             d.spine_side = if side == 0 { 0.2 } else { -0.2 };
         }
@@ -271,10 +275,11 @@ fn impact(score: &Score, stance: &Spec, r: &mut Rng) -> Vec<Spec> {
             // Bursts outward from the impact: the impacted part first, the rest a hop later.
             d.neck_flex = -0.5;
             d.spine_flex = -0.4;
-            d.arm_raise = [1.5, 1.5];
+            d.arm_raise = [1.3, 1.3];
             d.arm_fwd = [-0.35, -0.35];
             d.elbow = [0.0, 0.0];
             d.hip_abd = [0.18, 0.18];
+            d.knee = [0.35, 0.35];
             d.ankle = [0.25, 0.25];
             let order: [usize; 4] = match loc {
                 "head" => [0, 1, 2, 3],
@@ -282,7 +287,7 @@ fn impact(score: &Score, stance: &Spec, r: &mut Rng) -> Vec<Spec> {
                 "arms" => [2, 1, 0, 2],
                 _ => [3, 2, 2, 0],
             };
-            spread = order.map(|hops| hops * 2);
+            spread = order.map(|hops| hops * 3);
         }
         _ => unreachable!("every location and quality is matched above"),
     }
@@ -290,16 +295,27 @@ fn impact(score: &Score, stance: &Spec, r: &mut Rng) -> Vec<Spec> {
     let (attack, hold, residual, decay) = match score.quality {
         "push" => (r.range(0.22, 0.35), r.range(0.1, 0.2), 0.6, 0.45),
         "prick" => (2.0 / FPS, 0.02, 0.1, 0.12),
-        "shot" => (r.range(2.0, 3.0) / FPS, 0.05, 0.45, 0.35),
+        "shot" => (r.range(3.0, 4.0) / FPS, 0.05, 0.45, 0.35),
         "contraction" => (r.range(0.35, 0.5), r.range(0.1, 0.2), 0.85, 0.6),
-        _ => (r.range(3.0, 4.0) / FPS, 0.04, 0.35, 0.3),
+        _ => (r.range(5.0, 6.0) / FPS, 0.04, 0.35, 0.3),
     };
+    if score.quality != "explosion" {
+        let lag = ((0.6 * attack * FPS).round() as usize).max(4);
+        spread = [lag; 4];
+        spread[primary] = 0;
+    }
     let response = secs(r.range(0.8, 1.15));
     let mut out = vec![*stance; lead];
     for f in 0..response {
         let t = f as f32 / FPS;
         let part = |delay: usize| {
             let t = t - delay as f32 / FPS;
+            // Reactions of the rest of the body are slower than the impact itself.
+            let attack = if delay > 0 && score.quality != "explosion" {
+                (2.0 * attack).max(5.0 / FPS)
+            } else {
+                attack
+            };
             if t < 0.0 {
                 0.0
             } else if t < attack {
@@ -313,6 +329,11 @@ fn impact(score: &Score, stance: &Spec, r: &mut Rng) -> Vec<Spec> {
         let mut dd = d;
         let (eh, et, ea, el) = (part(spread[0]), part(spread[1]), part(spread[2]), part(spread[3]));
         scale_parts(&mut dd, eh, et, ea, el);
+        // The whole body's lean answers the impact a moment later, as the legs do (a planted
+        // leg bends whenever the pelvis tilts).
+        let lean = part(spread[3].max(spread.iter().copied().max().unwrap_or(0)).max(4));
+        dd.pitch = d.pitch * lean;
+        dd.roll = d.roll * lean;
         out.push(stance.add_scaled(&dd, amp));
     }
     out
@@ -386,7 +407,7 @@ fn glitch(score: &Score, base: &Spec, r: &mut Rng) -> Vec<Spec> {
             }
         }
         "flail" => {
-            let f0 = r.range(1.2, 1.8) * k;
+            let f0 = r.range(0.9, 1.3) * k.sqrt();
             let ph: Vec<f32> = (0..8).map(|_| r.range(0.0, 2.0 * PI)).collect();
             for i in 0..n {
                 let t = (i + 1) as f32 / FPS;
@@ -404,10 +425,10 @@ fn glitch(score: &Score, base: &Spec, r: &mut Rng) -> Vec<Spec> {
             }
         }
         "flash" => {
-            let at = r.range(0.25, 0.45) * dur;
-            let len = r.range(0.25, 0.4) / k.sqrt();
+            let at = r.range(0.25, 0.4) * dur;
+            let len = r.range(0.5, 0.65) / k.sqrt();
             let mut d = Spec::default();
-            d.arm_raise = [1.6, 1.6];
+            d.arm_raise = [1.1, 1.1];
             d.arm_fwd = [-0.4, -0.4];
             d.spine_flex = -0.35;
             d.neck_flex = -0.35;
@@ -543,7 +564,7 @@ fn end_pose(score: &Score, from: &Spec, r: &mut Rng) -> Spec {
         e.knee = [r.range(0.0, 0.1), r.range(0.0, 0.1)];
         e.head_turn = r.range(-0.6, 0.6);
     } else if score.end_back {
-        e.pitch += 0.15;
+        e.pitch += 0.05;
         e.roll = r.range(-0.35, 0.35);
         e.hip_flex = [r.range(0.7, 1.2), r.range(0.5, 1.2)];
         e.knee = [r.range(1.4, 1.9), r.range(1.2, 1.9)];
@@ -563,16 +584,17 @@ fn end_pose(score: &Score, from: &Spec, r: &mut Rng) -> Spec {
         e.head_turn = 1.2 * r.sign();
         e.neck_flex = -0.2;
     } else {
-        e.pitch -= 0.2;
-        e.hip_flex = [r.range(0.9, 1.3), r.range(0.5, 1.0)];
-        e.knee = [r.range(1.5, 2.0), r.range(1.2, 1.8)];
-        e.hip_abd = [0.3, 0.15];
-        e.spine_flex = 0.5;
-        e.arm_raise = [0.45, 0.5];
-        e.arm_fwd = [1.0, 0.6];
-        e.elbow = [2.0, 1.7];
-        e.ankle = [0.9, 0.9];
-        e.head_turn = 1.2 * r.sign();
+        // Face down, knees bent with the shins off the floor, the trunk curled to one side,
+        // arms along the body (a bent elbow would prop the body up off the floor).
+        e.roll = r.range(0.05, 0.25);
+        e.hip_flex = [r.range(-0.05, 0.1), r.range(-0.05, 0.1)];
+        e.hip_abd = [r.range(0.15, 0.35), r.range(0.0, 0.2)];
+        e.knee = [r.range(1.3, 1.7), r.range(0.9, 1.4)];
+        e.spine_side = r.range(0.25, 0.4);
+        e.arm_raise = [r.range(0.1, 0.4), r.range(0.1, 0.6)];
+        e.elbow = [r.range(0.0, 0.3), r.range(0.0, 0.3)];
+        e.ankle = [0.6, 0.6];
+        e.head_turn = 1.1 * r.sign();
     }
     if r.chance(0.5) {
         let (yaw, shift) = (e.yaw, e.shift);
@@ -618,7 +640,7 @@ fn fall_keys(score: &Score, from: &Spec, end: &Spec, r: &mut Rng) -> (f32, Vec<(
             }
             keys.push((0.35, k1));
             keys.push((0.68, k2));
-            (r.range(1.3, 1.8), |t| t.powf(1.4))
+            (r.range(1.1, 1.5), |t| t.powf(1.4))
         }
         "let_go" => {
             let mut k1 = base;

@@ -115,7 +115,8 @@ impl Spec {
             let (hip, knee, ankle) =
                 [(LEFT_HIP, LEFT_KNEE, LEFT_ANKLE), (RIGHT_HIP, RIGHT_KNEE, RIGHT_ANKLE)][s];
             r[hip] = side(rx(-self.hip_flex[s]) * rz(self.hip_abd[s]) * ry(self.hip_twist[s]));
-            r[knee] = side(rx(self.knee[s]));
+            // Knees and elbows only bend one way.
+            r[knee] = side(rx(self.knee[s].clamp(0.0, 2.5)));
             r[ankle] = side(rx(self.ankle[s]));
             let (collar, shoulder, elbow, wrist) = [
                 (LEFT_COLLAR, LEFT_SHOULDER, LEFT_ELBOW, LEFT_WRIST),
@@ -123,14 +124,15 @@ impl Spec {
             ][s];
             r[collar] = side(rz(self.collar[s]));
             r[shoulder] = side(arm_rotation(self.arm_raise[s], self.arm_fwd[s], self.arm_twist[s]));
-            r[elbow] = side(ry(-self.elbow[s]));
+            r[elbow] = side(ry(-self.elbow[s].clamp(0.0, 2.6)));
             r[wrist] = side(rz(-self.wrist[s]));
         }
         for j in [SPINE1, SPINE2, SPINE3] {
             r[j] = rx(self.spine_flex / 3.0) * rz(-self.spine_side / 3.0) * ry(self.spine_twist / 3.0);
         }
-        r[NECK] = rx(self.neck_flex * 0.5);
-        r[HEAD] = rx(self.neck_flex * 0.5) * ry(self.head_turn) * rz(-self.head_tilt);
+        // The neck takes part of every head movement.
+        r[NECK] = rx(self.neck_flex * 0.5) * ry(self.head_turn * 0.4) * rz(-self.head_tilt * 0.4);
+        r[HEAD] = rx(self.neck_flex * 0.5) * ry(self.head_turn * 0.6) * rz(-self.head_tilt * 0.6);
         Pose { trans: Vec3::new(self.shift[0], 0.0, self.shift[1]), rotations: r }
     }
 }

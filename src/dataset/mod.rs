@@ -1,0 +1,264 @@
+//! The labelled falls dataset: which trials to perform (balanced over every label value), the
+//! files it is written as (AMASS-style npz per trial, a JSON and a CSV manifest), and reading it
+//! back. Every trial is synthetic: performed by the virtual performer, not captured.
+
+pub mod check;
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::body::{Body, BodyKind};
+use crate::clip::{Clip, ClipSource, PhaseSpan};
+use crate::formats::amass;
+use crate::ontology::{LabelSet, Ontology};
+use crate::rng::Rng;
+
+/// What `dataset generate` makes by default.
+pub const DEFAULT_TRIALS: usize = 160;
+pub const DEFAULT_SEED: u64 = 2024;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    pub name: String,
+    /// Always true here: these trials come from the virtual performer, not from capture.
+    pub synthetic: bool,
+    pub generator: String,
+    pub seed: u64,
+    pub fps: f32,
+    pub trials: Vec<TrialEntry>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrialEntry {
+    pub trial: String,
+    pub file: String,
+    pub body: BodyKind,
+    pub seed: u64,
+    pub frames: usize,
+    /// phase -> group -> value.
+    pub labels: BTreeMap<String, BTreeMap<String, String>>,
+    pub phases: Vec<PhaseFrames>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PhaseFrames {
+    pub phase: String,
+    pub start: usize,
+    pub end: usize,
+}
+
+/// One trial to perform.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plan {
+    pub labels: LabelSet,
+    pub body: BodyKind,
+    pub seed: u64,
+}
+
+/// `n` trials in which every value of every group appears equally often (to within one), the
+/// combinations shuffled.
+pub fn plan(o: &Ontology, n: usize, seed: u64) -> Vec<Plan> {
+    let mut rng = Rng::new(seed).fork("plan");
+    let balanced = |k: usize, rng: &mut Rng| -> Vec<usize> {
+        let mut v: Vec<usize> = (0..n).map(|i| i % k).collect();
+        for i in (1..n).rev() {
+            v.swap(i, rng.below(i + 1));
+        }
+        v
+    };
+    let columns: Vec<Vec<Vec<usize>>> = o
+        .phases
+        .iter()
+        .map(|p| p.groups.iter().map(|g| balanced(g.values.len(), &mut rng)).collect())
+        .collect();
+    let bodies = balanced(BodyKind::ALL.len(), &mut rng);
+    (0..n)
+        .map(|i| Plan {
+            labels: LabelSet { choices: columns.iter().map(|p| p.iter().map(|g| g[i]).collect()).collect() },
+            body: BodyKind::ALL[bodies[i]],
+            seed: rng.next_u64() >> 11,
+        })
+        .collect()
+}
+
+pub fn trial_name(i: usize) -> String {
+    format!("trial_{i:03}")
+}
+
+fn labels_map(o: &Ontology, l: &LabelSet) -> BTreeMap<String, BTreeMap<String, String>> {
+    o.phases
+        .iter()
+        .enumerate()
+        .map(|(p, ph)| {
+            (ph.name.clone(), o.phase_labels(l, p).into_iter().map(|lab| (lab.group, lab.value)).collect())
+        })
+        .collect()
+}
+
+/// Performs one planned trial.
+pub fn perform_trial(o: &Ontology, p: &Plan, bodies: &BTreeMap<BodyKind, Body>) -> Result<Clip, String> {
+    crate::performer::perform(o, &p.labels, &bodies[&p.body], p.seed).map_err(|e| e.to_string())
+}
+
+/// The manifest entry and npz bytes of a performed trial.
+pub fn encode_trial(o: &Ontology, i: usize, p: &Plan, clip: &Clip) -> (TrialEntry, Vec<u8>) {
+    let entry = TrialEntry {
+        trial: trial_name(i),
+        file: format!("{}.npz", trial_name(i)),
+        body: p.body,
+        seed: p.seed,
+        frames: clip.frame_count(),
+        labels: labels_map(o, &p.labels),
+        phases: clip
+            .phases
+            .iter()
+            .map(|s| PhaseFrames { phase: s.phase.clone(), start: s.start, end: s.end })
+            .collect(),
+    };
+    (entry, amass::write(clip, p.body.name()))
+}
+
+/// The CSV manifest: one row a trial, a column per phase group and per phase boundary.
+pub fn manifest_csv(o: &Ontology, m: &Manifest) -> String {
+    let mut cols =
+        vec!["trial".to_string(), "file".into(), "body".into(), "seed".into(), "frames".into(), "fps".into()];
+    for (p, _, g) in o.groups() {
+        cols.push(format!("{}.{}", o.phases[p].name, g.name));
+    }
+    for ph in &o.phases {
+        cols.push(format!("{}_start", ph.name));
+        cols.push(format!("{}_end", ph.name));
+    }
+    let mut out = cols.join(",") + "\n";
+    for t in &m.trials {
+        let mut row = vec![
+            t.trial.clone(),
+            t.file.clone(),
+            t.body.name().into(),
+            t.seed.to_string(),
+            t.frames.to_string(),
+            m.fps.to_string(),
+        ];
+        for (p, _, g) in o.groups() {
+            row.push(t.labels[&o.phases[p].name][&g.name].clone());
+        }
+        for ph in &t.phases {
+            row.push(ph.start.to_string());
+            row.push(ph.end.to_string());
+        }
+        out += &(row.join(",") + "\n");
+    }
+    out
+}
+
+pub fn load_bodies(dir: &Path) -> Result<BTreeMap<BodyKind, Body>, String> {
+    BodyKind::ALL
+        .into_iter()
+        .map(|k| {
+            let path = dir.join(k.file_name());
+            let bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+            Body::from_glb(&path.display().to_string(), &bytes).map(|b| (k, b)).map_err(|e| e.to_string())
+        })
+        .collect()
+}
+
+/// Writes the whole dataset into `out`: the npz files, `manifest.json`, `manifest.csv`.
+pub fn generate(
+    o: &Ontology,
+    bodies: &BTreeMap<BodyKind, Body>,
+    out: &Path,
+    n: usize,
+    seed: u64,
+) -> Result<Manifest, String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let mut manifest = Manifest {
+        name: "fallgen synthetic falls".into(),
+        synthetic: true,
+        generator: format!("fallgen {} virtual performer (kinematic)", env!("CARGO_PKG_VERSION")),
+        seed,
+        fps: crate::performer::FPS,
+        trials: Vec::new(),
+    };
+    for (i, p) in plan(o, n, seed).iter().enumerate() {
+        let clip = perform_trial(o, p, bodies)?;
+        let (entry, bytes) = encode_trial(o, i, p, &clip);
+        let path = out.join(&entry.file);
+        std::fs::write(&path, bytes).map_err(|e| format!("{}: {e}", path.display()))?;
+        manifest.trials.push(entry);
+    }
+    let json = serde_json::to_string_pretty(&manifest).unwrap() + "\n";
+    std::fs::write(out.join("manifest.json"), json).map_err(|e| format!("manifest.json: {e}"))?;
+    std::fs::write(out.join("manifest.csv"), manifest_csv(o, &manifest))
+        .map_err(|e| format!("manifest.csv: {e}"))?;
+    Ok(manifest)
+}
+
+pub fn read_manifest(dir: &Path) -> Result<Manifest, String> {
+    let path = dir.join("manifest.json");
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// Reads one trial's clip, with its phases and labels from the manifest.
+pub fn load_trial(o: &Ontology, dir: &Path, t: &TrialEntry) -> Result<Clip, String> {
+    let path = dir.join(&t.file);
+    let bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut clip = amass::read(&path.display().to_string(), &bytes).map_err(|e| e.to_string())?;
+    clip.name = t.trial.clone();
+    clip.source = ClipSource::Synthetic;
+    clip.phases = t
+        .phases
+        .iter()
+        .map(|p| {
+            let labels = t.labels.get(&p.phase).cloned().unwrap_or_default();
+            PhaseSpan {
+                phase: p.phase.clone(),
+                start: p.start,
+                end: p.end,
+                labels: labels
+                    .into_iter()
+                    .map(|(group, value)| crate::clip::Label { group, value })
+                    .collect(),
+            }
+        })
+        .collect();
+    let _ = o;
+    clip.validate().map_err(|e| e.to_string())?;
+    Ok(clip)
+}
+
+/// The label set of a manifest entry.
+pub fn entry_labels(o: &Ontology, t: &TrialEntry) -> Result<LabelSet, String> {
+    let mut l = o.default_labels();
+    for (p, g, group) in o.groups() {
+        let phase = &o.phases[p].name;
+        let v = t
+            .labels
+            .get(phase)
+            .and_then(|m| m.get(&group.name))
+            .ok_or_else(|| format!("{}: no label for {phase}.{}", t.trial, group.name))?;
+        l.choices[p][g] = o.find(phase, &group.name, v).map_err(|e| format!("{}: {e}", t.trial))?.2;
+    }
+    Ok(l)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn plans_are_balanced_and_reproducible() {
+        let o = Ontology::falls();
+        let a = plan(&o, 160, 7);
+        assert_eq!(a, plan(&o, 160, 7));
+        for (p, g, group) in o.groups() {
+            for v in 0..group.values.len() {
+                let count = a.iter().filter(|t| t.labels.choices[p][g] == v).count();
+                assert!(count >= 160 / group.values.len(), "{} {count}", group.values[v].name);
+            }
+        }
+        assert_eq!(a.iter().filter(|t| t.body == BodyKind::Female).count(), 80);
+    }
+}

@@ -1,0 +1,376 @@
+//! NumPy arrays: `.npy` (format 1.0) and `.npz` (a zip of them, stored or deflated), written
+//! deterministically (fixed timestamps, no compression) so regenerated files match byte for byte.
+
+use std::collections::BTreeMap;
+
+use super::FormatError;
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum Data {
+    F32(Vec<f32>),
+    F64(Vec<f64>),
+    I64(Vec<i64>),
+    /// A unicode string array (`<U`), one string per element.
+    Str(Vec<String>),
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Array {
+    pub shape: Vec<usize>,
+    pub data: Data,
+}
+
+impl Array {
+    pub fn f32(shape: Vec<usize>, v: Vec<f32>) -> Array {
+        Array { shape, data: Data::F32(v) }
+    }
+    pub fn scalar_f64(x: f64) -> Array {
+        Array { shape: vec![], data: Data::F64(vec![x]) }
+    }
+    pub fn string(s: &str) -> Array {
+        Array { shape: vec![], data: Data::Str(vec![s.to_string()]) }
+    }
+
+    pub fn len(&self) -> usize {
+        self.shape.iter().product()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The values as f64, whatever the stored float or integer type.
+    pub fn to_f64(&self) -> Option<Vec<f64>> {
+        match &self.data {
+            Data::F32(v) => Some(v.iter().map(|&x| x as f64).collect()),
+            Data::F64(v) => Some(v.clone()),
+            Data::I64(v) => Some(v.iter().map(|&x| x as f64).collect()),
+            Data::Str(_) => None,
+        }
+    }
+
+    pub fn as_str(&self) -> Option<&str> {
+        match &self.data {
+            Data::Str(v) => v.first().map(|s| s.as_str()),
+            _ => None,
+        }
+    }
+}
+
+/// Serialises one array as `.npy`.
+pub fn write_npy(a: &Array) -> Vec<u8> {
+    let (descr, body): (String, Vec<u8>) = match &a.data {
+        Data::F32(v) => ("<f4".into(), v.iter().flat_map(|x| x.to_le_bytes()).collect()),
+        Data::F64(v) => ("<f8".into(), v.iter().flat_map(|x| x.to_le_bytes()).collect()),
+        Data::I64(v) => ("<i8".into(), v.iter().flat_map(|x| x.to_le_bytes()).collect()),
+        Data::Str(v) => {
+            let width = v.iter().map(|s| s.chars().count()).max().unwrap_or(0).max(1);
+            let mut b = Vec::new();
+            for s in v {
+                let mut n = 0;
+                for c in s.chars() {
+                    b.extend((c as u32).to_le_bytes());
+                    n += 1;
+                }
+                b.extend(std::iter::repeat_n(0u8, 4 * (width - n)));
+            }
+            (format!("<U{width}"), b)
+        }
+    };
+    let shape = match a.shape.len() {
+        0 => "()".to_string(),
+        1 => format!("({},)", a.shape[0]),
+        _ => format!("({})", a.shape.iter().map(|d| d.to_string()).collect::<Vec<_>>().join(", ")),
+    };
+    let mut header = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape}, }}");
+    // Magic (6) + version (2) + length (2) + header + '\n' is padded to a multiple of 64.
+    let pad = (64 - (10 + header.len() + 1) % 64) % 64;
+    header.extend(std::iter::repeat_n(' ', pad));
+    header.push('\n');
+    let mut out = b"\x93NUMPY\x01\x00".to_vec();
+    out.extend((header.len() as u16).to_le_bytes());
+    out.extend(header.as_bytes());
+    out.extend(body);
+    out
+}
+
+fn header_field<'a>(header: &'a str, key: &str) -> Option<&'a str> {
+    let at = header.find(&format!("'{key}'"))? + key.len() + 2;
+    let rest = header[at..].trim_start().strip_prefix(':')?.trim_start();
+    if let Some(r) = rest.strip_prefix('(') {
+        return Some(&r[..r.find(')')?]);
+    }
+    if let Some(r) = rest.strip_prefix('\'') {
+        return Some(&r[..r.find('\'')?]);
+    }
+    let end = rest.find([',', '}']).unwrap_or(rest.len());
+    Some(rest[..end].trim())
+}
+
+/// Parses `.npy` bytes; `name` places errors.
+pub fn read_npy(file: &str, name: &str, b: &[u8]) -> Result<Array, FormatError> {
+    let err = |what: String| FormatError::new(file, format!("entry '{name}'"), what);
+    if b.len() < 10 || &b[..6] != b"\x93NUMPY" {
+        return Err(err("not a .npy array (no \\x93NUMPY magic)".into()));
+    }
+    let (hlen, start) = match b[6] {
+        1 => (u16::from_le_bytes([b[8], b[9]]) as usize, 10),
+        2 | 3 if b.len() >= 12 => (u32::from_le_bytes([b[8], b[9], b[10], b[11]]) as usize, 12),
+        v => return Err(err(format!("npy format version {v} is not supported"))),
+    };
+    let header = b.get(start..start + hlen).ok_or_else(|| err("header runs past the end".into()))?;
+    let header = std::str::from_utf8(header).map_err(|_| err("header is not text".into()))?;
+    let descr = header_field(header, "descr").ok_or_else(|| err("header has no 'descr'".into()))?;
+    if header_field(header, "fortran_order") == Some("True") {
+        return Err(err("Fortran-ordered arrays are not supported; save with C order".into()));
+    }
+    let shape_text = header_field(header, "shape").ok_or_else(|| err("header has no 'shape'".into()))?;
+    let shape = shape_text
+        .split(',')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .map(|s| {
+            s.parse::<usize>().map_err(|_| err(format!("shape '({shape_text})' is not a tuple of sizes")))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let n: usize = shape.iter().product();
+    let data = &b[start + hlen..];
+    let need = |size: usize| -> Result<&[u8], FormatError> {
+        data.get(..n * size).ok_or_else(|| {
+            err(format!("{} bytes of data for shape {shape:?}, expected {}", data.len(), n * size))
+        })
+    };
+    let (endian, kind) = descr.split_at(1);
+    if endian == ">" {
+        return Err(err(format!("big-endian dtype '{descr}' is not supported")));
+    }
+    let data = match kind {
+        "f4" => {
+            Data::F32(need(4)?.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).collect())
+        }
+        "f8" => {
+            Data::F64(need(8)?.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap())).collect())
+        }
+        "i8" => {
+            Data::I64(need(8)?.chunks_exact(8).map(|c| i64::from_le_bytes(c.try_into().unwrap())).collect())
+        }
+        "i4" => Data::I64(
+            need(4)?.chunks_exact(4).map(|c| i32::from_le_bytes(c.try_into().unwrap()) as i64).collect(),
+        ),
+        k if k.starts_with('U') => {
+            let w: usize = k[1..].parse().map_err(|_| err(format!("dtype '{descr}'")))?;
+            let raw = need(4 * w)?;
+            Data::Str(
+                raw.chunks_exact(4 * w.max(1))
+                    .map(|c| {
+                        c.chunks_exact(4)
+                            .map(|u| u32::from_le_bytes(u.try_into().unwrap()))
+                            .take_while(|&u| u != 0)
+                            .filter_map(char::from_u32)
+                            .collect()
+                    })
+                    .collect(),
+            )
+        }
+        k if k.starts_with('S') => {
+            let w: usize = k[1..].parse().map_err(|_| err(format!("dtype '{descr}'")))?;
+            let raw = need(w)?;
+            Data::Str(
+                raw.chunks_exact(w.max(1))
+                    .map(|c| String::from_utf8_lossy(c).trim_end_matches('\0').to_string())
+                    .collect(),
+            )
+        }
+        _ => return Err(err(format!("dtype '{descr}' is not supported (float32/64, int32/64, strings)"))),
+    };
+    Ok(Array { shape, data })
+}
+
+fn crc32(data: &[u8]) -> u32 {
+    let mut crc = !0u32;
+    for &b in data {
+        crc ^= b as u32;
+        for _ in 0..8 {
+            crc = if crc & 1 != 0 { (crc >> 1) ^ 0xEDB8_8320 } else { crc >> 1 };
+        }
+    }
+    !crc
+}
+
+/// An `.npz`: each array stored uncompressed as `<name>.npy`, in the given order.
+pub fn write_npz(entries: &[(&str, Array)]) -> Vec<u8> {
+    let mut out = Vec::new();
+    let mut central = Vec::new();
+    // 1980-01-01 00:00: a fixed DOS time, so that the bytes depend on the content alone.
+    let (time, date) = (0u16, (1u16 << 5) | 1);
+    for (name, a) in entries {
+        let name = format!("{name}.npy");
+        let data = write_npy(a);
+        let crc = crc32(&data);
+        let offset = out.len() as u32;
+        let local = |sig: u32, out: &mut Vec<u8>, central: bool| {
+            out.extend(sig.to_le_bytes());
+            if central {
+                out.extend(20u16.to_le_bytes()); // made by
+            }
+            out.extend(20u16.to_le_bytes()); // needed
+            out.extend(0u16.to_le_bytes()); // flags
+            out.extend(0u16.to_le_bytes()); // stored
+            out.extend(time.to_le_bytes());
+            out.extend(date.to_le_bytes());
+            out.extend(crc.to_le_bytes());
+            out.extend((data.len() as u32).to_le_bytes());
+            out.extend((data.len() as u32).to_le_bytes());
+            out.extend((name.len() as u16).to_le_bytes());
+            out.extend(0u16.to_le_bytes()); // extra
+            if central {
+                out.extend(0u16.to_le_bytes()); // comment
+                out.extend(0u16.to_le_bytes()); // disk
+                out.extend(0u16.to_le_bytes()); // internal attributes
+                out.extend(0u32.to_le_bytes()); // external attributes
+                out.extend(offset.to_le_bytes());
+            }
+            out.extend(name.as_bytes());
+        };
+        local(0x0403_4b50, &mut out, false);
+        out.extend(&data);
+        local(0x0201_4b50, &mut central, true);
+    }
+    let cd_offset = out.len() as u32;
+    out.extend(&central);
+    out.extend(0x0605_4b50u32.to_le_bytes());
+    out.extend([0u8; 4]);
+    out.extend((entries.len() as u16).to_le_bytes());
+    out.extend((entries.len() as u16).to_le_bytes());
+    out.extend((central.len() as u32).to_le_bytes());
+    out.extend(cd_offset.to_le_bytes());
+    out.extend(0u16.to_le_bytes());
+    out
+}
+
+fn u16_at(b: &[u8], i: usize) -> Option<u16> {
+    Some(u16::from_le_bytes(b.get(i..i + 2)?.try_into().ok()?))
+}
+fn u32_at(b: &[u8], i: usize) -> Option<u32> {
+    Some(u32::from_le_bytes(b.get(i..i + 4)?.try_into().ok()?))
+}
+
+/// Reads every array of an `.npz` (names without `.npy`).
+pub fn read_npz(file: &str, b: &[u8]) -> Result<BTreeMap<String, Array>, FormatError> {
+    let zip_err = |what: &str| FormatError::new(file, "zip structure", what.to_string());
+    let eocd = (0..b.len().saturating_sub(21))
+        .rev()
+        .take(66_000)
+        .find(|&i| u32_at(b, i) == Some(0x0605_4b50))
+        .ok_or_else(|| zip_err("not an .npz (no zip end record)"))?;
+    let count = u16_at(b, eocd + 10).unwrap() as usize;
+    let mut at = u32_at(b, eocd + 16).unwrap() as usize;
+    let mut out = BTreeMap::new();
+    for _ in 0..count {
+        if u32_at(b, at) != Some(0x0201_4b50) {
+            return Err(zip_err("central directory is damaged"));
+        }
+        let bad = || zip_err("central directory entry runs past the end");
+        let method = u16_at(b, at + 10).ok_or_else(bad)?;
+        let crc = u32_at(b, at + 16).ok_or_else(bad)?;
+        let csize = u32_at(b, at + 20).ok_or_else(bad)? as usize;
+        let usize_ = u32_at(b, at + 24).ok_or_else(bad)? as usize;
+        let nlen = u16_at(b, at + 28).ok_or_else(bad)? as usize;
+        let elen = u16_at(b, at + 30).ok_or_else(bad)? as usize;
+        let clen = u16_at(b, at + 32).ok_or_else(bad)? as usize;
+        let local = u32_at(b, at + 42).ok_or_else(bad)? as usize;
+        let name = String::from_utf8_lossy(b.get(at + 46..at + 46 + nlen).ok_or_else(bad)?).to_string();
+        at += 46 + nlen + elen + clen;
+        let entry_err = |what: String| FormatError::new(file, format!("entry '{name}'"), what);
+        if u32_at(b, local) != Some(0x0403_4b50) {
+            return Err(entry_err("local header is missing".into()));
+        }
+        let start = local
+            + 30
+            + u16_at(b, local + 26).unwrap_or(0) as usize
+            + u16_at(b, local + 28).unwrap_or(0) as usize;
+        let raw = b
+            .get(start..start + csize)
+            .ok_or_else(|| entry_err("data runs past the end of the file".into()))?;
+        let data = match method {
+            0 => raw.to_vec(),
+            8 => miniz_oxide::inflate::decompress_to_vec_with_limit(raw, usize_.max(1))
+                .map_err(|e| entry_err(format!("deflate data is corrupt ({e:?})")))?,
+            m => {
+                return Err(entry_err(format!("compression method {m} is not supported (stored or deflate)")));
+            }
+        };
+        if crc32(&data) != crc {
+            return Err(entry_err("checksum mismatch: the file is corrupt".into()));
+        }
+        let key = name.strip_suffix(".npy").unwrap_or(&name).to_string();
+        let array = read_npy(file, &key, &data)?;
+        out.insert(key, array);
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn npz_round_trips_and_is_deterministic() {
+        let entries = vec![
+            ("poses", Array::f32(vec![2, 3], vec![1.0, 2.0, 3.0, 4.0, 5.0, -6.5])),
+            ("mocap_framerate", Array::scalar_f64(30.0)),
+            ("gender", Array::string("female")),
+            ("ids", Array { shape: vec![3], data: Data::I64(vec![1, -2, 3]) }),
+        ];
+        let a = write_npz(&entries);
+        assert_eq!(a, write_npz(&entries));
+        let back = read_npz("t.npz", &a).unwrap();
+        for (k, v) in &entries {
+            assert_eq!(&back[*k], v, "{k}");
+        }
+        // Every .npy header is 64-byte aligned, as numpy writes it.
+        let npy = write_npy(&entries[0].1);
+        assert_eq!((10 + u16::from_le_bytes([npy[8], npy[9]]) as usize) % 64, 0);
+    }
+
+    #[test]
+    fn reads_deflated_entries() {
+        let npy = write_npy(&Array::f32(vec![4], vec![0.5; 4]));
+        let deflated = miniz_oxide::deflate::compress_to_vec(&npy, 6);
+        // Rebuild a zip whose one entry is deflated.
+        let mut z = write_npz(&[("x", Array::f32(vec![4], vec![0.5; 4]))]);
+        let old_len = npy.len();
+        let name_len = 5;
+        let mut out = Vec::new();
+        out.extend(&z[..30 + name_len]);
+        out.extend(&deflated);
+        let cd_start = 30 + name_len + old_len;
+        let cd = z.split_off(cd_start);
+        let mut cd = cd;
+        out[8] = 8; // method in the local header
+        out[18..22].copy_from_slice(&(deflated.len() as u32).to_le_bytes());
+        cd[10] = 8;
+        cd[20..24].copy_from_slice(&(deflated.len() as u32).to_le_bytes());
+        let new_cd = out.len() as u32;
+        let eocd = cd.len() - 22;
+        cd[eocd + 16..eocd + 20].copy_from_slice(&new_cd.to_le_bytes());
+        out.extend(cd);
+        let back = read_npz("d.npz", &out).unwrap();
+        assert_eq!(back["x"].to_f64().unwrap(), vec![0.5; 4]);
+    }
+
+    #[test]
+    fn broken_files_name_the_problem() {
+        let good = write_npz(&[("poses", Array::f32(vec![2], vec![1.0, 2.0]))]);
+        assert!(read_npz("a.npz", b"hello").unwrap_err().to_string().starts_with("a.npz: zip structure"));
+        let mut bad = good.clone();
+        let i = bad.len() / 2;
+        bad[i] ^= 0xff;
+        let e = read_npz("b.npz", &bad).unwrap_err().to_string();
+        assert!(e.contains("b.npz") && e.contains("poses"), "{e}");
+        assert!(read_npz("c.npz", &good[..good.len() - 30]).is_err());
+        let e =
+            read_npy("f", "x", b"\x93NUMPY\x01\x00\x20\x00{'descr': '<c8', 'shape': (1,), }").unwrap_err();
+        assert!(e.to_string().contains("not supported"), "{e}");
+    }
+}
