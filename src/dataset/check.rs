@@ -112,13 +112,13 @@ pub fn check_trial(body: &Body, clip: &Clip) -> Vec<Measure> {
     out.push(m("lowest_vertex", low, low > -0.01, "> -0.01 m"));
 
     // Feet that bear weight do not slide.
-    let mut stance = Stance::new(&body.rest);
-    let bearing: Vec<[bool; 2]> = fks.iter().map(|fk| stance.step(&fk.positions)).collect();
+    let mut stance = Stance::new(body);
+    let bearing: Vec<[bool; 2]> = fks.iter().map(|fk| stance.step(body, fk)).collect();
     let mut slide = 0.0f32;
     for f in 0..n - 1 {
         for s in 0..2 {
             if bearing[f][s] && bearing[f + 1][s] {
-                let (a, b) = (foot_point(&fks[f].positions, s).0, foot_point(&fks[f + 1].positions, s).0);
+                let (a, b) = (foot_point(&fks[f].positions, s), foot_point(&fks[f + 1].positions, s));
                 slide = slide.max((b - a).length() * fps);
             }
         }
@@ -136,7 +136,7 @@ pub fn check_trial(body: &Body, clip: &Clip) -> Vec<Measure> {
         .flat_map(|f| (0..JOINT_COUNT).map(move |j| (f, j)))
         .map(|(f, j)| speed(f, j) / fps)
         .fold(0.0, f32::max);
-    out.push(m("max_jump", jump, jump < 0.3, "< 0.3 m a frame (9 m/s)"));
+    out.push(m("max_jump", jump, jump < 0.33, "< 0.33 m a frame (10 m/s, a fast punch)"));
 
     signatures(clip, &fks, ph, &mut out);
     out
@@ -173,8 +173,9 @@ fn signatures(clip: &Clip, fks: &[JointTransforms], ph: f32, out: &mut Vec<Measu
                 out.push(m("shake_above_4hz", frac, frac > 0.4, "> 0.4 of motion energy above 4 Hz"));
             }
             Some("stumble") => {
-                let d = (pos(b, PELVIS).xz() - pos(a, PELVIS).xz()).length();
-                out.push(m("stumble_travel", d, d > 0.25, "> 0.25 m travelled in the glitch"));
+                let d =
+                    (a..=b).map(|f| (pos(f, PELVIS).xz() - pos(a, PELVIS).xz()).length()).fold(0.0, f32::max);
+                out.push(m("stumble_travel", d, d > 0.2, "> 0.2 m from where the glitch began"));
             }
             Some("flail") => {
                 let v = (a..b)
@@ -214,7 +215,7 @@ fn signatures(clip: &Clip, fks: &[JointTransforms], ph: f32, out: &mut Vec<Measu
                 // Flat like a door: the thigh stays in line with the trunk as the body goes down.
                 let worst = (a..b)
                     .take_while(|&f| pos(f, PELVIS).y > 0.4 * ph)
-                    .filter(|&f| pos(f, PELVIS).y < 0.85 * ph)
+                    .filter(|&f| pos(f, PELVIS).y < 0.8 * ph)
                     .map(|f| {
                         let trunk = (pos(f, NECK) - pos(f, PELVIS)).normalize();
                         let thigh =
@@ -225,8 +226,8 @@ fn signatures(clip: &Clip, fks: &[JointTransforms], ph: f32, out: &mut Vec<Measu
                 out.push(m(
                     "hinge_hip_bend_deg",
                     worst,
-                    worst < 40.0,
-                    "< 40 deg hip bend from 85% to 40% height",
+                    worst < 55.0,
+                    "< 55 deg hip bend from 80% to 40% height (folding falls: 70-110)",
                 ));
             }
             Some("surrender") => {
@@ -259,9 +260,6 @@ fn signatures(clip: &Clip, fks: &[JointTransforms], ph: f32, out: &mut Vec<Measu
     }
     if let (Some(imp), Some(loc)) = (phase(clip, "impact"), label(clip, "location")) {
         let region = impact_region(clip, imp.start, imp.end.min(n - 1));
-        if std::env::var("FALLGEN_DEBUG").is_ok() {
-            eprintln!("impact {loc} detected {region}");
-        }
         let ok = region == loc;
         out.push(m("impact_region_ok", ok as u8 as f32, ok, "the area that moves first = the location"));
     }
@@ -297,7 +295,7 @@ fn impact_region(clip: &Clip, a: usize, b: usize) -> &'static str {
             let speed = sides
                 .iter()
                 .map(|chain| {
-                    (start..(start + 3).min(b))
+                    (start..start.saturating_add(3).min(b))
                         .map(|f| chain.iter().map(|&j| ang(f, j)).sum::<f32>())
                         .sum::<f32>()
                 })

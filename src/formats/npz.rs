@@ -297,7 +297,9 @@ pub fn read_npz(file: &str, b: &[u8]) -> Result<BTreeMap<String, Array>, FormatE
             8 => miniz_oxide::inflate::decompress_to_vec_with_limit(raw, usize_.max(1))
                 .map_err(|e| entry_err(format!("deflate data is corrupt ({e:?})")))?,
             m => {
-                return Err(entry_err(format!("compression method {m} is not supported (stored or deflate)")));
+                return Err(entry_err(format!(
+                    "compression method {m} is not supported (stored or deflate)"
+                )));
             }
         };
         if crc32(&data) != crc {

@@ -5,15 +5,15 @@
 use glam::{Quat, Vec2, Vec3, Vec3Swizzles};
 
 use crate::body::Body;
-use crate::kinematics::{Pose, RestSkeleton, forward};
+use crate::kinematics::{JointTransforms, Pose, RestSkeleton, forward};
 use crate::skeleton::{PARENTS, joint::*};
 
 use super::spec::Spec;
 
-/// A foot starts bearing weight this close to its standing height (metres)...
-pub const STANCE_ON: f32 = 0.02;
-/// ... and stops bearing above this height.
-pub const STANCE_OFF: f32 = 0.035;
+/// A foot starts bearing weight when its sole comes this close to the floor (metres)...
+pub const STANCE_ON: f32 = 0.012;
+/// ... and stops bearing when its sole rises above this.
+pub const STANCE_OFF: f32 = 0.025;
 /// ... and only while the pelvis is at least this fraction of its standing height.
 pub const UPRIGHT_PELVIS: f32 = 0.75;
 
@@ -41,34 +41,67 @@ pub fn lift(body: &Body, pose: &Pose) -> f32 {
     -lowest
 }
 
-/// Where a foot holds the floor (the ball of the foot, in the ground plane) and the foot's height.
-pub fn foot_point(positions: &[Vec3; 24], side: usize) -> (Vec2, f32) {
-    let (ankle, ball) = [(LEFT_ANKLE, LEFT_FOOT), (RIGHT_ANKLE, RIGHT_FOOT)][side];
-    (positions[ball].xz(), positions[ankle].y.min(positions[ball].y))
+/// Where a foot holds the floor: the ball of the foot, in the ground plane.
+pub fn foot_point(positions: &[Vec3; 24], side: usize) -> Vec2 {
+    positions[[LEFT_FOOT, RIGHT_FOOT][side]].xz()
 }
 
-/// Which feet bear weight, frame by frame: the one rule the performer and the check share.
+/// Which feet bear weight, frame by frame: the one rule the performer and the check share. A
+/// foot bears weight when the lowest point of its sole (heel, ball or toes) is on the floor and
+/// the body is upright.
 pub struct Stance {
-    stand: [f32; 2],
+    soles: [Vec<usize>; 2],
     pelvis_rest: f32,
     bearing: [bool; 2],
 }
 
 impl Stance {
-    pub fn new(rest: &RestSkeleton) -> Stance {
-        let fk = forward(rest, &Pose::rest());
+    pub fn new(body: &Body) -> Stance {
+        let sole = |ankle: usize, ball: usize| -> Vec<usize> {
+            (0..body.positions.len())
+                .filter(|&v| {
+                    let (k, _) = body.weights[v]
+                        .iter()
+                        .enumerate()
+                        .fold((0, 0.0), |m, (k, &w)| if w > m.1 { (k, w) } else { m });
+                    let j = body.joints[v][k] as usize;
+                    j == ankle || j == ball
+                })
+                .collect()
+        };
         Stance {
-            stand: [foot_point(&fk.positions, 0).1, foot_point(&fk.positions, 1).1],
-            pelvis_rest: rest.pelvis_height(),
+            soles: [sole(LEFT_ANKLE, LEFT_FOOT), sole(RIGHT_ANKLE, RIGHT_FOOT)],
+            pelvis_rest: body.rest.pelvis_height(),
             bearing: [false; 2],
         }
     }
 
-    /// Updates and returns which feet bear weight in a frame with these joint positions.
-    pub fn step(&mut self, positions: &[Vec3; 24]) -> [bool; 2] {
-        let upright = positions[PELVIS].y > UPRIGHT_PELVIS * self.pelvis_rest;
+    /// Height of the lowest point of a foot.
+    pub fn sole(&self, body: &Body, fk: &JointTransforms, side: usize) -> f32 {
+        let mats = fk.skinning_matrices(&body.rest);
+        self.soles[side]
+            .iter()
+            .map(|&v| {
+                (0..4)
+                    .filter(|&k| body.weights[v][k] > 0.0)
+                    .map(|k| {
+                        body.weights[v][k]
+                            * mats[body.joints[v][k] as usize].transform_point3(body.positions[v]).y
+                    })
+                    .sum::<f32>()
+            })
+            .fold(f32::MAX, f32::min)
+    }
+
+    pub fn upright(&self, fk: &JointTransforms) -> bool {
+        fk.positions[PELVIS].y > UPRIGHT_PELVIS * self.pelvis_rest
+    }
+
+    /// Updates and returns which feet bear weight in a frame.
+    pub fn step(&mut self, body: &Body, fk: &JointTransforms) -> [bool; 2] {
+        let upright = self.upright(fk);
         for s in 0..2 {
-            let h = foot_point(positions, s).1 - self.stand[s];
+            let h = self.sole(body, fk, s);
             self.bearing[s] = upright && if self.bearing[s] { h < STANCE_OFF } else { h < STANCE_ON };
         }
         self.bearing
@@ -148,7 +181,7 @@ struct Release {
 /// (two-bone IK) to put its foot back exactly.
 pub fn realise(body: &Body, specs: &[Spec]) -> Vec<Pose> {
     let rest = &body.rest;
-    let mut stance = Stance::new(rest);
+    let mut stance = Stance::new(body);
     let mut offset = Vec2::ZERO;
     let mut plants: [Option<Plant>; 2] = [None, None];
     let mut releases: [Option<Release>; 2] = [None, None];
@@ -159,12 +192,13 @@ pub fn realise(body: &Body, specs: &[Spec]) -> Vec<Pose> {
         pose.trans.z += offset.y;
         pose.trans.y = lift(body, &pose);
         let fk = forward(rest, &pose);
-        let upright = fk.positions[PELVIS].y > UPRIGHT_PELVIS * stance.pelvis_rest;
+        let upright = stance.upright(&fk);
+        let spec_sole = [stance.sole(body, &fk, 0), stance.sole(body, &fk, 1)];
         // Let go of feet the spec lifts or drags away, or when the body goes down.
         for s in 0..2 {
             if let Some(p) = plants[s] {
-                let (here, h) = foot_point(&fk.positions, s);
-                let lifted = h - stance.stand[s] > STANCE_OFF;
+                let here = foot_point(&fk.positions, s);
+                let lifted = spec_sole[s] > STANCE_OFF;
                 let dragged = (p.point - here).length() - p.residual.length() > BREAK;
                 if lifted || dragged || !upright {
                     plants[s] = None;
@@ -177,7 +211,7 @@ pub fn realise(body: &Body, specs: &[Spec]) -> Vec<Pose> {
         // moves by however much that foot's spec position drifted from the plant since the last
         // frame, so a change of anchor never makes it jump.
         let errors: [Option<Vec2>; 2] =
-            std::array::from_fn(|s| plants[s].map(|p| p.point - foot_point(&fk.positions, s).0));
+            std::array::from_fn(|s| plants[s].map(|p| p.point - foot_point(&fk.positions, s)));
         let anchor =
             (0..2).filter(|&s| plants[s].is_some()).max_by_key(|&s| (plants[s].unwrap().since, 1 - s));
         let d = anchor.map_or(Vec2::ZERO, |a| errors[a].unwrap() - plants[a].unwrap().residual);
@@ -189,7 +223,24 @@ pub fn realise(body: &Body, specs: &[Spec]) -> Vec<Pose> {
                 p.residual = e - d;
             }
         }
-        let apply = |pose: &mut Pose, releases: &mut [Option<Release>; 2], advance: bool| {
+        // A planted foot the leg can no longer reach is let go: the body has left it behind.
+        let fk = forward(rest, &pose);
+        let now = heading(pose.rotations[PELVIS]);
+        for s in 0..2 {
+            if let Some(p) = plants[s] {
+                let [hip, knee, ankle] = LEGS[s];
+                let leg = rest.offset(knee).length() + rest.offset(ankle).length();
+                let target = p.ball + now * p.heading.inverse() * (p.ankle - p.ball);
+                if (target - fk.positions[hip]).length() > 1.005 * leg {
+                    plants[s] = None;
+                    releases[s] = Some(Release { ankle: target, frames: 0 });
+                }
+            }
+        }
+        let apply = |pose: &mut Pose,
+                     plants: &[Option<Plant>; 2],
+                     releases: &mut [Option<Release>; 2],
+                     advance: bool| {
             let spec_fk = forward(rest, pose);
             let now = heading(pose.rotations[PELVIS]);
             for s in 0..2 {
@@ -203,20 +254,53 @@ pub fn realise(body: &Body, specs: &[Spec]) -> Vec<Pose> {
                         r.frames += 1;
                     }
                     let w = (r.frames as f32 / RELEASE_FRAMES as f32).min(1.0);
-                    let target = spec_fk.positions[LEGS[s][2]];
+                    let ankle = LEGS[s][2];
+                    let mut target = spec_fk.positions[ankle];
+                    // Clear of the floor by the stance rule before it moves sideways at all.
+                    target.y += (STANCE_OFF + 0.005 - spec_sole[s]).max(0.0);
                     let held = Vec3::new(r.ankle.x, target.y, r.ankle.z);
-                    reach(rest, pose, LEGS[s], held.lerp(target, w), spec_fk.rotations[LEGS[s][2]]);
+                    let spec_ankle = pose.rotations[ankle];
+                    reach(rest, pose, LEGS[s], held.lerp(target, w), spec_fk.rotations[ankle]);
+                    // Keep the ankle in range: as much of the held turn as it allows.
+                    let held_turn = pose.rotations[ankle];
+                    if !crate::skeleton::within_limits(ankle, held_turn) {
+                        let (mut lo, mut hi) = (0.0f32, 1.0f32);
+                        for _ in 0..8 {
+                            let mid = 0.5 * (lo + hi);
+                            if crate::skeleton::within_limits(ankle, spec_ankle.slerp(held_turn, mid)) {
+                                lo = mid;
+                            } else {
+                                hi = mid;
+                            }
+                        }
+                        pose.rotations[ankle] = spec_ankle.slerp(held_turn, lo);
+                    }
                 }
             }
         };
         let spec_pose = pose.clone();
-        apply(&mut pose, &mut releases, true);
+        apply(&mut pose, &plants, &mut releases, true);
+        // A planted foot that would need the ankle past its range is let go as well.
+        let mut strained = false;
+        for s in 0..2 {
+            let ankle = LEGS[s][2];
+            if plants[s].is_some() && !crate::skeleton::within_limits(ankle, pose.rotations[ankle]) {
+                let fk = forward(rest, &pose);
+                plants[s] = None;
+                releases[s] = Some(Release { ankle: fk.positions[ankle], frames: 0 });
+                strained = true;
+            }
+        }
+        if strained {
+            pose = spec_pose.clone();
+            apply(&mut pose, &plants, &mut releases, false);
+        }
         // Bent legs may reach lower than the spec's did: nothing goes through the floor.
         let up = lift(body, &pose);
         if up > 0.0 {
             let mut again = spec_pose;
             again.trans.y += up;
-            apply(&mut again, &mut releases, false);
+            apply(&mut again, &plants, &mut releases, false);
             pose = again;
         }
         for r in releases.iter_mut() {
@@ -226,30 +310,14 @@ pub fn realise(body: &Body, specs: &[Spec]) -> Vec<Pose> {
         }
         // Feet that have come down plant where they are.
         let fk = forward(rest, &pose);
-        let bearing = stance.step(&fk.positions);
-        if std::env::var("FALLGEN_DEBUG").is_ok() {
-            let h: Vec<String> = (0..2)
-                .map(|s| {
-                    format!(
-                        "{:.3}@{:?}",
-                        foot_point(&fk.positions, s).1 - stance.stand[s],
-                        foot_point(&fk.positions, s).0
-                    )
-                })
-                .collect();
-            eprintln!(
-                "f{f} bearing {bearing:?} planted {:?} releasing {:?} feet {h:?} upright {upright}",
-                plants.map(|p| p.is_some()),
-                releases.map(|r| r.map(|r| r.frames))
-            );
-        }
+        let bearing = stance.step(body, &fk);
         for s in 0..2 {
             if bearing[s] && plants[s].is_none() {
                 // A foot back on the floor holds there, even if it was just rising.
                 releases[s] = None;
                 let (ankle, ball) = (LEGS[s][2], [LEFT_FOOT, RIGHT_FOOT][s]);
                 plants[s] = Some(Plant {
-                    point: foot_point(&fk.positions, s).0,
+                    point: foot_point(&fk.positions, s),
                     ball: fk.positions[ball],
                     ankle: fk.positions[ankle],
                     foot: fk.rotations[ankle],

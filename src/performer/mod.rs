@@ -235,7 +235,7 @@ fn impact(score: &Score, stance: &Spec, r: &mut Rng) -> Vec<Spec> {
             d.collar[side] = 0.15;
         }
         ("arms", "shot") => {
-            d.arm_raise[side] = 1.0;
+            d.arm_raise[side] = 0.85;
             d.arm_fwd[side] = -0.5;
             d.elbow[side] = 0.3;
             d.spine_twist = if side == 0 { 0.4 } else { -0.4 };
@@ -275,7 +275,7 @@ fn impact(score: &Score, stance: &Spec, r: &mut Rng) -> Vec<Spec> {
             // Bursts outward from the impact: the impacted part first, the rest a hop later.
             d.neck_flex = -0.5;
             d.spine_flex = -0.4;
-            d.arm_raise = [1.3, 1.3];
+            d.arm_raise = [1.15, 1.15];
             d.arm_fwd = [-0.35, -0.35];
             d.elbow = [0.0, 0.0];
             d.hip_abd = [0.18, 0.18];
@@ -382,8 +382,10 @@ fn glitch(score: &Score, base: &Spec, r: &mut Rng) -> Vec<Spec> {
         _ => r.range(1.2, 1.5),
     });
     let dur = n as f32 / FPS;
-    // Oscillations fade in and out so the glitch joins what comes before and after.
-    let fade = |t: f32| smoothstep(t / 0.12) * smoothstep((dur - t) / 0.2);
+    // Oscillations fade in and out so the glitch joins what comes before and after; the large
+    // ones (flinging arms, steps) take longer to build up.
+    let build = if matches!(score.glitch, "flail" | "stumble") { 0.3 } else { 0.12 };
+    let fade = |t: f32| smoothstep(t / build) * smoothstep((dur - t) / 0.2);
     let mut out = Vec::with_capacity(n);
     match score.glitch {
         "shake" => {
@@ -496,7 +498,7 @@ fn glitch(score: &Score, base: &Spec, r: &mut Rng) -> Vec<Spec> {
             let dir = if back { -1.0 } else { 1.0 };
             let steps = 2 + r.below(2);
             let step = dur / steps as f32;
-            let h = r.range(0.22, 0.32);
+            let h = r.range(0.26, 0.34);
             let first = r.below(2);
             let ph = r.range(0.0, 2.0 * PI);
             for i in 0..n {
@@ -513,19 +515,20 @@ fn glitch(score: &Score, base: &Spec, r: &mut Rng) -> Vec<Spec> {
                     dir * h * (1.0 - 2.0 * smoothstep(u)) * if s == 0 { smoothstep(u) } else { 1.0 } * e;
                 d.knee[swing] = 0.8 * (PI * u).sin() * e;
                 d.ankle[swing] = -0.2 * (PI * u).sin() * e;
-                d.pitch = dir * 0.16 * e;
-                d.roll = 0.08 * (PI * (t / step) + ph).sin() * e;
+                // The lurch is in the trunk: tilting the pelvis would tilt both legs and leave
+                // one foot hanging above the floor.
+                d.spine_side = 0.12 * (PI * (t / step) + ph).sin() * e;
                 d.arm_raise = [
                     (0.7 + 0.5 * (2.0 * PI * t / step + ph).sin()) * e,
                     (0.7 - 0.5 * (2.0 * PI * t / step + ph).sin()) * e,
                 ];
                 d.arm_fwd = [0.4 * dir * e, 0.4 * dir * e];
-                d.spine_flex = 0.12 * dir * e;
+                d.spine_flex = 0.3 * dir * e;
                 out.push(base.add_scaled(&d, 1.0));
             }
         }
         "spin" => {
-            let turns = r.range(0.6, 1.3) * k.sqrt();
+            let turns = r.range(0.6, 1.2) * k.powf(0.25);
             let sgn = r.sign();
             let pivot = r.below(2);
             let free = 1 - pivot;
@@ -578,7 +581,8 @@ fn end_pose(score: &Score, from: &Spec, r: &mut Rng) -> Spec {
         e.head_turn = r.range(-0.5, 0.5);
     } else if score.end_extended {
         e.arm_raise = [r.range(1.6, 2.7), r.range(1.6, 2.7)];
-        e.elbow = [r.range(0.1, 0.6), r.range(0.1, 0.6)];
+        // Straight arms: face down, a bent elbow would prop the body up.
+        e.elbow = [r.range(0.0, 0.15), r.range(0.0, 0.15)];
         e.hip_abd = [r.range(0.05, 0.25), r.range(0.05, 0.25)];
         e.ankle = [0.9, 0.9];
         e.head_turn = 1.2 * r.sign();
@@ -659,14 +663,16 @@ fn fall_keys(score: &Score, from: &Spec, end: &Spec, r: &mut Rng) -> (f32, Vec<(
                 k2.pitch = 0.8;
                 k2.knee = [1.9, 1.9];
                 k2.hip_flex = [0.6, 0.6];
-                k2.arm_fwd = [1.2, 1.2];
-                k2.arm_raise = [0.6, 0.6];
+                // Arms on their way to reach past the head, to soften the landing.
+                k2.arm_fwd = [0.6, 0.6];
+                k2.arm_raise = [end.arm_raise[0].min(1.4), end.arm_raise[1].min(1.4)];
                 k2.ankle = [0.7, 0.7];
             }
             keys.push((0.32, k1));
             keys.push((0.62, k2));
-            // Nothing holds the body up: it drops as things fall, faster and faster.
-            (r.range(0.85, 1.1), |t| t * t)
+            // Nothing holds the body up: it drops as things fall, faster and faster (the start
+            // of the curve is quadratic in time), and meets the floor.
+            (r.range(0.95, 1.15), smoothstep)
         }
         "hinge" => {
             let mut k1 = base;
@@ -674,12 +680,14 @@ fn fall_keys(score: &Score, from: &Spec, end: &Spec, r: &mut Rng) -> (f32, Vec<(
             if back {
                 // The body stays one straight plank from knees to head, lowering backwards.
                 k1.pitch = -0.85;
+                k1.hip_flex = [-0.1, -0.1];
                 k1.knee = [1.45, 1.45];
                 k1.ankle = [0.55, 0.55];
                 k1.arm_raise = [0.9, 0.9];
                 k1.arm_fwd = [1.3, 1.3];
                 k1.neck_flex = 0.25;
                 k2.pitch = -1.35;
+                k2.hip_flex = [-0.1, -0.1];
                 k2.knee = [2.0, 2.0];
                 k2.ankle = [0.85, 0.85];
                 k2.arm_raise = [1.2, 1.2];
@@ -697,8 +705,26 @@ fn fall_keys(score: &Score, from: &Spec, end: &Spec, r: &mut Rng) -> (f32, Vec<(
                 k2.arm_raise = [0.9, 0.9];
                 k2.arm_fwd = [1.4, 1.4];
             }
+            // The body first sets itself straight, a plank, then hinges.
+            let mut k0 = *from;
+            k0.spine_flex = 0.0;
+            k0.spine_side = 0.0;
+            k0.spine_twist = 0.0;
+            k0.hip_flex = [0.0, 0.0];
+            k0.hip_twist = [0.0, 0.0];
+            k0.knee = [0.1, 0.1];
+            k0.pitch = 0.0;
+            k0.roll = 0.0;
+            keys.push((0.15, k0));
             keys.push((0.55, k1));
-            keys.push((0.85, k2));
+            keys.push((0.8, k2));
+            if back && !score.end_extended {
+                // Flat on the back first, then curl up.
+                let mut k3 = k2;
+                k3.pitch = -FRAC_PI_2;
+                k3.arm_raise = end.arm_raise;
+                keys.push((0.9, k3));
+            }
             (r.range(2.4, 3.1), |t| smoothstep(t) * 0.5 + t * 0.5)
         }
         "surrender" => {

@@ -1,0 +1,94 @@
+//! The committed dataset: it covers every label value, regenerates byte for byte, reads back,
+//! and every trial passes the dataset check.
+
+use std::path::Path;
+
+use fallgen::dataset::{self, check};
+use fallgen::ontology::Ontology;
+
+fn dir() -> &'static Path {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/data/dataset"))
+}
+
+fn bodies() -> std::collections::BTreeMap<fallgen::body::BodyKind, fallgen::body::Body> {
+    dataset::load_bodies(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/data/bodies"))).unwrap()
+}
+
+#[test]
+fn every_value_of_every_group_appears_at_least_ten_times() {
+    let o = Ontology::falls();
+    let m = dataset::read_manifest(dir()).unwrap();
+    assert!(m.synthetic, "the manifest says the trials are synthetic");
+    assert!(m.trials.len() >= 150);
+    for (p, _, g) in o.groups() {
+        for v in &g.values {
+            let n = m.trials.iter().filter(|t| t.labels[&o.phases[p].name][&g.name] == v.name).count();
+            assert!(n >= 10, "{}.{} = {} appears {n} times", o.phases[p].name, g.name, v.name);
+        }
+    }
+}
+
+#[test]
+fn trials_regenerate_byte_for_byte() {
+    let o = Ontology::falls();
+    let m = dataset::read_manifest(dir()).unwrap();
+    let bodies = bodies();
+    let plans = dataset::plan(&o, m.trials.len(), m.seed);
+    // A spread of trials (all of them: `fallgen dataset generate` and `git diff`).
+    for i in (0..m.trials.len()).step_by(23) {
+        let clip = dataset::perform_trial(&o, &plans[i], &bodies).unwrap();
+        let (entry, bytes) = dataset::encode_trial(&o, i, &plans[i], &clip);
+        assert_eq!(entry, m.trials[i], "manifest entry of trial {i}");
+        let committed = std::fs::read(dir().join(&entry.file)).unwrap();
+        assert!(committed == bytes, "{} differs from a fresh performance", entry.file);
+    }
+    let csv = std::fs::read_to_string(dir().join("manifest.csv")).unwrap();
+    assert_eq!(csv, dataset::manifest_csv(&o, &m));
+}
+
+#[test]
+fn every_committed_trial_passes_the_dataset_check() {
+    let o = Ontology::falls();
+    let m = dataset::read_manifest(dir()).unwrap();
+    let bodies = bodies();
+    let mut failures = Vec::new();
+    for t in &m.trials {
+        let clip = dataset::load_trial(&o, dir(), t).unwrap();
+        assert_eq!(clip.source, fallgen::clip::ClipSource::Synthetic);
+        let measures = check::check_trial(&bodies[&t.body], &clip);
+        let report = check::TrialReport { trial: t.trial.clone(), labels: String::new(), measures };
+        if !report.pass() {
+            failures.push(format!("{}: {}", t.trial, report.failures().join("; ")));
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn the_check_catches_a_broken_trial() {
+    // The thresholds can fail: a trial that never leaves the standing pose, one that sinks
+    // into the floor, and one whose knee bends backwards are all caught.
+    let o = Ontology::falls();
+    let m = dataset::read_manifest(dir()).unwrap();
+    let bodies = bodies();
+    let t = &m.trials[0];
+    let body = &bodies[&t.body];
+    let good = dataset::load_trial(&o, dir(), t).unwrap();
+    let fails = |clip: &fallgen::clip::Clip, name: &str| {
+        check::check_trial(body, clip).iter().any(|x| x.name == name && !x.pass)
+    };
+    let mut standing = good.clone();
+    for f in 0..standing.frame_count() {
+        standing.trans[f] = good.trans[0];
+        standing.rotations[f] = good.rotations[0];
+    }
+    assert!(fails(&standing, "end_pelvis"));
+    let mut sunk = good.clone();
+    for tr in &mut sunk.trans {
+        tr.y -= 0.1;
+    }
+    assert!(fails(&sunk, "lowest_vertex"));
+    let mut bent = good.clone();
+    bent.rotations[5][fallgen::skeleton::joint::LEFT_KNEE] = glam::Quat::from_rotation_x(-1.0);
+    assert!(fails(&bent, "limit_violations"));
+}
