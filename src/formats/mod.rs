@@ -2,6 +2,7 @@
 //! and BVH.
 
 pub mod amass;
+pub mod bvh;
 pub mod npz;
 
 /// A problem with a file: which file, where in it, and what was expected.
