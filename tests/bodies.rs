@@ -23,6 +23,8 @@ fn both_bodies_share_one_triangle_list_and_stand_on_the_floor() {
     for b in [&m, &f] {
         let lowest = b.positions.iter().map(|p| p.y).fold(f32::MAX, f32::min);
         assert!(lowest.abs() < 1e-4, "feet on y = 0, got {lowest}");
+        let pelvis = b.rest.joints[0];
+        assert!(pelvis.x.abs() < 1e-5 && pelvis.z.abs() < 1e-5, "pelvis above the origin, got {pelvis}");
         for w in &b.weights {
             assert!((w.iter().sum::<f32>() - 1.0).abs() < 1e-3);
         }

@@ -92,3 +92,32 @@ fn the_check_catches_a_broken_trial() {
     bent.rotations[5][fallgen::skeleton::joint::LEFT_KNEE] = glam::Quat::from_rotation_x(-1.0);
     assert!(fails(&bent, "limit_violations"));
 }
+
+#[test]
+fn trials_round_trip_through_bvh_and_npz_within_a_millimetre() {
+    use fallgen::formats::{amass, bvh};
+    use fallgen::kinematics::forward;
+    let o = Ontology::falls();
+    let m = dataset::read_manifest(dir()).unwrap();
+    let bodies = bodies();
+    for t in m.trials.iter().step_by(40) {
+        let clip = dataset::load_trial(&o, dir(), t).unwrap();
+        let rest = &bodies[&t.body].rest;
+        let via_bvh = bvh::read("t.bvh", &bvh::write(&clip, rest), None).unwrap();
+        let via_npz = amass::read("t.npz", &amass::write(&clip, t.body.name())).unwrap();
+        for back in [via_bvh, via_npz] {
+            assert_eq!(back.frame_count(), clip.frame_count());
+            for f in 0..clip.frame_count() {
+                let a = forward(rest, &clip.frame(f));
+                let b = forward(rest, &back.frame(f));
+                for j in 0..24 {
+                    assert!(
+                        (a.positions[j] - b.positions[j]).length() < 1e-3,
+                        "{} frame {f} joint {j}",
+                        t.trial
+                    );
+                }
+            }
+        }
+    }
+}

@@ -41,6 +41,31 @@ enum Command {
         #[command(subcommand)]
         command: DatasetCommand,
     },
+    /// Convert motion between AMASS-style npz and BVH (by file extension).
+    Convert {
+        input: PathBuf,
+        output: PathBuf,
+        /// Joint-name map (JSON) for BVH skeletons that do not use SMPL's joint names.
+        #[arg(long)]
+        map: Option<PathBuf>,
+        /// The body whose skeleton a written BVH carries.
+        #[arg(long, default_value = "male")]
+        body: String,
+        #[arg(long, default_value = "data/bodies")]
+        bodies: PathBuf,
+    },
+    /// Print the world positions of the 24 joints in one frame of a motion file (JSON, metres).
+    Positions {
+        input: PathBuf,
+        #[arg(long, default_value_t = 0)]
+        frame: usize,
+        #[arg(long)]
+        map: Option<PathBuf>,
+        #[arg(long, default_value = "male")]
+        body: String,
+        #[arg(long, default_value = "data/bodies")]
+        bodies: PathBuf,
+    },
     /// Render both shipped bodies, at rest and in a strong pose, from the front and the side.
     RenderBodies {
         #[arg(long, default_value = "data/bodies")]
@@ -125,6 +150,38 @@ fn dataset(command: DatasetCommand) -> Result<(), String> {
     Ok(())
 }
 
+/// Reads a motion file (npz or bvh) into a clip.
+fn read_motion(path: &std::path::Path, map: Option<&std::path::Path>) -> Result<fallgen::clip::Clip, String> {
+    let name = path.display().to_string();
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    match ext.as_str() {
+        "npz" => {
+            let bytes = std::fs::read(path).map_err(|e| format!("{name}: {e}"))?;
+            fallgen::formats::amass::read(&name, &bytes).map_err(|e| e.to_string())
+        }
+        "bvh" => {
+            let text = std::fs::read_to_string(path).map_err(|e| format!("{name}: {e}"))?;
+            let map = match map {
+                Some(m) => {
+                    let t = std::fs::read_to_string(m).map_err(|e| format!("{}: {e}", m.display()))?;
+                    Some(
+                        fallgen::formats::bvh::JointMap::from_json(&m.display().to_string(), &t)
+                            .map_err(|e| e.to_string())?,
+                    )
+                }
+                None => None,
+            };
+            fallgen::formats::bvh::read(&name, &text, map.as_ref()).map_err(|e| e.to_string())
+        }
+        _ => Err(format!("{name}: not a motion file (expected .npz or .bvh)")),
+    }
+}
+
+fn body_named(bodies: &std::path::Path, name: &str) -> Result<Body, String> {
+    let kind = BodyKind::from_name(name).ok_or_else(|| format!("no body named '{name}' (male, female)"))?;
+    load(&bodies.join(kind.file_name()))
+}
+
 fn load(path: &std::path::Path) -> Result<Body, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
     Body::from_glb(&path.display().to_string(), &bytes).map_err(|e| e.to_string())
@@ -172,6 +229,45 @@ fn run(cli: Cli) -> Result<(), String> {
             println!("{}: {} frames ({}), wrote {}", clip.name, n, spans.join(", "), out.display());
         }
         Command::Dataset { command } => dataset(command)?,
+        Command::Convert { input, output, map, body, bodies } => {
+            let clip = read_motion(&input, map.as_deref())?;
+            let out_name = output.display().to_string();
+            let bytes =
+                match output.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase().as_str()
+                {
+                    "npz" => fallgen::formats::amass::write(&clip, &body),
+                    "bvh" => {
+                        fallgen::formats::bvh::write(&clip, &body_named(&bodies, &body)?.rest).into_bytes()
+                    }
+                    _ => return Err(format!("{out_name}: write .npz or .bvh")),
+                };
+            std::fs::write(&output, bytes).map_err(|e| format!("{out_name}: {e}"))?;
+            println!("{}: {} frames at {} fps -> {out_name}", input.display(), clip.frame_count(), clip.fps);
+        }
+        Command::Positions { input, frame, map, body, bodies } => {
+            let clip = read_motion(&input, map.as_deref())?;
+            if frame >= clip.frame_count() {
+                return Err(format!(
+                    "{}: frame {frame} is past the last frame ({})",
+                    input.display(),
+                    clip.frame_count() - 1
+                ));
+            }
+            let b = body_named(&bodies, &body)?;
+            // The clip on the body it was made for: scaled to its own pelvis height.
+            let k = clip.pelvis_height / b.rest.pelvis_height();
+            let rest = fallgen::kinematics::RestSkeleton { joints: b.rest.joints.map(|j| j * k) };
+            let fk = fallgen::kinematics::forward(&rest, &clip.frame(frame));
+            let joints: serde_json::Map<String, serde_json::Value> = fk
+                .positions
+                .iter()
+                .enumerate()
+                .map(|(j, p)| {
+                    (fallgen::skeleton::JOINT_NAMES[j].to_string(), serde_json::json!([p.x, p.y, p.z]))
+                })
+                .collect();
+            println!("{}", serde_json::Value::Object(joints));
+        }
         Command::RenderBodies { bodies, out } => {
             let mut panels = Vec::new();
             for kind in BodyKind::ALL {

@@ -53,11 +53,16 @@ pub struct JointMap {
 
 impl JointMap {
     pub fn from_json(file: &str, text: &str) -> Result<JointMap, FormatError> {
-        let m: JointMap = serde_json::from_str(text)
-            .map_err(|e| FormatError::new(file, format!("line {}", e.line()), format!("not a joint map: {e}")))?;
+        let m: JointMap = serde_json::from_str(text).map_err(|e| {
+            FormatError::new(file, format!("line {}", e.line()), format!("not a joint map: {e}"))
+        })?;
         for (bvh, smpl) in &m.joints {
             if joint_index(smpl).is_none() {
-                return Err(FormatError::new(file, format!("joint '{bvh}'"), format!("maps to '{smpl}', which is not an SMPL joint name ({})", JOINT_NAMES.join(", "))));
+                return Err(FormatError::new(
+                    file,
+                    format!("joint '{bvh}'"),
+                    format!("maps to '{smpl}', which is not an SMPL joint name ({})", JOINT_NAMES.join(", ")),
+                ));
             }
         }
         Ok(m)
@@ -72,7 +77,11 @@ struct Lines<'a> {
 
 impl<'a> Lines<'a> {
     fn new(file: &'a str, text: &'a str) -> Lines<'a> {
-        let tokens = text.lines().enumerate().flat_map(|(i, l)| l.split_whitespace().map(move |t| (i + 1, t))).collect();
+        let tokens = text
+            .lines()
+            .enumerate()
+            .flat_map(|(i, l)| l.split_whitespace().map(move |t| (i + 1, t)))
+            .collect();
         Lines { file, tokens, at: 0 }
     }
     fn line(&self) -> usize {
@@ -82,7 +91,10 @@ impl<'a> Lines<'a> {
         FormatError::new(self.file, format!("line {}", self.line()), what)
     }
     fn next(&mut self, expected: &str) -> Result<&'a str, FormatError> {
-        let t = self.tokens.get(self.at).ok_or_else(|| self.err(format!("the file ends where {expected} was expected")))?;
+        let t = self
+            .tokens
+            .get(self.at)
+            .ok_or_else(|| self.err(format!("the file ends where {expected} was expected")))?;
         self.at += 1;
         Ok(t.1)
     }
@@ -120,7 +132,12 @@ fn channel(word: &str) -> Option<Channel> {
     }
 }
 
-fn parse_joint(l: &mut Lines, parent: Option<usize>, joints: &mut Vec<Joint>, ends: &mut Vec<(usize, Vec3)>) -> Result<(), FormatError> {
+fn parse_joint(
+    l: &mut Lines,
+    parent: Option<usize>,
+    joints: &mut Vec<Joint>,
+    ends: &mut Vec<(usize, Vec3)>,
+) -> Result<(), FormatError> {
     let name = l.next("a joint name")?.to_string();
     l.expect("{")?;
     l.expect("OFFSET")?;
@@ -185,7 +202,11 @@ impl Bvh {
             let mut row = Vec::with_capacity(width);
             for c in 0..width {
                 if l.at >= l.tokens.len() {
-                    return Err(l.err(format!("the file ends in frame {} of {n} (value {} of {width})", f + 1, c + 1)));
+                    return Err(l.err(format!(
+                        "the file ends in frame {} of {n} (value {} of {width})",
+                        f + 1,
+                        c + 1
+                    )));
                 }
                 row.push(l.number(&format!("frame {} value {}", f + 1, c + 1))?);
             }
@@ -254,13 +275,21 @@ pub fn read(file: &str, text: &str, map: Option<&JointMap>) -> Result<Clip, Form
     for (i, s) in smpl_of.iter().enumerate() {
         if let Some(s) = s {
             if seen[*s] {
-                return Err(FormatError::new(file, format!("joint '{}'", bvh.joints[i].name), format!("is the second joint mapped to '{}'", JOINT_NAMES[*s])));
+                return Err(FormatError::new(
+                    file,
+                    format!("joint '{}'", bvh.joints[i].name),
+                    format!("is the second joint mapped to '{}'", JOINT_NAMES[*s]),
+                ));
             }
             seen[*s] = true;
         }
     }
     if !seen[0] {
-        let hint = if map.is_some() { "the joint map names no BVH joint 'pelvis'" } else { "no joint is named 'pelvis'; give a joint-name map for other skeletons" };
+        let hint = if map.is_some() {
+            "the joint map names no BVH joint 'pelvis'"
+        } else {
+            "no joint is named 'pelvis'; give a joint-name map for other skeletons"
+        };
         return Err(FormatError::new(file, "HIERARCHY", hint));
     }
     let rest = bvh.rest_positions();
@@ -274,7 +303,13 @@ pub fn read(file: &str, text: &str, map: Option<&JointMap>) -> Result<Clip, Form
     let scale = map.and_then(|m| m.scale).unwrap_or(if height_units > 10.0 { 0.01 } else { 1.0 });
     let pelvis_height = height_units * scale;
     if !(0.2..3.0).contains(&pelvis_height) {
-        return Err(FormatError::new(file, "HIERARCHY", format!("the pelvis stands {pelvis_height:.2} m above the lowest point at rest; expected a human skeleton (set 'scale' in a joint map)")));
+        return Err(FormatError::new(
+            file,
+            "HIERARCHY",
+            format!(
+                "the pelvis stands {pelvis_height:.2} m above the lowest point at rest; expected a human skeleton (set 'scale' in a joint map)"
+            ),
+        ));
     }
     let mut rotations = Vec::with_capacity(bvh.frames.len());
     let mut trans = Vec::with_capacity(bvh.frames.len());
@@ -343,7 +378,15 @@ pub fn write(clip: &Clip, rest: &RestSkeleton) -> String {
     let fk = forward(rest, &crate::kinematics::Pose::rest());
     // Motion values go in the order the hierarchy lists the joints (depth first).
     let mut order_dfs = Vec::with_capacity(JOINT_COUNT);
-    fn write_joint(s: &mut String, order_dfs: &mut Vec<usize>, j: usize, depth: usize, rest: &RestSkeleton, k: f32, fk: &[Vec3; JOINT_COUNT]) {
+    fn write_joint(
+        s: &mut String,
+        order_dfs: &mut Vec<usize>,
+        j: usize,
+        depth: usize,
+        rest: &RestSkeleton,
+        k: f32,
+        fk: &[Vec3; JOINT_COUNT],
+    ) {
         order_dfs.push(j);
         let pad = "  ".repeat(depth);
         let off = if j == 0 { Vec3::ZERO } else { rest.offset(j) * k };
@@ -351,7 +394,8 @@ pub fn write(clip: &Clip, rest: &RestSkeleton) -> String {
         let _ = writeln!(s, "{pad}{kind} {}\n{pad}{{", JOINT_NAMES[j]);
         let _ = writeln!(s, "{pad}  OFFSET {:.5} {:.5} {:.5}", off.x * CM, off.y * CM, off.z * CM);
         if j == 0 {
-            let _ = writeln!(s, "{pad}  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation");
+            let _ =
+                writeln!(s, "{pad}  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation");
         } else {
             let _ = writeln!(s, "{pad}  CHANNELS 3 Zrotation Xrotation Yrotation");
         }
@@ -366,7 +410,13 @@ pub fn write(clip: &Clip, rest: &RestSkeleton) -> String {
             } else {
                 rest.offset(j).normalize_or(Vec3::Y) * 0.05
             };
-            let _ = writeln!(s, "{pad}  End Site\n{pad}  {{\n{pad}    OFFSET {:.5} {:.5} {:.5}\n{pad}  }}", end.x * CM, end.y * CM, end.z * CM);
+            let _ = writeln!(
+                s,
+                "{pad}  End Site\n{pad}  {{\n{pad}    OFFSET {:.5} {:.5} {:.5}\n{pad}  }}",
+                end.x * CM,
+                end.y * CM,
+                end.z * CM
+            );
         }
         let _ = writeln!(s, "{pad}}}");
     }
@@ -375,7 +425,7 @@ pub fn write(clip: &Clip, rest: &RestSkeleton) -> String {
     let pelvis_rest_y = clip.pelvis_height;
     for f in 0..clip.frame_count() {
         let t = clip.trans[f];
-        let p = Vec3::new(t.x, pelvis_rest_y + t.y, t.z) * CM;
+        let p = (Vec3::new(rest.joints[0].x * k, pelvis_rest_y, rest.joints[0].z * k) + t) * CM;
         let _ = write!(s, "{:.5} {:.5} {:.5}", p.x, p.y, p.z);
         for &j in &order_dfs {
             let e = quat_to_euler(order, clip.rotations[f][j]);
@@ -391,7 +441,11 @@ mod tests {
     use super::*;
 
     fn joint_positions(clip: &Clip, rest: &RestSkeleton) -> Vec<[Vec3; JOINT_COUNT]> {
-        (0..clip.frame_count()).map(|f| forward(rest, &clip.sample_for_body(f as f32 / clip.fps, rest.pelvis_height())).positions).collect()
+        (0..clip.frame_count())
+            .map(|f| {
+                forward(rest, &clip.sample_for_body(f as f32 / clip.fps, rest.pelvis_height())).positions
+            })
+            .collect()
     }
 
     #[test]
@@ -414,7 +468,11 @@ mod tests {
     fn other_skeletons_map_by_name_and_fold_extra_joints() {
         // A two-joint spine where SMPL has three, other names, X-first channel order, metres.
         let text = "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Xrotation Yrotation Zrotation\n JOINT Chest\n {\n  OFFSET 0 0.3 0\n  CHANNELS 3 Xrotation Yrotation Zrotation\n  JOINT Twist\n  {\n   OFFSET 0 0.1 0\n   CHANNELS 3 Xrotation Yrotation Zrotation\n   JOINT Neck\n   {\n    OFFSET 0 0.2 0\n    CHANNELS 3 Xrotation Yrotation Zrotation\n    End Site\n    {\n     OFFSET 0 0.1 0\n    }\n   }\n  }\n }\n JOINT LeftLeg\n {\n  OFFSET 0.1 0 0\n  CHANNELS 3 Xrotation Yrotation Zrotation\n  End Site\n  {\n   OFFSET 0 -0.9 0\n  }\n }\n}\nMOTION\nFrames: 2\nFrame Time: 0.04\n0 0.9 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0\n0.5 0.9 0 0 0 0 20 0 0 10 0 0 0 0 0 30 0 0\n";
-        let map = JointMap::from_json("m.json", r#"{"joints": {"Hips": "pelvis", "Chest": "spine1", "Neck": "neck", "LeftLeg": "left_hip"}}"#).unwrap();
+        let map = JointMap::from_json(
+            "m.json",
+            r#"{"joints": {"Hips": "pelvis", "Chest": "spine1", "Neck": "neck", "LeftLeg": "left_hip"}}"#,
+        )
+        .unwrap();
         let clip = read("other.bvh", text, Some(&map)).unwrap();
         assert_eq!(clip.frame_count(), 2);
         assert!((clip.fps - 25.0).abs() < 1e-3);
@@ -426,7 +484,12 @@ mod tests {
         assert!((spine1.angle_between(Quat::IDENTITY).to_degrees() - 20.0).abs() < 1e-3);
         let neck = clip.rotations[1][crate::skeleton::joint::NECK];
         assert!((neck.angle_between(Quat::IDENTITY).to_degrees() - 10.0).abs() < 1e-3);
-        assert!((clip.rotations[1][crate::skeleton::joint::LEFT_HIP].angle_between(Quat::IDENTITY).to_degrees() - 30.0).abs() < 1e-3);
+        assert!(
+            (clip.rotations[1][crate::skeleton::joint::LEFT_HIP].angle_between(Quat::IDENTITY).to_degrees()
+                - 30.0)
+                .abs()
+                < 1e-3
+        );
     }
 
     #[test]
@@ -434,10 +497,22 @@ mod tests {
         let good = write(&crate::demo::demo_clip(), &RestSkeleton::reference());
         let cases: Vec<(String, &str)> = vec![
             ("nothing here".to_string(), "line 1: expected 'HIERARCHY'"),
-            (good.replacen("OFFSET 0.00000 0.00000 0.00000", "OFFSET 0 zero 0", 1), "line 4: expected a number for OFFSET, found 'zero'"),
-            (good.replacen("CHANNELS 3 Zrotation", "CHANNELS 3 Wrotation", 1), "'Wrotation' is not a channel"),
+            (
+                good.replacen("OFFSET 0.00000 0.00000 0.00000", "OFFSET 0 zero 0", 1),
+                "line 4: expected a number for OFFSET, found 'zero'",
+            ),
+            (
+                good.replacen("CHANNELS 3 Zrotation", "CHANNELS 3 Wrotation", 1),
+                "'Wrotation' is not a channel",
+            ),
             (good.replacen("Frames: 150", "Frames: 151", 1), "the file ends in frame 151 of 151"),
-            (good.lines().map(|l| if l.starts_with("Frame Time") { "Frame Time: -1" } else { l }).collect::<Vec<_>>().join("\n"), "frame time -1 s"),
+            (
+                good.lines()
+                    .map(|l| if l.starts_with("Frame Time") { "Frame Time: -1" } else { l })
+                    .collect::<Vec<_>>()
+                    .join("\n"),
+                "frame time -1 s",
+            ),
             (good.replacen("ROOT pelvis", "ROOT hips", 1), "no joint is named 'pelvis'"),
         ];
         for (text, want) in cases {
@@ -448,7 +523,12 @@ mod tests {
             assert!(e.starts_with("bad.bvh: "), "{e}");
             assert!(e.contains(want), "wanted '{want}' in: {e}");
         }
-        assert!(JointMap::from_json("m.json", r#"{"joints": {"Hips": "hips"}}"#).unwrap_err().to_string().contains("not an SMPL joint name"));
+        assert!(
+            JointMap::from_json("m.json", r#"{"joints": {"Hips": "hips"}}"#)
+                .unwrap_err()
+                .to_string()
+                .contains("not an SMPL joint name")
+        );
         assert!(JointMap::from_json("m.json", "{").unwrap_err().to_string().starts_with("m.json: line 1"));
     }
 }

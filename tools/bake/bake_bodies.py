@@ -290,9 +290,11 @@ def main():
         joints = np.array([np.mean([cube[c] for c in JOINT_CUBES[n]], axis=0)
                            for n in SMPL_JOINTS])
         pos = full[used]
-        floor = pos[:, 1].min()
-        pos = pos - [0.0, floor, 0.0]
-        joints = joints - [0.0, floor, 0.0]
+        # Feet on the floor, pelvis straight above the origin: then a root translation means
+        # the same thing for every body (SMPL's trans is the pelvis' displacement).
+        shift = np.array([joints[0][0], pos[:, 1].min(), joints[0][2]])
+        pos = pos - shift
+        joints = joints - shift
         w = weights_full[used]
         missing = np.where(w.sum(1) <= 0)[0]
         if len(missing):
