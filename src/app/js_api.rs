@@ -9,6 +9,8 @@
 //! fallgen.setBody("female");
 //! fallgen.setCamera({yaw: 1.2, pitch: 0.3, distance: 4});
 //! fallgen.setSpeed(0.5); fallgen.setLoop(false);
+//! fallgen.loadTrial("trial_007"); fallgen.showDemo();
+//! fallgen.openFile({name: "fall.bvh", bytes: new Uint8Array(...)});
 //! fallgen.redraw();      // draws two more frames (state().framesDrawn counts them)
 //! ```
 
@@ -31,6 +33,12 @@ pub enum Command {
     },
     SetSpeed(f32),
     SetLoop(bool),
+    /// Play a dataset trial by name (`trial_007`).
+    LoadTrial(String),
+    /// Back to the built-in demo clip.
+    ShowDemo,
+    /// Open motion from bytes, as if the user had opened a file of that name.
+    OpenBytes(String, Vec<u8>),
     /// Draw again (a frame more after it), so a caller can wait for what is on screen.
     Redraw,
 }
@@ -106,6 +114,15 @@ pub fn install(ctx: &egui::Context) {
     });
     command(&obj, "setLoop", |v| v.as_bool().map(Command::SetLoop));
     command(&obj, "redraw", |_| Some(Command::Redraw));
+    command(&obj, "loadTrial", |v| v.as_string().map(Command::LoadTrial));
+    command(&obj, "showDemo", |_| Some(Command::ShowDemo));
+    // openFile({name: "fall.bvh", bytes: Uint8Array})
+    command(&obj, "openFile", |v| {
+        let name = js_sys::Reflect::get(&v, &"name".into()).ok()?.as_string()?;
+        let bytes = js_sys::Reflect::get(&v, &"bytes".into()).ok()?;
+        let bytes = bytes.dyn_into::<js_sys::Uint8Array>().ok()?.to_vec();
+        Some(Command::OpenBytes(name, bytes))
+    });
     if let Some(w) = web_sys::window() {
         let _ = js_sys::Reflect::set(w.unchecked_ref(), &"fallgen".into(), &obj);
     }

@@ -1,20 +1,33 @@
-//! Fetches the app's assets (the body files) from its own origin without blocking a frame.
+//! Fetches the app's assets (bodies, the dataset) from its own origin and reads files the user
+//! opens, without blocking a frame: results land in an inbox the app drains each frame.
 
 use std::cell::RefCell;
 use std::rc::Rc;
 
 use wasm_bindgen::JsCast;
+use wasm_bindgen::prelude::*;
 use wasm_bindgen_futures::JsFuture;
 
 use crate::body::{Body, BodyKind};
+use crate::clip::Clip;
+use crate::dataset::{Manifest, TrialEntry};
 
-/// Results that arrived since the last frame.
-pub type Inbox = Rc<RefCell<Vec<(BodyKind, Result<Body, String>)>>>;
+/// Something that finished loading.
+pub enum Arrival {
+    Body(BodyKind, Result<Body, String>),
+    Manifest(Result<Manifest, String>),
+    /// A clip to play (a dataset trial or a file the user opened).
+    Clip(Result<Clip, String>),
+}
+
+pub type Inbox = Rc<RefCell<Vec<Arrival>>>;
 
 /// Path of a body file, relative to the page.
 pub fn body_url(kind: BodyKind) -> String {
     format!("bodies/{}", kind.file_name())
 }
+
+pub const DATASET: &str = "dataset";
 
 async fn fetch_bytes(url: &str) -> Result<Vec<u8>, String> {
     let window = web_sys::window().ok_or("no window")?;
@@ -31,13 +44,17 @@ async fn fetch_bytes(url: &str) -> Result<Vec<u8>, String> {
     Ok(js_sys::Uint8Array::new(&buf).to_vec())
 }
 
-fn describe(e: &wasm_bindgen::JsValue) -> String {
+fn describe(e: &JsValue) -> String {
     e.as_string()
         .or_else(|| js_sys::Reflect::get(e, &"message".into()).ok().and_then(|m| m.as_string()))
         .unwrap_or_else(|| format!("{e:?}"))
 }
 
-/// Starts loading a body; the result lands in `inbox` and wakes the UI.
+fn deliver(inbox: &Inbox, ctx: &egui::Context, a: Arrival) {
+    inbox.borrow_mut().push(a);
+    ctx.request_repaint();
+}
+
 pub fn load_body(kind: BodyKind, inbox: Inbox, ctx: egui::Context) {
     wasm_bindgen_futures::spawn_local(async move {
         let url = body_url(kind);
@@ -45,7 +62,78 @@ pub fn load_body(kind: BodyKind, inbox: Inbox, ctx: egui::Context) {
             Ok(bytes) => Body::from_glb(&url, &bytes).map_err(|e| e.to_string()),
             Err(e) => Err(e),
         };
-        inbox.borrow_mut().push((kind, result));
-        ctx.request_repaint();
+        deliver(&inbox, &ctx, Arrival::Body(kind, result));
     });
+}
+
+pub fn load_manifest(inbox: Inbox, ctx: egui::Context) {
+    wasm_bindgen_futures::spawn_local(async move {
+        let url = format!("{DATASET}/manifest.json");
+        let result = fetch_bytes(&url)
+            .await
+            .and_then(|b| serde_json::from_slice::<Manifest>(&b).map_err(|e| format!("{url}: {e}")));
+        deliver(&inbox, &ctx, Arrival::Manifest(result));
+    });
+}
+
+pub fn load_trial(entry: TrialEntry, inbox: Inbox, ctx: egui::Context) {
+    wasm_bindgen_futures::spawn_local(async move {
+        let url = format!("{DATASET}/{}", entry.file);
+        let o = crate::ontology::Ontology::falls();
+        let result = fetch_bytes(&url).await.and_then(|b| crate::dataset::trial_clip(&o, &entry, &url, &b));
+        deliver(&inbox, &ctx, Arrival::Clip(result));
+    });
+}
+
+/// Reads a file the user gave (picker or drop) as motion.
+pub fn open_bytes(name: &str, bytes: &[u8]) -> Result<Clip, String> {
+    crate::formats::open_motion(name, bytes, None).map_err(|e| e.to_string())
+}
+
+/// Reads a file dropped on the page.
+pub fn open_dropped(file: egui::DroppedFileHandle, inbox: Inbox, ctx: egui::Context) {
+    wasm_bindgen_futures::spawn_local(async move {
+        let name = file.path().display().to_string();
+        let result = match file.bytes_async().await {
+            Ok(bytes) => open_bytes(&name, &bytes),
+            Err(e) => Err(format!("{name}: could not be read ({e})")),
+        };
+        deliver(&inbox, &ctx, Arrival::Clip(result));
+    });
+}
+
+fn file_input() -> Option<web_sys::HtmlInputElement> {
+    web_sys::window()?.document()?.get_element_by_id("fallgen_open")?.dyn_into().ok()
+}
+
+/// Listens on the page's hidden file input (`#fallgen_open`).
+pub fn install_file_input(inbox: Inbox, ctx: egui::Context) {
+    let Some(input) = file_input() else { return };
+    let target = input.clone();
+    let on_change = Closure::<dyn Fn()>::new(move || {
+        let Some(files) = target.files() else { return };
+        for i in 0..files.length() {
+            let Some(file) = files.get(i) else { continue };
+            let (inbox, ctx) = (inbox.clone(), ctx.clone());
+            wasm_bindgen_futures::spawn_local(async move {
+                let name = file.name();
+                let result = match JsFuture::from(file.array_buffer()).await {
+                    Ok(buf) => open_bytes(&name, &js_sys::Uint8Array::new(&buf).to_vec()),
+                    Err(e) => Err(format!("{name}: could not be read ({})", describe(&e))),
+                };
+                deliver(&inbox, &ctx, Arrival::Clip(result));
+            });
+        }
+        // The same file chosen again is a change too.
+        target.set_value("");
+    });
+    input.set_onchange(Some(on_change.as_ref().unchecked_ref()));
+    on_change.forget();
+}
+
+/// Opens the browser's file picker.
+pub fn pick_file() {
+    if let Some(input) = file_input() {
+        input.click();
+    }
 }

@@ -32,6 +32,10 @@ pub struct FallgenApp {
     bodies: HashMap<BodyKind, Body>,
     loading: Vec<BodyKind>,
     inbox: loader::Inbox,
+    /// The dataset's manifest, once fetched.
+    manifest: Option<crate::dataset::Manifest>,
+    /// The trial being fetched, if any.
+    fetching: Option<String>,
     /// Problems to tell the user about; the app keeps running.
     notices: Vec<String>,
     backend: String,
@@ -64,12 +68,16 @@ impl FallgenApp {
             bodies: HashMap::new(),
             loading: Vec::new(),
             inbox: Default::default(),
+            manifest: None,
+            fetching: None,
             notices: Vec::new(),
             backend,
             render_state,
             frames_drawn: 0,
         };
         app.request_body(BodyKind::Male, &cc.egui_ctx);
+        loader::load_manifest(app.inbox.clone(), cc.egui_ctx.clone());
+        loader::install_file_input(app.inbox.clone(), cc.egui_ctx.clone());
         Ok(app)
     }
 
@@ -86,30 +94,67 @@ impl FallgenApp {
         }
     }
 
-    fn receive_bodies(&mut self) {
+    fn receive(&mut self) {
         let arrived: Vec<_> = self.inbox.borrow_mut().drain(..).collect();
-        for (kind, result) in arrived {
-            self.loading.retain(|k| *k != kind);
-            match result {
-                Ok(body) => {
-                    viewport::upload_body(&self.render_state, kind, &body);
-                    self.bodies.insert(kind, body);
-                    if self.wanted == Some(kind) {
-                        self.body = kind;
-                        self.wanted = None;
-                    }
+        for a in arrived {
+            match a {
+                loader::Arrival::Body(kind, result) => self.receive_body(kind, result),
+                loader::Arrival::Manifest(Ok(m)) => self.manifest = Some(m),
+                loader::Arrival::Manifest(Err(e)) => {
+                    self.notices.push(format!("The dataset could not be loaded: {e}."))
                 }
-                Err(e) => {
-                    log::warn!("{e}");
-                    let keep = if self.bodies.contains_key(&self.body) {
-                        format!(" The {} body stays on screen.", self.body.name())
-                    } else {
-                        String::new()
-                    };
-                    self.notices.push(format!("The {} body could not be loaded: {e}.{keep}", kind.name()));
-                    if self.wanted == Some(kind) {
-                        self.wanted = None;
-                    }
+                loader::Arrival::Clip(result) => {
+                    self.fetching = None;
+                    self.show_clip(result);
+                }
+            }
+        }
+    }
+
+    /// Plays a new clip from its start, or says why it cannot and keeps the current one.
+    fn show_clip(&mut self, result: Result<Clip, String>) {
+        match result {
+            Ok(clip) => {
+                self.clip = clip;
+                self.playback.time = 0.0;
+                self.playback.playing = true;
+            }
+            Err(e) => self.notices.push(format!("Could not open it: {e}. The clip on screen stays.")),
+        }
+    }
+
+    fn request_trial(&mut self, name: &str, ctx: &egui::Context) {
+        let entry = self.manifest.as_ref().and_then(|m| m.trials.iter().find(|t| t.trial == name)).cloned();
+        match entry {
+            Some(t) => {
+                self.fetching = Some(t.trial.clone());
+                loader::load_trial(t, self.inbox.clone(), ctx.clone());
+            }
+            None => self.notices.push(format!("No trial named '{name}' in the dataset.")),
+        }
+    }
+
+    fn receive_body(&mut self, kind: BodyKind, result: Result<Body, String>) {
+        self.loading.retain(|k| *k != kind);
+        match result {
+            Ok(body) => {
+                viewport::upload_body(&self.render_state, kind, &body);
+                self.bodies.insert(kind, body);
+                if self.wanted == Some(kind) {
+                    self.body = kind;
+                    self.wanted = None;
+                }
+            }
+            Err(e) => {
+                log::warn!("{e}");
+                let keep = if self.bodies.contains_key(&self.body) {
+                    format!(" The {} body stays on screen.", self.body.name())
+                } else {
+                    String::new()
+                };
+                self.notices.push(format!("The {} body could not be loaded: {e}.{keep}", kind.name()));
+                if self.wanted == Some(kind) {
+                    self.wanted = None;
                 }
             }
         }
@@ -135,6 +180,9 @@ impl FallgenApp {
             }
             SetSpeed(s) => self.playback.speed = s,
             SetLoop(l) => self.playback.looping = l,
+            LoadTrial(name) => self.request_trial(&name, ctx),
+            ShowDemo => self.show_clip(Ok(crate::demo::demo_clip())),
+            OpenBytes(name, bytes) => self.show_clip(loader::open_bytes(&name, &bytes)),
             Redraw => {}
         }
     }
@@ -154,7 +202,16 @@ impl FallgenApp {
             "looping": self.playback.looping,
             "speed": self.playback.speed,
             "phase": self.clip.phase_at(frame).map(|p| p.phase.clone()),
-            "clip": { "name": self.clip.name, "source": self.clip.source },
+            "clip": {
+                "name": self.clip.name,
+                "source": self.clip.source,
+                "phases": self.clip.phases.iter().map(|p| serde_json::json!({
+                    "phase": p.phase, "start": p.start, "end": p.end,
+                    "labels": p.labels.iter().map(|l| format!("{}={}", l.group, l.value)).collect::<Vec<_>>(),
+                })).collect::<Vec<_>>(),
+            },
+            "trials": self.manifest.as_ref().map_or(0, |m| m.trials.len()),
+            "fetching": self.fetching,
             "backend": self.backend,
             "camera": { "yaw": self.camera.yaw, "pitch": self.camera.pitch, "distance": self.camera.distance },
             "framesDrawn": self.frames_drawn,
@@ -181,22 +238,7 @@ impl FallgenApp {
             self.request_body(choice, ui.ctx());
         }
         ui.separator();
-        ui.strong("Clip");
-        ui.label(&self.clip.name);
-        ui.label(RichText::new(self.clip.source.describe()).italics());
-        ui.label(format!("{} frames at {} fps", self.clip.frame_count(), self.clip.fps));
-        for (i, p) in self.clip.phases.iter().enumerate() {
-            let labels: Vec<String> = p.labels.iter().map(|l| format!("{} {}", l.group, l.value)).collect();
-            ui.label(
-                RichText::new(format!("■ {}: {}", p.phase, labels.join(", ")))
-                    .color(timeline::phase_color(i)),
-            );
-        }
-        ui.label(
-            RichText::new("The dataset and the model come in later versions; this clip is built in code.")
-                .small()
-                .weak(),
-        );
+        self.motion_section(ui);
         ui.separator();
         ui.strong("Camera");
         ui.horizontal(|ui| {
@@ -212,6 +254,70 @@ impl FallgenApp {
         );
         ui.separator();
         ui.label(format!("Renderer: {}", self.backend));
+    }
+
+    fn motion_section(&mut self, ui: &mut egui::Ui) {
+        ui.strong("Motion");
+        ui.label(&self.clip.name);
+        ui.label(RichText::new(self.clip.source.describe()).italics());
+        ui.label(format!("{} frames at {} fps", self.clip.frame_count(), self.clip.fps));
+        for (i, p) in self.clip.phases.iter().enumerate() {
+            let labels: Vec<&str> = p.labels.iter().map(|l| l.value.as_str()).collect();
+            ui.label(
+                RichText::new(format!("■ {}: {}", p.phase, labels.join(", ")))
+                    .color(timeline::phase_color(i)),
+            );
+        }
+        ui.add_space(4.0);
+        let mut pick: Option<String> = None;
+        if let Some(m) = &self.manifest {
+            let current = self.fetching.clone().unwrap_or_else(|| self.clip.name.clone());
+            egui::ComboBox::from_id_salt("trial")
+                .width(220.0)
+                .selected_text(if m.trials.iter().any(|t| t.trial == current) {
+                    current.clone()
+                } else {
+                    "dataset trial…".into()
+                })
+                .show_ui(ui, |ui| {
+                    for t in &m.trials {
+                        let words: Vec<&str> =
+                            t.labels.values().flat_map(|g| g.values().map(|v| v.as_str())).collect();
+                        if ui
+                            .selectable_label(
+                                t.trial == current,
+                                format!("{} · {}", t.trial, words.join(" ")),
+                            )
+                            .clicked()
+                        {
+                            pick = Some(t.trial.clone());
+                        }
+                    }
+                });
+            ui.label(
+                RichText::new(format!(
+                    "{} synthetic trials (the virtual performer, not capture)",
+                    m.trials.len()
+                ))
+                .small()
+                .weak(),
+            );
+        }
+        if let Some(name) = pick {
+            self.request_trial(&name, ui.ctx());
+        }
+        ui.horizontal(|ui| {
+            if ui.button("Open BVH / npz…").clicked() {
+                loader::pick_file();
+            }
+            if ui.button("demo").clicked() {
+                self.show_clip(Ok(crate::demo::demo_clip()));
+            }
+            if self.fetching.is_some() {
+                ui.spinner();
+            }
+        });
+        ui.label(RichText::new("or drop a .bvh or .npz file on the view").small().weak());
     }
 
     fn viewport(&mut self, ui: &mut egui::Ui) {
@@ -285,7 +391,11 @@ impl FallgenApp {
 impl eframe::App for FallgenApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
-        self.receive_bodies();
+        self.receive();
+        let dropped = ctx.input(|i| i.raw.dropped_files.clone());
+        for f in dropped {
+            loader::open_dropped(f, self.inbox.clone(), ctx.clone());
+        }
         let commands = js_api::take_commands();
         if !commands.is_empty() {
             // One more frame after the one that shows the change, so that a caller waiting for
@@ -335,7 +445,7 @@ impl eframe::App for FallgenApp {
 
         self.frames_drawn += 1;
         js_api::publish_state(self.state_json());
-        if self.playback.playing || !self.loading.is_empty() {
+        if self.playback.playing || !self.loading.is_empty() || self.fetching.is_some() {
             ctx.request_repaint();
         }
     }

@@ -153,28 +153,18 @@ fn dataset(command: DatasetCommand) -> Result<(), String> {
 /// Reads a motion file (npz or bvh) into a clip.
 fn read_motion(path: &std::path::Path, map: Option<&std::path::Path>) -> Result<fallgen::clip::Clip, String> {
     let name = path.display().to_string();
-    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
-    match ext.as_str() {
-        "npz" => {
-            let bytes = std::fs::read(path).map_err(|e| format!("{name}: {e}"))?;
-            fallgen::formats::amass::read(&name, &bytes).map_err(|e| e.to_string())
+    let bytes = std::fs::read(path).map_err(|e| format!("{name}: {e}"))?;
+    let map = match map {
+        Some(m) => {
+            let t = std::fs::read_to_string(m).map_err(|e| format!("{}: {e}", m.display()))?;
+            Some(
+                fallgen::formats::bvh::JointMap::from_json(&m.display().to_string(), &t)
+                    .map_err(|e| e.to_string())?,
+            )
         }
-        "bvh" => {
-            let text = std::fs::read_to_string(path).map_err(|e| format!("{name}: {e}"))?;
-            let map = match map {
-                Some(m) => {
-                    let t = std::fs::read_to_string(m).map_err(|e| format!("{}: {e}", m.display()))?;
-                    Some(
-                        fallgen::formats::bvh::JointMap::from_json(&m.display().to_string(), &t)
-                            .map_err(|e| e.to_string())?,
-                    )
-                }
-                None => None,
-            };
-            fallgen::formats::bvh::read(&name, &text, map.as_ref()).map_err(|e| e.to_string())
-        }
-        _ => Err(format!("{name}: not a motion file (expected .npz or .bvh)")),
-    }
+        None => None,
+    };
+    fallgen::formats::open_motion(&name, &bytes, map.as_ref()).map_err(|e| e.to_string())
 }
 
 fn body_named(bodies: &std::path::Path, name: &str) -> Result<Body, String> {

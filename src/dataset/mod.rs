@@ -205,27 +205,30 @@ pub fn read_manifest(dir: &Path) -> Result<Manifest, String> {
 pub fn load_trial(o: &Ontology, dir: &Path, t: &TrialEntry) -> Result<Clip, String> {
     let path = dir.join(&t.file);
     let bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut clip = amass::read(&path.display().to_string(), &bytes).map_err(|e| e.to_string())?;
+    trial_clip(o, t, &path.display().to_string(), &bytes)
+}
+
+/// A trial's clip from its npz bytes (`file` names it in errors), labelled from the manifest.
+pub fn trial_clip(o: &Ontology, t: &TrialEntry, file: &str, bytes: &[u8]) -> Result<Clip, String> {
+    let mut clip = amass::read(file, bytes).map_err(|e| e.to_string())?;
     clip.name = t.trial.clone();
     clip.source = ClipSource::Synthetic;
-    clip.phases = t
-        .phases
-        .iter()
-        .map(|p| {
-            let labels = t.labels.get(&p.phase).cloned().unwrap_or_default();
-            PhaseSpan {
-                phase: p.phase.clone(),
-                start: p.start,
-                end: p.end,
-                labels: labels
-                    .into_iter()
-                    .map(|(group, value)| crate::clip::Label { group, value })
-                    .collect(),
+    clip.phases = Vec::new();
+    for p in &t.phases {
+        let groups = t.labels.get(&p.phase).cloned().unwrap_or_default();
+        // Labels in the ontology's group order.
+        let phase = o.phases.iter().find(|x| x.name == p.phase);
+        let mut labels: Vec<crate::clip::Label> = Vec::new();
+        if let Some(phase) = phase {
+            for g in &phase.groups {
+                if let Some(v) = groups.get(&g.name) {
+                    labels.push(crate::clip::Label { group: g.name.clone(), value: v.clone() });
+                }
             }
-        })
-        .collect();
-    let _ = o;
-    clip.validate().map_err(|e| e.to_string())?;
+        }
+        clip.phases.push(PhaseSpan { phase: p.phase.clone(), start: p.start, end: p.end, labels });
+    }
+    clip.validate().map_err(|e| format!("{file}: {e}"))?;
     Ok(clip)
 }
 

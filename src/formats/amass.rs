@@ -48,7 +48,7 @@ pub fn write(clip: &Clip, gender: &str) -> Vec<u8> {
     ])
 }
 
-/// Reads an AMASS-style npz into a clip (source: capture unless the file says fallgen made it).
+/// Reads an AMASS-style npz into a clip (source: synthetic when fallgen wrote it, else imported).
 pub fn read(file: &str, bytes: &[u8]) -> Result<Clip, FormatError> {
     let arrays = read_npz(file, bytes)?;
     let get = |k: &str| {
@@ -133,7 +133,7 @@ pub fn read(file: &str, bytes: &[u8]) -> Result<Clip, FormatError> {
     let ours = arrays.contains_key("fallgen_pelvis_height");
     let clip = Clip {
         name: file.rsplit('/').next().unwrap_or(file).to_string(),
-        source: if ours { ClipSource::Synthetic } else { ClipSource::Capture },
+        source: if ours { ClipSource::Synthetic } else { ClipSource::Imported },
         fps: rate as f32,
         trans: out_trans,
         rotations,

@@ -260,7 +260,7 @@ impl Bvh {
     }
 }
 
-/// Reads a BVH file into a clip (source: capture).
+/// Reads a BVH file into a clip (source: imported; BVH does not record where motion came from).
 pub fn read(file: &str, text: &str, map: Option<&JointMap>) -> Result<Clip, FormatError> {
     let bvh = Bvh::parse(file, text)?;
     let smpl_of: Vec<Option<usize>> = bvh
@@ -356,8 +356,13 @@ pub fn read(file: &str, text: &str, map: Option<&JointMap>) -> Result<Clip, Form
     }
     let clip = Clip {
         name: file.rsplit('/').next().unwrap_or(file).to_string(),
-        source: ClipSource::Capture,
-        fps: 1.0 / bvh.frame_time,
+        source: ClipSource::Imported,
+        // Frame times are written rounded (1/30 s as 0.0333333): a rate that close to a whole
+        // number is that number.
+        fps: {
+            let fps = 1.0 / bvh.frame_time;
+            if (fps - fps.round()).abs() < 1e-3 * fps { fps.round() } else { fps }
+        },
         trans,
         rotations,
         pelvis_height,
@@ -421,7 +426,7 @@ pub fn write(clip: &Clip, rest: &RestSkeleton) -> String {
         let _ = writeln!(s, "{pad}}}");
     }
     write_joint(&mut s, &mut order_dfs, 0, 0, rest, k, &fk.positions);
-    let _ = writeln!(s, "MOTION\nFrames: {}\nFrame Time: {:.8}", clip.frame_count(), 1.0 / clip.fps);
+    let _ = writeln!(s, "MOTION\nFrames: {}\nFrame Time: {:.10}", clip.frame_count(), 1.0 / clip.fps as f64);
     let pelvis_rest_y = clip.pelvis_height;
     for f in 0..clip.frame_count() {
         let t = clip.trans[f];

@@ -20,3 +20,27 @@ impl FormatError {
         FormatError { file: file.to_string(), place: place.into(), what: what.into() }
     }
 }
+
+/// Reads motion from a file's bytes, by its extension: `.npz` (AMASS-style) or `.bvh` (SMPL
+/// joint names, or `map` for other skeletons).
+pub fn open_motion(
+    name: &str,
+    bytes: &[u8],
+    map: Option<&bvh::JointMap>,
+) -> Result<crate::clip::Clip, FormatError> {
+    let ext = name.rsplit('.').next().unwrap_or("").to_ascii_lowercase();
+    match ext.as_str() {
+        "npz" => amass::read(name, bytes),
+        "bvh" => {
+            let text = std::str::from_utf8(bytes).map_err(|e| {
+                FormatError::new(
+                    name,
+                    "text",
+                    format!("a BVH file is text, but byte {} is not UTF-8", e.valid_up_to()),
+                )
+            })?;
+            bvh::read(name, text, map)
+        }
+        _ => Err(FormatError::new(name, "file name", "not a motion file: open a .bvh or an .npz")),
+    }
+}
