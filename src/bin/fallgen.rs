@@ -88,6 +88,21 @@ enum DatasetCommand {
         #[arg(long, default_value = "data/bodies")]
         bodies: PathBuf,
     },
+    /// Render a contact sheet per attribute value (frames of a few trials) and an index page.
+    Sheets {
+        #[arg(long, default_value = "data/dataset")]
+        dir: PathBuf,
+        #[arg(long, default_value = "data/bodies")]
+        bodies: PathBuf,
+        #[arg(long, default_value = "docs/sheets")]
+        out: PathBuf,
+        /// Trials a sheet.
+        #[arg(long, default_value_t = 3)]
+        trials: usize,
+        /// Frames a trial.
+        #[arg(long, default_value_t = 6)]
+        frames: usize,
+    },
     /// Measure every trial and print the table; fails if any trial misses a threshold.
     Check {
         #[arg(long, default_value = "data/dataset")]
@@ -112,6 +127,63 @@ fn dataset(command: DatasetCommand) -> Result<(), String> {
                 "{} trials, {frames} frames, in {:.1} s: {}",
                 m.trials.len(),
                 start.elapsed().as_secs_f32(),
+                out.display()
+            );
+        }
+        DatasetCommand::Sheets { dir, bodies, out, trials, frames } => {
+            let bodies = fallgen::dataset::load_bodies(&bodies)?;
+            let m = fallgen::dataset::read_manifest(&dir)?;
+            std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+            let mut index = String::from(
+                "# Contact sheets\n\nMade by `fallgen dataset sheets`: for every value of every attribute group, \nframes spread over a few trials of the committed dataset (synthetic: the virtual performer), \none trial a row, time running left to right, the frames spread over the phase the attribute \nbelongs to.\n",
+            );
+            for (p, _, group) in o.groups() {
+                let phase = &o.phases[p].name;
+                index += &format!("\n## {phase}: {}\n", group.name);
+                for v in &group.values {
+                    let picked: Vec<&fallgen::dataset::TrialEntry> = m
+                        .trials
+                        .iter()
+                        .filter(|t| t.labels[phase][&group.name] == v.name)
+                        .take(trials)
+                        .collect();
+                    let mut rows = Vec::new();
+                    for t in &picked {
+                        let clip = fallgen::dataset::load_trial(&o, &dir, t)?;
+                        // Frames spread over the phase this attribute belongs to.
+                        let span = clip
+                            .phases
+                            .iter()
+                            .find(|s| &s.phase == phase)
+                            .map_or((0, clip.frame_count()), |s| (s.start, s.end));
+                        let n = span.1 - span.0;
+                        let picks: Vec<usize> =
+                            (0..frames).map(|i| span.0 + i * (n - 1) / (frames - 1).max(1)).collect();
+                        rows.push(fallgen::render::film_strip(
+                            &bodies[&t.body],
+                            &clip,
+                            &picks,
+                            1.1,
+                            (110, 150),
+                        ));
+                    }
+                    let file = format!("{phase}-{}-{}.png", group.name, v.name);
+                    fallgen::render::write_png(&fallgen::render::sheet(&rows, 1), &out.join(&file))
+                        .map_err(|e| format!("{file}: {e}"))?;
+                    let names: Vec<&str> = picked.iter().map(|t| t.trial.as_str()).collect();
+                    index += &format!(
+                        "\n**{}** ({}): {}\n\n![{}]({file})\n",
+                        v.display(),
+                        names.join(", "),
+                        v.description,
+                        v.display()
+                    );
+                }
+            }
+            std::fs::write(out.join("README.md"), index).map_err(|e| format!("{}: {e}", out.display()))?;
+            println!(
+                "wrote {} sheets to {}",
+                o.groups().map(|(_, _, g)| g.values.len()).sum::<usize>(),
                 out.display()
             );
         }

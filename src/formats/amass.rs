@@ -98,7 +98,13 @@ pub fn read(file: &str, bytes: &[u8]) -> Result<Clip, FormatError> {
         .map(|h| h as f32)
         .unwrap_or(DEFAULT_PELVIS_HEIGHT);
     let p = poses.to_f64().ok_or_else(|| FormatError::new(file, "field 'poses'", "is not numeric"))?;
+    if p.len() != frames * width {
+        return Err(FormatError::new(file, "field 'poses'", "holds fewer values than its shape says"));
+    }
     let tr = trans.to_f64().ok_or_else(|| FormatError::new(file, "field 'trans'", "is not numeric"))?;
+    if tr.len() != frames * 3 {
+        return Err(FormatError::new(file, "field 'trans'", "holds fewer values than its shape says"));
+    }
     let down = to_z_up().inverse();
     // SMPL-H and SMPL-X share SMPL's first 22 body joints.
     let body_joints = if width == 72 { 24 } else { 22 };

@@ -133,12 +133,15 @@ pub fn read_npy(file: &str, name: &str, b: &[u8]) -> Result<Array, FormatError> 
             s.parse::<usize>().map_err(|_| err(format!("shape '({shape_text})' is not a tuple of sizes")))
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let n: usize = shape.iter().product();
+    let n = shape
+        .iter()
+        .try_fold(1usize, |a, &d| a.checked_mul(d))
+        .ok_or_else(|| err(format!("shape {shape:?} is too large")))?;
     let data = &b[start + hlen..];
     let need = |size: usize| -> Result<&[u8], FormatError> {
-        data.get(..n * size).ok_or_else(|| {
-            err(format!("{} bytes of data for shape {shape:?}, expected {}", data.len(), n * size))
-        })
+        let len = n.checked_mul(size).ok_or_else(|| err(format!("shape {shape:?} is too large")))?;
+        data.get(..len)
+            .ok_or_else(|| err(format!("{} bytes of data for shape {shape:?}, expected {len}", data.len())))
     };
     let (endian, kind) = descr.split_at(1);
     if endian == ">" {
@@ -159,7 +162,7 @@ pub fn read_npy(file: &str, name: &str, b: &[u8]) -> Result<Array, FormatError> 
         ),
         k if k.starts_with('U') => {
             let w: usize = k[1..].parse().map_err(|_| err(format!("dtype '{descr}'")))?;
-            let raw = need(4 * w)?;
+            let raw = need(w.checked_mul(4).ok_or_else(|| err(format!("dtype {descr} is too wide")))?)?;
             Data::Str(
                 raw.chunks_exact(4 * w.max(1))
                     .map(|c| {

@@ -113,19 +113,19 @@ pub fn perform(o: &Ontology, labels: &LabelSet, body: &Body, seed: u64) -> Resul
     smooth_boundaries(&mut specs, &[impact_end, glitch_end]);
 
     let poses = ground::realise(body, &specs);
-    let ends = [impact_end, glitch_end, poses.len()];
-    let mut start = 0;
-    let phases = o
-        .phases
-        .iter()
-        .enumerate()
-        .map(|(i, p)| {
-            let span =
-                PhaseSpan { phase: p.name.clone(), start, end: ends[i], labels: o.phase_labels(labels, i) };
-            start = ends[i];
-            span
-        })
-        .collect();
+    // The phases the performer performs, by name; the ontology decides their order and labels.
+    let performed =
+        [("impact", 0, impact_end), ("glitch", impact_end, glitch_end), ("fall", glitch_end, poses.len())];
+    let mut phases = Vec::with_capacity(o.phases.len());
+    for (i, p) in o.phases.iter().enumerate() {
+        let &(_, start, end) =
+            performed.iter().find(|(name, _, _)| *name == p.name).ok_or_else(|| PerformError::Unknown {
+                group: "phase".into(),
+                value: p.name.clone(),
+                known: performed.map(|x| x.0).join(", "),
+            })?;
+        phases.push(PhaseSpan { phase: p.name.clone(), start, end, labels: o.phase_labels(labels, i) });
+    }
     Ok(Clip {
         name: format!("{} (seed {seed})", o.describe(labels)),
         source: ClipSource::Synthetic,
