@@ -14,6 +14,7 @@ pub mod playback;
 pub mod rng;
 pub mod rotation;
 pub mod skeleton;
+pub mod vae;
 
 #[cfg(not(target_arch = "wasm32"))]
 pub mod render;

@@ -1,0 +1,352 @@
+//! What the model learns from: clips as ACTOR's per-frame feature rows (24 joint rotations in 6D
+//! plus the root translation as a 25th row), cut into phase samples with their labels and the
+//! previous phase's last frame, a fixed train/test split by trial, per-attribute phase-length
+//! statistics, and the on-the-fly augmentation (FFT perturbation, turns about the vertical,
+//! rejection of bodies that go through the floor).
+
+use std::collections::BTreeMap;
+
+use glam::{Quat, Vec3};
+use rustfft::{FftPlanner, num_complex::Complex};
+use serde::{Deserialize, Serialize};
+
+use crate::body::Body;
+use crate::clip::{Clip, ClipSource};
+use crate::kinematics::{Pose, forward};
+use crate::ontology::{LabelSet, Ontology};
+use crate::rng::Rng;
+use crate::rotation::{quat_from_6d, quat_to_6d};
+use crate::skeleton::JOINT_COUNT;
+
+/// Rows a frame: the joints, then the root translation.
+pub const ROWS: usize = JOINT_COUNT + 1;
+/// One frame: `ROWS` rows of six numbers (the translation row is x, y, z, 0, 0, 0).
+pub type Frame = [[f32; 6]; ROWS];
+
+/// A clip's frames as feature rows. The root translation is taken relative to the first
+/// frame's horizontal position (sequences start at the origin, as in the paper); its height is
+/// kept, as SMPL's `trans` is.
+pub fn encode(clip: &Clip) -> Vec<Frame> {
+    let origin = Vec3::new(clip.trans[0].x, 0.0, clip.trans[0].z);
+    (0..clip.frame_count())
+        .map(|f| {
+            let mut frame = [[0.0; 6]; ROWS];
+            for j in 0..JOINT_COUNT {
+                frame[j] = quat_to_6d(clip.rotations[f][j]);
+            }
+            let t = clip.trans[f] - origin;
+            frame[JOINT_COUNT] = [t.x, t.y, t.z, 0.0, 0.0, 0.0];
+            frame
+        })
+        .collect()
+}
+
+/// Poses from feature rows (any six numbers a joint give a rotation: Gram-Schmidt).
+pub fn decode(frames: &[Frame]) -> Vec<Pose> {
+    frames
+        .iter()
+        .map(|frame| {
+            let t = frame[JOINT_COUNT];
+            Pose {
+                trans: Vec3::new(t[0], t[1], t[2]),
+                rotations: std::array::from_fn(|j| quat_from_6d(frame[j])),
+            }
+        })
+        .collect()
+}
+
+/// A clip from feature rows.
+pub fn decode_clip(name: &str, frames: &[Frame], fps: f32, pelvis_height: f32) -> Clip {
+    let poses = decode(frames);
+    Clip {
+        name: name.to_string(),
+        source: ClipSource::Generated,
+        fps,
+        trans: poses.iter().map(|p| p.trans).collect(),
+        rotations: poses.iter().map(|p| p.rotations).collect(),
+        pelvis_height,
+        phases: Vec::new(),
+    }
+}
+
+/// One phase of one trial, as a training sample.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PhaseSample {
+    pub trial: String,
+    pub phase: usize,
+    /// Value index of each of the phase's attribute groups.
+    pub labels: Vec<usize>,
+    pub frames: Vec<Frame>,
+    /// The previous phase's last frame (the first phase gets its own first frame): the pose
+    /// the decoder starts from.
+    pub initial: Frame,
+}
+
+/// Cuts a labelled clip into phase samples.
+pub fn phase_samples(o: &Ontology, trial: &str, clip: &Clip, labels: &LabelSet) -> Vec<PhaseSample> {
+    let frames = encode(clip);
+    o.phases
+        .iter()
+        .enumerate()
+        .filter_map(|(p, phase)| {
+            let span = clip.phases.iter().find(|s| s.phase == phase.name)?;
+            let initial = frames[span.start.saturating_sub(1)];
+            Some(PhaseSample {
+                trial: trial.to_string(),
+                phase: p,
+                labels: labels.choices[p].clone(),
+                frames: frames[span.start..span.end].to_vec(),
+                initial,
+            })
+        })
+        .collect()
+}
+
+/// The fixed split: 30% of the trials are held out, chosen by trial name (not by position, so
+/// adding trials does not move the others).
+pub fn held_out(trial: &str) -> bool {
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    for b in trial.bytes() {
+        h = (h ^ b as u64).wrapping_mul(0x100_0000_01b3);
+    }
+    h % 10 < 3
+}
+
+/// Phase lengths (frames) in the data: by phase and by each attribute value, the defaults a
+/// user starts from when asking for a phase.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct DurationStats {
+    /// phase -> (mean, standard deviation, count).
+    pub phase: BTreeMap<String, (f32, f32, usize)>,
+    /// "phase.group.value" -> (mean, standard deviation, count).
+    pub value: BTreeMap<String, (f32, f32, usize)>,
+}
+
+fn mean_std(v: &[f32]) -> (f32, f32, usize) {
+    let n = v.len().max(1) as f32;
+    let m = v.iter().sum::<f32>() / n;
+    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f32>() / n;
+    (m, var.sqrt(), v.len())
+}
+
+impl DurationStats {
+    pub fn from_samples(o: &Ontology, samples: &[PhaseSample]) -> DurationStats {
+        let mut by_phase: BTreeMap<String, Vec<f32>> = BTreeMap::new();
+        let mut by_value: BTreeMap<String, Vec<f32>> = BTreeMap::new();
+        for s in samples {
+            let phase = &o.phases[s.phase];
+            by_phase.entry(phase.name.clone()).or_default().push(s.frames.len() as f32);
+            for (g, &v) in s.labels.iter().enumerate() {
+                let key =
+                    format!("{}.{}.{}", phase.name, phase.groups[g].name, phase.groups[g].values[v].name);
+                by_value.entry(key).or_default().push(s.frames.len() as f32);
+            }
+        }
+        DurationStats {
+            phase: by_phase.into_iter().map(|(k, v)| (k, mean_std(&v))).collect(),
+            value: by_value.into_iter().map(|(k, v)| (k, mean_std(&v))).collect(),
+        }
+    }
+
+    /// The length to ask for a phase with these labels: the mean over its values' means.
+    pub fn default_frames(&self, o: &Ontology, phase: usize, labels: &[usize]) -> usize {
+        let p = &o.phases[phase];
+        let means: Vec<f32> = labels
+            .iter()
+            .enumerate()
+            .filter_map(|(g, &v)| {
+                self.value.get(&format!("{}.{}.{}", p.name, p.groups[g].name, p.groups[g].values[v].name))
+            })
+            .map(|s| s.0)
+            .collect();
+        let m = if means.is_empty() {
+            self.phase.get(&p.name).map_or(30.0, |s| s.0)
+        } else {
+            means.iter().sum::<f32>() / means.len() as f32
+        };
+        m.round().max(1.0) as usize
+    }
+}
+
+/// How strongly augmentation perturbs a sample.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AugmentConfig {
+    /// Standard deviation of the relative change of each frequency's magnitude.
+    pub fft_magnitude: f32,
+    /// Standard deviation of each frequency's phase shift (radians, at the highest frequency;
+    /// lower frequencies move proportionally less, so the overall shape holds).
+    pub fft_phase: f32,
+    /// Turn about the vertical: uniform in +-this many radians.
+    pub yaw: f32,
+}
+
+impl Default for AugmentConfig {
+    fn default() -> Self {
+        AugmentConfig { fft_magnitude: 0.1, fft_phase: 0.3, yaw: std::f32::consts::PI }
+    }
+}
+
+fn gauss(r: &mut Rng) -> f32 {
+    // Box-Muller.
+    let u = r.unit().max(1e-7);
+    let v = r.unit();
+    (-2.0 * u.ln()).sqrt() * (std::f32::consts::TAU * v).cos()
+}
+
+/// Perturbs every feature channel in the frequency domain: magnitudes scaled, phases shifted,
+/// the mean (DC) kept, so the motion stays continuous and keeps its place.
+pub fn fft_perturb(frames: &[Frame], magnitude: f32, phase: f32, r: &mut Rng) -> Vec<Frame> {
+    let n = frames.len();
+    if n < 4 || (magnitude == 0.0 && phase == 0.0) {
+        return frames.to_vec();
+    }
+    let mut planner = FftPlanner::<f32>::new();
+    let fwd = planner.plan_fft_forward(n);
+    let inv = planner.plan_fft_inverse(n);
+    // One set of perturbations for the whole sample: every channel moves alike, so joints
+    // stay coordinated.
+    let half = n / 2;
+    let gains: Vec<f32> = (0..=half).map(|_| 1.0 + magnitude * gauss(r)).collect();
+    let shifts: Vec<f32> = (0..=half).map(|k| phase * gauss(r) * k as f32 / half.max(1) as f32).collect();
+    let mut out = frames.to_vec();
+    for row in 0..ROWS {
+        for c in 0..6 {
+            let mut buf: Vec<Complex<f32>> = frames.iter().map(|f| Complex::new(f[row][c], 0.0)).collect();
+            fwd.process(&mut buf);
+            for k in 1..=half {
+                let rot = Complex::from_polar(gains[k], shifts[k]);
+                buf[k] *= rot;
+                if k != n - k {
+                    // Keep the signal real: the mirrored bin gets the conjugate change.
+                    buf[n - k] *= rot.conj();
+                }
+            }
+            inv.process(&mut buf);
+            for (f, v) in out.iter_mut().zip(&buf) {
+                f[row][c] = v.re / n as f32;
+            }
+        }
+    }
+    out
+}
+
+/// Turns a sample about the vertical through the origin: the root's rotation and the root's
+/// path both turn.
+pub fn yaw_rotate(frames: &[Frame], angle: f32) -> Vec<Frame> {
+    let q = Quat::from_rotation_y(angle);
+    frames
+        .iter()
+        .map(|f| {
+            let mut g = *f;
+            g[0] = quat_to_6d(q * quat_from_6d(f[0]));
+            let t = q * Vec3::new(f[JOINT_COUNT][0], f[JOINT_COUNT][1], f[JOINT_COUNT][2]);
+            g[JOINT_COUNT] = [t.x, t.y, t.z, 0.0, 0.0, 0.0];
+            g
+        })
+        .collect()
+}
+
+/// Whether augmented frames are still a plausible body: the skin stays above the floor (2 cm
+/// of slack, as the generation test allows).
+pub fn plausible(body: &Body, frames: &[Frame], pelvis_height: f32) -> bool {
+    let k = body.rest.pelvis_height() / pelvis_height;
+    decode(frames).iter().all(|pose| {
+        let mut p = pose.clone();
+        p.trans *= k;
+        let fk = forward(&body.rest, &p);
+        crate::dataset::check::lowest_vertex(body, &fk) > -0.02
+    })
+}
+
+/// One augmented copy of a phase sample (and its initial pose, turned alike), or `None` when
+/// the perturbed body would go through the floor (the paper's stated limitation of FFT
+/// augmentation).
+pub fn augment(
+    s: &PhaseSample,
+    cfg: &AugmentConfig,
+    body: &Body,
+    pelvis_height: f32,
+    r: &mut Rng,
+) -> Option<PhaseSample> {
+    let angle = r.range(-cfg.yaw, cfg.yaw);
+    let mut with_initial = vec![s.initial];
+    with_initial.extend_from_slice(&s.frames);
+    let perturbed = fft_perturb(&with_initial, cfg.fft_magnitude, cfg.fft_phase, r);
+    let turned = yaw_rotate(&perturbed, angle);
+    if !plausible(body, &turned[1..], pelvis_height) {
+        return None;
+    }
+    Some(PhaseSample { initial: turned[0], frames: turned[1..].to_vec(), ..s.clone() })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn close(a: &[Frame], b: &[Frame], tol: f32) -> bool {
+        a.iter()
+            .zip(b)
+            .all(|(x, y)| x.iter().zip(y).all(|(p, q)| p.iter().zip(q).all(|(u, v)| (u - v).abs() < tol)))
+    }
+
+    #[test]
+    fn features_round_trip_and_start_at_the_origin() {
+        let mut clip = crate::demo::demo_clip();
+        for t in &mut clip.trans {
+            t.x += 2.0;
+        }
+        let f = encode(&clip);
+        assert_eq!(f[0][JOINT_COUNT][0], 0.0);
+        let back = decode(&f);
+        for (i, p) in back.iter().enumerate() {
+            for j in 0..JOINT_COUNT {
+                assert!(p.rotations[j].angle_between(clip.rotations[i][j]) < 1e-3);
+            }
+            assert!((p.trans.x + 2.0 - clip.trans[i].x).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn zero_perturbation_is_identity_and_perturbation_changes_but_keeps_the_mean() {
+        let f = encode(&crate::demo::demo_clip());
+        let mut r = Rng::new(1);
+        assert!(close(&fft_perturb(&f, 0.0, 0.0, &mut r), &f, 1e-6));
+        let g = fft_perturb(&f, 0.2, 0.5, &mut r);
+        assert!(!close(&g, &f, 1e-3));
+        let mean =
+            |x: &[Frame], row: usize, c: usize| x.iter().map(|f| f[row][c]).sum::<f32>() / x.len() as f32;
+        assert!((mean(&g, 3, 1) - mean(&f, 3, 1)).abs() < 1e-4);
+        // Continuity: no frame-to-frame step much larger than the original's largest.
+        let step = |x: &[Frame]| {
+            x.windows(2)
+                .map(|w| {
+                    (0..ROWS)
+                        .map(|r| (0..6).map(|c| (w[1][r][c] - w[0][r][c]).abs()).fold(0.0, f32::max))
+                        .fold(0.0, f32::max)
+                })
+                .fold(0.0, f32::max)
+        };
+        assert!(step(&g) < 3.0 * step(&f) + 1e-3);
+    }
+
+    #[test]
+    fn turning_about_the_vertical_keeps_heights_and_turns_the_path() {
+        let f = encode(&crate::demo::demo_clip());
+        let g = yaw_rotate(&f, std::f32::consts::FRAC_PI_2);
+        for (a, b) in f.iter().zip(&g) {
+            let (ta, tb) = (a[JOINT_COUNT], b[JOINT_COUNT]);
+            assert!((ta[1] - tb[1]).abs() < 1e-6);
+            // +90 degrees about Y takes +Z to +X.
+            assert!((tb[0] - ta[2]).abs() < 1e-5 && (tb[2] + ta[0]).abs() < 1e-5);
+            for j in 1..JOINT_COUNT {
+                assert_eq!(a[j], b[j]);
+            }
+        }
+    }
+
+    #[test]
+    fn the_split_holds_out_about_thirty_percent() {
+        let n = (0..1000).filter(|i| held_out(&format!("trial_{i:03}"))).count();
+        assert!((250..350).contains(&n), "{n}");
+    }
+}
