@@ -8,6 +8,14 @@ use fallgen::body::{Body, BodyKind};
 use fallgen::camera::OrbitCamera;
 use fallgen::kinematics::Pose;
 
+/// Prints a line; a closed pipe (`fallgen ... | head`) just ends the output.
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout().lock(), $($arg)*);
+    }};
+}
+
 #[derive(Parser)]
 #[command(name = "fallgen", about = "Design falls for performance", version)]
 struct Cli {
@@ -123,7 +131,7 @@ fn dataset(command: DatasetCommand) -> Result<(), String> {
             let start = std::time::Instant::now();
             let m = fallgen::dataset::generate(&o, &bodies, &out, trials, seed)?;
             let frames: usize = m.trials.iter().map(|t| t.frames).sum();
-            println!(
+            say!(
                 "{} trials, {frames} frames, in {:.1} s: {}",
                 m.trials.len(),
                 start.elapsed().as_secs_f32(),
@@ -181,7 +189,7 @@ fn dataset(command: DatasetCommand) -> Result<(), String> {
                 }
             }
             std::fs::write(out.join("README.md"), index).map_err(|e| format!("{}: {e}", out.display()))?;
-            println!(
+            say!(
                 "wrote {} sheets to {}",
                 o.groups().map(|(_, _, g)| g.values.len()).sum::<usize>(),
                 out.display()
@@ -201,7 +209,7 @@ fn dataset(command: DatasetCommand) -> Result<(), String> {
                 });
             }
             let table = fallgen::dataset::check::markdown(&reports);
-            println!("{table}");
+            say!("{table}");
             if let Some(out) = out {
                 let doc = format!(
                     "# Dataset check\n\nMade by `fallgen dataset check --out {}` on the committed dataset (synthetic: the virtual performer).\n\n{table}",
@@ -253,7 +261,7 @@ fn run(cli: Cli) -> Result<(), String> {
     match cli.command {
         Command::BodyInfo { file } => {
             let b = load(&file)?;
-            println!(
+            say!(
                 "{}: {} vertices, {} triangles, height {:.3} m, pelvis {:.3} m",
                 b.name,
                 b.positions.len(),
@@ -262,7 +270,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 b.rest.pelvis_height()
             );
             for (j, p) in b.rest.joints.iter().enumerate() {
-                println!(
+                say!(
                     "  {:>2} {:<15} {:7.3} {:7.3} {:7.3}",
                     j,
                     fallgen::skeleton::JOINT_NAMES[j],
@@ -288,7 +296,7 @@ fn run(cli: Cli) -> Result<(), String> {
             .map_err(|e| format!("{}: {e}", out.display()))?;
             let spans: Vec<String> =
                 clip.phases.iter().map(|p| format!("{} {}..{}", p.phase, p.start, p.end)).collect();
-            println!("{}: {} frames ({}), wrote {}", clip.name, n, spans.join(", "), out.display());
+            say!("{}: {} frames ({}), wrote {}", clip.name, n, spans.join(", "), out.display());
         }
         Command::Dataset { command } => dataset(command)?,
         Command::Convert { input, output, map, body, bodies } => {
@@ -304,7 +312,7 @@ fn run(cli: Cli) -> Result<(), String> {
                     _ => return Err(format!("{out_name}: write .npz or .bvh")),
                 };
             std::fs::write(&output, bytes).map_err(|e| format!("{out_name}: {e}"))?;
-            println!("{}: {} frames at {} fps -> {out_name}", input.display(), clip.frame_count(), clip.fps);
+            say!("{}: {} frames at {} fps -> {out_name}", input.display(), clip.frame_count(), clip.fps);
         }
         Command::Positions { input, frame, map, body, bodies } => {
             let clip = read_motion(&input, map.as_deref())?;
@@ -328,7 +336,7 @@ fn run(cli: Cli) -> Result<(), String> {
                     (fallgen::skeleton::JOINT_NAMES[j].to_string(), serde_json::json!([p.x, p.y, p.z]))
                 })
                 .collect();
-            println!("{}", serde_json::Value::Object(joints));
+            say!("{}", serde_json::Value::Object(joints));
         }
         Command::RenderBodies { bodies, out } => {
             let mut panels = Vec::new();
@@ -353,7 +361,7 @@ fn run(cli: Cli) -> Result<(), String> {
             }
             fallgen::render::write_png(&fallgen::render::sheet(&panels, 4), &out)
                 .map_err(|e| format!("{}: {e}", out.display()))?;
-            println!("wrote {}", out.display());
+            say!("wrote {}", out.display());
         }
     }
     Ok(())
