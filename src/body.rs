@@ -161,6 +161,25 @@ impl Body {
         self.positions.iter().map(|p| p.y).fold(f32::MIN, f32::max)
     }
 
+    /// Height of the skinned vertex `v` under these skinning matrices.
+    pub fn skinned_height(&self, mats: &[Mat4; JOINT_COUNT], v: usize) -> f32 {
+        (0..4)
+            .filter(|&k| self.weights[v][k] > 0.0)
+            .map(|k| {
+                self.weights[v][k] * mats[self.joints[v][k] as usize].transform_point3(self.positions[v]).y
+            })
+            .sum()
+    }
+
+    /// The lowest point of the skinned body, looking at every `stride`-th vertex (1: all).
+    pub fn lowest_point(&self, joints: &JointTransforms, stride: usize) -> f32 {
+        let mats = joints.skinning_matrices(&self.rest);
+        (0..self.positions.len())
+            .step_by(stride.max(1))
+            .map(|v| self.skinned_height(&mats, v))
+            .fold(f32::MAX, f32::min)
+    }
+
     /// Linear blend skinning of positions and normals by the joints' world transforms.
     pub fn skin(&self, joints: &JointTransforms) -> (Vec<Vec3>, Vec<Vec3>) {
         let mats = joints.skinning_matrices(&self.rest);

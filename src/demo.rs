@@ -51,6 +51,22 @@ fn standing() -> Vec<(usize, Quat)> {
     ]
 }
 
+/// Lying on the back, limbs loose.
+fn lying() -> Vec<(usize, Quat)> {
+    vec![
+        (PELVIS, rx(-1.57)),
+        (LEFT_HIP, rx(-0.12) * rz(0.1)),
+        (RIGHT_HIP, rx(-0.08) * rz(-0.1)),
+        (LEFT_KNEE, rx(0.15)),
+        (RIGHT_KNEE, rx(0.1)),
+        (HEAD, rx(0.05) * ry(0.3)),
+        (LEFT_SHOULDER, rz(-0.45)),
+        (RIGHT_SHOULDER, rz(0.45)),
+        (LEFT_ELBOW, ry(-0.2)),
+        (RIGHT_ELBOW, ry(0.2)),
+    ]
+}
+
 fn keys() -> Vec<Key> {
     let with = |extra: Vec<(usize, Quat)>| {
         let mut j = standing();
@@ -134,38 +150,9 @@ fn keys() -> Vec<Key> {
                 (RIGHT_SHOULDER, rz(0.6) * ry(0.3)),
             ],
         },
-        Key {
-            frame: 132,
-            travel_z: -0.6,
-            joints: vec![
-                (PELVIS, rx(-1.57)),
-                (LEFT_HIP, rx(-0.12) * rz(0.1)),
-                (RIGHT_HIP, rx(-0.08) * rz(-0.1)),
-                (LEFT_KNEE, rx(0.15)),
-                (RIGHT_KNEE, rx(0.1)),
-                (HEAD, rx(0.05) * ry(0.3)),
-                (LEFT_SHOULDER, rz(-0.45)),
-                (RIGHT_SHOULDER, rz(0.45)),
-                (LEFT_ELBOW, ry(-0.2)),
-                (RIGHT_ELBOW, ry(0.2)),
-            ],
-        },
-        Key {
-            frame: 149,
-            travel_z: -0.6,
-            joints: vec![
-                (PELVIS, rx(-1.57)),
-                (LEFT_HIP, rx(-0.12) * rz(0.1)),
-                (RIGHT_HIP, rx(-0.08) * rz(-0.1)),
-                (LEFT_KNEE, rx(0.15)),
-                (RIGHT_KNEE, rx(0.1)),
-                (HEAD, rx(0.05) * ry(0.3)),
-                (LEFT_SHOULDER, rz(-0.45)),
-                (RIGHT_SHOULDER, rz(0.45)),
-                (LEFT_ELBOW, ry(-0.2)),
-                (RIGHT_ELBOW, ry(0.2)),
-            ],
-        },
+        // Lying on the back, then holding still.
+        Key { frame: 132, travel_z: -0.6, joints: lying() },
+        Key { frame: 149, travel_z: -0.6, joints: lying() },
     ]
 }
 

@@ -46,19 +46,7 @@ fn m(name: &'static str, value: f32, pass: bool, rule: &'static str) -> Measure 
 
 /// Lowest skinned vertex of a frame (all vertices).
 pub fn lowest_vertex(body: &Body, fk: &JointTransforms) -> f32 {
-    let mats = fk.skinning_matrices(&body.rest);
-    let mut low = f32::MAX;
-    for v in 0..body.positions.len() {
-        let mut y = 0.0;
-        for k in 0..4 {
-            let w = body.weights[v][k];
-            if w > 0.0 {
-                y += w * mats[body.joints[v][k] as usize].transform_point3(body.positions[v]).y;
-            }
-        }
-        low = low.min(y);
-    }
-    low
+    body.lowest_point(fk, 1)
 }
 
 fn phase<'a>(clip: &'a Clip, name: &str) -> Option<&'a crate::clip::PhaseSpan> {

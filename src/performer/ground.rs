@@ -25,20 +25,7 @@ const LEGS: [[usize; 3]; 2] = [[LEFT_HIP, LEFT_KNEE, LEFT_ANKLE], [RIGHT_HIP, RI
 
 /// The lift that puts the lowest sampled vertex of a pose on y = 0.
 pub fn lift(body: &Body, pose: &Pose) -> f32 {
-    let fk = forward(&body.rest, pose);
-    let mats = fk.skinning_matrices(&body.rest);
-    let mut lowest = f32::MAX;
-    for v in (0..body.positions.len()).step_by(STRIDE) {
-        let mut y = 0.0;
-        for k in 0..4 {
-            let w = body.weights[v][k];
-            if w > 0.0 {
-                y += w * mats[body.joints[v][k] as usize].transform_point3(body.positions[v]).y;
-            }
-        }
-        lowest = lowest.min(y);
-    }
-    -lowest
+    -body.lowest_point(&forward(&body.rest, pose), STRIDE)
 }
 
 /// Where a foot holds the floor: the ball of the foot, in the ground plane.
@@ -79,18 +66,7 @@ impl Stance {
     /// Height of the lowest point of a foot.
     pub fn sole(&self, body: &Body, fk: &JointTransforms, side: usize) -> f32 {
         let mats = fk.skinning_matrices(&body.rest);
-        self.soles[side]
-            .iter()
-            .map(|&v| {
-                (0..4)
-                    .filter(|&k| body.weights[v][k] > 0.0)
-                    .map(|k| {
-                        body.weights[v][k]
-                            * mats[body.joints[v][k] as usize].transform_point3(body.positions[v]).y
-                    })
-                    .sum::<f32>()
-            })
-            .fold(f32::MAX, f32::min)
+        self.soles[side].iter().map(|&v| body.skinned_height(&mats, v)).fold(f32::MAX, f32::min)
     }
 
     pub fn upright(&self, fk: &JointTransforms) -> bool {
