@@ -74,6 +74,43 @@ enum Command {
         #[arg(long, default_value = "data/bodies")]
         bodies: PathBuf,
     },
+    /// Train a model (the cyclic VAE or the ACTOR baseline) on the dataset's training split.
+    Train {
+        /// TOML with [model] and [train] tables (configs/*.toml).
+        #[arg(long)]
+        config: PathBuf,
+        /// Writes OUT.bin (weights), OUT.json (metadata), OUT.csv (loss log).
+        #[arg(long)]
+        out: PathBuf,
+        /// Train the ACTOR baseline (one pair over the whole fall) instead.
+        #[arg(long)]
+        baseline: bool,
+        #[arg(long, default_value = "data/dataset")]
+        dir: PathBuf,
+        #[arg(long, default_value = "data/bodies")]
+        bodies: PathBuf,
+        /// Override the config's epochs.
+        #[arg(long)]
+        epochs: Option<usize>,
+    },
+    /// Generate a fall with trained weights, phase by phase; writes npz or bvh.
+    Generate {
+        /// The weights' path without extension (as given to `train --out`).
+        #[arg(long)]
+        weights: PathBuf,
+        labels: String,
+        /// One seed, or one per phase separated by dots (7.3.12).
+        #[arg(long, default_value = "1")]
+        seed: String,
+        #[arg(long, default_value_t = 1.0)]
+        temperature: f32,
+        #[arg(long, default_value = "male")]
+        body: String,
+        #[arg(long, default_value = "data/bodies")]
+        bodies: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Render both shipped bodies, at rest and in a strong pose, from the front and the side.
     RenderBodies {
         #[arg(long, default_value = "data/bodies")]
@@ -247,6 +284,205 @@ fn read_motion(path: &std::path::Path, map: Option<&std::path::Path>) -> Result<
     fallgen::formats::open_motion(&name, &bytes, map.as_ref()).map_err(|e| e.to_string())
 }
 
+/// What `train` stores beside the weights: enough to rebuild the model and use it.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct WeightsMeta {
+    ontology: fallgen::ontology::Ontology,
+    baseline: bool,
+    groups: Vec<Vec<usize>>,
+    settings: fallgen::vae::training::TrainFile,
+    fps: f32,
+    pelvis_height: f32,
+    durations: fallgen::vae::data::DurationStats,
+    start_frame: fallgen::vae::data::Frame,
+    /// FNV-1a of the manifest the model was trained on.
+    data_hash: String,
+    final_losses: Option<fallgen::vae::training::LogRow>,
+}
+
+fn fnv(bytes: &[u8]) -> String {
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    for b in bytes {
+        h = (h ^ *b as u64).wrapping_mul(0x100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+fn with_ext(p: &std::path::Path, ext: &str) -> PathBuf {
+    let mut s = p.as_os_str().to_owned();
+    s.push(format!(".{ext}"));
+    PathBuf::from(s)
+}
+
+fn train(
+    config: &std::path::Path,
+    out: &std::path::Path,
+    baseline: bool,
+    dir: &std::path::Path,
+    bodies: &std::path::Path,
+    epochs: Option<usize>,
+) -> Result<(), String> {
+    use burn::prelude::*;
+    use fallgen::vae::{data, training};
+    let text = std::fs::read_to_string(config).map_err(|e| format!("{}: {e}", config.display()))?;
+    let mut file = training::TrainFile::from_toml(&config.display().to_string(), &text)?;
+    if let Some(e) = epochs {
+        file.train.epochs = e;
+    }
+    let o = fallgen::ontology::Ontology::falls();
+    let bodies = fallgen::dataset::load_bodies(bodies)?;
+    let m = fallgen::dataset::read_manifest(dir)?;
+    let groups: Vec<Vec<usize>> = if baseline {
+        vec![o.groups().map(|(_, _, g)| g.values.len()).collect()]
+    } else {
+        o.phases.iter().map(|p| p.groups.iter().map(|g| g.values.len()).collect()).collect()
+    };
+    let mut phases: Vec<Vec<data::PhaseSample>> = vec![Vec::new(); groups.len()];
+    let mut all = Vec::new();
+    let mut pelvis = std::collections::HashMap::new();
+    for t in m.trials.iter().filter(|t| !data::held_out(&t.trial)) {
+        let clip = fallgen::dataset::load_trial(&o, dir, t)?;
+        let labels = fallgen::dataset::entry_labels(&o, t)?;
+        pelvis.insert(t.trial.clone(), (t.body, clip.pelvis_height));
+        let s = data::phase_samples(&o, &t.trial, &clip, &labels);
+        all.extend(s.iter().cloned());
+        if baseline {
+            phases[0].push(data::whole_sample(&t.trial, &clip, &labels));
+        } else {
+            for x in s {
+                phases[x.phase].push(x);
+            }
+        }
+    }
+    let durations = data::DurationStats::from_samples(&o, &all);
+    let start_frame = all.iter().find(|s| s.phase == 0).map(|s| s.frames[0]).ok_or("no training samples")?;
+    let device = Device::flex().autodiff();
+    device.seed(file.train.seed);
+    let cfg = file.vae_config(groups.clone());
+    let aug = data::AugmentConfig::default();
+    let augment = |s: &data::PhaseSample, r: &mut fallgen::rng::Rng| {
+        let (body, ph) = pelvis[&s.trial];
+        data::augment(s, &aug, &bodies[&body], ph, r)
+    };
+    let steps: usize = phases.iter().map(|p| p.len().div_ceil(file.train.batch.max(1))).sum();
+    let total = file.train.epochs;
+    let started = std::time::Instant::now();
+    let mut csv = String::from("epoch,params,kl,initial,steps_per_s\n");
+    let (model, log) = training::train(
+        cfg.init(&device),
+        &phases,
+        &file.train,
+        !baseline,
+        &device,
+        &augment,
+        &mut |row| {
+            let left = started.elapsed().as_secs_f32() / row.epoch as f32 * (total - row.epoch) as f32;
+            eprintln!(
+                "epoch {:>4}/{total}  params {:.5}  kl {:.3}  initial {:.5}  {:.1} steps/s ({steps} a epoch)  {:.0} s left",
+                row.epoch, row.params, row.kl, row.initial, row.steps_per_s, left
+            );
+            csv += &format!("{},{},{},{},{}\n", row.epoch, row.params, row.kl, row.initial, row.steps_per_s);
+        },
+    );
+    if let Some(parent) = out.parent() {
+        std::fs::create_dir_all(parent).map_err(|e| format!("{}: {e}", parent.display()))?;
+    }
+    let bytes =
+        model.valid().into_record().into_bytes().map_err(|e| format!("saving weights: {e:?}"))?.to_vec();
+    std::fs::write(with_ext(out, "bin"), bytes).map_err(|e| format!("{}: {e}", out.display()))?;
+    let manifest_bytes = std::fs::read(dir.join("manifest.json")).map_err(|e| e.to_string())?;
+    let meta = WeightsMeta {
+        ontology: o,
+        baseline,
+        groups,
+        settings: file,
+        fps: m.fps,
+        pelvis_height: bodies[&fallgen::body::BodyKind::Male].rest.pelvis_height(),
+        durations,
+        start_frame,
+        data_hash: fnv(&manifest_bytes),
+        final_losses: log.last().cloned(),
+    };
+    std::fs::write(with_ext(out, "json"), serde_json::to_string_pretty(&meta).unwrap())
+        .map_err(|e| e.to_string())?;
+    std::fs::write(with_ext(out, "csv"), csv).map_err(|e| e.to_string())?;
+    say!("trained in {:.0} s: {}.bin", started.elapsed().as_secs_f32(), out.display());
+    Ok(())
+}
+
+fn generate(
+    weights: &std::path::Path,
+    labels: &str,
+    seed: &str,
+    temperature: f32,
+    body: &str,
+    bodies: &std::path::Path,
+    out: &std::path::Path,
+) -> Result<(), String> {
+    use burn::prelude::*;
+    use burn::store::ModuleRecord;
+    use fallgen::vae::{data, inference};
+    let meta_path = with_ext(weights, "json");
+    let meta: WeightsMeta = serde_json::from_str(
+        &std::fs::read_to_string(&meta_path).map_err(|e| format!("{}: {e}", meta_path.display()))?,
+    )
+    .map_err(|e| format!("{}: not fallgen weights metadata ({e})", meta_path.display()))?;
+    let o = &meta.ontology;
+    let l = o.parse(labels).map_err(|e| e.to_string())?;
+    let seeds: Vec<u64> = seed
+        .split('.')
+        .map(|s| s.parse::<u64>().map_err(|_| format!("seed '{seed}': numbers separated by dots")))
+        .collect::<Result<_, _>>()?;
+    let device = Device::flex();
+    let cfg = meta.settings.vae_config(meta.groups.clone());
+    let bin = with_ext(weights, "bin");
+    let bytes = std::fs::read(&bin).map_err(|e| format!("{}: {e}", bin.display()))?;
+    let record = ModuleRecord::from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes))
+        .map_err(|e| format!("{}: not a weights file ({e:?})", bin.display()))?;
+    let model = cfg.init(&device).try_load_record(record).map_err(|e| {
+        format!("{}: the weights do not fit the model in {} ({e:?})", bin.display(), meta_path.display())
+    })?;
+    let requests: Vec<inference::PhaseRequest> = if meta.baseline {
+        let flat: Vec<usize> = l.choices.iter().flatten().copied().collect();
+        let frames = (0..o.phases.len()).map(|p| meta.durations.default_frames(o, p, &l.choices[p])).sum();
+        vec![inference::PhaseRequest { labels: flat, frames, seed: seeds[0] }]
+    } else {
+        (0..o.phases.len())
+            .map(|p| inference::PhaseRequest {
+                labels: l.choices[p].clone(),
+                frames: meta.durations.default_frames(o, p, &l.choices[p]),
+                seed: *seeds.get(p).unwrap_or(&seeds[0]),
+            })
+            .collect()
+    };
+    let phases =
+        inference::generate(&model, &requests, meta.start_frame, temperature, !meta.baseline, &device);
+    let frames: Vec<data::Frame> = phases.iter().flatten().copied().collect();
+    let mut clip = data::decode_clip(labels, &frames, meta.fps, meta.pelvis_height);
+    if !meta.baseline {
+        let mut start = 0;
+        for (p, f) in phases.iter().enumerate() {
+            clip.phases.push(fallgen::clip::PhaseSpan {
+                phase: o.phases[p].name.clone(),
+                start,
+                end: start + f.len(),
+                labels: o.phase_labels(&l, p),
+            });
+            start += f.len();
+        }
+    }
+    let b = body_named(bodies, body)?;
+    let out_name = out.display().to_string();
+    let bytes = match out.extension().and_then(|e| e.to_str()).unwrap_or("") {
+        "npz" => fallgen::formats::amass::write(&clip, body),
+        "bvh" => fallgen::formats::bvh::write(&clip, &b.rest).into_bytes(),
+        _ => return Err(format!("{out_name}: write .npz or .bvh")),
+    };
+    std::fs::write(out, bytes).map_err(|e| format!("{out_name}: {e}"))?;
+    say!("{}: {} frames -> {out_name}", clip.name, clip.frame_count());
+    Ok(())
+}
+
 fn body_named(bodies: &std::path::Path, name: &str) -> Result<Body, String> {
     let kind = BodyKind::from_name(name).ok_or_else(|| format!("no body named '{name}' (male, female)"))?;
     load(&bodies.join(kind.file_name()))
@@ -299,6 +535,12 @@ fn run(cli: Cli) -> Result<(), String> {
             say!("{}: {} frames ({}), wrote {}", clip.name, n, spans.join(", "), out.display());
         }
         Command::Dataset { command } => dataset(command)?,
+        Command::Train { config, out, baseline, dir, bodies, epochs } => {
+            train(&config, &out, baseline, &dir, &bodies, epochs)?
+        }
+        Command::Generate { weights, labels, seed, temperature, body, bodies, out } => {
+            generate(&weights, &labels, &seed, temperature, &body, &bodies, &out)?
+        }
         Command::Convert { input, output, map, body, bodies } => {
             let clip = read_motion(&input, map.as_deref())?;
             let out_name = output.display().to_string();

@@ -102,6 +102,19 @@ pub fn phase_samples(o: &Ontology, trial: &str, clip: &Clip, labels: &LabelSet) 
         .collect()
 }
 
+/// A whole trial as one sample, labelled with every group of every phase in order: what the
+/// ACTOR baseline learns from (one encoder/decoder over the whole fall).
+pub fn whole_sample(trial: &str, clip: &Clip, labels: &LabelSet) -> PhaseSample {
+    let frames = encode(clip);
+    PhaseSample {
+        trial: trial.to_string(),
+        phase: 0,
+        labels: labels.choices.iter().flatten().copied().collect(),
+        initial: frames[0],
+        frames,
+    }
+}
+
 /// The fixed split: 30% of the trials are held out, chosen by trial name (not by position, so
 /// adding trials does not move the others).
 pub fn held_out(trial: &str) -> bool {

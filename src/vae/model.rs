@@ -1,0 +1,197 @@
+//! The cyclic attribute-conditioned VAE: one transformer encoder/decoder pair per phase of the
+//! score, attribute tokens, sinusoidal positions, and the previous phase's last frame as the
+//! decoder's initial pose, joined by addition or concatenation. The ACTOR baseline is the same
+//! pair over the whole fall, conditioned on every label, with no initial pose.
+
+use burn::module::Module;
+use burn::nn::transformer::{
+    TransformerDecoder, TransformerDecoderConfig, TransformerDecoderInput, TransformerEncoder,
+    TransformerEncoderConfig, TransformerEncoderInput,
+};
+use burn::nn::{
+    Embedding, EmbeddingConfig, Linear, LinearConfig, PositionalEncoding, PositionalEncodingConfig,
+};
+use burn::prelude::*;
+use burn::tensor::Distribution;
+use serde::{Deserialize, Serialize};
+
+use super::data::ROWS;
+use crate::ontology::Ontology;
+
+/// Numbers a frame: 25 rows of six.
+pub const FEATURES: usize = ROWS * 6;
+
+/// How the decoder takes the initial pose.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Combine {
+    /// Embedded initial pose added to the latent.
+    Add,
+    /// Embedded initial pose concatenated with the latent, then projected.
+    Concat,
+    /// No initial pose: the ACTOR baseline.
+    None,
+}
+
+#[derive(Config, Debug)]
+pub struct VaeConfig {
+    /// Value counts of each attribute group, per phase (from the ontology). The baseline has
+    /// one "phase" holding every group.
+    pub groups: Vec<Vec<usize>>,
+    pub combine: Combine,
+    #[config(default = 64)]
+    pub d_model: usize,
+    #[config(default = 128)]
+    pub d_ff: usize,
+    #[config(default = 4)]
+    pub heads: usize,
+    #[config(default = 2)]
+    pub layers: usize,
+    #[config(default = 0.1)]
+    pub dropout: f64,
+    /// Longest phase the model handles, frames.
+    #[config(default = 400)]
+    pub max_frames: usize,
+}
+
+impl VaeConfig {
+    /// The cyclic model for an ontology: one pair per phase.
+    pub fn cyclic(o: &Ontology, combine: Combine) -> VaeConfig {
+        VaeConfig::new(
+            o.phases.iter().map(|p| p.groups.iter().map(|g| g.values.len()).collect()).collect(),
+            combine,
+        )
+    }
+
+    /// The ACTOR baseline: one pair over the whole fall, conditioned on all labels.
+    pub fn baseline(o: &Ontology) -> VaeConfig {
+        VaeConfig::new(vec![o.groups().map(|(_, _, g)| g.values.len()).collect()], Combine::None)
+    }
+
+    pub fn init(&self, device: &Device) -> FallVae {
+        FallVae { phases: self.groups.iter().map(|g| self.init_phase(g, device)).collect() }
+    }
+
+    fn init_phase(&self, groups: &[usize], device: &Device) -> PhaseVae {
+        let d = self.d_model;
+        let embeddings =
+            |device: &Device| groups.iter().map(|&n| EmbeddingConfig::new(n, d).init(device)).collect();
+        PhaseVae {
+            skel_embedding: LinearConfig::new(FEATURES, d).init(device),
+            mu_tokens: embeddings(device),
+            sigma_tokens: embeddings(device),
+            bias: embeddings(device),
+            initial: (self.combine != Combine::None).then(|| LinearConfig::new(FEATURES, d).init(device)),
+            join: (self.combine == Combine::Concat).then(|| LinearConfig::new(2 * d, d).init(device)),
+            positions: PositionalEncodingConfig::new(d)
+                .with_max_sequence_size(self.max_frames + 2)
+                .init(device),
+            encoder: TransformerEncoderConfig::new(d, self.d_ff, self.heads, self.layers)
+                .with_dropout(self.dropout)
+                .init(device),
+            decoder: TransformerDecoderConfig::new(d, self.d_ff, self.heads, self.layers)
+                .with_dropout(self.dropout)
+                .init(device),
+            out: LinearConfig::new(d, FEATURES).init(device),
+            d_model: d,
+        }
+    }
+}
+
+/// Encoder and decoder of one phase.
+#[derive(Module, Debug)]
+pub struct PhaseVae {
+    skel_embedding: Linear,
+    /// Attribute-dependent tokens, one embedding per group: a label set's token is the sum
+    /// over its groups (as ACTOR's per-action tokens, summed as the paper's code does).
+    mu_tokens: Vec<Embedding>,
+    sigma_tokens: Vec<Embedding>,
+    /// Attribute bias added to the latent before decoding.
+    bias: Vec<Embedding>,
+    initial: Option<Linear>,
+    join: Option<Linear>,
+    positions: PositionalEncoding,
+    encoder: TransformerEncoder,
+    decoder: TransformerDecoder,
+    out: Linear,
+    d_model: usize,
+}
+
+#[derive(Module, Debug)]
+pub struct FallVae {
+    pub phases: Vec<PhaseVae>,
+}
+
+/// What the encoder made of a batch: the latent distribution.
+pub struct Latent {
+    pub mu: Tensor<2>,
+    pub logvar: Tensor<2>,
+}
+
+impl PhaseVae {
+    pub fn d_model(&self) -> usize {
+        self.d_model
+    }
+
+    /// Sum over groups of each label's embedding: [batch, d].
+    fn label_sum(tables: &[Embedding], labels: &Tensor<2, Int>) -> Tensor<2> {
+        let mut acc: Option<Tensor<2>> = None;
+        for (g, table) in tables.iter().enumerate() {
+            let ids = labels.clone().slice(s![.., g..g + 1]);
+            let e = table.forward(ids).squeeze_dim::<2>(1);
+            acc = Some(match acc {
+                Some(a) => a + e,
+                None => e,
+            });
+        }
+        acc.expect("a phase has at least one attribute group")
+    }
+
+    /// frames [B, T, F], pad [B, T] (true = padding), labels [B, G].
+    pub fn encode(&self, frames: Tensor<3>, pad: Tensor<2, Bool>, labels: &Tensor<2, Int>) -> Latent {
+        let [b, _, _] = frames.dims();
+        let device = frames.device();
+        let h = self.skel_embedding.forward(frames);
+        let mu_t = Self::label_sum(&self.mu_tokens, labels).unsqueeze_dim::<3>(1);
+        let sigma_t = Self::label_sum(&self.sigma_tokens, labels).unsqueeze_dim::<3>(1);
+        let seq = self.positions.forward(Tensor::cat(vec![mu_t, sigma_t, h], 1));
+        let tokens = Tensor::<2, Bool>::from_data(TensorData::new(vec![false; b * 2], [b, 2]), &device);
+        let mask = Tensor::cat(vec![tokens, pad], 1);
+        let enc = self.encoder.forward(TransformerEncoderInput::new(seq).mask_pad(mask));
+        let mu = enc.clone().slice(s![.., 0..1, ..]).squeeze_dim::<2>(1);
+        let logvar = enc.slice(s![.., 1..2, ..]).squeeze_dim::<2>(1);
+        Latent { mu, logvar }
+    }
+
+    /// z [B, d], labels [B, G], initial [B, F] (ignored by the baseline), T frames.
+    pub fn decode(
+        &self,
+        z: Tensor<2>,
+        labels: &Tensor<2, Int>,
+        initial: Option<Tensor<2>>,
+        pad: Tensor<2, Bool>,
+    ) -> Tensor<3> {
+        let [b, t] = pad.dims();
+        let device = z.device();
+        let mut memory = z + Self::label_sum(&self.bias, labels);
+        if let (Some(embed), Some(init)) = (&self.initial, initial) {
+            let pose = embed.forward(init);
+            memory = match &self.join {
+                Some(join) => join.forward(Tensor::cat(vec![memory, pose], 1)),
+                None => memory + pose,
+            };
+        }
+        let queries = self.positions.forward(Tensor::<3>::zeros([b, t, self.d_model], &device));
+        let dec = self.decoder.forward(
+            TransformerDecoderInput::new(queries, memory.unsqueeze_dim::<3>(1)).target_mask_pad(pad.clone()),
+        );
+        let valid = pad.bool_not().float().unsqueeze_dim::<3>(2);
+        self.out.forward(dec) * valid
+    }
+}
+
+/// Samples z = mu + sigma * eps.
+pub fn reparameterise(l: &Latent) -> Tensor<2> {
+    let eps = Tensor::<2>::random(l.mu.dims(), Distribution::Normal(0.0, 1.0), &l.mu.device());
+    l.mu.clone() + l.logvar.clone().mul_scalar(0.5).exp() * eps
+}

@@ -1,0 +1,194 @@
+//! Training: batches of phase samples (padded, masked), teacher forcing with the ground-truth
+//! initial pose, masked L2 on the parameters + KL + initial-pose continuity, Adam, on-the-fly
+//! augmentation, a log row per epoch.
+
+use burn::optim::{AdamConfig, GradientsParams};
+use burn::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::data::{Frame, PhaseSample};
+use super::model::{Combine, FEATURES, FallVae, VaeConfig, reparameterise};
+use crate::rng::Rng;
+
+/// The `[model]` table of a training config file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ModelSettings {
+    pub combine: Combine,
+    pub d_model: usize,
+    pub d_ff: usize,
+    pub heads: usize,
+    pub layers: usize,
+    pub dropout: f64,
+    pub max_frames: usize,
+}
+
+/// The `[train]` table.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainSettings {
+    pub epochs: usize,
+    pub batch: usize,
+    pub learning_rate: f64,
+    pub kl_weight: f32,
+    pub initial_weight: f32,
+    pub seed: u64,
+    /// Augmented copies drawn per sample per epoch (0: none).
+    pub augment: bool,
+}
+
+/// A training config file (TOML).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainFile {
+    pub model: ModelSettings,
+    pub train: TrainSettings,
+}
+
+impl TrainFile {
+    pub fn from_toml(file: &str, text: &str) -> Result<TrainFile, String> {
+        toml::from_str(text).map_err(|e| format!("{file}: {e}"))
+    }
+
+    pub fn vae_config(&self, groups: Vec<Vec<usize>>) -> VaeConfig {
+        let m = &self.model;
+        VaeConfig::new(groups, m.combine)
+            .with_d_model(m.d_model)
+            .with_d_ff(m.d_ff)
+            .with_heads(m.heads)
+            .with_layers(m.layers)
+            .with_dropout(m.dropout)
+            .with_max_frames(m.max_frames)
+    }
+}
+
+/// A batch of one phase's samples on a device.
+pub struct Batch {
+    pub frames: Tensor<3>,
+    pub pad: Tensor<2, Bool>,
+    pub labels: Tensor<2, Int>,
+    pub initial: Tensor<2>,
+}
+
+fn flat(f: &Frame) -> impl Iterator<Item = f32> + '_ {
+    f.iter().flat_map(|r| r.iter().copied())
+}
+
+/// Pads samples to the longest and stacks them.
+pub fn batch(samples: &[&PhaseSample], device: &Device) -> Batch {
+    let b = samples.len();
+    let t = samples.iter().map(|s| s.frames.len()).max().unwrap_or(1);
+    let mut frames = Vec::with_capacity(b * t * FEATURES);
+    let mut pad = Vec::with_capacity(b * t);
+    for s in samples {
+        for i in 0..t {
+            match s.frames.get(i) {
+                Some(f) => frames.extend(flat(f)),
+                None => frames.extend(std::iter::repeat_n(0.0, FEATURES)),
+            }
+            pad.push(i >= s.frames.len());
+        }
+    }
+    let g = samples[0].labels.len();
+    let labels: Vec<i64> = samples.iter().flat_map(|s| s.labels.iter().map(|&v| v as i64)).collect();
+    let initial: Vec<f32> = samples.iter().flat_map(|s| flat(&s.initial).collect::<Vec<_>>()).collect();
+    Batch {
+        frames: Tensor::from_data(TensorData::new(frames, [b, t, FEATURES]), device),
+        pad: Tensor::from_data(TensorData::new(pad, [b, t]), device),
+        labels: Tensor::from_data(TensorData::new(labels, [b, g]), device),
+        initial: Tensor::from_data(TensorData::new(initial, [b, FEATURES]), device),
+    }
+}
+
+/// The loss terms of one batch.
+pub struct Losses {
+    pub total: Tensor<1>,
+    pub params: f32,
+    pub kl: f32,
+    pub initial: f32,
+}
+
+/// Reconstructs a batch through phase `p` and scores it.
+pub fn batch_loss(model: &FallVae, p: usize, b: &Batch, cfg: &TrainSettings, uses_initial: bool) -> Losses {
+    let phase = &model.phases[p];
+    let latent = phase.encode(b.frames.clone(), b.pad.clone(), &b.labels);
+    let z = reparameterise(&latent);
+    let initial = uses_initial.then(|| b.initial.clone());
+    let recon = phase.decode(z, &b.labels, initial, b.pad.clone());
+    let valid = b.pad.clone().bool_not().float().unsqueeze_dim::<3>(2);
+    let params = ((recon.clone() - b.frames.clone()).powi_scalar(2) * valid.clone()).sum()
+        / valid.sum().mul_scalar(FEATURES as f32);
+    let kl = (latent.logvar.clone().add_scalar(1.0) - latent.mu.clone().powi_scalar(2) - latent.logvar.exp())
+        .mean()
+        .mul_scalar(-0.5);
+    // The first frame continues from the initial pose (one frame on).
+    let first = recon.slice(s![.., 0..1, ..]).squeeze_dim::<2>(1);
+    let initial_loss = (first - b.initial.clone()).powi_scalar(2).mean();
+    let w = if uses_initial { cfg.initial_weight } else { 0.0 };
+    let total = params.clone() + kl.clone().mul_scalar(cfg.kl_weight) + initial_loss.clone().mul_scalar(w);
+    Losses { params: params.into_scalar(), kl: kl.into_scalar(), initial: initial_loss.into_scalar(), total }
+}
+
+/// One epoch's averages, as the CSV log writes them.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LogRow {
+    pub epoch: usize,
+    pub params: f32,
+    pub kl: f32,
+    pub initial: f32,
+    pub steps_per_s: f32,
+}
+
+/// Trains `model` on per-phase sample lists (`phases[p]` holds phase p's samples).
+/// `augment(sample, rng)` may give an augmented copy. `progress` sees each epoch's row.
+pub fn train(
+    mut model: FallVae,
+    phases: &[Vec<PhaseSample>],
+    cfg: &TrainSettings,
+    uses_initial: bool,
+    device: &Device,
+    augment: &dyn Fn(&PhaseSample, &mut Rng) -> Option<PhaseSample>,
+    progress: &mut dyn FnMut(&LogRow),
+) -> (FallVae, Vec<LogRow>) {
+    let mut optim = AdamConfig::new().with_epsilon(1e-8).init();
+    let mut rng = Rng::new(cfg.seed).fork("batches");
+    let mut log = Vec::new();
+    for epoch in 0..cfg.epochs {
+        let start = std::time::Instant::now();
+        let (mut sp, mut sk, mut si, mut n) = (0.0, 0.0, 0.0, 0usize);
+        for (p, samples) in phases.iter().enumerate() {
+            let mut order: Vec<usize> = (0..samples.len()).collect();
+            for i in (1..order.len()).rev() {
+                order.swap(i, rng.below(i + 1));
+            }
+            for chunk in order.chunks(cfg.batch.max(1)) {
+                let owned: Vec<PhaseSample> = chunk
+                    .iter()
+                    .map(|&i| {
+                        if cfg.augment {
+                            augment(&samples[i], &mut rng).unwrap_or_else(|| samples[i].clone())
+                        } else {
+                            samples[i].clone()
+                        }
+                    })
+                    .collect();
+                let refs: Vec<&PhaseSample> = owned.iter().collect();
+                let b = batch(&refs, device);
+                let losses = batch_loss(&model, p, &b, cfg, uses_initial);
+                let grads = GradientsParams::from_grads(losses.total.backward(), &model);
+                model = optim.step(cfg.learning_rate, model, grads);
+                sp += losses.params;
+                sk += losses.kl;
+                si += losses.initial;
+                n += 1;
+            }
+        }
+        let row = LogRow {
+            epoch: epoch + 1,
+            params: sp / n.max(1) as f32,
+            kl: sk / n.max(1) as f32,
+            initial: si / n.max(1) as f32,
+            steps_per_s: n as f32 / start.elapsed().as_secs_f32().max(1e-6),
+        };
+        progress(&row);
+        log.push(row);
+    }
+    (model, log)
+}

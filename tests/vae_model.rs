@@ -1,0 +1,116 @@
+//! The VAE learns, saves and loads exactly, and generates deterministically (a tiny model on a
+//! few real samples, so the test stays fast).
+
+use std::path::Path;
+
+use burn::prelude::*;
+use burn::store::ModuleRecord;
+use burn::tensor::Bytes;
+use fallgen::dataset;
+use fallgen::ontology::Ontology;
+use fallgen::vae::data::{self, PhaseSample};
+use fallgen::vae::inference::{PhaseRequest, generate};
+use fallgen::vae::model::{Combine, VaeConfig};
+use fallgen::vae::training::{TrainSettings, train};
+
+fn samples(o: &Ontology, n: usize) -> Vec<Vec<PhaseSample>> {
+    let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/data/dataset"));
+    let m = dataset::read_manifest(dir).unwrap();
+    let mut phases = vec![Vec::new(); o.phases.len()];
+    for t in m.trials.iter().take(n) {
+        let clip = dataset::load_trial(o, dir, t).unwrap();
+        let labels = dataset::entry_labels(o, t).unwrap();
+        for s in data::phase_samples(o, &t.trial, &clip, &labels) {
+            phases[s.phase].push(s);
+        }
+    }
+    phases
+}
+
+fn tiny(o: &Ontology, combine: Combine) -> VaeConfig {
+    VaeConfig::cyclic(o, combine)
+        .with_d_model(16)
+        .with_d_ff(32)
+        .with_heads(2)
+        .with_layers(1)
+        .with_dropout(0.0)
+}
+
+#[test]
+fn a_tiny_model_learns_saves_loads_and_generates() {
+    let o = Ontology::falls();
+    let phases = samples(&o, 3);
+    let device = Device::flex().autodiff();
+    device.seed(1);
+    let cfg = tiny(&o, Combine::Concat);
+    let model = cfg.init(&device);
+    let settings = TrainSettings {
+        epochs: 12,
+        batch: 3,
+        learning_rate: 3e-3,
+        kl_weight: 1e-5,
+        initial_weight: 1.0,
+        seed: 3,
+        augment: false,
+    };
+    let (model, log) = train(model, &phases, &settings, true, &device, &|_, _| None, &mut |_| {});
+    assert!(
+        log.last().unwrap().params < 0.7 * log[0].params,
+        "loss {} -> {}",
+        log[0].params,
+        log.last().unwrap().params
+    );
+
+    // Saved and loaded weights decode exactly as the trained ones.
+    let plain = Device::flex();
+    let bytes = model.valid().into_record().into_bytes().unwrap().to_vec();
+    let loaded =
+        cfg.init(&plain).load_record(ModuleRecord::from_bytes(Bytes::from_bytes_vec(bytes)).unwrap());
+    let trained = model.valid();
+    let req = || {
+        phases
+            .iter()
+            .map(|p| PhaseRequest { labels: p[0].labels.clone(), frames: p[0].frames.len(), seed: 11 })
+            .collect::<Vec<_>>()
+    };
+    let start = phases[0][0].initial;
+    let a = generate(&trained, &req(), start, 1.0, true, &plain);
+    let b = generate(&loaded, &req(), start, 1.0, true, &plain);
+    assert_eq!(a, b, "loaded weights generate the same frames");
+    let c = generate(&loaded, &req(), start, 1.0, true, &plain);
+    assert_eq!(b, c, "the same inputs give the same frames");
+    for (p, frames) in a.iter().enumerate() {
+        assert_eq!(frames.len(), phases[p][0].frames.len());
+        assert!(frames.iter().all(|f| f.iter().all(|r| r.iter().all(|x| x.is_finite()))));
+    }
+    let other = generate(
+        &loaded,
+        &phases
+            .iter()
+            .map(|p| PhaseRequest { labels: p[0].labels.clone(), frames: p[0].frames.len(), seed: 12 })
+            .collect::<Vec<_>>(),
+        start,
+        1.0,
+        true,
+        &plain,
+    );
+    assert_ne!(a, other, "another seed, another fall");
+}
+
+#[test]
+fn corrupt_weights_are_an_error_not_a_panic() {
+    let o = Ontology::falls();
+    let plain = Device::flex();
+    let cfg = tiny(&o, Combine::Add);
+    assert!(ModuleRecord::from_bytes(Bytes::from_bytes_vec(b"not weights".to_vec())).is_err());
+    // Weights of another shape do not load into this model.
+    let other = VaeConfig::cyclic(&o, Combine::Add)
+        .with_d_model(8)
+        .with_d_ff(16)
+        .with_heads(2)
+        .with_layers(1)
+        .init(&plain);
+    let bytes = other.into_record().into_bytes().unwrap().to_vec();
+    let record = ModuleRecord::from_bytes(Bytes::from_bytes_vec(bytes)).unwrap();
+    assert!(cfg.init(&plain).try_load_record(record).is_err());
+}
