@@ -62,6 +62,18 @@ enum Command {
         #[arg(long, default_value = "data/bodies")]
         bodies: PathBuf,
     },
+    /// Render a motion file (npz or bvh) as a film strip.
+    Strip {
+        input: PathBuf,
+        #[arg(long, default_value = "male")]
+        body: String,
+        #[arg(long, default_value = "data/bodies")]
+        bodies: PathBuf,
+        #[arg(long, default_value = "strip.png")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 10)]
+        frames: usize,
+    },
     /// Print the world positions of the 24 joints in one frame of a motion file (JSON, metres).
     Positions {
         input: PathBuf,
@@ -555,6 +567,18 @@ fn run(cli: Cli) -> Result<(), String> {
                 };
             std::fs::write(&output, bytes).map_err(|e| format!("{out_name}: {e}"))?;
             say!("{}: {} frames at {} fps -> {out_name}", input.display(), clip.frame_count(), clip.fps);
+        }
+        Command::Strip { input, body, bodies, out, frames } => {
+            let clip = read_motion(&input, None)?;
+            let b = body_named(&bodies, &body)?;
+            let n = clip.frame_count();
+            let picks: Vec<usize> = (0..frames).map(|i| i * (n - 1) / (frames - 1).max(1)).collect();
+            fallgen::render::write_png(
+                &fallgen::render::film_strip(&b, &clip, &picks, 1.1, (200, 280)),
+                &out,
+            )
+            .map_err(|e| format!("{}: {e}", out.display()))?;
+            say!("{}: {n} frames, wrote {}", input.display(), out.display());
         }
         Command::Positions { input, frame, map, body, bodies } => {
             let clip = read_motion(&input, map.as_deref())?;
