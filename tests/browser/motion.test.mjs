@@ -2,7 +2,7 @@
 // picker and by drag-and-drop, and bad files (WebGL2, the path every browser has).
 import { describe, it, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import { readFile } from 'node:fs/promises';
+import { mkdir, readFile, writeFile } from 'node:fs/promises';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { serve, launch, decodePng, skinPixels } from './lib.mjs';
@@ -52,6 +52,12 @@ describe('motion in the browser', () => {
     await until(page, () => fallgen.state().frame === 0, null, 'frame 0');
     const img = decodePng(await page.screenshot());
     assert.ok(skinPixels(img, VIEWPORT) > 3000);
+    // A picture of the trial mid-fall, for the docs (docs/viewer.png is copied from it).
+    const mid = Math.round(trial.phases[2].start + 0.5 * (trial.phases[2].end - trial.phases[2].start));
+    const drawn = await page.evaluate((f) => { fallgen.seekFrame(f); fallgen.setCamera({ yaw: 0.7, pitch: 0.25, distance: 4.2 }); fallgen.redraw(); return fallgen.state().framesDrawn; }, mid);
+    await until(page, ([f, d]) => fallgen.state().frame === f && fallgen.state().framesDrawn >= d + 2, [mid, drawn], 'the mid-fall frame on screen');
+    await mkdir(path.join(here, 'out'), { recursive: true });
+    await writeFile(path.join(here, 'out', 'motion-trial.png'), await page.screenshot());
   });
 
   it('opens a BVH file from the file picker', async () => {
