@@ -5,6 +5,7 @@ use glam::{Quat, Vec3};
 
 use crate::clip::{Clip, ClipSource, Label, PhaseSpan};
 use crate::kinematics::{Pose, RestSkeleton, forward};
+use crate::rotation::{rx, ry, rz};
 use crate::skeleton::{JOINT_COUNT, joint::*};
 
 pub const DEMO_FPS: f32 = 30.0;
@@ -22,16 +23,6 @@ pub fn rest_on_floor(rest: &RestSkeleton, pose: &mut Pose) {
     let fk = forward(rest, pose);
     let lift = (0..JOINT_COUNT).map(|j| JOINT_FLOOR_RADIUS[j] - fk.positions[j].y).fold(f32::MIN, f32::max);
     pose.trans.y = lift;
-}
-
-fn rx(a: f32) -> Quat {
-    Quat::from_rotation_x(a)
-}
-fn ry(a: f32) -> Quat {
-    Quat::from_rotation_y(a)
-}
-fn rz(a: f32) -> Quat {
-    Quat::from_rotation_z(a)
 }
 
 /// A keyed pose: the frame it is reached at, the root's horizontal travel, joint rotations.

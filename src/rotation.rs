@@ -145,6 +145,17 @@ pub fn quat_to_euler(order: EulerOrder, q: Quat) -> [f32; 3] {
     if reversed { [c, b, a] } else { [a, b, c] }
 }
 
+/// Turns about the x, y and z axes (radians): shorthand for poses written by hand.
+pub fn rx(a: f32) -> Quat {
+    Quat::from_rotation_x(a)
+}
+pub fn ry(a: f32) -> Quat {
+    Quat::from_rotation_y(a)
+}
+pub fn rz(a: f32) -> Quat {
+    Quat::from_rotation_z(a)
+}
+
 /// Angle (radians) between two rotations.
 pub fn angle_between(a: Quat, b: Quat) -> f32 {
     let d = a.dot(b).abs().min(1.0);

@@ -5,6 +5,7 @@
 use glam::{Quat, Vec3};
 
 use crate::kinematics::Pose;
+use crate::rotation::{rx, ry, rz};
 use crate::skeleton::{JOINT_COUNT, joint::*};
 
 /// Left is index 0, right index 1; right-side angles are written as for the left and mirrored.
@@ -42,16 +43,6 @@ pub struct Spec {
 
 fn mirror(q: Quat) -> Quat {
     Quat::from_xyzw(q.x, -q.y, -q.z, q.w)
-}
-
-fn rx(a: f32) -> Quat {
-    Quat::from_rotation_x(a)
-}
-fn ry(a: f32) -> Quat {
-    Quat::from_rotation_y(a)
-}
-fn rz(a: f32) -> Quat {
-    Quat::from_rotation_z(a)
 }
 
 macro_rules! each_field {
