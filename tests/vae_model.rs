@@ -50,6 +50,7 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         learning_rate: 3e-3,
         kl_weight: 1e-5,
         initial_weight: 1.0,
+        joint_weight: 1.0,
         seed: 3,
         augment: false,
     };

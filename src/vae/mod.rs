@@ -5,6 +5,8 @@ pub mod data;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod inference;
 #[cfg(not(target_arch = "wasm32"))]
+pub mod kinematics;
+#[cfg(not(target_arch = "wasm32"))]
 pub mod model;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod training;

@@ -30,6 +30,9 @@ pub struct TrainSettings {
     pub learning_rate: f64,
     pub kl_weight: f32,
     pub initial_weight: f32,
+    /// Weight of the L2 on world joint positions (forward kinematics of both sequences).
+    #[serde(default)]
+    pub joint_weight: f32,
     pub seed: u64,
     /// Augmented copies drawn per sample per epoch (0: none).
     pub augment: bool,
@@ -103,6 +106,7 @@ pub struct Losses {
     pub params: f32,
     pub kl: f32,
     pub initial: f32,
+    pub joints: f32,
 }
 
 /// Reconstructs a batch through phase `p` and scores it.
@@ -114,16 +118,35 @@ pub fn batch_loss(model: &FallVae, p: usize, b: &Batch, cfg: &TrainSettings, use
     let recon = phase.decode(z, &b.labels, initial, b.pad.clone());
     let valid = b.pad.clone().bool_not().float().unsqueeze_dim::<3>(2);
     let params = ((recon.clone() - b.frames.clone()).powi_scalar(2) * valid.clone()).sum()
-        / valid.sum().mul_scalar(FEATURES as f32);
+        / valid.clone().sum().mul_scalar(FEATURES as f32);
     let kl = (latent.logvar.clone().add_scalar(1.0) - latent.mu.clone().powi_scalar(2) - latent.logvar.exp())
         .mean()
         .mul_scalar(-0.5);
     // The first frame continues from the initial pose (one frame on).
-    let first = recon.slice(s![.., 0..1, ..]).squeeze_dim::<2>(1);
+    let first = recon.clone().slice(s![.., 0..1, ..]).squeeze_dim::<2>(1);
     let initial_loss = (first - b.initial.clone()).powi_scalar(2).mean();
     let w = if uses_initial { cfg.initial_weight } else { 0.0 };
-    let total = params.clone() + kl.clone().mul_scalar(cfg.kl_weight) + initial_loss.clone().mul_scalar(w);
-    Losses { params: params.into_scalar(), kl: kl.into_scalar(), initial: initial_loss.into_scalar(), total }
+    let mut total =
+        params.clone() + kl.clone().mul_scalar(cfg.kl_weight) + initial_loss.clone().mul_scalar(w);
+    let mut joints = 0.0;
+    if cfg.joint_weight > 0.0 {
+        // The body, not just its parameters: world joint positions of both sequences.
+        let rest = crate::kinematics::RestSkeleton::reference();
+        let got = super::kinematics::joint_positions(recon, &rest);
+        let want = super::kinematics::joint_positions(b.frames.clone(), &rest);
+        let valid4 = valid.unsqueeze_dim::<4>(3);
+        let j = ((got - want).powi_scalar(2) * valid4.clone()).sum()
+            / valid4.sum().mul_scalar((crate::skeleton::JOINT_COUNT * 3) as f32);
+        joints = j.clone().into_scalar();
+        total = total + j.mul_scalar(cfg.joint_weight);
+    }
+    Losses {
+        params: params.into_scalar(),
+        kl: kl.into_scalar(),
+        initial: initial_loss.into_scalar(),
+        joints,
+        total,
+    }
 }
 
 /// One epoch's averages, as the CSV log writes them.
@@ -133,6 +156,8 @@ pub struct LogRow {
     pub params: f32,
     pub kl: f32,
     pub initial: f32,
+    #[serde(default)]
+    pub joints: f32,
     pub steps_per_s: f32,
 }
 
@@ -152,7 +177,7 @@ pub fn train(
     let mut log = Vec::new();
     for epoch in 0..cfg.epochs {
         let start = std::time::Instant::now();
-        let (mut sp, mut sk, mut si, mut n) = (0.0, 0.0, 0.0, 0usize);
+        let (mut sp, mut sk, mut si, mut sj, mut n) = (0.0, 0.0, 0.0, 0.0, 0usize);
         for (p, samples) in phases.iter().enumerate() {
             let mut order: Vec<usize> = (0..samples.len()).collect();
             for i in (1..order.len()).rev() {
@@ -177,6 +202,7 @@ pub fn train(
                 sp += losses.params;
                 sk += losses.kl;
                 si += losses.initial;
+                sj += losses.joints;
                 n += 1;
             }
         }
@@ -185,6 +211,7 @@ pub fn train(
             params: sp / n.max(1) as f32,
             kl: sk / n.max(1) as f32,
             initial: si / n.max(1) as f32,
+            joints: sj / n.max(1) as f32,
             steps_per_s: n as f32 / start.elapsed().as_secs_f32().max(1e-6),
         };
         progress(&row);
