@@ -51,15 +51,30 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         kl_weight: 1e-5,
         initial_weight: 1.0,
         joint_weight: 1.0,
+        vertex_weight: 1.0,
+        vertex_stride: 200,
         seed: 3,
         augment: false,
     };
-    let (model, log) = train(model, &phases, &settings, true, &device, &|_, _| None, &mut |_| {});
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/data/bodies/male.glb");
+    let body = fallgen::body::Body::from_glb(path, &std::fs::read(path).unwrap()).unwrap();
+    let skin = fallgen::vae::kinematics::SkinSample::new(&body, settings.vertex_stride, &device);
+    let (model, log) =
+        train(model, &phases, &settings, true, &device, &|_, _| None, Some(&skin), &mut |_| {});
     assert!(
         log.last().unwrap().params < 0.7 * log[0].params,
         "loss {} -> {}",
         log[0].params,
         log.last().unwrap().params
+    );
+
+    let (first, last) = (&log[0], log.last().unwrap());
+    assert!(last.joints < first.joints, "joint loss {} -> {}", first.joints, last.joints);
+    assert!(
+        last.vertices < first.vertices && first.vertices > 0.0,
+        "vertex loss {} -> {}",
+        first.vertices,
+        last.vertices
     );
 
     // Saved and loaded weights decode exactly as the trained ones.

@@ -379,7 +379,13 @@ fn train(
     let steps: usize = phases.iter().map(|p| p.len().div_ceil(file.train.batch.max(1))).sum();
     let total = file.train.epochs;
     let started = std::time::Instant::now();
-    let mut csv = String::from("epoch,params,kl,initial,joints,steps_per_s\n");
+    let mut csv = String::from("epoch,params,kl,initial,joints,vertices,steps_per_s\n");
+    // The skin loss looks at a sample of the male body's vertices.
+    let skin = fallgen::vae::kinematics::SkinSample::new(
+        &bodies[&fallgen::body::BodyKind::Male],
+        file.train.vertex_stride,
+        &device,
+    );
     let (model, log) = training::train(
         cfg.init(&device),
         &phases,
@@ -387,15 +393,16 @@ fn train(
         !baseline,
         &device,
         &augment,
+        Some(&skin),
         &mut |row| {
             let left = started.elapsed().as_secs_f32() / row.epoch as f32 * (total - row.epoch) as f32;
             eprintln!(
-                "epoch {:>4}/{total}  params {:.5}  kl {:.3}  initial {:.5}  joints {:.5}  {:.1} steps/s ({steps} a epoch)  {:.0} s left",
-                row.epoch, row.params, row.kl, row.initial, row.joints, row.steps_per_s, left
+                "epoch {:>4}/{total}  params {:.5}  kl {:.3}  initial {:.5}  joints {:.5}  vertices {:.5}  {:.1} steps/s ({steps} a epoch)  {:.0} s left",
+                row.epoch, row.params, row.kl, row.initial, row.joints, row.vertices, row.steps_per_s, left
             );
             csv += &format!(
-                "{},{},{},{},{},{}\n",
-                row.epoch, row.params, row.kl, row.initial, row.joints, row.steps_per_s
+                "{},{},{},{},{},{},{}\n",
+                row.epoch, row.params, row.kl, row.initial, row.joints, row.vertices, row.steps_per_s
             );
         },
     );

@@ -33,6 +33,12 @@ fn cross(a: Tensor<4>, b: Tensor<4>) -> Tensor<4> {
 
 /// Feature rows [B, T, 150] to world joint positions [B, T, 24, 3] on `rest`.
 pub fn joint_positions(frames: Tensor<3>, rest: &RestSkeleton) -> Tensor<4> {
+    let (_, pos) = forward(frames, rest);
+    Tensor::stack(pos, 2)
+}
+
+/// World rotations ([B, T, 3, 3] a joint) and positions ([B, T, 3] a joint).
+fn forward(frames: Tensor<3>, rest: &RestSkeleton) -> (Vec<Tensor<4>>, Vec<Tensor<3>>) {
     let [b, t, f] = frames.dims();
     assert_eq!(f, FEATURES);
     let device = frames.device();
@@ -78,13 +84,101 @@ pub fn joint_positions(frames: Tensor<3>, rest: &RestSkeleton) -> Tensor<4> {
             }
         }
     }
-    Tensor::stack(pos, 2)
+    let rotations = world.into_iter().map(|r| Tensor::stack(r.to_vec(), 2)).collect();
+    (rotations, pos)
+}
+
+/// A few of a body's vertices, for a loss on the skin: rest positions relative to each joint
+/// and the skinning weights, as tensors.
+pub struct SkinSample {
+    /// Per joint: rest vertex positions minus the joint's rest position, [3, V].
+    offsets: Vec<Tensor<2>>,
+    /// Skinning weights [V, 24].
+    weights: Tensor<2>,
+    rest: RestSkeleton,
+    pub vertices: usize,
+}
+
+impl SkinSample {
+    /// Every `stride`-th vertex of `body`.
+    pub fn new(body: &crate::body::Body, stride: usize, device: &Device) -> SkinSample {
+        let picks: Vec<usize> = (0..body.positions.len()).step_by(stride.max(1)).collect();
+        let v = picks.len();
+        let offsets = (0..JOINT_COUNT)
+            .map(|j| {
+                let mut m = vec![0.0f32; 3 * v];
+                for (i, &p) in picks.iter().enumerate() {
+                    let d = body.positions[p] - body.rest.joints[j];
+                    m[i] = d.x;
+                    m[v + i] = d.y;
+                    m[2 * v + i] = d.z;
+                }
+                Tensor::<2>::from_data(TensorData::new(m, [3, v]), device)
+            })
+            .collect();
+        let mut w = vec![0.0f32; v * JOINT_COUNT];
+        for (i, &p) in picks.iter().enumerate() {
+            for k in 0..4 {
+                w[i * JOINT_COUNT + body.joints[p][k] as usize] += body.weights[p][k];
+            }
+        }
+        SkinSample {
+            offsets,
+            weights: Tensor::from_data(TensorData::new(w, [v, JOINT_COUNT]), device),
+            rest: body.rest.clone(),
+            vertices: v,
+        }
+    }
+
+    /// Skinned positions [B, T, V, 3] of the sampled vertices (linear blend skinning).
+    pub fn skin(&self, frames: Tensor<3>) -> Tensor<4> {
+        let [b, t, _] = frames.dims();
+        let (rot, pos) = forward(frames, &self.rest);
+        let v = self.vertices;
+        let mut acc: Option<Tensor<4>> = None;
+        for j in 0..JOINT_COUNT {
+            let off = self.offsets[j].clone().reshape([1, 1, 3, v]).expand([b, t, 3, v]);
+            // (G_j (v - J_j) + p_j), weighted by the vertex's weight for joint j.
+            let moved = rot[j].clone().matmul(off) + pos[j].clone().unsqueeze_dim::<4>(3);
+            let w = self.weights.clone().slice(s![.., j..j + 1]).reshape([1, 1, 1, v]);
+            let term = moved * w;
+            acc = Some(match acc {
+                Some(a) => a + term,
+                None => term,
+            });
+        }
+        acc.expect("24 joints").swap_dims(2, 3)
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::kinematics::forward;
+
+    #[test]
+    fn tensor_skinning_matches_the_cpu_skin() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/data/bodies/female.glb");
+        let body = crate::body::Body::from_glb(path, &std::fs::read(path).unwrap()).unwrap();
+        let mut clip = crate::demo::demo_clip();
+        for t in &mut clip.trans {
+            *t *= body.rest.pelvis_height() / clip.pelvis_height;
+        }
+        let frames = crate::vae::data::encode(&clip);
+        let device = Device::flex();
+        let flat: Vec<f32> = frames.iter().flat_map(|f| f.iter().flat_map(|r| r.iter().copied())).collect();
+        let x = Tensor::<3>::from_data(TensorData::new(flat, [1, frames.len(), FEATURES]), &device);
+        let sample = SkinSample::new(&body, 97, &device);
+        let got: Vec<f32> = sample.skin(x).into_data().try_to_vec::<f32>().unwrap();
+        let v = sample.vertices;
+        for f in [0, 60, frames.len() - 1] {
+            let (cpu, _) = body.skin(&forward(&body.rest, &clip.frame(f)));
+            for (i, p) in (0..body.positions.len()).step_by(97).enumerate() {
+                let g = &got[(f * v + i) * 3..(f * v + i) * 3 + 3];
+                assert!((glam::Vec3::new(g[0], g[1], g[2]) - cpu[p]).length() < 1e-4, "frame {f} vertex {p}");
+            }
+        }
+    }
 
     #[test]
     fn tensor_kinematics_match_the_toolkit() {

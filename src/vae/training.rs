@@ -33,9 +33,19 @@ pub struct TrainSettings {
     /// Weight of the L2 on world joint positions (forward kinematics of both sequences).
     #[serde(default)]
     pub joint_weight: f32,
+    /// Weight of the L2 on skinned vertices (a sample of the body's skin, linear blend skinning).
+    #[serde(default)]
+    pub vertex_weight: f32,
+    /// Every how many-th vertex the skin sample takes.
+    #[serde(default = "default_vertex_stride")]
+    pub vertex_stride: usize,
     pub seed: u64,
     /// Augmented copies drawn per sample per epoch (0: none).
     pub augment: bool,
+}
+
+fn default_vertex_stride() -> usize {
+    50
 }
 
 /// A training config file (TOML).
@@ -107,10 +117,18 @@ pub struct Losses {
     pub kl: f32,
     pub initial: f32,
     pub joints: f32,
+    pub vertices: f32,
 }
 
 /// Reconstructs a batch through phase `p` and scores it.
-pub fn batch_loss(model: &FallVae, p: usize, b: &Batch, cfg: &TrainSettings, uses_initial: bool) -> Losses {
+pub fn batch_loss(
+    model: &FallVae,
+    p: usize,
+    b: &Batch,
+    cfg: &TrainSettings,
+    uses_initial: bool,
+    skin: Option<&super::kinematics::SkinSample>,
+) -> Losses {
     let phase = &model.phases[p];
     let latent = phase.encode(b.frames.clone(), b.pad.clone(), &b.labels);
     let z = reparameterise(&latent);
@@ -132,19 +150,31 @@ pub fn batch_loss(model: &FallVae, p: usize, b: &Batch, cfg: &TrainSettings, use
     if cfg.joint_weight > 0.0 {
         // The body, not just its parameters: world joint positions of both sequences.
         let rest = crate::kinematics::RestSkeleton::reference();
-        let got = super::kinematics::joint_positions(recon, &rest);
+        let got = super::kinematics::joint_positions(recon.clone(), &rest);
         let want = super::kinematics::joint_positions(b.frames.clone(), &rest);
-        let valid4 = valid.unsqueeze_dim::<4>(3);
+        let valid4 = valid.clone().unsqueeze_dim::<4>(3);
         let j = ((got - want).powi_scalar(2) * valid4.clone()).sum()
             / valid4.sum().mul_scalar((crate::skeleton::JOINT_COUNT * 3) as f32);
         joints = j.clone().into_scalar();
         total = total + j.mul_scalar(cfg.joint_weight);
+    }
+    let mut vertices = 0.0;
+    if let (Some(skin), true) = (skin, cfg.vertex_weight > 0.0) {
+        // And the skin: a sample of vertices, skinned from both sequences.
+        let got = skin.skin(recon);
+        let want = skin.skin(b.frames.clone());
+        let valid4 = valid.unsqueeze_dim::<4>(3);
+        let v = ((got - want).powi_scalar(2) * valid4.clone()).sum()
+            / valid4.sum().mul_scalar((skin.vertices * 3) as f32);
+        vertices = v.clone().into_scalar();
+        total = total + v.mul_scalar(cfg.vertex_weight);
     }
     Losses {
         params: params.into_scalar(),
         kl: kl.into_scalar(),
         initial: initial_loss.into_scalar(),
         joints,
+        vertices,
         total,
     }
 }
@@ -158,6 +188,8 @@ pub struct LogRow {
     pub initial: f32,
     #[serde(default)]
     pub joints: f32,
+    #[serde(default)]
+    pub vertices: f32,
     pub steps_per_s: f32,
 }
 
@@ -170,6 +202,7 @@ pub fn train(
     uses_initial: bool,
     device: &Device,
     augment: &dyn Fn(&PhaseSample, &mut Rng) -> Option<PhaseSample>,
+    skin: Option<&super::kinematics::SkinSample>,
     progress: &mut dyn FnMut(&LogRow),
 ) -> (FallVae, Vec<LogRow>) {
     let mut optim = AdamConfig::new().with_epsilon(1e-8).init();
@@ -177,7 +210,7 @@ pub fn train(
     let mut log = Vec::new();
     for epoch in 0..cfg.epochs {
         let start = std::time::Instant::now();
-        let (mut sp, mut sk, mut si, mut sj, mut n) = (0.0, 0.0, 0.0, 0.0, 0usize);
+        let (mut sp, mut sk, mut si, mut sj, mut sv, mut n) = (0.0, 0.0, 0.0, 0.0, 0.0, 0usize);
         for (p, samples) in phases.iter().enumerate() {
             let mut order: Vec<usize> = (0..samples.len()).collect();
             for i in (1..order.len()).rev() {
@@ -196,13 +229,14 @@ pub fn train(
                     .collect();
                 let refs: Vec<&PhaseSample> = owned.iter().collect();
                 let b = batch(&refs, device);
-                let losses = batch_loss(&model, p, &b, cfg, uses_initial);
+                let losses = batch_loss(&model, p, &b, cfg, uses_initial, skin);
                 let grads = GradientsParams::from_grads(losses.total.backward(), &model);
                 model = optim.step(cfg.learning_rate, model, grads);
                 sp += losses.params;
                 sk += losses.kl;
                 si += losses.initial;
                 sj += losses.joints;
+                sv += losses.vertices;
                 n += 1;
             }
         }
@@ -212,6 +246,7 @@ pub fn train(
             kl: sk / n.max(1) as f32,
             initial: si / n.max(1) as f32,
             joints: sj / n.max(1) as f32,
+            vertices: sv / n.max(1) as f32,
             steps_per_s: n as f32 / start.elapsed().as_secs_f32().max(1e-6),
         };
         progress(&row);
