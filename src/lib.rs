@@ -11,6 +11,7 @@ pub mod kinematics;
 pub mod ontology;
 pub mod performer;
 pub mod playback;
+pub mod plot;
 pub mod rng;
 pub mod rotation;
 pub mod skeleton;

@@ -123,6 +123,12 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Draw the loss curves of one or more training logs (CSV) as an SVG chart.
+    PlotLosses {
+        logs: Vec<PathBuf>,
+        #[arg(long, default_value = "docs/losses.svg")]
+        out: PathBuf,
+    },
     /// Render both shipped bodies, at rest and in a strong pose, from the front and the side.
     RenderBodies {
         #[arg(long, default_value = "data/bodies")]
@@ -557,6 +563,23 @@ fn run(cli: Cli) -> Result<(), String> {
             say!("{}: {} frames ({}), wrote {}", clip.name, n, spans.join(", "), out.display());
         }
         Command::Dataset { command } => dataset(command)?,
+        Command::PlotLosses { logs, out } => {
+            let mut series = Vec::new();
+            for log in &logs {
+                let name = log.display().to_string();
+                let text = std::fs::read_to_string(log).map_err(|e| format!("{name}: {e}"))?;
+                let stem = log.file_stem().and_then(|s| s.to_str()).unwrap_or("log");
+                for mut s in fallgen::plot::csv_series(&name, &text, &["steps_per_s"])? {
+                    if logs.len() > 1 {
+                        s.name = format!("{stem} {}", s.name);
+                    }
+                    series.push(s);
+                }
+            }
+            std::fs::write(&out, fallgen::plot::log_chart("training losses (log scale)", "epoch", &series))
+                .map_err(|e| format!("{}: {e}", out.display()))?;
+            say!("wrote {}", out.display());
+        }
         Command::Train { config, out, baseline, dir, bodies, epochs } => {
             train(&config, &out, baseline, &dir, &bodies, epochs)?
         }

@@ -1,0 +1,133 @@
+//! Line charts as SVG (loss curves): text stays sharp and the file stays small.
+
+use std::fmt::Write as _;
+
+/// One line: a name and (x, y) points.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Series {
+    pub name: String,
+    pub points: Vec<(f32, f32)>,
+}
+
+const COLORS: [&str; 6] = ["#c4544a", "#3c7dc0", "#5aa05a", "#d09a30", "#8e5fb5", "#3aa0a8"];
+
+/// A chart with a log-scale y axis (losses span decades).
+pub fn log_chart(title: &str, x_label: &str, series: &[Series]) -> String {
+    let (w, h, left, right, top, bottom) = (720.0f32, 420.0f32, 70.0f32, 170.0f32, 40.0f32, 50.0f32);
+    let pts = || series.iter().flat_map(|s| s.points.iter()).filter(|p| p.1 > 0.0 && p.1.is_finite());
+    let xmax = pts().map(|p| p.0).fold(1.0f32, f32::max);
+    let ymin = pts().map(|p| p.1).fold(f32::MAX, f32::min).max(1e-12);
+    let ymax = pts().map(|p| p.1).fold(f32::MIN, f32::max).max(ymin * 10.0);
+    let (lo, hi) = (ymin.log10().floor(), ymax.log10().ceil());
+    let px = |x: f32| left + (w - left - right) * x / xmax;
+    let py = |y: f32| top + (h - top - bottom) * (1.0 - (y.log10() - lo) / (hi - lo).max(1e-6));
+    let mut s = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n<text x=\"{left}\" y=\"24\" font-size=\"15\">{title}</text>\n"
+    );
+    let mut d = lo;
+    while d <= hi {
+        let y = py(10f32.powf(d));
+        let _ = writeln!(
+            s,
+            "<line x1=\"{left}\" x2=\"{}\" y1=\"{y:.1}\" y2=\"{y:.1}\" stroke=\"#ddd\"/><text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">1e{}</text>",
+            w - right,
+            left - 6.0,
+            y + 4.0,
+            d as i32
+        );
+        d += 1.0;
+    }
+    let _ = writeln!(
+        s,
+        "<line x1=\"{left}\" x2=\"{}\" y1=\"{}\" y2=\"{}\" stroke=\"#888\"/>",
+        w - right,
+        h - bottom,
+        h - bottom
+    );
+    for i in 0..=4 {
+        let x = xmax * i as f32 / 4.0;
+        let _ = writeln!(
+            s,
+            "<text x=\"{:.1}\" y=\"{}\" text-anchor=\"middle\">{}</text>",
+            px(x),
+            h - bottom + 18.0,
+            x.round()
+        );
+    }
+    let _ = writeln!(
+        s,
+        "<text x=\"{:.1}\" y=\"{}\" text-anchor=\"middle\">{x_label}</text>",
+        (left + w - right) / 2.0,
+        h - 10.0
+    );
+    for (i, ser) in series.iter().enumerate() {
+        let c = COLORS[i % COLORS.len()];
+        let path: Vec<String> = ser
+            .points
+            .iter()
+            .filter(|p| p.1 > 0.0 && p.1.is_finite())
+            .map(|p| format!("{:.1},{:.1}", px(p.0), py(p.1)))
+            .collect();
+        let _ = writeln!(
+            s,
+            "<polyline fill=\"none\" stroke=\"{c}\" stroke-width=\"1.8\" points=\"{}\"/>",
+            path.join(" ")
+        );
+        let ly = top + 18.0 * i as f32 + 10.0;
+        let _ = writeln!(
+            s,
+            "<line x1=\"{}\" x2=\"{}\" y1=\"{ly}\" y2=\"{ly}\" stroke=\"{c}\" stroke-width=\"3\"/><text x=\"{}\" y=\"{}\">{}</text>",
+            w - right + 12.0,
+            w - right + 32.0,
+            w - right + 38.0,
+            ly + 4.0,
+            ser.name
+        );
+    }
+    s.push_str("</svg>\n");
+    s
+}
+
+/// Reads a loss log (the CSV `fallgen train` writes): one series per column after the first.
+pub fn csv_series(name: &str, text: &str, skip: &[&str]) -> Result<Vec<Series>, String> {
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().ok_or_else(|| format!("{name}: empty"))?.split(',').collect();
+    let mut series: Vec<Series> =
+        header[1..].iter().map(|h| Series { name: h.to_string(), points: Vec::new() }).collect();
+    for (i, line) in lines.enumerate() {
+        let v: Vec<f32> = line
+            .split(',')
+            .map(|x| x.trim().parse::<f32>())
+            .collect::<Result<_, _>>()
+            .map_err(|_| format!("{name}: line {}: not numbers", i + 2))?;
+        if v.len() != header.len() {
+            return Err(format!(
+                "{name}: line {}: {} values, the header has {}",
+                i + 2,
+                v.len(),
+                header.len()
+            ));
+        }
+        for (k, s) in series.iter_mut().enumerate() {
+            s.points.push((v[0], v[k + 1]));
+        }
+    }
+    series.retain(|s| !skip.contains(&s.name.as_str()));
+    Ok(series)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn charts_read_the_training_log() {
+        let csv = "epoch,params,kl,steps_per_s\n1,0.5,0.8,7\n2,0.1,0.7,7\n3,0.05,0.7,7\n";
+        let s = csv_series("log.csv", csv, &["steps_per_s"]).unwrap();
+        assert_eq!(s.len(), 2);
+        assert_eq!(s[0].points[2], (3.0, 0.05));
+        let svg = log_chart("losses", "epoch", &s);
+        assert!(svg.starts_with("<svg") && svg.contains("params") && svg.contains("polyline"));
+        assert!(csv_series("bad.csv", "epoch,a\n1,x\n", &[]).unwrap_err().contains("line 2"));
+    }
+}
