@@ -123,6 +123,19 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Generate every label combination with a few seeds and check each fall (finite, above
+    /// the floor, continuous across phases); fails if any fall fails.
+    GenerateCheck {
+        #[arg(long)]
+        weights: PathBuf,
+        #[arg(long, default_value_t = 2)]
+        seeds: u64,
+        /// Check only every n-th combination (1: all).
+        #[arg(long, default_value_t = 1)]
+        every: usize,
+        #[arg(long, default_value = "data/bodies")]
+        bodies: PathBuf,
+    },
     /// Draw the loss curves of one or more training logs (CSV) as an SVG chart.
     PlotLosses {
         logs: Vec<PathBuf>,
@@ -438,38 +451,70 @@ fn train(
     Ok(())
 }
 
-fn generate(
+fn generate_check(
     weights: &std::path::Path,
-    labels: &str,
-    seed: &str,
-    temperature: f32,
-    body: &str,
+    seeds: u64,
+    every: usize,
     bodies: &std::path::Path,
-    out: &std::path::Path,
 ) -> Result<(), String> {
+    let (meta, model) = load_weights(weights)?;
+    let o = meta.ontology.clone();
+    let body = body_named(bodies, "male")?;
+    // Every combination, in order: an odometer over the groups.
+    let groups: Vec<(usize, usize, usize)> = o.groups().map(|(p, g, gr)| (p, g, gr.values.len())).collect();
+    let total: usize = groups.iter().map(|g| g.2).product();
+    let (mut checked, mut failed) = (0usize, Vec::new());
+    for n in (0..total).step_by(every.max(1)) {
+        let mut l = o.default_labels();
+        let mut k = n;
+        for &(p, g, count) in &groups {
+            l.choices[p][g] = k % count;
+            k /= count;
+        }
+        for seed in 1..=seeds {
+            let seeds: Vec<u64> = (0..o.phases.len() as u64).map(|p| seed * 1000 + p).collect();
+            let clip = generated_clip(&meta, &model, &l, &seeds, 1.0);
+            let problems = fallgen::vae::inference::problems(&clip, &body);
+            checked += 1;
+            if !problems.is_empty() {
+                failed.push(format!("{} seed {seed}: {}", o.describe(&l), problems.join("; ")));
+            }
+        }
+    }
+    say!("{checked} falls generated, {} with problems", failed.len());
+    if failed.is_empty() { Ok(()) } else { Err(failed.into_iter().take(20).collect::<Vec<_>>().join("\n")) }
+}
+
+fn load_weights(weights: &std::path::Path) -> Result<(WeightsMeta, fallgen::vae::model::FallVae), String> {
     use burn::prelude::*;
     use burn::store::ModuleRecord;
-    use fallgen::vae::{data, inference};
     let meta_path = with_ext(weights, "json");
-    let meta: WeightsMeta = serde_json::from_str(
-        &std::fs::read_to_string(&meta_path).map_err(|e| format!("{}: {e}", meta_path.display()))?,
-    )
-    .map_err(|e| format!("{}: not fallgen weights metadata ({e})", meta_path.display()))?;
-    let o = &meta.ontology;
-    let l = o.parse(labels).map_err(|e| e.to_string())?;
-    let seeds: Vec<u64> = seed
-        .split('.')
-        .map(|s| s.parse::<u64>().map_err(|_| format!("seed '{seed}': numbers separated by dots")))
-        .collect::<Result<_, _>>()?;
-    let device = Device::flex();
+    let text = std::fs::read_to_string(&meta_path).map_err(|e| format!("{}: {e}", meta_path.display()))?;
+    let meta: WeightsMeta = serde_json::from_str(&text)
+        .map_err(|e| format!("{}: not fallgen weights metadata ({e})", meta_path.display()))?;
     let cfg = meta.settings.vae_config(meta.groups.clone());
     let bin = with_ext(weights, "bin");
     let bytes = std::fs::read(&bin).map_err(|e| format!("{}: {e}", bin.display()))?;
     let record = ModuleRecord::from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes))
         .map_err(|e| format!("{}: not a weights file ({e:?})", bin.display()))?;
-    let model = cfg.init(&device).try_load_record(record).map_err(|e| {
+    let model = cfg.init(&Device::flex()).try_load_record(record).map_err(|e| {
         format!("{}: the weights do not fit the model in {} ({e:?})", bin.display(), meta_path.display())
     })?;
+    Ok((meta, model))
+}
+
+/// A fall from trained weights, phase by phase, with the data's default phase lengths.
+fn generated_clip(
+    meta: &WeightsMeta,
+    model: &fallgen::vae::model::FallVae,
+    l: &fallgen::ontology::LabelSet,
+    seeds: &[u64],
+    temperature: f32,
+) -> fallgen::clip::Clip {
+    use burn::prelude::*;
+    use fallgen::vae::{data, inference};
+    let o = &meta.ontology;
+    let device = Device::flex();
     let requests: Vec<inference::PhaseRequest> = if meta.baseline {
         let flat: Vec<usize> = l.choices.iter().flatten().copied().collect();
         let frames = (0..o.phases.len()).map(|p| meta.durations.default_frames(o, p, &l.choices[p])).sum();
@@ -484,9 +529,9 @@ fn generate(
             .collect()
     };
     let phases =
-        inference::generate(&model, &requests, meta.start_frame, temperature, !meta.baseline, &device);
+        inference::generate(model, &requests, meta.start_frame, temperature, !meta.baseline, &device);
     let frames: Vec<data::Frame> = phases.iter().flatten().copied().collect();
-    let mut clip = data::decode_clip(labels, &frames, meta.fps, meta.pelvis_height);
+    let mut clip = data::decode_clip(&o.describe(l), &frames, meta.fps, meta.pelvis_height);
     if !meta.baseline {
         let mut start = 0;
         for (p, f) in phases.iter().enumerate() {
@@ -494,11 +539,30 @@ fn generate(
                 phase: o.phases[p].name.clone(),
                 start,
                 end: start + f.len(),
-                labels: o.phase_labels(&l, p),
+                labels: o.phase_labels(l, p),
             });
             start += f.len();
         }
     }
+    clip
+}
+
+fn generate(
+    weights: &std::path::Path,
+    labels: &str,
+    seed: &str,
+    temperature: f32,
+    body: &str,
+    bodies: &std::path::Path,
+    out: &std::path::Path,
+) -> Result<(), String> {
+    let (meta, model) = load_weights(weights)?;
+    let l = meta.ontology.parse(labels).map_err(|e| e.to_string())?;
+    let seeds: Vec<u64> = seed
+        .split('.')
+        .map(|s| s.parse::<u64>().map_err(|_| format!("seed '{seed}': numbers separated by dots")))
+        .collect::<Result<_, _>>()?;
+    let clip = generated_clip(&meta, &model, &l, &seeds, temperature);
     let b = body_named(bodies, body)?;
     let out_name = out.display().to_string();
     let bytes = match out.extension().and_then(|e| e.to_str()).unwrap_or("") {
@@ -563,6 +627,9 @@ fn run(cli: Cli) -> Result<(), String> {
             say!("{}: {} frames ({}), wrote {}", clip.name, n, spans.join(", "), out.display());
         }
         Command::Dataset { command } => dataset(command)?,
+        Command::GenerateCheck { weights, seeds, every, bodies } => {
+            generate_check(&weights, seeds, every, &bodies)?
+        }
         Command::PlotLosses { logs, out } => {
             let mut series = Vec::new();
             for log in &logs {

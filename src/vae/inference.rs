@@ -50,3 +50,72 @@ pub fn generate(
     }
     out
 }
+
+/// What is wrong with a generated fall, if anything: values that are not finite, a body more
+/// than 2 cm through the floor, or a phase that does not continue from the one before (a jump
+/// at the boundary above three times the clip's typical largest joint step).
+pub fn problems(clip: &crate::clip::Clip, body: &crate::body::Body) -> Vec<String> {
+    let mut out = Vec::new();
+    if clip.validate().is_err() {
+        out.push("not finite or not a valid clip".to_string());
+        return out;
+    }
+    let ph = body.rest.pelvis_height();
+    let fks: Vec<_> = (0..clip.frame_count())
+        .map(|f| {
+            let mut p = clip.frame(f);
+            p.trans *= ph / clip.pelvis_height;
+            crate::kinematics::forward(&body.rest, &p)
+        })
+        .collect();
+    let low = fks.iter().map(|fk| body.lowest_point(fk, 3)).fold(f32::MAX, f32::min);
+    if low < -0.02 {
+        out.push(format!("the body goes {:.3} m below the floor", -low));
+    }
+    let step = |f: usize| -> f32 {
+        (0..crate::skeleton::JOINT_COUNT)
+            .map(|j| (fks[f + 1].positions[j] - fks[f].positions[j]).length())
+            .fold(0.0, f32::max)
+    };
+    let boundaries: Vec<usize> = clip.phases.iter().skip(1).map(|p| p.start).collect();
+    let mut steps: Vec<f32> =
+        (0..fks.len().saturating_sub(1)).filter(|f| !boundaries.contains(&(f + 1))).map(step).collect();
+    steps.sort_by(|a, b| a.total_cmp(b));
+    let typical = steps.get(steps.len() * 95 / 100).copied().unwrap_or(0.0).max(0.005);
+    for &b in &boundaries {
+        if b > 0 && b < fks.len() {
+            let jump = step(b - 1);
+            if jump > 3.0 * typical {
+                out.push(format!("a jump of {jump:.3} m into frame {b} (typical {typical:.3} m)"));
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_checks_pass_real_falls_and_catch_broken_ones() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/data/bodies/male.glb");
+        let body = crate::body::Body::from_glb(path, &std::fs::read(path).unwrap()).unwrap();
+        let clip = crate::demo::demo_clip();
+        assert!(problems(&clip, &body).is_empty(), "{:?}", problems(&clip, &body));
+        let mut sunk = clip.clone();
+        for t in &mut sunk.trans {
+            t.y -= 0.1;
+        }
+        assert!(problems(&sunk, &body).iter().any(|p| p.contains("below the floor")));
+        let mut torn = clip.clone();
+        let b = torn.phases[1].start;
+        for f in b..torn.frame_count() {
+            torn.trans[f].x += 0.5;
+        }
+        assert!(problems(&torn, &body).iter().any(|p| p.contains("jump")));
+        let mut nan = clip;
+        nan.trans[3].y = f32::NAN;
+        assert!(!problems(&nan, &body).is_empty());
+    }
+}
