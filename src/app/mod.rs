@@ -40,6 +40,8 @@ pub struct FallgenApp {
     notices: Vec<String>,
     backend: String,
     render_state: egui_wgpu::RenderState,
+    /// Colour encoding of the surface, fixed at start.
+    output_exponent: f32,
     frames_drawn: u64,
 }
 
@@ -72,6 +74,7 @@ impl FallgenApp {
             fetching: None,
             notices: Vec::new(),
             backend,
+            output_exponent: viewport::output_exponent(&render_state),
             render_state,
             frames_drawn: 0,
         };
@@ -354,7 +357,7 @@ impl FallgenApp {
             self.camera.eye(),
             &skin,
             &fk.positions,
-            viewport::output_exponent(&self.render_state),
+            self.output_exponent,
             BACKGROUND,
             shown.map(|_| self.body),
         );

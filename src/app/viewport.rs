@@ -48,8 +48,6 @@ pub struct SceneResources {
     bind_group: wgpu::BindGroup,
     ground: wgpu::Buffer,
     meshes: HashMap<BodyKind, GpuMesh>,
-    /// Exponent that turns linear colour into what the target stores.
-    output_exponent: f32,
 }
 
 pub fn install(render_state: &egui_wgpu::RenderState) {
@@ -155,7 +153,6 @@ pub fn install(render_state: &egui_wgpu::RenderState) {
         contents: bytemuck::cast_slice(&quad),
         usage: wgpu::BufferUsages::VERTEX,
     });
-    let output_exponent = if render_state.target_format.is_srgb() { 1.0 } else { 1.0 / 2.2 };
     render_state.renderer.write().callback_resources.insert(SceneResources {
         body_pipeline,
         ground_pipeline,
@@ -163,7 +160,6 @@ pub fn install(render_state: &egui_wgpu::RenderState) {
         bind_group,
         ground,
         meshes: HashMap::new(),
-        output_exponent,
     });
 }
 
@@ -197,8 +193,9 @@ pub fn upload_body(render_state: &egui_wgpu::RenderState, kind: BodyKind, body: 
     }
 }
 
+/// Exponent that turns linear colour into what the target stores (fixed for a surface).
 pub fn output_exponent(render_state: &egui_wgpu::RenderState) -> f32 {
-    render_state.renderer.read().callback_resources.get::<SceneResources>().map_or(1.0, |r| r.output_exponent)
+    if render_state.target_format.is_srgb() { 1.0 } else { 1.0 / 2.2 }
 }
 
 /// One frame of the viewport: what to draw, already computed on the CPU.

@@ -363,11 +363,7 @@ fn train(
     let o = fallgen::ontology::Ontology::falls();
     let bodies = fallgen::dataset::load_bodies(bodies)?;
     let m = fallgen::dataset::read_manifest(dir)?;
-    let groups: Vec<Vec<usize>> = if baseline {
-        vec![o.groups().map(|(_, _, g)| g.values.len()).collect()]
-    } else {
-        o.phases.iter().map(|p| p.groups.iter().map(|g| g.values.len()).collect()).collect()
-    };
+    let groups = fallgen::vae::model::VaeConfig::groups_for(&o, baseline);
     let mut phases: Vec<Vec<data::PhaseSample>> = vec![Vec::new(); groups.len()];
     let mut all = Vec::new();
     let mut pelvis = std::collections::HashMap::new();

@@ -44,11 +44,6 @@ fn m(name: &'static str, value: f32, pass: bool, rule: &'static str) -> Measure 
     Measure { name, value, pass, rule }
 }
 
-/// Lowest skinned vertex of a frame (all vertices).
-pub fn lowest_vertex(body: &Body, fk: &JointTransforms) -> f32 {
-    body.lowest_point(fk, 1)
-}
-
 fn phase<'a>(clip: &'a Clip, name: &str) -> Option<&'a crate::clip::PhaseSpan> {
     clip.phases.iter().find(|p| p.phase == name)
 }
@@ -96,7 +91,7 @@ pub fn check_trial(body: &Body, clip: &Clip) -> Vec<Measure> {
     out.push(m("end_speed", vend, vend < 0.02, "< 0.02 m/s"));
 
     // Floor.
-    let low = (0..n).map(|f| lowest_vertex(body, &fks[f])).fold(f32::MAX, f32::min);
+    let low = fks.iter().map(|fk| body.lowest_point(fk, 1)).fold(f32::MAX, f32::min);
     out.push(m("lowest_vertex", low, low > -0.01, "> -0.01 m"));
 
     // Feet that bear weight do not slide.

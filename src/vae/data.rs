@@ -267,7 +267,7 @@ pub fn plausible(body: &Body, frames: &[Frame], pelvis_height: f32) -> bool {
         let mut p = pose.clone();
         p.trans *= k;
         let fk = forward(&body.rest, &p);
-        crate::dataset::check::lowest_vertex(body, &fk) > -0.02
+        body.lowest_point(&fk, 1) > -0.02
     })
 }
 

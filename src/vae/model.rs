@@ -55,17 +55,24 @@ pub struct VaeConfig {
 }
 
 impl VaeConfig {
+    /// Value counts of the attribute groups each encoder/decoder pair sees: per phase for the
+    /// cyclic model, all groups in one for the baseline.
+    pub fn groups_for(o: &Ontology, baseline: bool) -> Vec<Vec<usize>> {
+        if baseline {
+            vec![o.groups().map(|(_, _, g)| g.values.len()).collect()]
+        } else {
+            o.phases.iter().map(|p| p.groups.iter().map(|g| g.values.len()).collect()).collect()
+        }
+    }
+
     /// The cyclic model for an ontology: one pair per phase.
     pub fn cyclic(o: &Ontology, combine: Combine) -> VaeConfig {
-        VaeConfig::new(
-            o.phases.iter().map(|p| p.groups.iter().map(|g| g.values.len()).collect()).collect(),
-            combine,
-        )
+        VaeConfig::new(VaeConfig::groups_for(o, false), combine)
     }
 
     /// The ACTOR baseline: one pair over the whole fall, conditioned on all labels.
     pub fn baseline(o: &Ontology) -> VaeConfig {
-        VaeConfig::new(vec![o.groups().map(|(_, _, g)| g.values.len()).collect()], Combine::None)
+        VaeConfig::new(VaeConfig::groups_for(o, true), Combine::None)
     }
 
     pub fn init(&self, device: &Device) -> FallVae {

@@ -40,7 +40,7 @@ pub struct TrainSettings {
     #[serde(default = "default_vertex_stride")]
     pub vertex_stride: usize,
     pub seed: u64,
-    /// Augmented copies drawn per sample per epoch (0: none).
+    /// Replace each sample by an augmented copy each epoch (the original when rejected).
     pub augment: bool,
 }
 
