@@ -116,6 +116,44 @@ impl Clip {
         p
     }
 
+    /// The clip at another frame rate, poses interpolated, phase boundaries moved to the
+    /// nearest new frame (the model trains at a lower rate than the performer records).
+    pub fn resample(&self, fps: f32) -> Clip {
+        let frames = ((self.duration() * fps + 1e-3).floor() as usize + 1).max(1);
+        let poses: Vec<Pose> = (0..frames).map(|f| self.sample(f as f32 / fps)).collect();
+        let at = |i: usize| ((i as f32 * fps / self.fps).round() as usize).min(frames);
+        let mut phases = self.phases.clone();
+        for p in &mut phases {
+            p.start = at(p.start);
+            p.end = if p.end >= self.frame_count() { frames } else { at(p.end) };
+        }
+        Clip {
+            fps,
+            trans: poses.iter().map(|p| p.trans).collect(),
+            rotations: poses.iter().map(|p| p.rotations).collect(),
+            phases,
+            ..self.clone()
+        }
+    }
+
+    /// The frames as JSON numbers (what the app's `fallgen.frames()` and `fallgen generate
+    /// --out x.json` give, so the two can be compared): fps, per-frame root translation and
+    /// the 24 joint rotations as quaternions (x, y, z, w).
+    pub fn frames_json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "fps": self.fps,
+            "name": self.name,
+            "pelvisHeight": self.pelvis_height,
+            "phases": self.phases.iter().map(|p| [p.start, p.end]).collect::<Vec<_>>(),
+            "trans": self.trans.iter().map(|t| [t.x, t.y, t.z]).collect::<Vec<_>>(),
+            "rotations": self
+                .rotations
+                .iter()
+                .map(|r| r.iter().map(|q| [q.x, q.y, q.z, q.w]).collect::<Vec<_>>())
+                .collect::<Vec<_>>(),
+        })
+    }
+
     /// The phase that holds frame `i`.
     pub fn phase_at(&self, i: usize) -> Option<&PhaseSpan> {
         self.phases.iter().find(|p| (p.start..p.end).contains(&i))
@@ -161,6 +199,22 @@ impl Clip {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn resampling_to_half_the_rate_keeps_every_other_frame_and_the_phases() {
+        let clip = crate::demo::demo_clip();
+        let half = clip.resample(clip.fps / 2.0);
+        assert_eq!(half.validate(), Ok(()));
+        assert_eq!(half.frame_count(), (clip.frame_count() - 1) / 2 + 1);
+        for k in 0..half.frame_count() {
+            assert!((half.trans[k] - clip.trans[2 * k]).length() < 1e-5);
+        }
+        assert_eq!(half.phases.len(), clip.phases.len());
+        assert_eq!(half.phases.last().unwrap().end, half.frame_count());
+        for (a, b) in half.phases.iter().zip(&clip.phases) {
+            assert!((a.start as i64 - (b.start / 2) as i64).abs() <= 1);
+        }
+    }
 
     fn two_frame_clip() -> Clip {
         let mut r1 = [Quat::IDENTITY; JOINT_COUNT];

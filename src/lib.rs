@@ -4,6 +4,7 @@
 pub mod body;
 pub mod camera;
 pub mod clip;
+pub mod contact;
 pub mod dataset;
 pub mod demo;
 pub mod formats;
@@ -11,6 +12,7 @@ pub mod kinematics;
 pub mod ontology;
 pub mod performer;
 pub mod playback;
+pub mod preset;
 pub mod plot;
 pub mod rng;
 pub mod rotation;

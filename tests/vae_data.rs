@@ -1,8 +1,9 @@
 //! The model's view of the dataset: phase samples, the split, duration statistics, and
-//! augmentation that keeps bodies above the floor.
+//! augmentation that keeps bodies above the floor and out of themselves.
 
 use std::path::Path;
 
+use fallgen::contact::Capsules;
 use fallgen::dataset;
 use fallgen::ontology::Ontology;
 use fallgen::rng::Rng;
@@ -19,9 +20,13 @@ fn every_trial_gives_one_sample_a_phase_and_the_stats_cover_every_value() {
         let labels = dataset::entry_labels(&o, t).unwrap();
         let s = data::phase_samples(&o, &t.trial, &clip, &labels);
         assert_eq!(s.len(), o.phases.len());
-        // Each phase starts from the last frame of the one before.
+        // Each phase starts from the last frame of the one before, moved above the origin.
+        let j = fallgen::skeleton::JOINT_COUNT;
         for w in s.windows(2) {
-            assert_eq!(w[1].initial, *w[0].frames.last().unwrap());
+            let last = w[0].frames.last().unwrap();
+            assert_eq!(w[1].initial[..j], last[..j]);
+            assert_eq!(w[1].initial[j][1], last[j][1]);
+            assert_eq!((w[1].initial[j][0], w[1].initial[j][2]), (0.0, 0.0));
         }
         samples.extend(s);
     }
@@ -53,9 +58,11 @@ fn augmentation_keeps_most_samples_and_rejects_bodies_through_the_floor() {
         let clip = dataset::load_trial(&o, dir, t).unwrap();
         let labels = dataset::entry_labels(&o, t).unwrap();
         let body = &bodies[&t.body];
+        let caps = Capsules::fit(body);
         for s in data::phase_samples(&o, &t.trial, &clip, &labels) {
             tried += 1;
-            if let Some(a) = data::augment(&s, &AugmentConfig::default(), body, clip.pelvis_height, &mut r) {
+            let depth = data::contact(body, &caps, &s.frames, 1).1;
+            if let Some(a) = data::augment(&s, &AugmentConfig::default(), body, &caps, depth, &mut r) {
                 kept += 1;
                 assert_eq!(a.frames.len(), s.frames.len());
                 assert_ne!(a.frames, s.frames);
@@ -64,9 +71,17 @@ fn augmentation_keeps_most_samples_and_rejects_bodies_through_the_floor() {
             for f in &mut sunk.frames {
                 f[fallgen::skeleton::JOINT_COUNT][1] -= 0.2;
             }
-            assert!(!data::plausible(body, &sunk.frames, clip.pelvis_height));
+            assert!(data::plausible(body, &caps, &s.frames, depth));
+            assert!(!data::plausible(body, &caps, &sunk.frames, depth));
+            // The left leg swung through the right one.
+            let mut crossed = s.clone();
+            for f in &mut crossed.frames {
+                f[1] = fallgen::rotation::quat_to_6d(glam::Quat::from_rotation_z(-0.7));
+            }
+            assert!(!data::plausible(body, &caps, &crossed.frames, depth), "{}", t.trial);
         }
     }
     eprintln!("{kept} of {tried} augmented samples kept");
     assert!(kept * 2 > tried, "{kept} of {tried} augmented samples kept");
 }
+

@@ -11,7 +11,7 @@ use fallgen::ontology::Ontology;
 use fallgen::vae::data::{self, PhaseSample};
 use fallgen::vae::inference::{PhaseRequest, generate};
 use fallgen::vae::model::{Combine, VaeConfig};
-use fallgen::vae::training::{TrainSettings, train};
+use fallgen::vae::training::{Hooks, TrainSettings, train};
 
 fn samples(o: &Ontology, n: usize) -> Vec<Vec<PhaseSample>> {
     let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/data/dataset"));
@@ -48,19 +48,22 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         epochs: 12,
         batch: 3,
         learning_rate: 3e-3,
+        final_learning_rate: None,
         kl_weight: 1e-5,
         initial_weight: 1.0,
         joint_weight: 1.0,
         vertex_weight: 1.0,
         vertex_stride: 200,
+        floor_weight: 1.0,
+        checkpoint_every: 0,
         seed: 3,
         augment: false,
     };
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/data/bodies/male.glb");
     let body = fallgen::body::Body::from_glb(path, &std::fs::read(path).unwrap()).unwrap();
     let skin = fallgen::vae::kinematics::SkinSample::new(&body, settings.vertex_stride, &device);
-    let (model, log) =
-        train(model, &phases, &settings, true, &device, &|_, _| None, Some(&skin), &mut |_| {});
+    let hooks = Hooks { first_epoch: 0, progress: &mut |_| {}, checkpoint: &mut |_, _| {} };
+    let (model, log) = train(model, &phases, &settings, true, &device, &|_, _| None, Some(&skin), hooks);
     assert!(
         log.last().unwrap().params < 0.7 * log[0].params,
         "loss {} -> {}",
@@ -79,10 +82,11 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
 
     // Saved and loaded weights decode exactly as the trained ones.
     let plain = Device::flex();
-    let bytes = model.valid().into_record().into_bytes().unwrap().to_vec();
-    let loaded =
-        cfg.init(&plain).load_record(ModuleRecord::from_bytes(Bytes::from_bytes_vec(bytes)).unwrap());
-    let trained = model.valid();
+    let bytes = model.valid().decoders().into_record().into_bytes().unwrap().to_vec();
+    let loaded = cfg
+        .init_decoders(&plain)
+        .load_record(ModuleRecord::from_bytes(Bytes::from_bytes_vec(bytes)).unwrap());
+    let trained = model.valid().decoders();
     let req = || {
         phases
             .iter()
@@ -125,8 +129,8 @@ fn corrupt_weights_are_an_error_not_a_panic() {
         .with_d_ff(16)
         .with_heads(2)
         .with_layers(1)
-        .init(&plain);
+        .init_decoders(&plain);
     let bytes = other.into_record().into_bytes().unwrap().to_vec();
     let record = ModuleRecord::from_bytes(Bytes::from_bytes_vec(bytes)).unwrap();
-    assert!(cfg.init(&plain).try_load_record(record).is_err());
+    assert!(cfg.init_decoders(&plain).try_load_record(record).is_err());
 }

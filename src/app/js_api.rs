@@ -12,6 +12,14 @@
 //! fallgen.loadTrial("trial_007"); fallgen.showDemo();
 //! fallgen.openFile({name: "fall.bvh", bytes: new Uint8Array(...)});
 //! fallgen.redraw();      // draws two more frames (state().framesDrawn counts them)
+//! fallgen.setPreset("impact=head.shot&glitch=stumble&fall=release&seed=7.3.12");
+//! fallgen.getPreset();   // the current preset, as the URL fragment holds it
+//! await fallgen.generate("impact=legs.push&seed=4.4.4")
+//!                        // {ms, phaseMs, phases, frames, fps, preset, notices, inference}
+//! fallgen.backend();     // {inference: "CPU (burn-flex)", renderer: "WebGPU"}
+//! fallgen.reroll(); fallgen.surprise(); fallgen.setLock({phase: 0, locked: true});
+//! fallgen.copyLink(); fallgen.lastLink();
+//! fallgen.frames();      // the fall on screen: {fps, trans: [[x,y,z]...], rotations: [[[x,y,z,w] x24]...]}
 //! ```
 
 use std::cell::RefCell;
@@ -41,12 +49,49 @@ pub enum Command {
     OpenBytes(String, Vec<u8>),
     /// Draw again (a frame more after it), so a caller can wait for what is on screen.
     Redraw,
+    /// Apply a preset (a URL fragment, with or without `#`) over the current one.
+    SetPreset(String),
+    /// Apply a preset and answer ticket `.1` when its fall is ready.
+    Generate(String, u32),
+    /// What the score panel's buttons do: new seeds for the unlocked phases, random words
+    /// for them, lock or unlock a phase, copy the link.
+    Reroll,
+    Surprise,
+    SetLock(usize, bool),
+    CopyLink,
 }
 
 thread_local! {
     static COMMANDS: RefCell<Vec<Command>> = const { RefCell::new(Vec::new()) };
     static STATE: RefCell<String> = RefCell::new("{\"ready\":false}".to_string());
     static CONTEXT: RefCell<Option<egui::Context>> = const { RefCell::new(None) };
+    /// `generate()` promises waiting for their fall: ticket -> resolve.
+    static WAITING: RefCell<Vec<(u32, js_sys::Function)>> = const { RefCell::new(Vec::new()) };
+    static NEXT_TICKET: RefCell<u32> = const { RefCell::new(1) };
+    static BACKEND: RefCell<String> = RefCell::new("{}".to_string());
+    static FRAMES: RefCell<String> = RefCell::new("null".to_string());
+    static LINK: RefCell<String> = const { RefCell::new(String::new()) };
+}
+
+/// Resolves the `generate()` promise holding `ticket` with a JSON answer.
+pub fn answer(ticket: u32, json: &str) {
+    let resolve = WAITING.with(|w| {
+        let mut w = w.borrow_mut();
+        w.iter().position(|(t, _)| *t == ticket).map(|i| w.remove(i).1)
+    });
+    if let Some(f) = resolve {
+        let _ = f.call1(&JsValue::NULL, &js_sys::JSON::parse(json).unwrap_or(JsValue::NULL));
+    }
+}
+
+/// What `backend()` returns (a JSON object).
+pub fn publish_backend(json: String) {
+    BACKEND.with(|b| *b.borrow_mut() = json);
+}
+
+/// What `frames()` returns: the clip on screen (a JSON object).
+pub fn publish_frames(json: String) {
+    FRAMES.with(|b| *b.borrow_mut() = json);
 }
 
 fn push(c: Command) {
@@ -56,6 +101,17 @@ fn push(c: Command) {
             ctx.request_repaint();
         }
     });
+}
+
+/// Queues a command from elsewhere in the page (an event listener).
+pub fn queue(c: Command) {
+    push(c);
+}
+
+/// The last link "copy link" made (readable by `lastLink()`, for when the clipboard is not
+/// available).
+pub fn publish_link(link: String) {
+    LINK.with(|l| *l.borrow_mut() = link);
 }
 
 /// Commands queued since the last frame.
@@ -123,6 +179,49 @@ pub fn install(ctx: &egui::Context) {
         let bytes = bytes.dyn_into::<js_sys::Uint8Array>().ok()?.to_vec();
         Some(Command::OpenBytes(name, bytes))
     });
+    command(&obj, "setPreset", |v| v.as_string().map(Command::SetPreset));
+    command(&obj, "reroll", |_| Some(Command::Reroll));
+    command(&obj, "surprise", |_| Some(Command::Surprise));
+    command(&obj, "copyLink", |_| Some(Command::CopyLink));
+    // setLock({phase: 0, locked: true})
+    command(&obj, "setLock", |v| {
+        let phase = number(&v, "phase")?;
+        let locked = js_sys::Reflect::get(&v, &"locked".into()).ok()?.as_bool()?;
+        (phase >= 0.0).then(|| Command::SetLock(phase as usize, locked))
+    });
+    let get_preset = Closure::<dyn Fn() -> JsValue>::new(|| {
+        STATE.with(|s| {
+            js_sys::JSON::parse(&s.borrow())
+                .ok()
+                .and_then(|st| js_sys::Reflect::get(&st, &"preset".into()).ok())
+                .unwrap_or(JsValue::NULL)
+        })
+    });
+    set(&obj, "getPreset", get_preset.into_js_value());
+    let backend = Closure::<dyn Fn() -> JsValue>::new(|| {
+        BACKEND.with(|b| js_sys::JSON::parse(&b.borrow()).unwrap_or(JsValue::NULL))
+    });
+    set(&obj, "backend", backend.into_js_value());
+    let frames = Closure::<dyn Fn() -> JsValue>::new(|| {
+        FRAMES.with(|b| js_sys::JSON::parse(&b.borrow()).unwrap_or(JsValue::NULL))
+    });
+    set(&obj, "frames", frames.into_js_value());
+    let link = Closure::<dyn Fn() -> JsValue>::new(|| LINK.with(|l| JsValue::from_str(&l.borrow())));
+    set(&obj, "lastLink", link.into_js_value());
+    // generate(preset) -> Promise of the timings, resolved when the fall is on screen.
+    let generate = Closure::<dyn Fn(JsValue) -> js_sys::Promise>::new(|v: JsValue| {
+        let fragment = v.as_string().unwrap_or_default();
+        js_sys::Promise::new(&mut |resolve, _reject| {
+            let ticket = NEXT_TICKET.with(|n| {
+                let t = *n.borrow();
+                *n.borrow_mut() = t + 1;
+                t
+            });
+            WAITING.with(|w| w.borrow_mut().push((ticket, resolve)));
+            push(Command::Generate(fragment.clone(), ticket));
+        })
+    });
+    set(&obj, "generate", generate.into_js_value());
     if let Some(w) = web_sys::window() {
         let _ = js_sys::Reflect::set(w.unchecked_ref(), &"fallgen".into(), &obj);
     }

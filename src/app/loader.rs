@@ -18,6 +18,8 @@ pub enum Arrival {
     Manifest(Result<Manifest, String>),
     /// A clip to play (a dataset trial or a file the user opened).
     Clip(Result<Clip, String>),
+    /// The model's weights, loaded and checked.
+    Weights(Box<Result<crate::vae::weights::Weights, String>>),
 }
 
 pub type Inbox = Rc<RefCell<Vec<Arrival>>>;
@@ -73,6 +75,23 @@ pub fn load_manifest(inbox: Inbox, ctx: egui::Context) {
             .await
             .and_then(|b| serde_json::from_slice::<Manifest>(&b).map_err(|e| format!("{url}: {e}")));
         deliver(&inbox, &ctx, Arrival::Manifest(result));
+    });
+}
+
+/// The weights the app generates with (the concatenation variant: the paper's better one).
+pub const WEIGHTS: &str = "weights/concat";
+
+pub fn load_weights(inbox: Inbox, ctx: egui::Context) {
+    wasm_bindgen_futures::spawn_local(async move {
+        let (json, bin) = (format!("{WEIGHTS}.json"), format!("{WEIGHTS}.bin"));
+        let result = async {
+            let meta = fetch_bytes(&json).await?;
+            let meta = String::from_utf8(meta).map_err(|_| format!("{json}: not text"))?;
+            let bytes = fetch_bytes(&bin).await?;
+            crate::vae::weights::Weights::from_bytes(&json, &meta, &bin, bytes, &burn::prelude::Device::flex())
+        }
+        .await;
+        deliver(&inbox, &ctx, Arrival::Weights(Box::new(result)));
     });
 }
 

@@ -1,8 +1,10 @@
 //! The browser app: state (clip, playhead, camera, bodies), the immediate-mode UI around the
 //! viewport, and its start-up on the page.
 
+mod generator;
 mod js_api;
 mod loader;
+mod score;
 mod timeline;
 mod viewport;
 
@@ -11,12 +13,15 @@ use std::collections::HashMap;
 use eframe::egui_wgpu;
 use egui::{Color32, RichText};
 use wasm_bindgen::JsCast;
+use wasm_bindgen::JsValue;
 
 use crate::body::{Body, BodyKind};
 use crate::camera::OrbitCamera;
 use crate::clip::Clip;
 use crate::kinematics::forward;
+use crate::ontology::Ontology;
 use crate::playback::Playback;
+use crate::preset::{CameraPreset, Limits, Preset};
 
 /// Behind the floor's horizon, sRGB.
 const BACKGROUND: [f32; 3] = [0.16, 0.17, 0.19];
@@ -43,6 +48,31 @@ pub struct FallgenApp {
     /// Colour encoding of the surface, fixed at start.
     output_exponent: f32,
     frames_drawn: u64,
+    ontology: Ontology,
+    /// The fall asked for: what the URL holds and the menus show.
+    preset: Preset,
+    limits: Limits,
+    /// Per phase: keep it when re-rolling or surprising.
+    locks: Vec<bool>,
+    seed_counter: u64,
+    /// The model, once its weights are loaded.
+    generator: Option<generator::Generator>,
+    /// Why there is no model, if it failed to load.
+    model_error: Option<String>,
+    /// Milliseconds of the last generation (total, per generated phase).
+    last_timing: Option<(f64, Vec<f64>)>,
+    /// The fragment last written to the address bar.
+    written_fragment: String,
+    /// The preset's motion changed while a run was under way: run again when it ends.
+    stale: bool,
+    /// Notices from a `generate()` call, for its answer.
+    ticket_notices: Vec<(u32, Vec<String>)>,
+    /// Time from navigation to the first generated fall on screen, ms.
+    first_fall_ms: Option<f64>,
+    /// The run under way is the one made at start, not one the user asked for.
+    auto_run: bool,
+    /// The user opened something (a trial, a file, the demo) since the page opened.
+    chosen_clip: bool,
 }
 
 impl FallgenApp {
@@ -61,6 +91,10 @@ impl FallgenApp {
         js_api::install(&cc.egui_ctx);
         // A dark stage: the body reads best against it, whatever the system theme.
         cc.egui_ctx.set_theme(egui::Theme::Dark);
+        let ontology = Ontology::falls();
+        let limits = Limits::default();
+        let (preset, link_notices) =
+            Preset::parse_over(&Preset::default_for(&ontology), &ontology, &limits, &location_hash());
         let mut app = FallgenApp {
             clip: crate::demo::demo_clip(),
             playback: Playback::default(),
@@ -77,8 +111,29 @@ impl FallgenApp {
             output_exponent: viewport::output_exponent(&render_state),
             render_state,
             frames_drawn: 0,
+            locks: vec![false; ontology.phases.len()],
+            ontology,
+            preset: preset.clone(),
+            limits,
+            seed_counter: 0,
+            generator: None,
+            model_error: None,
+            last_timing: None,
+            written_fragment: String::new(),
+            stale: false,
+            ticket_notices: Vec::new(),
+            first_fall_ms: None,
+            auto_run: true,
+            chosen_clip: false,
         };
-        app.request_body(BodyKind::Male, &cc.egui_ctx);
+        if !link_notices.is_empty() {
+            app.notices.push(format!("Parts of the link were left out: {}.", link_notices.join("; ")));
+        }
+        app.apply_view(&preset);
+        app.request_body(preset.body, &cc.egui_ctx);
+        loader::load_weights(app.inbox.clone(), cc.egui_ctx.clone());
+        install_hash_listener();
+        app.publish_backend();
         loader::load_manifest(app.inbox.clone(), cc.egui_ctx.clone());
         loader::install_file_input(app.inbox.clone(), cc.egui_ctx.clone());
         Ok(app)
@@ -110,6 +165,23 @@ impl FallgenApp {
                     self.fetching = None;
                     self.show_clip(result);
                 }
+                loader::Arrival::Weights(result) => match *result {
+                    Ok(w) => {
+                        let mut g = generator::Generator::new(w);
+                        g.start(&self.preset, None);
+                        self.generator = Some(g);
+                        self.publish_backend();
+                    }
+                    Err(e) => {
+                        log::warn!("{e}");
+                        self.notices.push(format!(
+                            "The model could not be loaded, so no fall can be generated: {e}. The viewer, \
+                             the dataset and opened files still work."
+                        ));
+                        self.model_error = Some(e);
+                        self.publish_backend();
+                    }
+                },
             }
         }
     }
@@ -121,6 +193,7 @@ impl FallgenApp {
                 self.clip = clip;
                 self.playback.time = 0.0;
                 self.playback.playing = true;
+                self.chosen_clip = true;
             }
             Err(e) => self.notices.push(format!("Could not open it: {e}. The clip on screen stays.")),
         }
@@ -187,6 +260,171 @@ impl FallgenApp {
             ShowDemo => self.show_clip(Ok(crate::demo::demo_clip())),
             OpenBytes(name, bytes) => self.show_clip(loader::open_bytes(&name, &bytes)),
             Redraw => {}
+            Reroll | Surprise | SetLock(..) => {
+                let old = self.preset.clone();
+                match command {
+                    Reroll => score::reroll(&mut self.preset, &self.locks, &mut self.seed_counter),
+                    Surprise => {
+                        let o = self.ontology.clone();
+                        score::surprise(&o, &mut self.preset, &self.locks, &mut self.seed_counter)
+                    }
+                    SetLock(p, l) => {
+                        if let Some(x) = self.locks.get_mut(p) {
+                            *x = l;
+                        }
+                    }
+                    _ => {}
+                }
+                if old.first_changed_phase(&self.preset).is_some() {
+                    self.restart_generation();
+                }
+            }
+            CopyLink => self.copy_link(),
+            SetPreset(text) => {
+                let old = self.preset.clone();
+                let notices = self.take_preset(&text, ctx);
+                if old.first_changed_phase(&self.preset).is_some() {
+                    self.restart_generation();
+                }
+                if !notices.is_empty() {
+                    self.notices.push(format!("Parts of the preset were left out: {}.", notices.join("; ")));
+                }
+            }
+            Generate(text, ticket) => {
+                let notices = self.take_preset(&text, ctx);
+                match self.generator.as_mut() {
+                    Some(g) => {
+                        self.auto_run = false;
+                        g.start(&self.preset, Some(ticket));
+                        self.stale = false;
+                        self.ticket_notices.push((ticket, notices));
+                    }
+                    None => {
+                        let why = self.model_error.clone().unwrap_or_else(|| "the model is still loading".into());
+                        js_api::answer(ticket, &serde_json::json!({ "error": why, "notices": notices }).to_string());
+                    }
+                }
+            }
+        }
+    }
+
+    /// Applies a preset fragment over the current preset; gives the notices for the parts
+    /// left out.
+    fn take_preset(&mut self, text: &str, ctx: &egui::Context) -> Vec<String> {
+        let (p, notices) = Preset::parse_over(&self.preset, &self.ontology, &self.limits, text);
+        self.apply_view(&p);
+        if p.body != self.wanted.unwrap_or(self.body) {
+            self.request_body(p.body, ctx);
+        }
+        self.preset = p;
+        notices
+    }
+
+    /// The preset's camera and speed, on screen.
+    fn apply_view(&mut self, p: &Preset) {
+        if let Some(c) = p.camera {
+            self.camera.set_angles(c.yaw.to_radians(), c.pitch.to_radians());
+            self.camera.distance = c.distance.clamp(0.8, 25.0);
+        }
+        self.playback.speed = p.speed;
+    }
+
+    /// The view as the preset records it (so a shared link opens from the same angle).
+    fn capture_view(&mut self) {
+        self.preset.body = self.wanted.unwrap_or(self.body);
+        self.preset.speed = self.playback.speed;
+        let round = |x: f32| (x * 10.0).round() / 10.0;
+        let c = CameraPreset {
+            yaw: round(self.camera.yaw.to_degrees()),
+            pitch: round(self.camera.pitch.to_degrees()),
+            distance: round(self.camera.distance),
+        };
+        let default = crate::camera::OrbitCamera::default();
+        let is_default = (c.yaw - round(default.yaw.to_degrees())).abs() < 0.05
+            && (c.pitch - round(default.pitch.to_degrees())).abs() < 0.05
+            && (c.distance - round(default.distance)).abs() < 0.05;
+        self.preset.camera = if is_default && self.preset.camera.is_none() { None } else { Some(c) };
+    }
+
+    fn publish_backend(&self) {
+        let inference = match (&self.generator, &self.model_error) {
+            (Some(_), _) => "CPU (burn-flex)".to_string(),
+            (None, Some(_)) => "none (the model did not load)".to_string(),
+            (None, None) => "loading".to_string(),
+        };
+        js_api::publish_backend(
+            serde_json::json!({ "inference": inference, "renderer": self.backend }).to_string(),
+        );
+    }
+
+    /// Runs a step of generation; shows the fall when it is done, the playhead kept where it
+    /// was in proportion.
+    fn generation_step(&mut self) {
+        let Some(g) = self.generator.as_mut() else { return };
+        if !g.busy() {
+            if self.stale {
+                self.stale = false;
+                g.start(&self.preset, None);
+            }
+            return;
+        }
+        // As many phases as fit a few milliseconds: a whole fall usually fits one frame, a
+        // long one spreads over several instead of stalling the view.
+        let budget_start = generator::now_ms();
+        let made = loop {
+            if let Some(made) = g.step() {
+                break made;
+            }
+            if generator::now_ms() - budget_start > 8.0 {
+                return;
+            }
+        };
+        let auto = std::mem::replace(&mut self.auto_run, false);
+        self.last_timing = Some((made.total_ms, made.phase_ms.clone()));
+        if auto && self.chosen_clip {
+            // The fall made at start arrived after the user opened something else: keep that.
+            return;
+        }
+        let ratio = if self.clip.duration() > 0.0 { self.playback.time / self.clip.duration() } else { 0.0 };
+        let first = self.first_fall_ms.is_none();
+        self.clip = made.clip;
+        self.playback.time = if first { 0.0 } else { (ratio * self.clip.duration()).clamp(0.0, self.clip.duration()) };
+        if first {
+            self.playback.playing = true;
+            self.first_fall_ms = Some(generator::now_ms());
+        }
+        js_api::publish_frames(self.clip.frames_json().to_string());
+        if let Some(ticket) = made.ticket {
+            let notices = self
+                .ticket_notices
+                .iter()
+                .position(|(t, _)| *t == ticket)
+                .map(|i| self.ticket_notices.remove(i).1)
+                .unwrap_or_default();
+            let answer = serde_json::json!({
+                "ms": made.total_ms,
+                "computeMs": made.phase_ms.iter().sum::<f64>(),
+                "phaseMs": made.phase_ms,
+                "phases": made.generated,
+                "frames": self.clip.frame_count(),
+                "fps": self.clip.fps,
+                "preset": self.preset.fragment(&self.ontology),
+                "notices": notices,
+                "inference": "CPU (burn-flex)",
+            });
+            js_api::answer(ticket, &answer.to_string());
+        }
+    }
+
+    /// Writes the preset into the address bar when it changed (replacing the entry: the back
+    /// button leaves the app rather than stepping through every tweak).
+    fn write_fragment(&mut self) {
+        let f = self.preset.fragment(&self.ontology);
+        if f != self.written_fragment {
+            if let Some(h) = web_sys::window().and_then(|w| w.history().ok()) {
+                let _ = h.replace_state_with_url(&JsValue::NULL, "", Some(&format!("#{f}")));
+            }
+            self.written_fragment = f;
         }
     }
 
@@ -219,6 +457,16 @@ impl FallgenApp {
             "camera": { "yaw": self.camera.yaw, "pitch": self.camera.pitch, "distance": self.camera.distance },
             "framesDrawn": self.frames_drawn,
             "notices": self.notices,
+            "preset": self.preset.fragment(&self.ontology),
+            "model": match (&self.generator, &self.model_error) {
+                (Some(_), _) => "ready",
+                (None, Some(_)) => "failed",
+                (None, None) => "loading",
+            },
+            "generating": self.generator.as_ref().is_some_and(|g| g.busy()) || self.stale,
+            "lastGenerationMs": self.last_timing.as_ref().map(|t| t.0),
+            "firstFallMs": self.first_fall_ms,
+            "locks": self.locks,
         })
         .to_string()
     }
@@ -241,7 +489,11 @@ impl FallgenApp {
             self.request_body(choice, ui.ctx());
         }
         ui.separator();
-        self.motion_section(ui);
+        self.score_section(ui);
+        ui.separator();
+        egui::CollapsingHeader::new(RichText::new("Motion on screen").strong())
+            .default_open(false)
+            .show(ui, |ui| self.motion_section(ui));
         ui.separator();
         ui.strong("Camera");
         ui.horizontal(|ui| {
@@ -257,6 +509,55 @@ impl FallgenApp {
         );
         ui.separator();
         ui.label(format!("Renderer: {}", self.backend));
+        let inference = match (&self.generator, &self.model_error) {
+            (Some(_), _) => "Model: CPU (burn-flex)".to_string(),
+            (None, Some(_)) => "Model: not loaded".to_string(),
+            (None, None) => "Model: loading…".to_string(),
+        };
+        ui.label(inference);
+        if let Some((ms, _)) = &self.last_timing {
+            ui.label(RichText::new(format!("last fall generated in {ms:.0} ms")).small().weak());
+        }
+    }
+
+    fn score_section(&mut self, ui: &mut egui::Ui) {
+        let Some(g) = self.generator.as_ref() else {
+            ui.strong("Score");
+            match &self.model_error {
+                Some(e) => ui.label(RichText::new(format!("No model: {e}")).color(Color32::from_rgb(255, 190, 120))),
+                None => ui.horizontal(|ui| {
+                    ui.spinner();
+                    ui.label("loading the model…")
+                }).inner,
+            };
+            return;
+        };
+        let typical = g.default_seconds(&self.preset);
+        let busy = g.busy();
+        let o = self.ontology.clone();
+        let asked = score::show(
+            ui,
+            &o,
+            &mut self.preset,
+            &mut self.locks,
+            &typical,
+            &self.limits,
+            busy,
+            &mut self.seed_counter,
+        );
+        if asked.copy_link {
+            self.copy_link();
+        }
+        ui.label(RichText::new("generated live in this browser by the model trained on synthetic falls").small().weak());
+    }
+
+    fn copy_link(&mut self) {
+        let Some(w) = web_sys::window() else { return };
+        let href = w.location().href().unwrap_or_default();
+        let base = href.split('#').next().unwrap_or("").to_string();
+        let link = format!("{base}#{}", self.preset.fragment(&self.ontology));
+        let _ = w.navigator().clipboard().write_text(&link);
+        js_api::publish_link(link);
     }
 
     fn motion_section(&mut self, ui: &mut egui::Ui) {
@@ -370,6 +671,19 @@ impl FallgenApp {
         }
     }
 
+    /// The preset's motion changed: make it again (only from the phase that changed).
+    fn restart_generation(&mut self) {
+        self.auto_run = false;
+        if let Some(g) = self.generator.as_mut() {
+            if g.busy() {
+                // Let the run under way finish its phase; the next frame starts the new one.
+                self.stale = true;
+            } else {
+                g.start(&self.preset, None);
+            }
+        }
+    }
+
     fn notices(&mut self, ctx: &egui::Context) {
         if self.notices.is_empty() {
             return;
@@ -429,7 +743,11 @@ impl eframe::App for FallgenApp {
             });
         }
 
-        egui::Panel::left("side").resizable(false).exact_size(250.0).show(ui, |ui| self.side_panel(ui));
+        self.generation_step();
+        let before = self.preset.clone();
+        egui::Panel::left("side").resizable(false).exact_size(290.0).show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| self.side_panel(ui))
+        });
         egui::Panel::bottom("timeline").resizable(false).show(ui, |ui| {
             ui.add_space(4.0);
             timeline::show(ui, &self.clip, &mut self.playback);
@@ -445,13 +763,36 @@ impl eframe::App for FallgenApp {
             self.viewport(ui);
         });
         self.notices(&ctx);
+        if before.first_changed_phase(&self.preset).is_some() {
+            self.restart_generation();
+        }
+        if !ctx.input(|i| i.pointer.any_down()) {
+            self.capture_view();
+            self.write_fragment();
+        }
 
         self.frames_drawn += 1;
         js_api::publish_state(self.state_json());
-        if self.playback.playing || !self.loading.is_empty() || self.fetching.is_some() {
+        let generating = self.generator.as_ref().is_some_and(|g| g.busy()) || self.stale;
+        if self.playback.playing || !self.loading.is_empty() || self.fetching.is_some() || generating {
             ctx.request_repaint();
         }
     }
+}
+
+/// The page's fragment, without `#`.
+fn location_hash() -> String {
+    web_sys::window().and_then(|w| w.location().hash().ok()).unwrap_or_default()
+}
+
+/// A link pasted into the address bar, or a fragment edited by hand, applies at once.
+fn install_hash_listener() {
+    let Some(w) = web_sys::window() else { return };
+    let f = wasm_bindgen::closure::Closure::<dyn Fn()>::new(|| {
+        js_api::queue(js_api::Command::SetPreset(location_hash()));
+    });
+    let _ = w.add_event_listener_with_callback("hashchange", f.as_ref().unchecked_ref());
+    f.forget();
 }
 
 fn set_status(text: &str) {

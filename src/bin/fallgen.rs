@@ -104,18 +104,28 @@ enum Command {
         /// Override the config's epochs.
         #[arg(long)]
         epochs: Option<usize>,
+        /// Go on from OUT.ckpt (written every `checkpoint_every` epochs).
+        #[arg(long)]
+        resume: bool,
     },
-    /// Generate a fall with trained weights, phase by phase; writes npz or bvh.
+    /// Generate a fall with trained weights, phase by phase; writes npz, bvh or json.
     Generate {
         /// The weights' path without extension (as given to `train --out`).
-        #[arg(long)]
+        #[arg(long, default_value = "weights/concat")]
         weights: PathBuf,
+        /// A preset as the app's links hold it: impact=head.shot&glitch=stumble&fall=release
+        /// (words not given keep their defaults; seed=7.3.12, dur=0.8,auto,2 and temp=0.5 too).
         labels: String,
-        /// One seed, or one per phase separated by dots (7.3.12).
-        #[arg(long, default_value = "1")]
-        seed: String,
-        #[arg(long, default_value_t = 1.0)]
-        temperature: f32,
+        /// One seed, or one per phase separated by dots (7.3.12); default: the preset's.
+        #[arg(long)]
+        seed: Option<String>,
+        /// Frames of each phase, dotted (40.60.90); default: the preset's durations, else the
+        /// data's mean for the labels.
+        #[arg(long)]
+        frames: Option<String>,
+        /// Default: the preset's (1).
+        #[arg(long)]
+        temperature: Option<f32>,
         #[arg(long, default_value = "male")]
         body: String,
         #[arg(long, default_value = "data/bodies")]
@@ -133,6 +143,8 @@ enum Command {
         /// Check only every n-th combination (1: all).
         #[arg(long, default_value_t = 1)]
         every: usize,
+        #[arg(long, default_value_t = 1.0)]
+        temperature: f32,
         #[arg(long, default_value = "data/bodies")]
         bodies: PathBuf,
     },
@@ -315,36 +327,6 @@ fn read_motion(path: &std::path::Path, map: Option<&std::path::Path>) -> Result<
     fallgen::formats::open_motion(&name, &bytes, map.as_ref()).map_err(|e| e.to_string())
 }
 
-/// What `train` stores beside the weights: enough to rebuild the model and use it.
-#[derive(serde::Serialize, serde::Deserialize)]
-struct WeightsMeta {
-    ontology: fallgen::ontology::Ontology,
-    baseline: bool,
-    groups: Vec<Vec<usize>>,
-    settings: fallgen::vae::training::TrainFile,
-    fps: f32,
-    pelvis_height: f32,
-    durations: fallgen::vae::data::DurationStats,
-    start_frame: fallgen::vae::data::Frame,
-    /// FNV-1a of the manifest the model was trained on.
-    data_hash: String,
-    final_losses: Option<fallgen::vae::training::LogRow>,
-}
-
-fn fnv(bytes: &[u8]) -> String {
-    let mut h = 0xcbf2_9ce4_8422_2325u64;
-    for b in bytes {
-        h = (h ^ *b as u64).wrapping_mul(0x100_0000_01b3);
-    }
-    format!("{h:016x}")
-}
-
-fn with_ext(p: &std::path::Path, ext: &str) -> PathBuf {
-    let mut s = p.as_os_str().to_owned();
-    s.push(format!(".{ext}"));
-    PathBuf::from(s)
-}
-
 fn train(
     config: &std::path::Path,
     out: &std::path::Path,
@@ -352,8 +334,10 @@ fn train(
     dir: &std::path::Path,
     bodies: &std::path::Path,
     epochs: Option<usize>,
+    resume: bool,
 ) -> Result<(), String> {
     use burn::prelude::*;
+    use fallgen::vae::weights::{Weights, WeightsMeta, with_ext};
     use fallgen::vae::{data, training};
     let text = std::fs::read_to_string(config).map_err(|e| format!("{}: {e}", config.display()))?;
     let mut file = training::TrainFile::from_toml(&config.display().to_string(), &text)?;
@@ -362,100 +346,151 @@ fn train(
     }
     let o = fallgen::ontology::Ontology::falls();
     let bodies = fallgen::dataset::load_bodies(bodies)?;
-    let m = fallgen::dataset::read_manifest(dir)?;
+    let split = data::Split::load(&o, dir, baseline, file.model.fps)?;
     let groups = fallgen::vae::model::VaeConfig::groups_for(&o, baseline);
-    let mut phases: Vec<Vec<data::PhaseSample>> = vec![Vec::new(); groups.len()];
-    let mut all = Vec::new();
-    let mut pelvis = std::collections::HashMap::new();
-    for t in m.trials.iter().filter(|t| !data::held_out(&t.trial)) {
-        let clip = fallgen::dataset::load_trial(&o, dir, t)?;
-        let labels = fallgen::dataset::entry_labels(&o, t)?;
-        pelvis.insert(t.trial.clone(), (t.body, clip.pelvis_height));
-        let s = data::phase_samples(&o, &t.trial, &clip, &labels);
-        all.extend(s.iter().cloned());
-        if baseline {
-            phases[0].push(data::whole_sample(&t.trial, &clip, &labels));
-        } else {
-            for x in s {
-                phases[x.phase].push(x);
-            }
-        }
-    }
-    let durations = data::DurationStats::from_samples(&o, &all);
-    let start_frame = all.iter().find(|s| s.phase == 0).map(|s| s.frames[0]).ok_or("no training samples")?;
+    let durations = data::DurationStats::from_samples(&o, &split.train_phases);
     let device = Device::flex().autodiff();
     device.seed(file.train.seed);
     let cfg = file.vae_config(groups.clone());
-    let aug = data::AugmentConfig::default();
-    let augment = |s: &data::PhaseSample, r: &mut fallgen::rng::Rng| {
-        let (body, ph) = pelvis[&s.trial];
-        data::augment(s, &aug, &bodies[&body], ph, r)
+    let mut model = cfg.init(&device);
+    let variant = if baseline { "baseline".to_string() } else { format!("{:?}", file.model.combine).to_lowercase() };
+    let manifest_bytes = std::fs::read(dir.join("manifest.json")).map_err(|e| e.to_string())?;
+    let mut meta = WeightsMeta {
+        format: fallgen::vae::weights::FORMAT,
+        variant,
+        ontology: o.clone(),
+        baseline,
+        groups,
+        settings: file.clone(),
+        fps: file.model.fps,
+        durations,
+        start_frame: split.start_frame(),
+        data_hash: fallgen::vae::weights::fnv(&manifest_bytes),
+        final_losses: None,
+        held_out_joint_error_mm: None,
+        training_seconds: 0.0,
     };
-    let steps: usize = phases.iter().map(|p| p.len().div_ceil(file.train.batch.max(1))).sum();
+    let header = "epoch,params,kl,initial,joints,vertices,floor,steps_per_s\n";
+    let mut csv = String::from(header);
+    let ckpt = with_ext(out, "ckpt");
+    let mut first_epoch = 0;
+    let mut seconds_before = 0.0;
+    if resume {
+        let (m, full) = fallgen::vae::weights::read_checkpoint(&ckpt, &device)
+            .map_err(|e| format!("--resume: {e} (no checkpoint to resume from?)"))?;
+        if m.settings.model != file.model || m.data_hash != meta.data_hash || m.baseline != baseline {
+            return Err(format!("--resume: {} was made with another model config or dataset", ckpt.display()));
+        }
+        first_epoch = m.final_losses.as_ref().map_or(0, |r| r.epoch);
+        seconds_before = m.training_seconds;
+        model = full;
+        let log = with_ext(&ckpt, "csv");
+        csv = std::fs::read_to_string(&log).map_err(|e| format!("{}: {e}", log.display()))?;
+        say!("resuming at epoch {first_epoch} from {}", ckpt.display());
+    }
+    let aug = data::AugmentConfig::default();
+    let capsules: std::collections::BTreeMap<_, _> =
+        bodies.iter().map(|(k, b)| (*k, fallgen::contact::Capsules::fit(b))).collect();
+    // How deep each original sample goes through itself: augmented copies may not go deeper.
+    let depths: std::collections::HashMap<(String, usize), f32> = split
+        .train
+        .iter()
+        .flatten()
+        .map(|s| {
+            let body = split.bodies[&s.trial];
+            ((s.trial.clone(), s.phase), data::contact(&bodies[&body], &capsules[&body], &s.frames, 16).1)
+        })
+        .collect();
+    let augment = |s: &data::PhaseSample, r: &mut fallgen::rng::Rng| {
+        let body = split.bodies[&s.trial];
+        data::augment(s, &aug, &bodies[&body], &capsules[&body], depths[&(s.trial.clone(), s.phase)], r)
+    };
+    let steps: usize = split.train.iter().map(|p| p.len().div_ceil(file.train.batch.max(1))).sum();
     let total = file.train.epochs;
     let started = std::time::Instant::now();
-    let mut csv = String::from("epoch,params,kl,initial,joints,vertices,steps_per_s\n");
-    // The skin loss looks at a sample of the male body's vertices.
+    // The skin losses look at a sample of the male body's vertices (the reference's size).
     let skin = fallgen::vae::kinematics::SkinSample::new(
         &bodies[&fallgen::body::BodyKind::Male],
         file.train.vertex_stride,
         &device,
     );
-    let (model, log) = training::train(
-        cfg.init(&device),
-        &phases,
+    let row_csv = |row: &training::LogRow| {
+        format!(
+            "{},{},{},{},{},{},{},{}\n",
+            row.epoch, row.params, row.kl, row.initial, row.joints, row.vertices, row.floor, row.steps_per_s
+        )
+    };
+    let last_row: std::cell::RefCell<Option<training::LogRow>> = std::cell::RefCell::new(None);
+    let csv_cell = std::cell::RefCell::new(csv);
+    let (model, _) = training::train(
+        model,
+        &split.train,
         &file.train,
         !baseline,
         &device,
         &augment,
         Some(&skin),
-        &mut |row| {
-            let left = started.elapsed().as_secs_f32() / row.epoch as f32 * (total - row.epoch) as f32;
-            eprintln!(
-                "epoch {:>4}/{total}  params {:.5}  kl {:.3}  initial {:.5}  joints {:.5}  vertices {:.5}  {:.1} steps/s ({steps} a epoch)  {:.0} s left",
-                row.epoch, row.params, row.kl, row.initial, row.joints, row.vertices, row.steps_per_s, left
-            );
-            csv += &format!(
-                "{},{},{},{},{},{},{}\n",
-                row.epoch, row.params, row.kl, row.initial, row.joints, row.vertices, row.steps_per_s
-            );
+        training::Hooks {
+            first_epoch,
+            progress: &mut |row| {
+                let done = row.epoch - first_epoch;
+                let left = started.elapsed().as_secs_f32() / done as f32 * (total - row.epoch) as f32;
+                let bar = (row.epoch * 20 / total.max(1)).min(20);
+                eprintln!(
+                    "[{}{}] epoch {:>4}/{total}  params {:.5}  kl {:.3}  initial {:.5}  joints {:.5}  vertices {:.5}  floor {:.6}  {:.1} steps/s ({steps} an epoch)  {:.0} s left",
+                    "#".repeat(bar),
+                    " ".repeat(20 - bar),
+                    row.epoch, row.params, row.kl, row.initial, row.joints, row.vertices, row.floor, row.steps_per_s, left
+                );
+                csv_cell.borrow_mut().push_str(&row_csv(row));
+                *last_row.borrow_mut() = Some(row.clone());
+            },
+            checkpoint: &mut |m, epoch| {
+                let mut m_meta = meta.clone();
+                m_meta.final_losses = last_row.borrow().clone();
+                m_meta.training_seconds = seconds_before + started.elapsed().as_secs_f32();
+                let saved = fallgen::vae::weights::write_checkpoint(&m_meta, &m.valid(), &ckpt)
+                    .and_then(|_| std::fs::write(with_ext(&ckpt, "csv"), csv_cell.borrow().as_bytes()).map_err(|e| e.to_string()));
+                match saved {
+                    Ok(()) => eprintln!("checkpoint at epoch {epoch}: {}", ckpt.display()),
+                    Err(e) => eprintln!("checkpoint at epoch {epoch} not written: {e}"),
+                }
+            },
         },
     );
-    if let Some(parent) = out.parent() {
-        std::fs::create_dir_all(parent).map_err(|e| format!("{}: {e}", parent.display()))?;
+    let model = model.valid();
+    meta.held_out_joint_error_mm = Some(training::reconstruction_error_mm(&model, &split.test, !baseline));
+    meta.final_losses = last_row.into_inner();
+    meta.training_seconds = seconds_before + started.elapsed().as_secs_f32();
+    Weights::write(&meta, &model.decoders(), out)?;
+    std::fs::write(with_ext(out, "csv"), csv_cell.into_inner()).map_err(|e| e.to_string())?;
+    for ext in ["ckpt.bin", "ckpt.json", "ckpt.csv"] {
+        let _ = std::fs::remove_file(with_ext(out, ext));
     }
-    let bytes =
-        model.valid().into_record().into_bytes().map_err(|e| format!("saving weights: {e:?}"))?.to_vec();
-    std::fs::write(with_ext(out, "bin"), bytes).map_err(|e| format!("{}: {e}", out.display()))?;
-    let manifest_bytes = std::fs::read(dir.join("manifest.json")).map_err(|e| e.to_string())?;
-    let meta = WeightsMeta {
-        ontology: o,
-        baseline,
-        groups,
-        settings: file,
-        fps: m.fps,
-        pelvis_height: bodies[&fallgen::body::BodyKind::Male].rest.pelvis_height(),
-        durations,
-        start_frame,
-        data_hash: fnv(&manifest_bytes),
-        final_losses: log.last().cloned(),
-    };
-    std::fs::write(with_ext(out, "json"), serde_json::to_string_pretty(&meta).unwrap())
-        .map_err(|e| e.to_string())?;
-    std::fs::write(with_ext(out, "csv"), csv).map_err(|e| e.to_string())?;
-    say!("trained in {:.0} s: {}.bin", started.elapsed().as_secs_f32(), out.display());
+    say!(
+        "trained in {:.0} s: {}.bin; held-out joint error {:.1} mm",
+        meta.training_seconds,
+        out.display(),
+        meta.held_out_joint_error_mm.unwrap_or(f32::NAN)
+    );
     Ok(())
+}
+
+fn load_weights(weights: &std::path::Path) -> Result<fallgen::vae::weights::Weights, String> {
+    fallgen::vae::weights::Weights::read(weights, &burn::prelude::Device::flex())
 }
 
 fn generate_check(
     weights: &std::path::Path,
     seeds: u64,
     every: usize,
+    temperature: f32,
     bodies: &std::path::Path,
 ) -> Result<(), String> {
-    let (meta, model) = load_weights(weights)?;
-    let o = meta.ontology.clone();
+    let w = load_weights(weights)?;
+    let o = w.meta.ontology.clone();
     let body = body_named(bodies, "male")?;
+    let device = burn::prelude::Device::flex();
     // Every combination, in order: an odometer over the groups.
     let groups: Vec<(usize, usize, usize)> = o.groups().map(|(p, g, gr)| (p, g, gr.values.len())).collect();
     let total: usize = groups.iter().map(|g| g.2).product();
@@ -469,7 +504,7 @@ fn generate_check(
         }
         for seed in 1..=seeds {
             let seeds: Vec<u64> = (0..o.phases.len() as u64).map(|p| seed * 1000 + p).collect();
-            let clip = generated_clip(&meta, &model, &l, &seeds, 1.0);
+            let clip = fallgen::vae::inference::generate_fall(&w, &l, &seeds, &[], temperature, &device);
             let problems = fallgen::vae::inference::problems(&clip, &body);
             checked += 1;
             if !problems.is_empty() {
@@ -481,93 +516,59 @@ fn generate_check(
     if failed.is_empty() { Ok(()) } else { Err(failed.into_iter().take(20).collect::<Vec<_>>().join("\n")) }
 }
 
-fn load_weights(weights: &std::path::Path) -> Result<(WeightsMeta, fallgen::vae::model::FallVae), String> {
-    use burn::prelude::*;
-    use burn::store::ModuleRecord;
-    let meta_path = with_ext(weights, "json");
-    let text = std::fs::read_to_string(&meta_path).map_err(|e| format!("{}: {e}", meta_path.display()))?;
-    let meta: WeightsMeta = serde_json::from_str(&text)
-        .map_err(|e| format!("{}: not fallgen weights metadata ({e})", meta_path.display()))?;
-    let cfg = meta.settings.vae_config(meta.groups.clone());
-    let bin = with_ext(weights, "bin");
-    let bytes = std::fs::read(&bin).map_err(|e| format!("{}: {e}", bin.display()))?;
-    let record = ModuleRecord::from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes))
-        .map_err(|e| format!("{}: not a weights file ({e:?})", bin.display()))?;
-    let model = cfg.init(&Device::flex()).try_load_record(record).map_err(|e| {
-        format!("{}: the weights do not fit the model in {} ({e:?})", bin.display(), meta_path.display())
-    })?;
-    Ok((meta, model))
+/// "7.3.12" -> [7, 3, 12].
+fn dotted<T: std::str::FromStr>(what: &str, text: &str) -> Result<Vec<T>, String> {
+    text.split('.')
+        .map(|s| s.parse::<T>().map_err(|_| format!("{what} '{text}': numbers separated by dots")))
+        .collect()
 }
 
-/// A fall from trained weights, phase by phase, with the data's default phase lengths.
-fn generated_clip(
-    meta: &WeightsMeta,
-    model: &fallgen::vae::model::FallVae,
-    l: &fallgen::ontology::LabelSet,
-    seeds: &[u64],
-    temperature: f32,
-) -> fallgen::clip::Clip {
-    use burn::prelude::*;
-    use fallgen::vae::{data, inference};
-    let o = &meta.ontology;
-    let device = Device::flex();
-    let requests: Vec<inference::PhaseRequest> = if meta.baseline {
-        let flat: Vec<usize> = l.choices.iter().flatten().copied().collect();
-        let frames = (0..o.phases.len()).map(|p| meta.durations.default_frames(o, p, &l.choices[p])).sum();
-        vec![inference::PhaseRequest { labels: flat, frames, seed: seeds[0] }]
-    } else {
-        (0..o.phases.len())
-            .map(|p| inference::PhaseRequest {
-                labels: l.choices[p].clone(),
-                frames: meta.durations.default_frames(o, p, &l.choices[p]),
-                seed: *seeds.get(p).unwrap_or(&seeds[0]),
-            })
-            .collect()
-    };
-    let phases =
-        inference::generate(model, &requests, meta.start_frame, temperature, !meta.baseline, &device);
-    let frames: Vec<data::Frame> = phases.iter().flatten().copied().collect();
-    let mut clip = data::decode_clip(&o.describe(l), &frames, meta.fps, meta.pelvis_height);
-    if !meta.baseline {
-        let mut start = 0;
-        for (p, f) in phases.iter().enumerate() {
-            clip.phases.push(fallgen::clip::PhaseSpan {
-                phase: o.phases[p].name.clone(),
-                start,
-                end: start + f.len(),
-                labels: o.phase_labels(l, p),
-            });
-            start += f.len();
-        }
-    }
-    clip
-}
-
+#[allow(clippy::too_many_arguments)]
 fn generate(
     weights: &std::path::Path,
     labels: &str,
-    seed: &str,
-    temperature: f32,
+    seed: Option<&str>,
+    frames: Option<&str>,
+    temperature: Option<f32>,
     body: &str,
     bodies: &std::path::Path,
     out: &std::path::Path,
 ) -> Result<(), String> {
-    let (meta, model) = load_weights(weights)?;
-    let l = meta.ontology.parse(labels).map_err(|e| e.to_string())?;
-    let seeds: Vec<u64> = seed
-        .split('.')
-        .map(|s| s.parse::<u64>().map_err(|_| format!("seed '{seed}': numbers separated by dots")))
-        .collect::<Result<_, _>>()?;
-    let clip = generated_clip(&meta, &model, &l, &seeds, temperature);
+    let w = load_weights(weights)?;
+    let o = &w.meta.ontology;
+    use fallgen::preset::{Limits, Preset};
+    let (preset, notices) = Preset::parse_over(&Preset::default_for(o), o, &Limits::default(), labels);
+    if !notices.is_empty() {
+        return Err(format!("'{labels}': {}", notices.join("; ")));
+    }
+    let l = preset.labels.clone();
+    let seeds: Vec<u64> = match seed {
+        Some(s) => dotted("seed", s)?,
+        None => preset.seeds.clone(),
+    };
+    let lengths: Vec<Option<usize>> = match frames {
+        Some(f) => dotted::<usize>("frames", f)?.into_iter().map(Some).collect(),
+        None => preset.frames(w.meta.fps),
+    };
+    let temperature = temperature.unwrap_or(preset.temperature);
+    let max = w.meta.settings.model.max_frames;
+    if let Some(bad) = lengths.iter().flatten().find(|&&n| n == 0 || n > max) {
+        return Err(format!("frames: {bad} is not a phase length this model makes (1 to {max})"));
+    }
+    if !(0.0..=10.0).contains(&temperature) {
+        return Err(format!("temperature {temperature}: use 0 (the mean fall) to about 2"));
+    }
+    let clip = fallgen::vae::inference::generate_fall(&w, &l, &seeds, &lengths, temperature, &burn::prelude::Device::flex());
     let b = body_named(bodies, body)?;
     let out_name = out.display().to_string();
     let bytes = match out.extension().and_then(|e| e.to_str()).unwrap_or("") {
         "npz" => fallgen::formats::amass::write(&clip, body),
         "bvh" => fallgen::formats::bvh::write(&clip, &b.rest).into_bytes(),
-        _ => return Err(format!("{out_name}: write .npz or .bvh")),
+        "json" => clip.frames_json().to_string().into_bytes(),
+        _ => return Err(format!("{out_name}: write .npz, .bvh or .json")),
     };
     std::fs::write(out, bytes).map_err(|e| format!("{out_name}: {e}"))?;
-    say!("{}: {} frames -> {out_name}", clip.name, clip.frame_count());
+    say!("{}: {} frames at {} fps -> {out_name}", clip.name, clip.frame_count(), clip.fps);
     Ok(())
 }
 
@@ -623,8 +624,8 @@ fn run(cli: Cli) -> Result<(), String> {
             say!("{}: {} frames ({}), wrote {}", clip.name, n, spans.join(", "), out.display());
         }
         Command::Dataset { command } => dataset(command)?,
-        Command::GenerateCheck { weights, seeds, every, bodies } => {
-            generate_check(&weights, seeds, every, &bodies)?
+        Command::GenerateCheck { weights, seeds, every, temperature, bodies } => {
+            generate_check(&weights, seeds, every, temperature, &bodies)?
         }
         Command::PlotLosses { logs, out } => {
             let mut series = Vec::new();
@@ -643,11 +644,11 @@ fn run(cli: Cli) -> Result<(), String> {
                 .map_err(|e| format!("{}: {e}", out.display()))?;
             say!("wrote {}", out.display());
         }
-        Command::Train { config, out, baseline, dir, bodies, epochs } => {
-            train(&config, &out, baseline, &dir, &bodies, epochs)?
+        Command::Train { config, out, baseline, dir, bodies, epochs, resume } => {
+            train(&config, &out, baseline, &dir, &bodies, epochs, resume)?
         }
-        Command::Generate { weights, labels, seed, temperature, body, bodies, out } => {
-            generate(&weights, &labels, &seed, temperature, &body, &bodies, &out)?
+        Command::Generate { weights, labels, seed, frames, temperature, body, bodies, out } => {
+            generate(&weights, &labels, seed.as_deref(), frames.as_deref(), temperature, &body, &bodies, &out)?
         }
         Command::Convert { input, output, map, body, bodies } => {
             let clip = read_motion(&input, map.as_deref())?;

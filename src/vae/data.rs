@@ -12,7 +12,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::body::Body;
 use crate::clip::{Clip, ClipSource};
-use crate::kinematics::{Pose, forward};
+use crate::contact::Capsules;
+use crate::kinematics::{Pose, RestSkeleton, forward};
 use crate::ontology::{LabelSet, Ontology};
 use crate::rng::Rng;
 use crate::rotation::{quat_from_6d, quat_to_6d};
@@ -23,18 +24,26 @@ pub const ROWS: usize = JOINT_COUNT + 1;
 /// One frame: `ROWS` rows of six numbers (the translation row is x, y, z, 0, 0, 0).
 pub type Frame = [[f32; 6]; ROWS];
 
+/// The pelvis height translations are measured against: every clip's root translation is
+/// scaled to a body of this pelvis height (the reference skeleton's), so the two bodies' falls
+/// teach the model one motion and not two sizes of it.
+pub fn reference_pelvis_height() -> f32 {
+    RestSkeleton::reference().pelvis_height()
+}
+
 /// A clip's frames as feature rows. The root translation is taken relative to the first
 /// frame's horizontal position (sequences start at the origin, as in the paper); its height is
-/// kept, as SMPL's `trans` is.
+/// kept, as SMPL's `trans` is; it is scaled to the reference pelvis height.
 pub fn encode(clip: &Clip) -> Vec<Frame> {
     let origin = Vec3::new(clip.trans[0].x, 0.0, clip.trans[0].z);
+    let k = reference_pelvis_height() / clip.pelvis_height;
     (0..clip.frame_count())
         .map(|f| {
             let mut frame = [[0.0; 6]; ROWS];
             for j in 0..JOINT_COUNT {
                 frame[j] = quat_to_6d(clip.rotations[f][j]);
             }
-            let t = clip.trans[f] - origin;
+            let t = (clip.trans[f] - origin) * k;
             frame[JOINT_COUNT] = [t.x, t.y, t.z, 0.0, 0.0, 0.0];
             frame
         })
@@ -55,8 +64,9 @@ pub fn decode(frames: &[Frame]) -> Vec<Pose> {
         .collect()
 }
 
-/// A clip from feature rows.
-pub fn decode_clip(name: &str, frames: &[Frame], fps: f32, pelvis_height: f32) -> Clip {
+/// A clip from feature rows (its translations are for the reference pelvis height, and the
+/// clip says so: any body plays it at its own scale).
+pub fn decode_clip(name: &str, frames: &[Frame], fps: f32) -> Clip {
     let poses = decode(frames);
     Clip {
         name: name.to_string(),
@@ -64,7 +74,7 @@ pub fn decode_clip(name: &str, frames: &[Frame], fps: f32, pelvis_height: f32) -
         fps,
         trans: poses.iter().map(|p| p.trans).collect(),
         rotations: poses.iter().map(|p| p.rotations).collect(),
-        pelvis_height,
+        pelvis_height: reference_pelvis_height(),
         phases: Vec::new(),
     }
 }
@@ -78,7 +88,8 @@ pub struct PhaseSample {
     pub labels: Vec<usize>,
     pub frames: Vec<Frame>,
     /// The previous phase's last frame (the first phase gets its own first frame): the pose
-    /// the decoder starts from.
+    /// the decoder starts from. The phase's frames and this pose are moved together so that
+    /// this pose stands above the origin.
     pub initial: Frame,
 }
 
@@ -95,9 +106,24 @@ pub fn phase_samples(o: &Ontology, trial: &str, clip: &Clip, labels: &LabelSet) 
                 trial: trial.to_string(),
                 phase: p,
                 labels: labels.choices[p].clone(),
-                frames: frames[span.start..span.end].to_vec(),
-                initial,
+                frames: relative_to(&frames[span.start..span.end], &initial),
+                initial: relative_to(&[initial], &initial)[0],
             })
+        })
+        .collect()
+}
+
+/// Frames moved so that `initial` stands above the origin: each phase starts where the last
+/// one ended, and its decoder works near the origin whatever came before.
+pub fn relative_to(frames: &[Frame], initial: &Frame) -> Vec<Frame> {
+    let (x, z) = (initial[JOINT_COUNT][0], initial[JOINT_COUNT][2]);
+    frames
+        .iter()
+        .map(|f| {
+            let mut g = *f;
+            g[JOINT_COUNT][0] -= x;
+            g[JOINT_COUNT][2] -= z;
+            g
         })
         .collect()
 }
@@ -123,6 +149,60 @@ pub fn held_out(trial: &str) -> bool {
         h = (h ^ b as u64).wrapping_mul(0x100_0000_01b3);
     }
     h % 10 < 3
+}
+
+/// The dataset as the model sees it: phase samples at the model's frame rate, split into
+/// training and held-out trials, and which body performed each trial.
+#[derive(Clone, Debug)]
+pub struct Split {
+    /// `train[p]`: samples of phase p (the baseline has one "phase": whole falls).
+    pub train: Vec<Vec<PhaseSample>>,
+    pub test: Vec<Vec<PhaseSample>>,
+    /// Per-phase samples of the training trials (also for the baseline): the duration
+    /// statistics and the start pose come from these.
+    pub train_phases: Vec<PhaseSample>,
+    pub bodies: BTreeMap<String, crate::body::BodyKind>,
+}
+
+impl Split {
+    /// Loads every trial of the dataset in `dir`, resampled to `fps`.
+    pub fn load(o: &Ontology, dir: &std::path::Path, baseline: bool, fps: f32) -> Result<Split, String> {
+        let m = crate::dataset::read_manifest(dir)?;
+        let slots = if baseline { 1 } else { o.phases.len() };
+        let mut split = Split {
+            train: vec![Vec::new(); slots],
+            test: vec![Vec::new(); slots],
+            train_phases: Vec::new(),
+            bodies: BTreeMap::new(),
+        };
+        for t in &m.trials {
+            let clip = crate::dataset::load_trial(o, dir, t)?.resample(fps);
+            let labels = crate::dataset::entry_labels(o, t)?;
+            split.bodies.insert(t.trial.clone(), t.body);
+            let held = held_out(&t.trial);
+            let per_phase = phase_samples(o, &t.trial, &clip, &labels);
+            if !held {
+                split.train_phases.extend(per_phase.iter().cloned());
+            }
+            let side = if held { &mut split.test } else { &mut split.train };
+            if baseline {
+                side[0].push(whole_sample(&t.trial, &clip, &labels));
+            } else {
+                for s in per_phase {
+                    side[s.phase].push(s);
+                }
+            }
+        }
+        if split.train.iter().any(|p| p.is_empty()) {
+            return Err(format!("{}: no training trials for some phase", dir.display()));
+        }
+        Ok(split)
+    }
+
+    /// The pose falls start from: the first training trial's first frame.
+    pub fn start_frame(&self) -> Frame {
+        self.train_phases.iter().find(|s| s.phase == 0).map(|s| s.frames[0]).unwrap_or([[0.0; 6]; ROWS])
+    }
 }
 
 /// Phase lengths (frames) in the data: by phase and by each attribute value, the defaults a
@@ -189,13 +269,15 @@ pub struct AugmentConfig {
     /// Standard deviation of each frequency's phase shift (radians, at the highest frequency;
     /// lower frequencies move proportionally less, so the overall shape holds).
     pub fft_phase: f32,
-    /// Turn about the vertical: uniform in +-this many radians.
+    /// Turn about the vertical: uniform in +-this many radians. Every trial starts facing the
+    /// same way and every generated fall starts from one pose, so a moderate turn teaches
+    /// robustness without spending the model on headings nobody asks for.
     pub yaw: f32,
 }
 
 impl Default for AugmentConfig {
     fn default() -> Self {
-        AugmentConfig { fft_magnitude: 0.1, fft_phase: 0.3, yaw: std::f32::consts::PI }
+        AugmentConfig { fft_magnitude: 0.1, fft_phase: 0.3, yaw: std::f32::consts::FRAC_PI_6 }
     }
 }
 
@@ -259,26 +341,40 @@ pub fn yaw_rotate(frames: &[Frame], angle: f32) -> Vec<Frame> {
         .collect()
 }
 
-/// Whether augmented frames are still a plausible body: the skin stays above the floor (2 cm
-/// of slack, as the generation test allows).
-pub fn plausible(body: &Body, frames: &[Frame], pelvis_height: f32) -> bool {
-    let k = body.rest.pelvis_height() / pelvis_height;
-    decode(frames).iter().all(|pose| {
-        let mut p = pose.clone();
+/// How far a sequence of frames takes a body through the floor and through itself: the lowest
+/// skin point's height (negative: below the floor; every `stride`-th vertex looked at) and the
+/// deepest capsule overlap, metres.
+pub fn contact(body: &Body, capsules: &Capsules, frames: &[Frame], stride: usize) -> (f32, f32) {
+    let k = body.rest.pelvis_height() / reference_pelvis_height();
+    let (mut low, mut deep) = (f32::MAX, 0.0f32);
+    for pose in decode(frames) {
+        let mut p = pose;
         p.trans *= k;
         let fk = forward(&body.rest, &p);
-        body.lowest_point(&fk, 1) > -0.02
-    })
+        low = low.min(body.lowest_point(&fk, stride));
+        deep = deep.max(capsules.deepest(&fk).0);
+    }
+    (low, deep)
+}
+
+/// Whether augmented frames are still a plausible body: the skin stays above the floor (2 cm
+/// of slack, as the generation test allows) and the body goes no deeper through itself than
+/// the original did (`original_depth`, from [`contact`]), give or take a centimetre. Every
+/// fourth vertex is enough for the floor: neighbours on the skin are a centimetre or so apart.
+pub fn plausible(body: &Body, capsules: &Capsules, frames: &[Frame], original_depth: f32) -> bool {
+    let (low, deep) = contact(body, capsules, frames, 4);
+    low > -0.02 && deep <= (original_depth + 0.01).max(0.02)
 }
 
 /// One augmented copy of a phase sample (and its initial pose, turned alike), or `None` when
-/// the perturbed body would go through the floor (the paper's stated limitation of FFT
-/// augmentation).
+/// the perturbed body would go through the floor or through itself (the paper's stated
+/// limitation of FFT augmentation).
 pub fn augment(
     s: &PhaseSample,
     cfg: &AugmentConfig,
     body: &Body,
-    pelvis_height: f32,
+    capsules: &Capsules,
+    original_depth: f32,
     r: &mut Rng,
 ) -> Option<PhaseSample> {
     let angle = r.range(-cfg.yaw, cfg.yaw);
@@ -286,7 +382,7 @@ pub fn augment(
     with_initial.extend_from_slice(&s.frames);
     let perturbed = fft_perturb(&with_initial, cfg.fft_magnitude, cfg.fft_phase, r);
     let turned = yaw_rotate(&perturbed, angle);
-    if !plausible(body, &turned[1..], pelvis_height) {
+    if !plausible(body, capsules, &turned[1..], original_depth) {
         return None;
     }
     Some(PhaseSample { initial: turned[0], frames: turned[1..].to_vec(), ..s.clone() })

@@ -2,10 +2,10 @@
 //! phase generated. The same inputs give the same frames.
 
 use burn::prelude::*;
-use burn::tensor::Distribution;
 
 use super::data::Frame;
-use super::model::{FEATURES, FallVae};
+use crate::skeleton::JOINT_COUNT;
+use super::model::{FEATURES, FallDecoder};
 
 /// What to generate for one phase.
 pub struct PhaseRequest {
@@ -18,10 +18,58 @@ fn to_frames(v: &[f32]) -> Vec<Frame> {
     v.chunks_exact(FEATURES).map(|f| std::array::from_fn(|r| std::array::from_fn(|c| f[r * 6 + c]))).collect()
 }
 
+/// The latent for a seed: standard normal numbers from fallgen's own generator, so a seed
+/// means the same fall natively and in the browser, whatever Burn's backend draws.
+pub fn latent(seed: u64, d: usize) -> Vec<f32> {
+    let mut r = crate::rng::Rng::new(seed).fork("latent");
+    (0..d)
+        .map(|_| {
+            let u = r.unit().max(1e-7);
+            let v = r.unit();
+            (-2.0 * u.ln()).sqrt() * (std::f32::consts::TAU * v).cos()
+        })
+        .collect()
+}
+
+/// Generates phase `p` from `initial` (the last frame before it, where it is on the floor):
+/// the decoder works around the origin, as it learnt, and the frames are moved back to where
+/// `initial` stands. `temperature` scales the latent noise (0: the typical motion for the
+/// labels).
+pub fn generate_phase(
+    model: &FallDecoder,
+    p: usize,
+    req: &PhaseRequest,
+    initial: &Frame,
+    temperature: f32,
+    uses_initial: bool,
+    device: &Device,
+) -> Vec<Frame> {
+    let d = model.phases[p].d_model();
+    let z: Vec<f32> = latent(req.seed, d).into_iter().map(|x| x * temperature).collect();
+    let z = Tensor::<2>::from_data(TensorData::new(z, [1, d]), device);
+    let labels = Tensor::<2, Int>::from_data(
+        TensorData::new(req.labels.iter().map(|&v| v as i64).collect::<Vec<_>>(), [1, req.labels.len()]),
+        device,
+    );
+    let centred = super::data::relative_to(&[*initial], initial)[0];
+    let init: Vec<f32> = centred.iter().flat_map(|r| r.iter().copied()).collect();
+    let init = Tensor::<2>::from_data(TensorData::new(init, [1, FEATURES]), device);
+    let frames = req.frames.max(1);
+    let pad = Tensor::<2, Bool>::from_data(TensorData::new(vec![false; frames], [1, frames]), device);
+    let recon = model.phases[p].decode(z, &labels, uses_initial.then_some(init), pad);
+    let v: Vec<f32> = recon.into_data().try_to_vec::<f32>().unwrap_or_default();
+    let mut out = to_frames(&v);
+    let (x, z) = (initial[JOINT_COUNT][0], initial[JOINT_COUNT][2]);
+    for f in &mut out {
+        f[JOINT_COUNT][0] += x;
+        f[JOINT_COUNT][2] += z;
+    }
+    out
+}
+
 /// Generates the phases in order from `start` (the standing pose a fall begins from).
-/// `temperature` scales the latent noise (0: the mean motion for the labels).
 pub fn generate(
-    model: &FallVae,
+    model: &FallDecoder,
     phases: &[PhaseRequest],
     start: Frame,
     temperature: f32,
@@ -31,24 +79,81 @@ pub fn generate(
     let mut out: Vec<Vec<Frame>> = Vec::with_capacity(phases.len());
     let mut initial = start;
     for (p, req) in phases.iter().enumerate() {
-        let d = model.phases[p].d_model();
-        device.seed(req.seed);
-        let z = Tensor::<2>::random([1, d], Distribution::Normal(0.0, 1.0), device).mul_scalar(temperature);
-        let labels = Tensor::<2, Int>::from_data(
-            TensorData::new(req.labels.iter().map(|&v| v as i64).collect::<Vec<_>>(), [1, req.labels.len()]),
-            device,
-        );
-        let init: Vec<f32> = initial.iter().flat_map(|r| r.iter().copied()).collect();
-        let init = Tensor::<2>::from_data(TensorData::new(init, [1, FEATURES]), device);
-        let pad =
-            Tensor::<2, Bool>::from_data(TensorData::new(vec![false; req.frames], [1, req.frames]), device);
-        let recon = model.phases[p].decode(z, &labels, uses_initial.then_some(init), pad);
-        let v: Vec<f32> = recon.into_data().try_to_vec::<f32>().expect("float output");
-        let frames = to_frames(&v);
+        let frames = generate_phase(model, p, req, &initial, temperature, uses_initial, device);
         initial = *frames.last().unwrap_or(&initial);
         out.push(frames);
     }
     out
+}
+
+/// The requests a label set makes with these weights: per phase (one for the baseline,
+/// over the whole fall), lengths from `frames` or the data's defaults.
+pub fn requests(
+    meta: &super::weights::WeightsMeta,
+    l: &crate::ontology::LabelSet,
+    seeds: &[u64],
+    frames: &[Option<usize>],
+) -> (Vec<PhaseRequest>, Vec<usize>) {
+    let o = &meta.ontology;
+    let seed = |p: usize| *seeds.get(p).or(seeds.last()).unwrap_or(&1);
+    let max = meta.settings.model.max_frames;
+    let lengths: Vec<usize> = (0..o.phases.len())
+        .map(|p| {
+            frames.get(p).copied().flatten().unwrap_or_else(|| meta.durations.default_frames(o, p, &l.choices[p]))
+        })
+        .map(|n| n.clamp(1, max))
+        .collect();
+    let requests = if meta.baseline {
+        let flat: Vec<usize> = l.choices.iter().flatten().copied().collect();
+        vec![PhaseRequest { labels: flat, frames: lengths.iter().sum::<usize>().min(max), seed: seed(0) }]
+    } else {
+        (0..o.phases.len())
+            .map(|p| PhaseRequest { labels: l.choices[p].clone(), frames: lengths[p], seed: seed(p) })
+            .collect()
+    };
+    (requests, lengths)
+}
+
+/// A clip from generated phases, with the score's phases and labels on it (the baseline's one
+/// sequence is cut at the requested lengths).
+pub fn assemble(
+    meta: &super::weights::WeightsMeta,
+    l: &crate::ontology::LabelSet,
+    phases: &[Vec<Frame>],
+    lengths: &[usize],
+) -> crate::clip::Clip {
+    let o = &meta.ontology;
+    let all: Vec<Frame> = phases.iter().flatten().copied().collect();
+    let mut clip = super::data::decode_clip(&o.describe(l), &all, meta.fps);
+    let mut start = 0;
+    for (p, &n) in lengths.iter().enumerate() {
+        let n = if meta.baseline { n } else { phases[p].len() };
+        let end = (start + n).min(all.len());
+        clip.phases.push(crate::clip::PhaseSpan {
+            phase: o.phases[p].name.clone(),
+            start: start.min(end),
+            end,
+            labels: o.phase_labels(l, p),
+        });
+        start = end;
+    }
+    clip
+}
+
+/// A whole fall from trained weights: labels, a seed per phase (the last one repeats when
+/// fewer are given), a length per phase (`None`: the data's default for its labels), a
+/// temperature. The clip carries its phases and labels.
+pub fn generate_fall(
+    w: &super::weights::Weights,
+    l: &crate::ontology::LabelSet,
+    seeds: &[u64],
+    frames: &[Option<usize>],
+    temperature: f32,
+    device: &Device,
+) -> crate::clip::Clip {
+    let (requests, lengths) = requests(&w.meta, l, seeds, frames);
+    let phases = generate(&w.model, &requests, w.meta.start_frame, temperature, !w.meta.baseline, device);
+    assemble(&w.meta, l, &phases, &lengths)
 }
 
 /// What is wrong with a generated fall, if anything: values that are not finite, a body more

@@ -51,48 +51,37 @@ fn forward(frames: Tensor<3>, rest: &RestSkeleton) -> (Vec<Tensor<4>>, Vec<Tenso
     let b3 = cross(b1.clone(), b2.clone());
     // The 6D holds the first two rows: R = [b1; b2; b3], so R v = (b1.v, b2.v, b3.v).
     let trans = rows.slice(s![.., .., JOINT_COUNT..JOINT_COUNT + 1, 0..3]).reshape([b, t, 3]);
-    let row = |m: &Tensor<4>, j: usize| m.clone().slice(s![.., .., j..j + 1, ..]).reshape([b, t, 3]);
-    // World rotation of each joint as three rows [B, T, 3] each.
-    let mut world: Vec<[Tensor<3>; 3]> = Vec::with_capacity(JOINT_COUNT);
+    // Local rotation matrices, rows b1, b2, b3: [B, T, 24, 3, 3].
+    let local = Tensor::stack::<5>(vec![b1, b2, b3], 3);
+    let mut world: Vec<Tensor<4>> = Vec::with_capacity(JOINT_COUNT);
     let mut pos: Vec<Tensor<3>> = Vec::with_capacity(JOINT_COUNT);
-    let apply = |r: &[Tensor<3>; 3], v: Tensor<3>| -> Tensor<3> {
-        Tensor::cat(r.iter().map(|ri| (ri.clone() * v.clone()).sum_dim(2)).collect(), 2)
-    };
     for j in 0..JOINT_COUNT {
-        let local = [row(&b1, j), row(&b2, j), row(&b3, j)];
+        let r = local.clone().slice(s![.., .., j..j + 1, .., ..]).reshape([b, t, 3, 3]);
         match PARENTS[j] {
             None => {
                 let r0 = rest.joints[0];
                 let base = Tensor::<1>::from_floats([r0.x, r0.y, r0.z], &device).reshape([1, 1, 3]);
                 pos.push(trans.clone() + base);
-                world.push(local);
+                world.push(r);
             }
             Some(p) => {
                 let off = rest.offset(j);
                 let off = Tensor::<1>::from_floats([off.x, off.y, off.z], &device)
-                    .reshape([1, 1, 3])
-                    .expand([b, t, 3]);
-                pos.push(pos[p].clone() + apply(&world[p], off));
-                // Rows of G_p R_j: row i = sum_k G_p[i][k] * R_j[k].
-                let g = &world[p];
-                let rows: [Tensor<3>; 3] = std::array::from_fn(|i| {
-                    let gi = &g[i];
-                    let c = |k: usize| gi.clone().slice(s![.., .., k..k + 1]);
-                    c(0) * local[0].clone() + c(1) * local[1].clone() + c(2) * local[2].clone()
-                });
-                world.push(rows);
+                    .reshape([1, 1, 3, 1])
+                    .expand([b, t, 3, 1]);
+                pos.push(pos[p].clone() + world[p].clone().matmul(off).reshape([b, t, 3]));
+                world.push(world[p].clone().matmul(r));
             }
         }
     }
-    let rotations = world.into_iter().map(|r| Tensor::stack(r.to_vec(), 2)).collect();
-    (rotations, pos)
+    (world, pos)
 }
 
-/// A few of a body's vertices, for a loss on the skin: rest positions relative to each joint
-/// and the skinning weights, as tensors.
+/// A few of a body's vertices, for a loss on the skin: rest positions and skinning weights, as
+/// tensors.
 pub struct SkinSample {
-    /// Per joint: rest vertex positions minus the joint's rest position, [3, V].
-    offsets: Vec<Tensor<2>>,
+    /// Rest positions, homogeneous, [V, 4].
+    rest_positions: Tensor<2>,
     /// Skinning weights [V, 24].
     weights: Tensor<2>,
     rest: RestSkeleton,
@@ -104,16 +93,11 @@ impl SkinSample {
     pub fn new(body: &crate::body::Body, stride: usize, device: &Device) -> SkinSample {
         let picks: Vec<usize> = (0..body.positions.len()).step_by(stride.max(1)).collect();
         let v = picks.len();
-        let offsets = (0..JOINT_COUNT)
-            .map(|j| {
-                let mut m = vec![0.0f32; 3 * v];
-                for (i, &p) in picks.iter().enumerate() {
-                    let d = body.positions[p] - body.rest.joints[j];
-                    m[i] = d.x;
-                    m[v + i] = d.y;
-                    m[2 * v + i] = d.z;
-                }
-                Tensor::<2>::from_data(TensorData::new(m, [3, v]), device)
+        let rest_positions: Vec<f32> = picks
+            .iter()
+            .flat_map(|&p| {
+                let x = body.positions[p];
+                [x.x, x.y, x.z, 1.0]
             })
             .collect();
         let mut w = vec![0.0f32; v * JOINT_COUNT];
@@ -123,31 +107,36 @@ impl SkinSample {
             }
         }
         SkinSample {
-            offsets,
+            rest_positions: Tensor::from_data(TensorData::new(rest_positions, [v, 4]), device),
             weights: Tensor::from_data(TensorData::new(w, [v, JOINT_COUNT]), device),
             rest: body.rest.clone(),
             vertices: v,
         }
     }
 
-    /// Skinned positions [B, T, V, 3] of the sampled vertices (linear blend skinning).
+    /// Skinned positions [B, T, V, 3] of the sampled vertices (linear blend skinning). The
+    /// joints' 3x4 transforms are blended per vertex in one matrix product, then applied:
+    /// a handful of large operations instead of a few per joint.
     pub fn skin(&self, frames: Tensor<3>) -> Tensor<4> {
         let [b, t, _] = frames.dims();
+        let device = frames.device();
         let (rot, pos) = forward(frames, &self.rest);
         let v = self.vertices;
-        let mut acc: Option<Tensor<4>> = None;
-        for j in 0..JOINT_COUNT {
-            let off = self.offsets[j].clone().reshape([1, 1, 3, v]).expand([b, t, 3, v]);
-            // (G_j (v - J_j) + p_j), weighted by the vertex's weight for joint j.
-            let moved = rot[j].clone().matmul(off) + pos[j].clone().unsqueeze_dim::<4>(3);
-            let w = self.weights.clone().slice(s![.., j..j + 1]).reshape([1, 1, 1, v]);
-            let term = moved * w;
-            acc = Some(match acc {
-                Some(a) => a + term,
-                None => term,
-            });
-        }
-        acc.expect("24 joints").swap_dims(2, 3)
+        // A_j = [G_j | p_j - G_j J_j]: carries a rest vertex to its place as joint j moves.
+        let transforms: Vec<Tensor<4>> = (0..JOINT_COUNT)
+            .map(|j| {
+                let r = self.rest.joints[j];
+                let rest_joint = Tensor::<1>::from_floats([r.x, r.y, r.z], &device).reshape([1, 1, 3, 1]);
+                let moved = rot[j].clone().matmul(rest_joint.expand([b, t, 3, 1]));
+                let offset = pos[j].clone().unsqueeze_dim::<4>(3) - moved;
+                Tensor::cat(vec![rot[j].clone(), offset], 3).reshape([b, t, 1, 12])
+            })
+            .collect();
+        let a = Tensor::cat(transforms, 2); // [B, T, 24, 12]
+        let w = self.weights.clone().reshape([1, 1, v, JOINT_COUNT]).expand([b, t, v, JOINT_COUNT]);
+        let blended = w.matmul(a).reshape([b, t, v, 3, 4]);
+        let x = self.rest_positions.clone().reshape([1, 1, v, 1, 4]);
+        (blended * x).sum_dim(4).reshape([b, t, v, 3])
     }
 }
 
@@ -164,7 +153,15 @@ mod tests {
         for t in &mut clip.trans {
             *t *= body.rest.pelvis_height() / clip.pelvis_height;
         }
-        let frames = crate::vae::data::encode(&clip);
+        clip.pelvis_height = body.rest.pelvis_height();
+        // Features carry reference-scale translations; this body's skin wants its own scale.
+        let mut frames = crate::vae::data::encode(&clip);
+        let k = body.rest.pelvis_height() / crate::vae::data::reference_pelvis_height();
+        for f in &mut frames {
+            for c in 0..3 {
+                f[JOINT_COUNT][c] *= k;
+            }
+        }
         let device = Device::flex();
         let flat: Vec<f32> = frames.iter().flat_map(|f| f.iter().flat_map(|r| r.iter().copied())).collect();
         let x = Tensor::<3>::from_data(TensorData::new(flat, [1, frames.len(), FEATURES]), &device);

@@ -52,6 +52,9 @@ pub struct VaeConfig {
     /// Longest phase the model handles, frames.
     #[config(default = 400)]
     pub max_frames: usize,
+    /// The decoder's output is a change from the initial pose (see `ModelSettings::residual`).
+    #[config(default = false)]
+    pub residual: bool,
 }
 
 impl VaeConfig {
@@ -79,54 +82,100 @@ impl VaeConfig {
         FallVae { phases: self.groups.iter().map(|g| self.init_phase(g, device)).collect() }
     }
 
+    /// The decoders alone (what generation needs and the weights files hold).
+    pub fn init_decoders(&self, device: &Device) -> FallDecoder {
+        FallDecoder { phases: self.groups.iter().map(|g| self.init_decoder(g, device)).collect() }
+    }
+
+    fn embeddings(&self, groups: &[usize], device: &Device) -> Vec<Embedding> {
+        groups.iter().map(|&n| EmbeddingConfig::new(n, self.d_model).init(device)).collect()
+    }
+
+    fn positions(&self, device: &Device) -> PositionalEncoding {
+        PositionalEncodingConfig::new(self.d_model).with_max_sequence_size(self.max_frames + 2).init(device)
+    }
+
     fn init_phase(&self, groups: &[usize], device: &Device) -> PhaseVae {
         let d = self.d_model;
-        let embeddings =
-            |device: &Device| groups.iter().map(|&n| EmbeddingConfig::new(n, d).init(device)).collect();
-        PhaseVae {
+        // The encoder first, then the decoder: Burn initialises parameters lazily in creation
+        // order, so this order is part of what a seed reproduces.
+        let encoder = PhaseEncoder {
             skel_embedding: LinearConfig::new(FEATURES, d).init(device),
-            mu_tokens: embeddings(device),
-            sigma_tokens: embeddings(device),
-            bias: embeddings(device),
-            initial: (self.combine != Combine::None).then(|| LinearConfig::new(FEATURES, d).init(device)),
-            join: (self.combine == Combine::Concat).then(|| LinearConfig::new(2 * d, d).init(device)),
-            positions: PositionalEncodingConfig::new(d)
-                .with_max_sequence_size(self.max_frames + 2)
-                .init(device),
+            mu_tokens: self.embeddings(groups, device),
+            sigma_tokens: self.embeddings(groups, device),
+            positions: self.positions(device),
             encoder: TransformerEncoderConfig::new(d, self.d_ff, self.heads, self.layers)
                 .with_dropout(self.dropout)
                 .init(device),
+        };
+        PhaseVae { encoder, decoder: self.init_decoder(groups, device) }
+    }
+
+    fn init_decoder(&self, groups: &[usize], device: &Device) -> PhaseDecoder {
+        let d = self.d_model;
+        PhaseDecoder {
+            bias: self.embeddings(groups, device),
+            initial: (self.combine != Combine::None).then(|| LinearConfig::new(FEATURES, d).init(device)),
+            join: (self.combine == Combine::Concat).then(|| LinearConfig::new(2 * d, d).init(device)),
+            positions: self.positions(device),
             decoder: TransformerDecoderConfig::new(d, self.d_ff, self.heads, self.layers)
                 .with_dropout(self.dropout)
                 .init(device),
             out: LinearConfig::new(d, FEATURES).init(device),
             d_model: d,
+            residual: self.residual,
         }
     }
 }
 
-/// Encoder and decoder of one phase.
+/// The encoder of one phase: frames and labels to a latent distribution.
 #[derive(Module, Debug)]
-pub struct PhaseVae {
+pub struct PhaseEncoder {
     skel_embedding: Linear,
     /// Attribute-dependent tokens, one embedding per group: a label set's token is the sum
     /// over its groups (as ACTOR's per-action tokens, summed as the paper's code does).
     mu_tokens: Vec<Embedding>,
     sigma_tokens: Vec<Embedding>,
+    positions: PositionalEncoding,
+    encoder: TransformerEncoder,
+}
+
+/// The decoder of one phase: a latent, labels and the initial pose to frames.
+#[derive(Module, Debug)]
+pub struct PhaseDecoder {
     /// Attribute bias added to the latent before decoding.
     bias: Vec<Embedding>,
     initial: Option<Linear>,
     join: Option<Linear>,
     positions: PositionalEncoding,
-    encoder: TransformerEncoder,
     decoder: TransformerDecoder,
     out: Linear,
     d_model: usize,
+    residual: bool,
+}
+
+/// Encoder and decoder of one phase.
+#[derive(Module, Debug)]
+pub struct PhaseVae {
+    pub encoder: PhaseEncoder,
+    pub decoder: PhaseDecoder,
 }
 
 #[derive(Module, Debug)]
 pub struct FallVae {
     pub phases: Vec<PhaseVae>,
+}
+
+/// The decoders of every phase: what the weights files ship.
+#[derive(Module, Debug)]
+pub struct FallDecoder {
+    pub phases: Vec<PhaseDecoder>,
+}
+
+impl FallVae {
+    pub fn decoders(&self) -> FallDecoder {
+        FallDecoder { phases: self.phases.iter().map(|p| p.decoder.clone()).collect() }
+    }
 }
 
 /// What the encoder made of a batch: the latent distribution.
@@ -135,32 +184,48 @@ pub struct Latent {
     pub logvar: Tensor<2>,
 }
 
+/// Sum over groups of each label's embedding: [batch, d].
+fn label_sum(tables: &[Embedding], labels: &Tensor<2, Int>) -> Tensor<2> {
+    let mut acc: Option<Tensor<2>> = None;
+    for (g, table) in tables.iter().enumerate() {
+        let ids = labels.clone().slice(s![.., g..g + 1]);
+        let e = table.forward(ids).squeeze_dim::<2>(1);
+        acc = Some(match acc {
+            Some(a) => a + e,
+            None => e,
+        });
+    }
+    acc.expect("a phase has at least one attribute group")
+}
+
 impl PhaseVae {
     pub fn d_model(&self) -> usize {
-        self.d_model
+        self.decoder.d_model
     }
 
-    /// Sum over groups of each label's embedding: [batch, d].
-    fn label_sum(tables: &[Embedding], labels: &Tensor<2, Int>) -> Tensor<2> {
-        let mut acc: Option<Tensor<2>> = None;
-        for (g, table) in tables.iter().enumerate() {
-            let ids = labels.clone().slice(s![.., g..g + 1]);
-            let e = table.forward(ids).squeeze_dim::<2>(1);
-            acc = Some(match acc {
-                Some(a) => a + e,
-                None => e,
-            });
-        }
-        acc.expect("a phase has at least one attribute group")
+    pub fn encode(&self, frames: Tensor<3>, pad: Tensor<2, Bool>, labels: &Tensor<2, Int>) -> Latent {
+        self.encoder.encode(frames, pad, labels)
     }
 
+    pub fn decode(
+        &self,
+        z: Tensor<2>,
+        labels: &Tensor<2, Int>,
+        initial: Option<Tensor<2>>,
+        pad: Tensor<2, Bool>,
+    ) -> Tensor<3> {
+        self.decoder.decode(z, labels, initial, pad)
+    }
+}
+
+impl PhaseEncoder {
     /// frames [B, T, F], pad [B, T] (true = padding), labels [B, G].
     pub fn encode(&self, frames: Tensor<3>, pad: Tensor<2, Bool>, labels: &Tensor<2, Int>) -> Latent {
         let [b, _, _] = frames.dims();
         let device = frames.device();
         let h = self.skel_embedding.forward(frames);
-        let mu_t = Self::label_sum(&self.mu_tokens, labels).unsqueeze_dim::<3>(1);
-        let sigma_t = Self::label_sum(&self.sigma_tokens, labels).unsqueeze_dim::<3>(1);
+        let mu_t = label_sum(&self.mu_tokens, labels).unsqueeze_dim::<3>(1);
+        let sigma_t = label_sum(&self.sigma_tokens, labels).unsqueeze_dim::<3>(1);
         let seq = self.positions.forward(Tensor::cat(vec![mu_t, sigma_t, h], 1));
         let tokens = Tensor::<2, Bool>::from_data(TensorData::new(vec![false; b * 2], [b, 2]), &device);
         let mask = Tensor::cat(vec![tokens, pad], 1);
@@ -168,6 +233,12 @@ impl PhaseVae {
         let mu = enc.clone().slice(s![.., 0..1, ..]).squeeze_dim::<2>(1);
         let logvar = enc.slice(s![.., 1..2, ..]).squeeze_dim::<2>(1);
         Latent { mu, logvar }
+    }
+}
+
+impl PhaseDecoder {
+    pub fn d_model(&self) -> usize {
+        self.d_model
     }
 
     /// z [B, d], labels [B, G], initial [B, F] (ignored by the baseline), T frames.
@@ -180,8 +251,12 @@ impl PhaseVae {
     ) -> Tensor<3> {
         let [b, t] = pad.dims();
         let device = z.device();
-        let mut memory = z + Self::label_sum(&self.bias, labels);
+        let mut memory = z + label_sum(&self.bias, labels);
+        let mut base = None;
         if let (Some(embed), Some(init)) = (&self.initial, initial) {
+            if self.residual {
+                base = Some(init.clone().unsqueeze_dim::<3>(1));
+            }
             let pose = embed.forward(init);
             memory = match &self.join {
                 Some(join) => join.forward(Tensor::cat(vec![memory, pose], 1)),
@@ -193,7 +268,12 @@ impl PhaseVae {
             TransformerDecoderInput::new(queries, memory.unsqueeze_dim::<3>(1)).target_mask_pad(pad.clone()),
         );
         let valid = pad.bool_not().float().unsqueeze_dim::<3>(2);
-        self.out.forward(dec) * valid
+        let out = self.out.forward(dec);
+        let out = match base {
+            Some(b) => out + b,
+            None => out,
+        };
+        out * valid
     }
 }
 

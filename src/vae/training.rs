@@ -4,73 +4,11 @@
 
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::prelude::*;
-use serde::{Deserialize, Serialize};
 
 use super::data::{Frame, PhaseSample};
-use super::model::{Combine, FEATURES, FallVae, VaeConfig, reparameterise};
+pub use super::config::{LogRow, ModelSettings, TrainFile, TrainSettings};
+use super::model::{FEATURES, FallVae, reparameterise};
 use crate::rng::Rng;
-
-/// The `[model]` table of a training config file.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct ModelSettings {
-    pub combine: Combine,
-    pub d_model: usize,
-    pub d_ff: usize,
-    pub heads: usize,
-    pub layers: usize,
-    pub dropout: f64,
-    pub max_frames: usize,
-}
-
-/// The `[train]` table.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct TrainSettings {
-    pub epochs: usize,
-    pub batch: usize,
-    pub learning_rate: f64,
-    pub kl_weight: f32,
-    pub initial_weight: f32,
-    /// Weight of the L2 on world joint positions (forward kinematics of both sequences).
-    #[serde(default)]
-    pub joint_weight: f32,
-    /// Weight of the L2 on skinned vertices (a sample of the body's skin, linear blend skinning).
-    #[serde(default)]
-    pub vertex_weight: f32,
-    /// Every how many-th vertex the skin sample takes.
-    #[serde(default = "default_vertex_stride")]
-    pub vertex_stride: usize,
-    pub seed: u64,
-    /// Replace each sample by an augmented copy each epoch (the original when rejected).
-    pub augment: bool,
-}
-
-fn default_vertex_stride() -> usize {
-    50
-}
-
-/// A training config file (TOML).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct TrainFile {
-    pub model: ModelSettings,
-    pub train: TrainSettings,
-}
-
-impl TrainFile {
-    pub fn from_toml(file: &str, text: &str) -> Result<TrainFile, String> {
-        toml::from_str(text).map_err(|e| format!("{file}: {e}"))
-    }
-
-    pub fn vae_config(&self, groups: Vec<Vec<usize>>) -> VaeConfig {
-        let m = &self.model;
-        VaeConfig::new(groups, m.combine)
-            .with_d_model(m.d_model)
-            .with_d_ff(m.d_ff)
-            .with_heads(m.heads)
-            .with_layers(m.layers)
-            .with_dropout(m.dropout)
-            .with_max_frames(m.max_frames)
-    }
-}
 
 /// A batch of one phase's samples on a device.
 pub struct Batch {
@@ -118,6 +56,7 @@ pub struct Losses {
     pub initial: f32,
     pub joints: f32,
     pub vertices: f32,
+    pub floor: f32,
 }
 
 /// Reconstructs a batch through phase `p` and scores it.
@@ -158,16 +97,27 @@ pub fn batch_loss(
         joints = j.clone().into_scalar();
         total = total + j.mul_scalar(cfg.joint_weight);
     }
-    let mut vertices = 0.0;
-    if let (Some(skin), true) = (skin, cfg.vertex_weight > 0.0) {
+    let (mut vertices, mut floor) = (0.0, 0.0);
+    if let (Some(skin), true) = (skin, cfg.vertex_weight > 0.0 || cfg.floor_weight > 0.0) {
         // And the skin: a sample of vertices, skinned from both sequences.
         let got = skin.skin(recon);
-        let want = skin.skin(b.frames.clone());
         let valid4 = valid.unsqueeze_dim::<4>(3);
-        let v = ((got - want).powi_scalar(2) * valid4.clone()).sum()
-            / valid4.sum().mul_scalar((skin.vertices * 3) as f32);
-        vertices = v.clone().into_scalar();
-        total = total + v.mul_scalar(cfg.vertex_weight);
+        if cfg.vertex_weight > 0.0 {
+            let want = skin.skin(b.frames.clone());
+            let v = ((got.clone() - want).powi_scalar(2) * valid4.clone()).sum()
+                / valid4.clone().sum().mul_scalar((skin.vertices * 3) as f32);
+            vertices = v.clone().into_scalar();
+            total = total + v.mul_scalar(cfg.vertex_weight);
+        }
+        if cfg.floor_weight > 0.0 {
+            // Nothing below the floor: the data never is, and a sampled latent should not be.
+            let [bb, tt, vv, _] = got.dims();
+            let y = got.slice(s![.., .., .., 1..2]).reshape([bb, tt, vv, 1]);
+            let below = y.neg().clamp_min(0.0).powi_scalar(2) * valid4.clone();
+            let f = below.sum() / valid4.sum().mul_scalar(skin.vertices as f32);
+            floor = f.clone().into_scalar();
+            total = total + f.mul_scalar(cfg.floor_weight);
+        }
     }
     Losses {
         params: params.into_scalar(),
@@ -175,26 +125,26 @@ pub fn batch_loss(
         initial: initial_loss.into_scalar(),
         joints,
         vertices,
+        floor,
         total,
     }
 }
 
-/// One epoch's averages, as the CSV log writes them.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct LogRow {
-    pub epoch: usize,
-    pub params: f32,
-    pub kl: f32,
-    pub initial: f32,
-    #[serde(default)]
-    pub joints: f32,
-    #[serde(default)]
-    pub vertices: f32,
-    pub steps_per_s: f32,
+/// Where a run starts and what it does between epochs.
+pub struct Hooks<'a> {
+    /// The first epoch to run (0 for a fresh run; a checkpoint's epoch when resuming).
+    pub first_epoch: usize,
+    /// Sees each epoch's row.
+    pub progress: &'a mut dyn FnMut(&LogRow),
+    /// Called every `checkpoint_every` epochs with the model and the epochs done.
+    pub checkpoint: &'a mut dyn FnMut(&FallVae, usize),
 }
 
 /// Trains `model` on per-phase sample lists (`phases[p]` holds phase p's samples).
-/// `augment(sample, rng)` may give an augmented copy. `progress` sees each epoch's row.
+/// `augment(sample, rng)` may give an augmented copy. Each epoch draws its batches and noise
+/// from its own seed, so a resumed run sees the same batches an uninterrupted one would (Adam's
+/// moments restart, though).
+#[allow(clippy::too_many_arguments)]
 pub fn train(
     mut model: FallVae,
     phases: &[Vec<PhaseSample>],
@@ -203,14 +153,15 @@ pub fn train(
     device: &Device,
     augment: &dyn Fn(&PhaseSample, &mut Rng) -> Option<PhaseSample>,
     skin: Option<&super::kinematics::SkinSample>,
-    progress: &mut dyn FnMut(&LogRow),
+    hooks: Hooks,
 ) -> (FallVae, Vec<LogRow>) {
     let mut optim = AdamConfig::new().with_epsilon(1e-8).init();
-    let mut rng = Rng::new(cfg.seed).fork("batches");
     let mut log = Vec::new();
-    for epoch in 0..cfg.epochs {
+    for epoch in hooks.first_epoch..cfg.epochs {
         let start = std::time::Instant::now();
-        let (mut sp, mut sk, mut si, mut sj, mut sv, mut n) = (0.0, 0.0, 0.0, 0.0, 0.0, 0usize);
+        let mut rng = Rng::new(cfg.seed).fork(&format!("epoch {epoch}"));
+        device.seed(rng.next_u64());
+        let (mut sp, mut sk, mut si, mut sj, mut sv, mut sf, mut n) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0usize);
         for (p, samples) in phases.iter().enumerate() {
             let mut order: Vec<usize> = (0..samples.len()).collect();
             for i in (1..order.len()).rev() {
@@ -231,26 +182,68 @@ pub fn train(
                 let b = batch(&refs, device);
                 let losses = batch_loss(&model, p, &b, cfg, uses_initial, skin);
                 let grads = GradientsParams::from_grads(losses.total.backward(), &model);
-                model = optim.step(cfg.learning_rate, model, grads);
+                model = optim.step(learning_rate(cfg, epoch), model, grads);
                 sp += losses.params;
                 sk += losses.kl;
                 si += losses.initial;
                 sj += losses.joints;
                 sv += losses.vertices;
+                sf += losses.floor;
                 n += 1;
             }
         }
+        let k = n.max(1) as f32;
         let row = LogRow {
             epoch: epoch + 1,
-            params: sp / n.max(1) as f32,
-            kl: sk / n.max(1) as f32,
-            initial: si / n.max(1) as f32,
-            joints: sj / n.max(1) as f32,
-            vertices: sv / n.max(1) as f32,
+            params: sp / k,
+            kl: sk / k,
+            initial: si / k,
+            joints: sj / k,
+            vertices: sv / k,
+            floor: sf / k,
             steps_per_s: n as f32 / start.elapsed().as_secs_f32().max(1e-6),
         };
-        progress(&row);
+        (hooks.progress)(&row);
         log.push(row);
+        if cfg.checkpoint_every > 0 && (epoch + 1) % cfg.checkpoint_every == 0 && epoch + 1 < cfg.epochs {
+            (hooks.checkpoint)(&model, epoch + 1);
+        }
     }
     (model, log)
+}
+
+/// The learning rate of an epoch: a half cosine from the start rate to the final one.
+pub fn learning_rate(cfg: &TrainSettings, epoch: usize) -> f64 {
+    match cfg.final_learning_rate {
+        Some(end) if cfg.epochs > 1 => {
+            let t = epoch as f64 / (cfg.epochs - 1) as f64;
+            end + 0.5 * (cfg.learning_rate - end) * (1.0 + (std::f64::consts::PI * t).cos())
+        }
+        _ => cfg.learning_rate,
+    }
+}
+
+/// Held-out reconstruction: each sample through the encoder's mean and the decoder (with its
+/// true initial pose), the mean distance of the 24 joints from where they should be, mm.
+pub fn reconstruction_error_mm(model: &FallVae, phases: &[Vec<PhaseSample>], uses_initial: bool) -> f32 {
+    let device = Device::flex();
+    let rest = crate::kinematics::RestSkeleton::reference();
+    let (mut sum, mut count) = (0.0f64, 0usize);
+    for (p, samples) in phases.iter().enumerate() {
+        for chunk in samples.chunks(16) {
+            let refs: Vec<&PhaseSample> = chunk.iter().collect();
+            let b = batch(&refs, &device);
+            let phase = &model.phases[p];
+            let latent = phase.encode(b.frames.clone(), b.pad.clone(), &b.labels);
+            let recon = phase.decode(latent.mu, &b.labels, uses_initial.then(|| b.initial.clone()), b.pad.clone());
+            let got = super::kinematics::joint_positions(recon, &rest);
+            let want = super::kinematics::joint_positions(b.frames.clone(), &rest);
+            let dist = (got - want).powi_scalar(2).sum_dim(3).sqrt();
+            let valid = b.pad.bool_not().float().unsqueeze_dim::<3>(2).unsqueeze_dim::<4>(3);
+            let frames: usize = chunk.iter().map(|s| s.frames.len()).sum();
+            sum += (dist * valid).sum().into_scalar::<f32>() as f64;
+            count += frames * crate::skeleton::JOINT_COUNT;
+        }
+    }
+    (sum / count.max(1) as f64 * 1000.0) as f32
 }

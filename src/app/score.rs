@@ -1,0 +1,136 @@
+//! The score panel: a menu for each attribute group of each phase, the phase's duration, its
+//! seed with re-roll and lock, the temperature, "surprise me" and the link to share. It edits
+//! a preset; the app regenerates when the preset's motion changes.
+
+use egui::{RichText, Ui};
+
+use crate::ontology::Ontology;
+use crate::preset::{Limits, Preset};
+
+/// What the user asked for beyond editing the preset.
+#[derive(Default)]
+pub struct Asked {
+    pub copy_link: bool,
+}
+
+/// A fresh seed from the clock and a counter (seeds only need to differ, not be secret).
+pub fn fresh_seed(counter: &mut u64) -> u64 {
+    *counter += 1;
+    let t = super::generator::now_ms() as u64;
+    let mut r = crate::rng::Rng::new(t ^ counter.wrapping_mul(0x9e37_79b9_7f4a_7c15));
+    r.next_u64() % 10_000
+}
+
+/// Re-rolls the seeds that are not locked.
+pub fn reroll(preset: &mut Preset, locks: &[bool], counter: &mut u64) {
+    for (p, s) in preset.seeds.iter_mut().enumerate() {
+        if !locks.get(p).copied().unwrap_or(false) {
+            *s = fresh_seed(counter);
+        }
+    }
+}
+
+/// Random labels (and seeds) for the phases that are not locked.
+pub fn surprise(o: &Ontology, preset: &mut Preset, locks: &[bool], counter: &mut u64) {
+    let mut r = crate::rng::Rng::new(fresh_seed(counter) ^ 0x5eed);
+    let labels = o.random_labels(|n| r.below(n));
+    for p in 0..o.phases.len() {
+        if !locks.get(p).copied().unwrap_or(false) {
+            preset.labels.choices[p] = labels.choices[p].clone();
+            preset.durations[p] = None;
+        }
+    }
+    reroll(preset, locks, counter);
+}
+
+#[allow(clippy::too_many_arguments)]
+pub fn show(
+    ui: &mut Ui,
+    o: &Ontology,
+    preset: &mut Preset,
+    locks: &mut Vec<bool>,
+    typical_seconds: &[f32],
+    limits: &Limits,
+    busy: bool,
+    counter: &mut u64,
+) -> Asked {
+    let mut asked = Asked::default();
+    locks.resize(o.phases.len(), false);
+    ui.horizontal(|ui| {
+        ui.strong("Score");
+        if busy {
+            ui.spinner();
+            ui.label(RichText::new("generating…").small().weak());
+        }
+    });
+    for (p, phase) in o.phases.iter().enumerate() {
+        ui.add_space(4.0);
+        ui.horizontal(|ui| {
+            ui.label(RichText::new(format!("■ {}", phase.name)).strong().color(super::timeline::phase_color(p)));
+            ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
+                let lock = if locks[p] { "🔒" } else { "🔓" };
+                if ui
+                    .selectable_label(locks[p], lock)
+                    .on_hover_text("lock: keep this phase when re-rolling or surprising")
+                    .clicked()
+                {
+                    locks[p] = !locks[p];
+                }
+                if ui.button("🎲").on_hover_text("re-roll this phase's seed").clicked() {
+                    preset.seeds[p] = fresh_seed(counter);
+                }
+                ui.label(RichText::new(format!("seed {}", preset.seeds[p])).small().monospace());
+            });
+        });
+        for (g, group) in phase.groups.iter().enumerate() {
+            let current = &mut preset.labels.choices[p][g];
+            ui.horizontal(|ui| {
+                ui.add_sized([86.0, 18.0], egui::Label::new(group.name.replace('_', " ")));
+                egui::ComboBox::from_id_salt(("group", p, g))
+                    .width(130.0)
+                    .selected_text(group.values[*current].display())
+                    .show_ui(ui, |ui| {
+                        for (v, value) in group.values.iter().enumerate() {
+                            let r = ui.selectable_value(current, v, value.display());
+                            if !value.description.is_empty() {
+                                r.on_hover_text(&value.description);
+                            }
+                        }
+                    });
+            });
+        }
+        let typical = typical_seconds.get(p).copied().unwrap_or(1.0);
+        let mut auto = preset.durations[p].is_none();
+        let mut seconds = preset.durations[p].unwrap_or(typical);
+        ui.horizontal(|ui| {
+            ui.add_sized([86.0, 18.0], egui::Label::new("duration"));
+            let slider = ui.add_enabled(
+                !auto,
+                egui::Slider::new(&mut seconds, limits.duration.0..=limits.duration.1).suffix(" s").max_decimals(1),
+            );
+            if ui.checkbox(&mut auto, "typical").on_hover_text("the data's typical length for these labels").changed()
+                || slider.changed()
+            {
+                preset.durations[p] = if auto { None } else { Some((seconds * 10.0).round() / 10.0) };
+            }
+        });
+    }
+    ui.add_space(4.0);
+    ui.horizontal(|ui| {
+        ui.add_sized([86.0, 18.0], egui::Label::new("temperature"))
+            .on_hover_text("0: the typical fall for these words; 1: as varied as the data; above: wilder");
+        ui.add(egui::Slider::new(&mut preset.temperature, limits.temperature.0..=limits.temperature.1).max_decimals(2));
+    });
+    ui.horizontal(|ui| {
+        if ui.button("🎲 re-roll").on_hover_text("new seeds for the unlocked phases").clicked() {
+            reroll(preset, locks, counter);
+        }
+        if ui.button("✨ surprise me").on_hover_text("random words for the unlocked phases").clicked() {
+            surprise(o, preset, locks, counter);
+        }
+        if ui.button("🔗 copy link").on_hover_text("a link that opens this very fall").clicked() {
+            asked.copy_link = true;
+        }
+    });
+    asked
+}

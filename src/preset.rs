@@ -1,0 +1,323 @@
+//! A preset: everything that makes the fall on screen (labels, body, phase durations, seeds,
+//! temperature, camera, playback speed), and its human-readable form in a URL fragment, e.g.
+//! `#impact=head.shot&glitch=stumble&fall=release&body=female&seed=7.3.12`.
+
+use crate::body::BodyKind;
+use crate::ontology::{LabelSet, Ontology};
+
+/// The camera part of a preset: orbit angles in degrees and distance in metres.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CameraPreset {
+    pub yaw: f32,
+    pub pitch: f32,
+    pub distance: f32,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Preset {
+    pub labels: LabelSet,
+    pub body: BodyKind,
+    /// Seconds of each phase; `None`: the data's typical length for its labels.
+    pub durations: Vec<Option<f32>>,
+    /// One seed per phase.
+    pub seeds: Vec<u64>,
+    /// Scales the latent noise: 0 is the typical fall for the labels, 1 as trained.
+    pub temperature: f32,
+    pub camera: Option<CameraPreset>,
+    pub speed: f32,
+}
+
+/// What a preset may ask for (the model's limits).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limits {
+    /// Shortest and longest phase, seconds.
+    pub duration: (f32, f32),
+    pub temperature: (f32, f32),
+    pub speed: (f32, f32),
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits { duration: (0.2, 6.0), temperature: (0.0, 2.0), speed: (0.1, 4.0) }
+    }
+}
+
+/// Decodes `%xx` escapes (browsers escape some characters in fragments); bad escapes stay.
+fn percent_decode(s: &str) -> String {
+    let b = s.as_bytes();
+    let hex = |c: u8| (c as char).to_digit(16);
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        if b[i] == b'%' && i + 2 < b.len() {
+            if let (Some(h), Some(l)) = (hex(b[i + 1]), hex(b[i + 2])) {
+                out.push((h * 16 + l) as u8);
+                i += 3;
+                continue;
+            }
+        }
+        out.push(b[i]);
+        i += 1;
+    }
+    String::from_utf8_lossy(&out).into_owned()
+}
+
+fn trim_number(x: f32) -> String {
+    let s = format!("{x:.2}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s.is_empty() || s == "-" { "0".into() } else { s.to_string() }
+}
+
+impl Preset {
+    /// The preset a first visit starts from.
+    pub fn default_for(o: &Ontology) -> Preset {
+        Preset {
+            labels: o.default_labels(),
+            body: BodyKind::Male,
+            durations: vec![None; o.phases.len()],
+            seeds: (1..=o.phases.len() as u64).collect(),
+            temperature: 1.0,
+            camera: None,
+            speed: 1.0,
+        }
+    }
+
+    /// Reads a URL fragment (with or without its `#`) over `base`: each part that is
+    /// understood applies, each that is not is left out and named in the returned notices.
+    pub fn parse_over(base: &Preset, o: &Ontology, limits: &Limits, fragment: &str) -> (Preset, Vec<String>) {
+        let mut p = base.clone();
+        let mut notices = Vec::new();
+        let text = fragment.strip_prefix('#').unwrap_or(fragment);
+        for part in text.split('&').map(percent_decode).filter(|s| !s.trim().is_empty()) {
+            let Some((key, value)) = part.split_once('=') else {
+                notices.push(format!("'{part}' is not key=value"));
+                continue;
+            };
+            let (key, value) = (key.trim(), value.trim());
+            if let Some(ph) = o.phase_index(key) {
+                p.apply_phase(o, ph, value, &mut notices);
+                continue;
+            }
+            match key {
+                "body" => match BodyKind::from_name(value) {
+                    Some(b) => p.body = b,
+                    None => notices.push(format!("body '{value}': the bodies are male and female")),
+                },
+                "seed" => {
+                    for (i, s) in value.split('.').enumerate() {
+                        match (s.parse::<u64>(), i < p.seeds.len()) {
+                            (Ok(n), true) => p.seeds[i] = n,
+                            (Ok(_), false) => {
+                                notices.push(format!("seed '{value}': one seed a phase, {} phases", p.seeds.len()));
+                                break;
+                            }
+                            (Err(_), _) => notices.push(format!("seed '{s}' is not a whole number")),
+                        }
+                    }
+                }
+                "dur" => {
+                    for (i, s) in value.split(',').enumerate() {
+                        if i >= p.durations.len() {
+                            notices.push(format!("dur '{value}': one duration a phase, {} phases", p.durations.len()));
+                            break;
+                        }
+                        if s == "auto" || s.is_empty() {
+                            p.durations[i] = None;
+                            continue;
+                        }
+                        match s.parse::<f32>() {
+                            Ok(d) if d.is_finite() && d >= limits.duration.0 && d <= limits.duration.1 => {
+                                p.durations[i] = Some(d)
+                            }
+                            _ => notices.push(format!(
+                                "dur '{s}' for the {} phase: a phase lasts {} to {} seconds",
+                                o.phases[i].name, limits.duration.0, limits.duration.1
+                            )),
+                        }
+                    }
+                }
+                "temp" => match value.parse::<f32>() {
+                    Ok(t) if t.is_finite() && t >= limits.temperature.0 && t <= limits.temperature.1 => {
+                        p.temperature = t
+                    }
+                    _ => notices.push(format!(
+                        "temp '{value}': the temperature goes from {} to {}",
+                        limits.temperature.0, limits.temperature.1
+                    )),
+                },
+                "speed" => match value.parse::<f32>() {
+                    Ok(s) if s.is_finite() && s >= limits.speed.0 && s <= limits.speed.1 => p.speed = s,
+                    _ => notices.push(format!(
+                        "speed '{value}': playback speed goes from {} to {}",
+                        limits.speed.0, limits.speed.1
+                    )),
+                },
+                "cam" => {
+                    let v: Vec<Option<f32>> =
+                        value.split(',').map(|s| s.parse::<f32>().ok().filter(|x| x.is_finite())).collect();
+                    match v.as_slice() {
+                        [Some(yaw), Some(pitch), Some(distance)] if *distance > 0.0 => {
+                            p.camera = Some(CameraPreset { yaw: *yaw, pitch: *pitch, distance: *distance })
+                        }
+                        _ => notices.push(format!("cam '{value}': yaw,pitch,distance (degrees, degrees, metres)")),
+                    }
+                }
+                _ => notices.push(format!("'{key}' is not part of a preset")),
+            }
+        }
+        (p, notices)
+    }
+
+    /// `impact=head.shot`: the words fill the phase's groups; each word is looked up in every
+    /// group of the phase, so the order does not matter and groups not named keep their value.
+    fn apply_phase(&mut self, o: &Ontology, ph: usize, value: &str, notices: &mut Vec<String>) {
+        let phase = &o.phases[ph];
+        for word in value.split('.').filter(|w| !w.is_empty()) {
+            let hit = phase
+                .groups
+                .iter()
+                .enumerate()
+                .find_map(|(g, group)| group.values.iter().position(|v| v.name == word).map(|v| (g, v)));
+            match hit {
+                Some((g, v)) => self.labels.choices[ph][g] = v,
+                None => notices.push(format!(
+                    "{}: '{word}' is not one of its values ({})",
+                    phase.name,
+                    phase
+                        .groups
+                        .iter()
+                        .flat_map(|g| g.values.iter().map(|v| v.name.as_str()))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )),
+            }
+        }
+    }
+
+    /// The fragment (without `#`) that gives this preset back.
+    pub fn fragment(&self, o: &Ontology) -> String {
+        let mut parts: Vec<String> = o
+            .phases
+            .iter()
+            .enumerate()
+            .map(|(p, phase)| {
+                let words: Vec<&str> = phase
+                    .groups
+                    .iter()
+                    .enumerate()
+                    .map(|(g, group)| group.values[self.labels.choices[p][g]].name.as_str())
+                    .collect();
+                format!("{}={}", phase.name, words.join("."))
+            })
+            .collect();
+        parts.push(format!("body={}", self.body.name()));
+        parts.push(format!("seed={}", self.seeds.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(".")));
+        if self.durations.iter().any(|d| d.is_some()) {
+            let d: Vec<String> =
+                self.durations.iter().map(|d| d.map_or("auto".into(), trim_number)).collect();
+            parts.push(format!("dur={}", d.join(",")));
+        }
+        if self.temperature != 1.0 {
+            parts.push(format!("temp={}", trim_number(self.temperature)));
+        }
+        if let Some(c) = self.camera {
+            parts.push(format!(
+                "cam={},{},{}",
+                trim_number(c.yaw),
+                trim_number(c.pitch),
+                trim_number(c.distance)
+            ));
+        }
+        if self.speed != 1.0 {
+            parts.push(format!("speed={}", trim_number(self.speed)));
+        }
+        parts.join("&")
+    }
+
+    /// Frames of each phase at `fps` (`None`: the data's typical length).
+    pub fn frames(&self, fps: f32) -> Vec<Option<usize>> {
+        self.durations.iter().map(|d| d.map(|s| (s * fps).round().max(1.0) as usize)).collect()
+    }
+
+    /// The first phase whose inputs differ between two presets (the phases from there on must
+    /// be generated again), or `None` when the motion is the same.
+    pub fn first_changed_phase(&self, other: &Preset) -> Option<usize> {
+        (0..self.seeds.len()).find(|&p| {
+            self.labels.choices[p] != other.labels.choices[p]
+                || self.seeds[p] != other.seeds[p]
+                || self.durations[p] != other.durations[p]
+        })
+        .or((self.temperature != other.temperature).then_some(0))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_full_preset_round_trips_through_its_fragment() {
+        let o = Ontology::falls();
+        let base = Preset::default_for(&o);
+        let text = "impact=legs.shot&glitch=spin.fast&fall=hinge.front.crumpled&body=female&seed=7.3.12\
+                    &dur=0.8,auto,2.5&temp=0.7&cam=30,15,4.5&speed=0.5";
+        let (p, notices) = Preset::parse_over(&base, &o, &Limits::default(), text);
+        assert!(notices.is_empty(), "{notices:?}");
+        assert_eq!(p.body, BodyKind::Female);
+        assert_eq!(p.seeds, [7, 3, 12]);
+        assert_eq!(p.durations, [Some(0.8), None, Some(2.5)]);
+        assert_eq!(p.camera, Some(CameraPreset { yaw: 30.0, pitch: 15.0, distance: 4.5 }));
+        assert_eq!(o.describe(&p.labels), "impact=legs.shot&glitch=spin.fast&fall=hinge.front.crumpled");
+        let again = Preset::parse_over(&base, &o, &Limits::default(), &p.fragment(&o));
+        assert_eq!(again, (p, vec![]));
+    }
+
+    #[test]
+    fn short_forms_fill_what_they_name_and_keep_the_rest() {
+        let o = Ontology::falls();
+        let base = Preset::default_for(&o);
+        let (p, notices) =
+            Preset::parse_over(&base, &o, &Limits::default(), "#impact=head.shot&glitch=stumble&fall=release");
+        assert!(notices.is_empty(), "{notices:?}");
+        assert_eq!(o.value(&p.labels, "glitch", "glitch"), Some("stumble"));
+        assert_eq!(o.value(&p.labels, "glitch", "glitch_speed"), o.value(&base.labels, "glitch", "glitch_speed"));
+        // Any order.
+        let (q, _) = Preset::parse_over(&base, &o, &Limits::default(), "glitch=fast.spin");
+        assert_eq!(o.value(&q.labels, "glitch", "glitch"), Some("spin"));
+        assert_eq!(o.value(&q.labels, "glitch", "glitch_speed"), Some("fast"));
+    }
+
+    #[test]
+    fn broken_parts_are_named_and_the_rest_still_applies() {
+        let o = Ontology::falls();
+        let base = Preset::default_for(&o);
+        let text = "impact=head.wobble&body=robot&seed=7.x&dur=99,1&temp=hot&zoom=3&garbage&fall=hinge&speed=2";
+        let (p, notices) = Preset::parse_over(&base, &o, &Limits::default(), text);
+        let all = notices.join("\n");
+        for bad in ["wobble", "robot", "'x'", "99", "hot", "zoom", "garbage"] {
+            assert!(all.contains(bad), "no notice names {bad}: {all}");
+        }
+        assert_eq!(o.value(&p.labels, "fall", "fall"), Some("hinge"));
+        assert_eq!(o.value(&p.labels, "impact", "location"), Some("head"));
+        assert_eq!(p.seeds[0], 7);
+        assert_eq!(p.durations[1], Some(1.0));
+        assert_eq!(p.durations[0], None);
+        assert_eq!(p.speed, 2.0);
+        assert_eq!(p.body, base.body);
+        assert_eq!(p.temperature, base.temperature);
+    }
+
+    #[test]
+    fn escapes_are_decoded_and_the_changed_phase_is_found() {
+        let o = Ontology::falls();
+        let base = Preset::default_for(&o);
+        let (p, n) = Preset::parse_over(&base, &o, &Limits::default(), "glitch%3Dspin&body=%66emale");
+        assert!(n.is_empty(), "{n:?}");
+        assert_eq!(p.body, BodyKind::Female);
+        assert_eq!(base.first_changed_phase(&p), Some(1));
+        assert_eq!(base.first_changed_phase(&base.clone()), None);
+        let mut t = base.clone();
+        t.temperature = 0.5;
+        assert_eq!(base.first_changed_phase(&t), Some(0));
+    }
+}

@@ -1,0 +1,109 @@
+//! The model and training settings as a config file holds them (`configs/*.toml`), and the
+//! per-epoch log row: one definition read by the trainer, the CLI and the app (through the
+//! weights' metadata).
+
+use serde::{Deserialize, Serialize};
+
+use super::model::{Combine, VaeConfig};
+
+/// The `[model]` table of a training config file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ModelSettings {
+    pub combine: Combine,
+    pub d_model: usize,
+    pub d_ff: usize,
+    pub heads: usize,
+    pub layers: usize,
+    pub dropout: f64,
+    pub max_frames: usize,
+    /// The decoder outputs a change from the initial pose rather than a pose (cyclic model
+    /// only): every phase then starts where the last one ended unless it learns otherwise.
+    #[serde(default)]
+    pub residual: bool,
+    /// Frames a second the model works at (the data is resampled to it).
+    #[serde(default = "default_fps")]
+    pub fps: f32,
+}
+
+fn default_fps() -> f32 {
+    30.0
+}
+
+/// The `[train]` table.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainSettings {
+    pub epochs: usize,
+    pub batch: usize,
+    pub learning_rate: f64,
+    /// The learning rate at the last epoch: it falls from `learning_rate` along a half cosine
+    /// (none given: it stays).
+    #[serde(default)]
+    pub final_learning_rate: Option<f64>,
+    pub kl_weight: f32,
+    pub initial_weight: f32,
+    /// Weight of the L2 on world joint positions (forward kinematics of both sequences).
+    #[serde(default)]
+    pub joint_weight: f32,
+    /// Weight of the L2 on skinned vertices (a sample of the body's skin, linear blend skinning).
+    #[serde(default)]
+    pub vertex_weight: f32,
+    /// Every how many-th vertex the skin sample takes.
+    #[serde(default = "default_vertex_stride")]
+    pub vertex_stride: usize,
+    /// Weight of the penalty on skin-sample vertices below the floor (squared depth).
+    #[serde(default)]
+    pub floor_weight: f32,
+    /// Epochs between checkpoints (0: none).
+    #[serde(default)]
+    pub checkpoint_every: usize,
+    pub seed: u64,
+    /// Replace each sample by an augmented copy each epoch (the original when rejected).
+    pub augment: bool,
+}
+
+fn default_vertex_stride() -> usize {
+    50
+}
+
+/// A training config file (TOML).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainFile {
+    pub model: ModelSettings,
+    pub train: TrainSettings,
+}
+
+impl TrainFile {
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn from_toml(file: &str, text: &str) -> Result<TrainFile, String> {
+        toml::from_str(text).map_err(|e| format!("{file}: {e}"))
+    }
+
+    pub fn vae_config(&self, groups: Vec<Vec<usize>>) -> VaeConfig {
+        let m = &self.model;
+        VaeConfig::new(groups, m.combine)
+            .with_d_model(m.d_model)
+            .with_d_ff(m.d_ff)
+            .with_heads(m.heads)
+            .with_layers(m.layers)
+            .with_dropout(m.dropout)
+            .with_max_frames(m.max_frames)
+            .with_residual(m.residual && m.combine != Combine::None)
+    }
+}
+
+/// One epoch's averages, as the CSV log writes them.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LogRow {
+    pub epoch: usize,
+    pub params: f32,
+    pub kl: f32,
+    pub initial: f32,
+    #[serde(default)]
+    pub joints: f32,
+    #[serde(default)]
+    pub vertices: f32,
+    #[serde(default)]
+    pub floor: f32,
+    pub steps_per_s: f32,
+}
+

@@ -1,0 +1,154 @@
+//! Trained weights as shipped: the decoders' record (the encoders are only for training) (Burn's burnpack bytes) and the metadata
+//! everything else needs to use them (ontology, model config, frame rate, duration statistics,
+//! the start pose, a hash of the training data, the losses it reached). Loaded from bytes, so
+//! the app reads the same files the CLI writes.
+
+use burn::prelude::*;
+use burn::store::ModuleRecord;
+use serde::{Deserialize, Serialize};
+
+use super::data::{DurationStats, Frame};
+use super::model::{FallDecoder, FallVae};
+use super::config::{LogRow, TrainFile};
+use crate::ontology::Ontology;
+
+/// Format version of the metadata; a file with another version is refused by name.
+pub const FORMAT: u32 = 1;
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct WeightsMeta {
+    pub format: u32,
+    /// "concat", "add" or "baseline".
+    pub variant: String,
+    pub ontology: Ontology,
+    pub baseline: bool,
+    /// Value counts of each attribute group, per encoder/decoder pair.
+    pub groups: Vec<Vec<usize>>,
+    pub settings: TrainFile,
+    /// Frames a second of the generated motion.
+    pub fps: f32,
+    pub durations: DurationStats,
+    pub start_frame: Frame,
+    /// FNV-1a of the manifest the model was trained on.
+    pub data_hash: String,
+    pub final_losses: Option<LogRow>,
+    /// Mean joint error reconstructing the held-out trials, mm.
+    pub held_out_joint_error_mm: Option<f32>,
+    pub training_seconds: f32,
+}
+
+/// Loaded weights: what they are and the model.
+pub struct Weights {
+    pub meta: WeightsMeta,
+    pub model: FallDecoder,
+}
+
+/// FNV-1a of some bytes, as hex.
+pub fn fnv(bytes: &[u8]) -> String {
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    for b in bytes {
+        h = (h ^ *b as u64).wrapping_mul(0x100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+impl Weights {
+    /// Reads metadata (`meta_name` names it in errors) and the weights record, and checks that
+    /// they fit together and fit this build's ontology.
+    pub fn from_bytes(
+        meta_name: &str,
+        meta_text: &str,
+        bin_name: &str,
+        bin: Vec<u8>,
+        device: &Device,
+    ) -> Result<Weights, String> {
+        let meta: WeightsMeta = serde_json::from_str(meta_text)
+            .map_err(|e| format!("{meta_name}: not fallgen weights metadata ({e})"))?;
+        if meta.format != FORMAT {
+            return Err(format!("{meta_name}: weights format {} (this build reads {FORMAT})", meta.format));
+        }
+        let ours = Ontology::falls();
+        if meta.ontology != ours {
+            return Err(format!(
+                "{meta_name}: the weights were trained on another ontology than this build's data/ontology.json"
+            ));
+        }
+        let groups = super::model::VaeConfig::groups_for(&ours, meta.baseline);
+        if meta.groups != groups {
+            return Err(format!(
+                "{meta_name}: attribute groups {:?} do not match the ontology's {:?}",
+                meta.groups, groups
+            ));
+        }
+        let cfg = meta.settings.vae_config(meta.groups.clone());
+        let record = ModuleRecord::from_bytes(burn::tensor::Bytes::from_bytes_vec(bin))
+            .map_err(|e| format!("{bin_name}: not a weights file ({e:?})"))?;
+        let model = cfg.init_decoders(device).try_load_record(record).map_err(|e| {
+            format!("{bin_name}: the weights do not fit the model that {meta_name} describes ({e:?})")
+        })?;
+        Ok(Weights { meta, model })
+    }
+
+    /// Reads `path.json` and `path.bin`.
+    pub fn read(path: &std::path::Path, device: &Device) -> Result<Weights, String> {
+        let meta_path = with_ext(path, "json");
+        let bin_path = with_ext(path, "bin");
+        let text =
+            std::fs::read_to_string(&meta_path).map_err(|e| format!("{}: {e}", meta_path.display()))?;
+        let bin = std::fs::read(&bin_path).map_err(|e| format!("{}: {e}", bin_path.display()))?;
+        Weights::from_bytes(&meta_path.display().to_string(), &text, &bin_path.display().to_string(), bin, device)
+    }
+
+    /// Writes `path.json` and `path.bin`.
+    pub fn write(meta: &WeightsMeta, model: &FallDecoder, path: &std::path::Path) -> Result<(), String> {
+        if let Some(parent) = path.parent() {
+            std::fs::create_dir_all(parent).map_err(|e| format!("{}: {e}", parent.display()))?;
+        }
+        let bytes = model_bytes(model)?;
+        let bin = with_ext(path, "bin");
+        std::fs::write(&bin, bytes).map_err(|e| format!("{}: {e}", bin.display()))?;
+        let json = with_ext(path, "json");
+        std::fs::write(&json, serde_json::to_string_pretty(meta).map_err(|e| e.to_string())?)
+            .map_err(|e| format!("{}: {e}", json.display()))
+    }
+}
+
+/// A training checkpoint: the whole model (encoders too, to go on training) and the metadata
+/// as it stood.
+pub fn write_checkpoint(meta: &WeightsMeta, model: &FallVae, path: &std::path::Path) -> Result<(), String> {
+    let bin = with_ext(path, "bin");
+    std::fs::write(&bin, model_bytes(model)?).map_err(|e| format!("{}: {e}", bin.display()))?;
+    let json = with_ext(path, "json");
+    std::fs::write(&json, serde_json::to_string_pretty(meta).map_err(|e| e.to_string())?)
+        .map_err(|e| format!("{}: {e}", json.display()))
+}
+
+/// Reads a checkpoint written by [`write_checkpoint`].
+pub fn read_checkpoint(path: &std::path::Path, device: &Device) -> Result<(WeightsMeta, FallVae), String> {
+    let (json, bin) = (with_ext(path, "json"), with_ext(path, "bin"));
+    let text = std::fs::read_to_string(&json).map_err(|e| format!("{}: {e}", json.display()))?;
+    let meta: WeightsMeta =
+        serde_json::from_str(&text).map_err(|e| format!("{}: not a checkpoint ({e})", json.display()))?;
+    let bytes = std::fs::read(&bin).map_err(|e| format!("{}: {e}", bin.display()))?;
+    let record = ModuleRecord::from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes))
+        .map_err(|e| format!("{}: not a checkpoint ({e:?})", bin.display()))?;
+    let model = meta
+        .settings
+        .vae_config(meta.groups.clone())
+        .init(device)
+        .try_load_record(record)
+        .map_err(|e| format!("{}: does not fit {} ({e:?})", bin.display(), json.display()))?;
+    Ok((meta, model))
+}
+
+/// A model's record as bytes.
+pub fn model_bytes<M: Module>(model: &M) -> Result<Vec<u8>, String> {
+    Ok(model.clone().into_record().into_bytes().map_err(|e| format!("saving weights: {e:?}"))?.to_vec())
+}
+
+/// `path` with `.ext` appended (weights paths have no extension of their own).
+pub fn with_ext(p: &std::path::Path, ext: &str) -> std::path::PathBuf {
+    let mut s = p.as_os_str().to_owned();
+    s.push(format!(".{ext}"));
+    std::path::PathBuf::from(s)
+}

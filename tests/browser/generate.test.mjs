@@ -1,0 +1,239 @@
+// Live generation in the browser: a fall generated at once from the shipped weights, the same
+// frames the native decoder makes for the same preset, re-roll and lock, regenerating only
+// what changed, presets by URL (broken ones too), offline reload through the service worker,
+// a corrupt weights file, no console errors and no request to another origin.
+import { describe, it, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { execFileSync } from 'node:child_process';
+import { mkdtemp, readFile } from 'node:fs/promises';
+import os from 'node:os';
+import path from 'node:path';
+import { fileURLToPath } from 'node:url';
+import { serve, launch, MODES } from './lib.mjs';
+
+const here = path.dirname(fileURLToPath(import.meta.url));
+const root = path.resolve(here, '..', '..');
+const dist = path.resolve(process.env.FALLGEN_DIST ?? path.join(root, 'dist'));
+const targetDir = process.env.CARGO_TARGET_DIR ?? path.join(os.homedir(), '.cache/fallgen/target');
+const fallgenBin = process.env.FALLGEN_BIN ?? path.join(targetDir, 'debug', 'fallgen');
+
+async function until(page, predicate, arg, what, timeout = 60000) {
+  try {
+    await page.waitForFunction(`(() => { try { return !!(${predicate.toString()})(${JSON.stringify(arg)}); } catch { return false; } })()`, null, { timeout, polling: 100 });
+  } catch {
+    const state = await page.evaluate(() => window.fallgen?.state?.() ?? null).catch(() => null);
+    throw new Error(`timed out waiting for ${what}; state: ${JSON.stringify(state)?.slice(0, 800)}`);
+  }
+}
+
+/** Frames the native CLI generates for a preset (the same decoder, burn-flex natively). */
+async function nativeFrames(preset) {
+  const dir = await mkdtemp(path.join(os.tmpdir(), 'fallgen-'));
+  const out = path.join(dir, 'fall.json');
+  execFileSync(fallgenBin, ['generate', '--weights', path.join(root, 'weights/concat'), preset, '--out', out], { cwd: root });
+  return JSON.parse(await readFile(out, 'utf8'));
+}
+
+/** Largest difference between two clips' numbers (translations in metres, quaternions). */
+function maxDifference(a, b) {
+  assert.equal(a.trans.length, b.trans.length, 'frame counts');
+  let worst = 0;
+  for (let f = 0; f < a.trans.length; f++) {
+    for (let k = 0; k < 3; k++) worst = Math.max(worst, Math.abs(a.trans[f][k] - b.trans[f][k]));
+    for (let j = 0; j < 24; j++) {
+      // q and -q are one rotation.
+      const qa = a.rotations[f][j], qb = b.rotations[f][j];
+      const sign = qa.reduce((s, x, i) => s + x * qb[i], 0) < 0 ? -1 : 1;
+      for (let k = 0; k < 4; k++) worst = Math.max(worst, Math.abs(qa[k] - sign * qb[k]));
+    }
+  }
+  return worst;
+}
+
+function watch(page, host, errors, foreign) {
+  page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+  page.on('pageerror', (e) => errors.push(String(e)));
+  page.on('request', (r) => {
+    const u = r.url();
+    if (!u.startsWith(host.origin + '/') && !u.startsWith('data:') && !u.startsWith('blob:')) foreign.push(u);
+  });
+}
+
+const PRESET = 'impact=head.shot&glitch=stumble.medium&fall=release.back.extended&body=female&seed=7.3.12';
+
+for (const mode of ['webgl', 'webgpu']) {
+  describe(`live generation (${MODES[mode].backend} renderer)`, () => {
+    let host, browser, context, page;
+    const errors = [], foreign = [];
+    before(async () => {
+      host = await serve(dist);
+      browser = await launch(mode);
+      context = await browser.newContext({ viewport: { width: 1280, height: 720 } });
+      page = await context.newPage();
+      watch(page, host, errors, foreign);
+      await page.goto(`${host.origin}/#${PRESET}`);
+      await until(page, () => fallgen.state().clip.source === 'generated' && fallgen.state().ready, null, 'the first generated fall', 120000);
+    });
+    after(async () => {
+      await browser?.close();
+      host?.server.close();
+    });
+
+    it('opens on a generated fall from the link, on the CPU backend', async () => {
+      const s = await page.evaluate(() => fallgen.state());
+      assert.equal(s.model, 'ready');
+      assert.equal(s.body, 'female');
+      assert.equal(s.clip.phases.length, 3);
+      assert.ok(s.clip.phases[0].labels.includes('location=head') && s.clip.phases[1].labels.includes('glitch=stumble'));
+      assert.ok(s.preset.includes('seed=7.3.12'), s.preset);
+      assert.ok(s.firstFallMs > 0);
+      const b = await page.evaluate(() => fallgen.backend());
+      // SwiftShader is a software adapter: the model runs on the CPU either way.
+      assert.equal(b.inference, 'CPU (burn-flex)');
+      assert.equal(b.renderer, MODES[mode].backend);
+    });
+
+    it('generates the frames the native decoder generates for the same preset', async () => {
+      const browserFrames = await page.evaluate(() => fallgen.frames());
+      const native = await nativeFrames(PRESET);
+      assert.deepEqual(browserFrames.phases, native.phases);
+      const d = maxDifference(browserFrames, native);
+      assert.ok(d < 1e-3, `browser and native differ by up to ${d}`);
+    });
+
+    it('regenerates only the phase that changed and the ones after it, keeping the playhead in proportion', async () => {
+      const before = await page.evaluate(() => fallgen.frames());
+      await page.evaluate(() => { fallgen.pause(); });
+      const s0 = await page.evaluate(() => fallgen.state());
+      await page.evaluate((t) => fallgen.seek(t), s0.duration * 0.5);
+      const answer = await page.evaluate(() => fallgen.generate('glitch=spin.fast'));
+      assert.deepEqual(answer.phases, [1, 2], JSON.stringify(answer));
+      assert.ok(answer.ms >= 0 && answer.phaseMs.length === 2);
+      const after = await page.evaluate(() => fallgen.frames());
+      const impactEnd = before.phases[0][1];
+      assert.deepEqual(after.trans.slice(0, impactEnd), before.trans.slice(0, impactEnd), 'the impact is kept');
+      assert.notDeepEqual(after.trans.slice(impactEnd), before.trans.slice(impactEnd));
+      const s1 = await page.evaluate(() => fallgen.state());
+      assert.ok(Math.abs(s1.time / s1.duration - 0.5) < 0.02, `playhead at ${s1.time} of ${s1.duration}`);
+    });
+
+    it('re-rolls the unlocked phases and keeps the locked one', async () => {
+      await page.evaluate(() => fallgen.setLock({ phase: 0, locked: true }));
+      const seedsBefore = (await page.evaluate(() => fallgen.getPreset())).match(/seed=([\d.]+)/)[1].split('.');
+      const framesBefore = await page.evaluate(() => fallgen.frames());
+      await page.evaluate(() => fallgen.reroll());
+      await until(page, (s) => !fallgen.state().generating && !fallgen.getPreset().includes(`seed=${s}`), seedsBefore.join('.'), 'the re-roll');
+      const seedsAfter = (await page.evaluate(() => fallgen.getPreset())).match(/seed=([\d.]+)/)[1].split('.');
+      assert.equal(seedsAfter[0], seedsBefore[0], 'the locked impact keeps its seed');
+      assert.notDeepEqual(seedsAfter.slice(1), seedsBefore.slice(1));
+      await until(page, () => !fallgen.state().generating, null, 'the new fall');
+      const framesAfter = await page.evaluate(() => fallgen.frames());
+      const impactEnd = framesBefore.phases[0][1];
+      assert.deepEqual(framesAfter.trans.slice(0, impactEnd), framesBefore.trans.slice(0, impactEnd));
+      // Surprise keeps the locked phase's words too.
+      const impactWords = (await page.evaluate(() => fallgen.getPreset())).match(/impact=[^&]+/)[0];
+      await page.evaluate(() => fallgen.surprise());
+      await until(page, () => !fallgen.state().generating, null, 'the surprise');
+      assert.ok((await page.evaluate(() => fallgen.getPreset())).includes(impactWords));
+      await page.evaluate(() => fallgen.setLock({ phase: 0, locked: false }));
+    });
+
+    it('a copied link reopens the same fall in a new browser context', async () => {
+      await page.evaluate(() => fallgen.generate('impact=legs.push&glitch=shake.slow&fall=hinge.front.crumpled&seed=21.22.23&dur=0.8,auto,auto'));
+      await page.evaluate(() => fallgen.copyLink());
+      await until(page, () => fallgen.lastLink().includes('seed=21.22.23'), null, 'the link');
+      const link = await page.evaluate(() => fallgen.lastLink());
+      const mine = await page.evaluate(() => fallgen.frames());
+      const other = await browser.newContext({ viewport: { width: 1280, height: 720 } });
+      const p2 = await other.newPage();
+      watch(p2, host, errors, foreign);
+      await p2.goto(link);
+      await until(p2, () => fallgen.state().clip.source === 'generated', null, 'the shared fall', 120000);
+      const theirs = await p2.evaluate(() => fallgen.frames());
+      assert.equal(maxDifference(mine, theirs), 0, 'the same frames');
+      assert.equal(await p2.evaluate(() => fallgen.getPreset()), await page.evaluate(() => fallgen.getPreset()));
+      await other.close();
+    });
+
+    it('logs no console errors and asks no other origin', () => {
+      assert.deepEqual(errors, []);
+      assert.deepEqual(foreign, []);
+    });
+  });
+}
+
+describe('presets and files that are broken', () => {
+  let host, browser;
+  before(async () => {
+    host = await serve(dist);
+    browser = await launch('webgl');
+  });
+  after(async () => {
+    await browser?.close();
+    host?.server.close();
+  });
+
+  it('a malformed link names what it ignored and applies the rest', async () => {
+    const page = await (await browser.newContext()).newPage();
+    const errors = [];
+    page.on('pageerror', (e) => errors.push(String(e)));
+    await page.goto(`${host.origin}/#impact=head.wobble&body=robot&glitch=spin&seed=5.x.9&dur=99,auto,auto&zoom`);
+    await until(page, () => fallgen.state().clip.source === 'generated', null, 'a fall despite the link', 120000);
+    const s = await page.evaluate(() => fallgen.state());
+    const notice = s.notices.join(' ');
+    for (const word of ['wobble', 'robot', "'x'", '99', 'zoom']) assert.ok(notice.includes(word), `the notice names ${word}: ${notice}`);
+    assert.ok(s.preset.includes('glitch=spin'), s.preset);
+    assert.ok(s.preset.includes('seed=5.2.9'), s.preset);
+    assert.equal(s.body, 'male');
+    assert.deepEqual(errors, []);
+  });
+
+  it('a corrupt weights file is named, and the viewer still plays', async () => {
+    // Requests a service worker answers are not routed: keep it out of this one.
+    const page = await (await browser.newContext({ serviceWorkers: 'block' })).newPage();
+    await page.route('**/weights/concat.bin', (route) => route.fulfill({ status: 200, body: Buffer.from('not weights at all') }));
+    await page.goto(`${host.origin}/`);
+    await until(page, () => fallgen.state().model === 'failed' && fallgen.state().ready, null, 'the failure to be reported');
+    const s = await page.evaluate(() => fallgen.state());
+    assert.ok(s.notices.some((n) => n.includes('weights/concat.bin')), s.notices.join(' | '));
+    assert.equal(s.clip.source, 'keyframed');
+    assert.equal((await page.evaluate(() => fallgen.backend())).inference, 'none (the model did not load)');
+    const answer = await page.evaluate(() => fallgen.generate('impact=head.shot'));
+    assert.ok(answer.error.includes('concat.bin'), JSON.stringify(answer));
+  });
+});
+
+describe('offline', () => {
+  it('after one visit the app reloads and generates with the network off', async () => {
+    const host = await serve(dist);
+    const browser = await launch('webgl');
+    try {
+      const context = await browser.newContext();
+      const page = await context.newPage();
+      const errors = [];
+      page.on('pageerror', (e) => errors.push(String(e)));
+      await page.goto(`${host.origin}/#glitch=flail&seed=3.3.3`);
+      await until(page, () => fallgen.state().clip.source === 'generated', null, 'the first fall', 120000);
+      // The service worker has cached this build.
+      await page.evaluate(async () => { await navigator.serviceWorker.ready; });
+      const cached = await page.evaluate(async () => {
+        const keys = await caches.keys();
+        const c = await caches.open(keys.find((k) => k.startsWith('fallgen-')));
+        return (await c.keys()).map((r) => new URL(r.url).pathname);
+      });
+      assert.ok(cached.some((p) => p.endsWith('.wasm')) && cached.some((p) => p.endsWith('concat.bin')), cached.join(' '));
+      const first = await page.evaluate(() => fallgen.frames());
+      await context.setOffline(true);
+      await page.reload();
+      await until(page, () => fallgen.state().clip.source === 'generated' && fallgen.state().ready, null, 'the fall offline', 120000);
+      const again = await page.evaluate(() => fallgen.frames());
+      assert.equal(maxDifference(first, again), 0);
+      await page.evaluate(() => fallgen.generate('fall=surrender'));
+      assert.equal((await page.evaluate(() => fallgen.state())).model, 'ready');
+      assert.deepEqual(errors, []);
+    } finally {
+      await browser.close();
+      host.server.close();
+    }
+  });
+});

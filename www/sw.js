@@ -1,0 +1,41 @@
+// fallgen's service worker: after one visit every asset of this build is in a cache named by
+// the build's version, so the app opens and generates with the network off. A new build has a
+// new version (scripts/precache writes it into this file), installs its own cache and drops
+// the old one. Only same-origin GET requests are answered; nothing else is touched.
+const VERSION = '__FALLGEN_VERSION__';
+const CACHE = `fallgen-${VERSION}`;
+
+self.addEventListener('install', (event) => {
+  event.waitUntil((async () => {
+    const list = await (await fetch('precache.json', { cache: 'no-store' })).json();
+    const cache = await caches.open(CACHE);
+    await cache.addAll(list.files.map((f) => new Request(f, { cache: 'reload' })));
+    await self.skipWaiting();
+  })());
+});
+
+self.addEventListener('activate', (event) => {
+  event.waitUntil((async () => {
+    for (const key of await caches.keys()) {
+      if (key.startsWith('fallgen-') && key !== CACHE) await caches.delete(key);
+    }
+    await self.clients.claim();
+  })());
+});
+
+self.addEventListener('fetch', (event) => {
+  const req = event.request;
+  const url = new URL(req.url);
+  if (req.method !== 'GET' || url.origin !== self.location.origin) return;
+  event.respondWith((async () => {
+    const cache = await caches.open(CACHE);
+    // The page itself is cached as './'; fragments never reach the server.
+    const key = req.mode === 'navigate' ? './' : req;
+    const hit = await cache.match(key, { ignoreSearch: req.mode === 'navigate' });
+    if (hit) return hit;
+    const res = await fetch(req);
+    // Trials of the dataset are fetched one at a time; keep those that were seen.
+    if (res.ok && url.pathname.includes('/dataset/')) await cache.put(req, res.clone());
+    return res;
+  })());
+});
