@@ -73,6 +73,10 @@ pub struct FallgenApp {
     auto_run: bool,
     /// The user opened something (a trial, a file, the demo) since the page opened.
     chosen_clip: bool,
+    /// The generated fall as the model made it, before settling on the floor, and the body
+    /// the clip on screen is settled for.
+    raw_fall: Option<Clip>,
+    settled_for: Option<BodyKind>,
 }
 
 impl FallgenApp {
@@ -125,6 +129,8 @@ impl FallgenApp {
             first_fall_ms: None,
             auto_run: true,
             chosen_clip: false,
+            raw_fall: None,
+            settled_for: None,
         };
         if !link_notices.is_empty() {
             app.notices.push(format!("Parts of the link were left out: {}.", link_notices.join("; ")));
@@ -194,6 +200,7 @@ impl FallgenApp {
                 self.playback.time = 0.0;
                 self.playback.playing = true;
                 self.chosen_clip = true;
+                self.raw_fall = None;
             }
             Err(e) => self.notices.push(format!("Could not open it: {e}. The clip on screen stays.")),
         }
@@ -387,13 +394,16 @@ impl FallgenApp {
         }
         let ratio = if self.clip.duration() > 0.0 { self.playback.time / self.clip.duration() } else { 0.0 };
         let first = self.first_fall_ms.is_none();
-        self.clip = made.clip;
+        self.clip = made.clip.clone();
+        js_api::publish_frames(self.clip.frames_json().to_string());
+        self.raw_fall = Some(made.clip);
+        self.settled_for = None;
+        self.settle();
         self.playback.time = if first { 0.0 } else { (ratio * self.clip.duration()).clamp(0.0, self.clip.duration()) };
         if first {
             self.playback.playing = true;
             self.first_fall_ms = Some(generator::now_ms());
         }
-        js_api::publish_frames(self.clip.frames_json().to_string());
         if let Some(ticket) = made.ticket {
             let notices = self
                 .ticket_notices
@@ -671,6 +681,18 @@ impl FallgenApp {
         }
     }
 
+    /// The generated fall, settled on the floor for the body on screen (again when the body
+    /// changes: the two bodies are shaped differently).
+    fn settle(&mut self) {
+        let (Some(raw), Some(body)) = (&self.raw_fall, self.bodies.get(&self.body)) else { return };
+        if self.settled_for == Some(self.body) {
+            return;
+        }
+        self.clip = crate::vae::inference::settle(raw, body);
+        self.settled_for = Some(self.body);
+        js_api::publish_frames(self.clip.frames_json().to_string());
+    }
+
     /// The preset's motion changed: make it again (only from the phase that changed).
     fn restart_generation(&mut self) {
         self.auto_run = false;
@@ -744,6 +766,9 @@ impl eframe::App for FallgenApp {
         }
 
         self.generation_step();
+        if self.raw_fall.is_some() && self.settled_for != Some(self.body) {
+            self.settle();
+        }
         let before = self.preset.clone();
         egui::Panel::left("side").resizable(false).exact_size(290.0).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| self.side_panel(ui))

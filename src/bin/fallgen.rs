@@ -126,8 +126,10 @@ enum Command {
         /// Default: the preset's (1).
         #[arg(long)]
         temperature: Option<f32>,
-        #[arg(long, default_value = "male")]
-        body: String,
+        /// The body it is settled on the floor for (and a BVH's skeleton); default: the
+        /// preset's (male).
+        #[arg(long)]
+        body: Option<String>,
         #[arg(long, default_value = "data/bodies")]
         bodies: PathBuf,
         #[arg(long)]
@@ -145,6 +147,16 @@ enum Command {
         every: usize,
         #[arg(long, default_value_t = 1.0)]
         temperature: f32,
+        #[arg(long, default_value = "data/bodies")]
+        bodies: PathBuf,
+    },
+    /// Time generating whole falls natively (burn-flex): the median of `runs` after warm-up,
+    /// printed as JSON (scripts/bench puts it beside the browser's numbers).
+    BenchGenerate {
+        #[arg(long, default_value = "weights/concat")]
+        weights: PathBuf,
+        #[arg(long, default_value_t = 30)]
+        runs: usize,
         #[arg(long, default_value = "data/bodies")]
         bodies: PathBuf,
     },
@@ -489,12 +501,14 @@ fn generate_check(
 ) -> Result<(), String> {
     let w = load_weights(weights)?;
     let o = w.meta.ontology.clone();
-    let body = body_named(bodies, "male")?;
+    let all_bodies = fallgen::dataset::load_bodies(bodies)?;
     let device = burn::prelude::Device::flex();
     // Every combination, in order: an odometer over the groups.
     let groups: Vec<(usize, usize, usize)> = o.groups().map(|(p, g, gr)| (p, g, gr.values.len())).collect();
     let total: usize = groups.iter().map(|g| g.2).product();
     let (mut checked, mut failed) = (0usize, Vec::new());
+    // What the model makes before settling on the floor, for the record.
+    let (mut raw_below, mut raw_worst) = (0usize, 0.0f32);
     for n in (0..total).step_by(every.max(1)) {
         let mut l = o.default_labels();
         let mut k = n;
@@ -504,16 +518,66 @@ fn generate_check(
         }
         for seed in 1..=seeds {
             let seeds: Vec<u64> = (0..o.phases.len() as u64).map(|p| seed * 1000 + p).collect();
-            let clip = fallgen::vae::inference::generate_fall(&w, &l, &seeds, &[], temperature, &device);
-            let problems = fallgen::vae::inference::problems(&clip, &body);
+            let raw = fallgen::vae::inference::generate_fall(&w, &l, &seeds, &[], temperature, &device);
+            // Alternate the bodies, so each sees half of the combinations.
+            let (kind, body) = all_bodies.iter().nth((n / every.max(1) + seed as usize) % all_bodies.len()).unwrap();
+            let deepest = fallgen::vae::inference::floor_depths(&raw, body).into_iter().fold(0.0, f32::max);
+            if deepest > 0.02 {
+                raw_below += 1;
+            }
+            raw_worst = raw_worst.max(deepest);
+            let clip = fallgen::vae::inference::settle(&raw, body);
+            let problems = fallgen::vae::inference::problems(&clip, body);
             checked += 1;
             if !problems.is_empty() {
-                failed.push(format!("{} seed {seed}: {}", o.describe(&l), problems.join("; ")));
+                failed.push(format!("{} seed {seed} ({}): {}", o.describe(&l), kind.name(), problems.join("; ")));
             }
         }
     }
-    say!("{checked} falls generated, {} with problems", failed.len());
+    say!(
+        "{checked} falls generated, {} with problems; before settling on the floor {raw_below} went more than 2 cm below it (deepest {:.3} m)",
+        failed.len(),
+        raw_worst
+    );
     if failed.is_empty() { Ok(()) } else { Err(failed.into_iter().take(20).collect::<Vec<_>>().join("\n")) }
+}
+
+fn bench_generate(weights: &std::path::Path, runs: usize, bodies: &std::path::Path) -> Result<(), String> {
+    let w = load_weights(weights)?;
+    let body = body_named(bodies, "male")?;
+    let device = burn::prelude::Device::flex();
+    let l = w.meta.ontology.default_labels();
+    let (mut gen_ms, mut settle_ms) = (Vec::new(), Vec::new());
+    let mut frames = 0;
+    for i in 0..runs + 3 {
+        let seeds = [100 + i as u64, 200 + i as u64, 300 + i as u64];
+        let t = std::time::Instant::now();
+        let raw = fallgen::vae::inference::generate_fall(&w, &l, &seeds, &[], 1.0, &device);
+        let g = t.elapsed().as_secs_f64() * 1000.0;
+        let t = std::time::Instant::now();
+        let clip = fallgen::vae::inference::settle(&raw, &body);
+        let s = t.elapsed().as_secs_f64() * 1000.0;
+        frames = clip.frame_count();
+        if i >= 3 {
+            gen_ms.push(g);
+            settle_ms.push(s);
+        }
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(|a, b| a.total_cmp(b));
+        v[v.len() / 2]
+    };
+    say!(
+        "{}",
+        serde_json::json!({
+            "backend": "burn-flex (native)",
+            "runs": runs,
+            "frames": frames,
+            "generateMs": median(&mut gen_ms),
+            "settleMs": median(&mut settle_ms),
+        })
+    );
+    Ok(())
 }
 
 /// "7.3.12" -> [7, 3, 12].
@@ -530,7 +594,7 @@ fn generate(
     seed: Option<&str>,
     frames: Option<&str>,
     temperature: Option<f32>,
-    body: &str,
+    body: Option<&str>,
     bodies: &std::path::Path,
     out: &std::path::Path,
 ) -> Result<(), String> {
@@ -558,8 +622,10 @@ fn generate(
     if !(0.0..=10.0).contains(&temperature) {
         return Err(format!("temperature {temperature}: use 0 (the mean fall) to about 2"));
     }
-    let clip = fallgen::vae::inference::generate_fall(&w, &l, &seeds, &lengths, temperature, &burn::prelude::Device::flex());
+    let raw = fallgen::vae::inference::generate_fall(&w, &l, &seeds, &lengths, temperature, &burn::prelude::Device::flex());
+    let body = body.unwrap_or(preset.body.name());
     let b = body_named(bodies, body)?;
+    let clip = fallgen::vae::inference::settle(&raw, &b);
     let out_name = out.display().to_string();
     let bytes = match out.extension().and_then(|e| e.to_str()).unwrap_or("") {
         "npz" => fallgen::formats::amass::write(&clip, body),
@@ -627,6 +693,7 @@ fn run(cli: Cli) -> Result<(), String> {
         Command::GenerateCheck { weights, seeds, every, temperature, bodies } => {
             generate_check(&weights, seeds, every, temperature, &bodies)?
         }
+        Command::BenchGenerate { weights, runs, bodies } => bench_generate(&weights, runs, &bodies)?,
         Command::PlotLosses { logs, out } => {
             let mut series = Vec::new();
             for log in &logs {
@@ -648,7 +715,7 @@ fn run(cli: Cli) -> Result<(), String> {
             train(&config, &out, baseline, &dir, &bodies, epochs, resume)?
         }
         Command::Generate { weights, labels, seed, frames, temperature, body, bodies, out } => {
-            generate(&weights, &labels, seed.as_deref(), frames.as_deref(), temperature, &body, &bodies, &out)?
+            generate(&weights, &labels, seed.as_deref(), frames.as_deref(), temperature, body.as_deref(), &bodies, &out)?
         }
         Command::Convert { input, output, map, body, bodies } => {
             let clip = read_motion(&input, map.as_deref())?;

@@ -156,6 +156,48 @@ pub fn generate_fall(
     assemble(&w.meta, l, &phases, &lengths)
 }
 
+/// How deep each frame of a clip takes `body` below the floor, metres (0 when clear): every
+/// fourth skin vertex.
+pub fn floor_depths(clip: &crate::clip::Clip, body: &crate::body::Body) -> Vec<f32> {
+    let k = body.rest.pelvis_height() / clip.pelvis_height;
+    (0..clip.frame_count())
+        .map(|f| {
+            let mut p = clip.frame(f);
+            p.trans *= k;
+            (-body.lowest_point(&crate::kinematics::forward(&body.rest, &p), 4)).max(0.0)
+        })
+        .collect()
+}
+
+/// Settles a generated fall on the floor for the body that plays it: where the skin would go
+/// through the floor, the root is raised by that depth (plus 5 mm, for the vertices between
+/// the ones looked at), along a smooth envelope (0.2 s either side) so that the correction
+/// itself does not jerk. The model is trained with a floor penalty but does not always keep
+/// to it; this is the last step of generation, natively and in the browser alike.
+pub fn settle(clip: &crate::clip::Clip, body: &crate::body::Body) -> crate::clip::Clip {
+    let depth: Vec<f32> = floor_depths(clip, body).into_iter().map(|d| if d > 0.0 { d + 0.005 } else { 0.0 }).collect();
+    let n = depth.len();
+    if depth.iter().all(|&d| d == 0.0) {
+        return clip.clone();
+    }
+    let w = ((0.2 * clip.fps).round() as usize).max(1);
+    let window = |f: usize| f.saturating_sub(w)..(f + w + 1).min(n);
+    let envelope: Vec<f32> = (0..n).map(|f| depth[window(f)].iter().copied().fold(0.0, f32::max)).collect();
+    let lift: Vec<f32> = (0..n)
+        .map(|f| {
+            let r = window(f);
+            let mean = envelope[r.clone()].iter().sum::<f32>() / r.len() as f32;
+            mean.max(depth[f])
+        })
+        .collect();
+    let k = clip.pelvis_height / body.rest.pelvis_height();
+    let mut out = clip.clone();
+    for (t, l) in out.trans.iter_mut().zip(&lift) {
+        t.y += l * k;
+    }
+    out
+}
+
 /// What is wrong with a generated fall, if anything: values that are not finite, a body more
 /// than 2 cm through the floor, or a phase that does not continue from the one before (a jump
 /// at the boundary above three times the clip's typical largest joint step).
@@ -219,6 +261,12 @@ mod tests {
             torn.trans[f].x += 0.5;
         }
         assert!(problems(&torn, &body).iter().any(|p| p.contains("jump")));
+        // Settling lifts a sunken fall out of the floor, smoothly.
+        let settled = settle(&sunk, &body);
+        assert!(problems(&settled, &body).is_empty(), "{:?}", problems(&settled, &body));
+        assert!(floor_depths(&settled, &body).iter().all(|&d| d == 0.0));
+        let already = settle(&clip, &body);
+        assert_eq!(already, clip, "a clip on the floor is left alone");
         let mut nan = clip;
         nan.trans[3].y = f32::NAN;
         assert!(!problems(&nan, &body).is_empty());

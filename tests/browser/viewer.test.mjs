@@ -154,7 +154,8 @@ describe('bad body files', () => {
   });
 
   async function open(route) {
-    const context = await browser.newContext({ viewport: VIEW });
+    // Requests a service worker answers are not routed: keep it out of these.
+    const context = await browser.newContext({ viewport: VIEW, serviceWorkers: 'block' });
     const page = await context.newPage();
     const errors = [];
     page.on('pageerror', (e) => errors.push(String(e)));
