@@ -20,6 +20,8 @@ pub mod skeleton;
 pub mod vae;
 
 #[cfg(not(target_arch = "wasm32"))]
+pub mod eval;
+#[cfg(not(target_arch = "wasm32"))]
 pub mod render;
 
 #[cfg(target_arch = "wasm32")]

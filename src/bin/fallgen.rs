@@ -160,6 +160,32 @@ enum Command {
         #[arg(long, default_value = "data/bodies")]
         bodies: PathBuf,
     },
+    /// Train the evaluation's recognizer (ST-GCN, one head per attribute group) on the
+    /// training split; prints its held-out accuracy per head.
+    TrainRecognizer {
+        #[arg(long, default_value = "weights/recognizer")]
+        out: PathBuf,
+        #[arg(long)]
+        epochs: Option<usize>,
+        #[arg(long, default_value = "data/dataset")]
+        dir: PathBuf,
+        #[arg(long, default_value = "data/bodies")]
+        bodies: PathBuf,
+    },
+    /// The evaluation table (Real, ACTOR baseline, ours by addition and by concatenation) from
+    /// the shipped weights: writes OUT.md and OUT.json.
+    Eval {
+        #[arg(long, default_value = "docs/eval")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 20)]
+        repetitions: usize,
+        #[arg(long, default_value = "weights")]
+        weights: PathBuf,
+        #[arg(long, default_value = "data/dataset")]
+        dir: PathBuf,
+        #[arg(long, default_value = "data/bodies")]
+        bodies: PathBuf,
+    },
     /// Draw the loss curves of one or more training logs (CSV) as an SVG chart.
     PlotLosses {
         logs: Vec<PathBuf>,
@@ -580,6 +606,10 @@ fn bench_generate(weights: &std::path::Path, runs: usize, bodies: &std::path::Pa
     Ok(())
 }
 
+fn with_ext(p: &std::path::Path, ext: &str) -> PathBuf {
+    fallgen::vae::weights::with_ext(p, ext)
+}
+
 /// "7.3.12" -> [7, 3, 12].
 fn dotted<T: std::str::FromStr>(what: &str, text: &str) -> Result<Vec<T>, String> {
     text.split('.')
@@ -694,6 +724,44 @@ fn run(cli: Cli) -> Result<(), String> {
             generate_check(&weights, seeds, every, temperature, &bodies)?
         }
         Command::BenchGenerate { weights, runs, bodies } => bench_generate(&weights, runs, &bodies)?,
+        Command::TrainRecognizer { out, epochs, dir, bodies } => {
+            let o = fallgen::ontology::Ontology::falls();
+            let bodies = fallgen::dataset::load_bodies(&bodies)?;
+            let mut t = fallgen::eval::RecognizerTraining::default();
+            if let Some(e) = epochs {
+                t.epochs = e;
+            }
+            let total = t.epochs;
+            let w = fallgen::eval::train_recognizer(&o, &dir, &bodies, &t, &mut |epoch, loss, acc| {
+                eprintln!("epoch {epoch:>3}/{total}  loss {loss:.4}  training accuracy {acc:.3}")
+            })?;
+            w.write(&out)?;
+            for (h, a) in w.meta.heads.iter().zip(&w.meta.held_out_accuracy) {
+                say!("{h:<24} held-out accuracy {a:.3}");
+            }
+            say!("trained in {:.0} s: {}.bin", w.meta.training_seconds, out.display());
+        }
+        Command::Eval { out, repetitions, weights, dir, bodies } => {
+            let o = fallgen::ontology::Ontology::falls();
+            let bodies = fallgen::dataset::load_bodies(&bodies)?;
+            let rec = fallgen::eval::RecognizerWeights::read(&weights.join("recognizer"))?;
+            let device = burn::prelude::Device::flex();
+            let mut loaded = Vec::new();
+            for (name, file) in [("ACTOR baseline", "baseline"), ("Ours (addition)", "add"), ("Ours (concatenation)", "concat")] {
+                loaded.push((name.to_string(), fallgen::vae::weights::Weights::read(&weights.join(file), &device)?));
+            }
+            let models: Vec<(String, &fallgen::vae::weights::Weights)> = loaded.iter().map(|(n, w)| (n.clone(), w)).collect();
+            let started = std::time::Instant::now();
+            let table = fallgen::eval::Evaluation { o: &o, dir: &dir, bodies: &bodies, recognizer: &rec, repetitions, seed: 2024 }
+                .run(&models, &mut |what| eprintln!("evaluating {what} ({:.0} s)", started.elapsed().as_secs_f32()))?;
+            let md = table.markdown();
+            std::fs::write(with_ext(&out, "md"), &md).map_err(|e| e.to_string())?;
+            std::fs::write(with_ext(&out, "svg"), table.svg()).map_err(|e| e.to_string())?;
+            std::fs::write(with_ext(&out, "json"), serde_json::to_string_pretty(&table).map_err(|e| e.to_string())?)
+                .map_err(|e| e.to_string())?;
+            say!("{md}");
+            say!("evaluated in {:.0} s: {}.md", started.elapsed().as_secs_f32(), out.display());
+        }
         Command::PlotLosses { logs, out } => {
             let mut series = Vec::new();
             for log in &logs {

@@ -1,0 +1,203 @@
+//! ACTOR's protocol on recognizer features: FID between two sets, diversity (mean distance of
+//! random pairs), multimodality (mean distance of random pairs that share a label value), and
+//! a mean with its 95% interval over repetitions.
+
+use serde::{Deserialize, Serialize};
+
+use crate::rng::Rng;
+
+/// Eigenvalues and eigenvectors (columns) of a symmetric matrix, by Jacobi rotations.
+pub fn symmetric_eigen(m: &[f64], n: usize) -> (Vec<f64>, Vec<f64>) {
+    let mut a = m.to_vec();
+    let mut v = vec![0.0; n * n];
+    for i in 0..n {
+        v[i * n + i] = 1.0;
+    }
+    for _sweep in 0..100 {
+        let off: f64 = (0..n).flat_map(|i| (0..n).filter(move |&j| j != i).map(move |j| (i, j))).map(|(i, j)| a[i * n + j].powi(2)).sum();
+        if off < 1e-20 {
+            break;
+        }
+        for p in 0..n {
+            for q in p + 1..n {
+                let apq = a[p * n + q];
+                if apq.abs() < 1e-300 {
+                    continue;
+                }
+                let theta = (a[q * n + q] - a[p * n + p]) / (2.0 * apq);
+                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+                let t = if theta == 0.0 { 1.0 } else { t };
+                let c = 1.0 / (t * t + 1.0).sqrt();
+                let s = t * c;
+                for k in 0..n {
+                    let (akp, akq) = (a[k * n + p], a[k * n + q]);
+                    a[k * n + p] = c * akp - s * akq;
+                    a[k * n + q] = s * akp + c * akq;
+                }
+                for k in 0..n {
+                    let (apk, aqk) = (a[p * n + k], a[q * n + k]);
+                    a[p * n + k] = c * apk - s * aqk;
+                    a[q * n + k] = s * apk + c * aqk;
+                }
+                for k in 0..n {
+                    let (vkp, vkq) = (v[k * n + p], v[k * n + q]);
+                    v[k * n + p] = c * vkp - s * vkq;
+                    v[k * n + q] = s * vkp + c * vkq;
+                }
+            }
+        }
+    }
+    ((0..n).map(|i| a[i * n + i]).collect(), v)
+}
+
+fn mean_cov(x: &[Vec<f32>]) -> (Vec<f64>, Vec<f64>) {
+    let n = x.len().max(1);
+    let d = x.first().map_or(0, |r| r.len());
+    let mut mu = vec![0.0f64; d];
+    for r in x {
+        for (m, v) in mu.iter_mut().zip(r) {
+            *m += *v as f64 / n as f64;
+        }
+    }
+    let mut cov = vec![0.0f64; d * d];
+    for r in x {
+        for i in 0..d {
+            let di = r[i] as f64 - mu[i];
+            for j in 0..d {
+                cov[i * d + j] += di * (r[j] as f64 - mu[j]) / (n.max(2) - 1) as f64;
+            }
+        }
+    }
+    (mu, cov)
+}
+
+fn matmul(a: &[f64], b: &[f64], n: usize) -> Vec<f64> {
+    let mut c = vec![0.0; n * n];
+    for i in 0..n {
+        for k in 0..n {
+            let aik = a[i * n + k];
+            for j in 0..n {
+                c[i * n + j] += aik * b[k * n + j];
+            }
+        }
+    }
+    c
+}
+
+/// Fréchet distance between Gaussians fitted to two feature sets:
+/// |mu1 - mu2|^2 + tr(S1 + S2 - 2 (S1^1/2 S2 S1^1/2)^1/2).
+pub fn fid(a: &[Vec<f32>], b: &[Vec<f32>]) -> f32 {
+    let (m1, s1) = mean_cov(a);
+    let (m2, s2) = mean_cov(b);
+    let d = m1.len();
+    let diff: f64 = m1.iter().zip(&m2).map(|(x, y)| (x - y).powi(2)).sum();
+    let (w, v) = symmetric_eigen(&s1, d);
+    // S1^1/2 = V diag(sqrt w) V^T
+    let mut root = vec![0.0; d * d];
+    for i in 0..d {
+        for j in 0..d {
+            root[i * d + j] = (0..d).map(|k| v[i * d + k] * w[k].max(0.0).sqrt() * v[j * d + k]).sum();
+        }
+    }
+    let inner = matmul(&matmul(&root, &s2, d), &root, d);
+    let sym: Vec<f64> = (0..d * d).map(|k| 0.5 * (inner[k] + inner[(k % d) * d + k / d])).collect();
+    let (w2, _) = symmetric_eigen(&sym, d);
+    let tr_sqrt: f64 = w2.iter().map(|x| x.max(0.0).sqrt()).sum();
+    let tr: f64 = (0..d).map(|i| s1[i * d + i] + s2[i * d + i]).sum();
+    (diff + tr - 2.0 * tr_sqrt).max(0.0) as f32
+}
+
+fn dist(a: &[f32], b: &[f32]) -> f32 {
+    a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f32>().sqrt()
+}
+
+/// Mean distance between `pairs` random pairs of features (ACTOR's diversity).
+pub fn diversity(x: &[Vec<f32>], pairs: usize, r: &mut Rng) -> f32 {
+    if x.len() < 2 {
+        return 0.0;
+    }
+    let mut s = 0.0;
+    for _ in 0..pairs {
+        let i = r.below(x.len());
+        let mut j = r.below(x.len() - 1);
+        if j >= i {
+            j += 1;
+        }
+        s += dist(&x[i], &x[j]);
+    }
+    s / pairs as f32
+}
+
+/// Mean distance between random pairs that share a value, `pairs` pairs per value, averaged
+/// over the values that have at least two motions (`values[i]`: motion i's value of each group).
+pub fn multimodality(x: &[Vec<f32>], values: &[Vec<usize>], pairs: usize, r: &mut Rng) -> f32 {
+    let groups = values.first().map_or(0, |v| v.len());
+    let (mut total, mut count) = (0.0, 0usize);
+    for g in 0..groups {
+        let mut by: std::collections::BTreeMap<usize, Vec<usize>> = Default::default();
+        for (i, v) in values.iter().enumerate() {
+            by.entry(v[g]).or_default().push(i);
+        }
+        for members in by.values().filter(|m| m.len() >= 2) {
+            let sub: Vec<Vec<f32>> = members.iter().map(|&i| x[i].clone()).collect();
+            total += diversity(&sub, pairs, r);
+            count += 1;
+        }
+    }
+    if count == 0 { 0.0 } else { total / count as f32 }
+}
+
+/// A mean over repetitions and its 95% interval (half width).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Interval {
+    pub mean: f32,
+    pub ci95: f32,
+}
+
+pub fn interval(xs: &[f32]) -> Interval {
+    let n = xs.len().max(1) as f32;
+    let mean = xs.iter().sum::<f32>() / n;
+    let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f32>() / (n - 1.0).max(1.0);
+    Interval { mean, ci95: 1.96 * var.sqrt() / n.sqrt() }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn eigen_decomposition_rebuilds_the_matrix() {
+        let m = [4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 1.0];
+        let (w, v) = symmetric_eigen(&m, 3);
+        for i in 0..3 {
+            for j in 0..3 {
+                let x: f64 = (0..3).map(|k| v[i * 3 + k] * w[k] * v[j * 3 + k]).sum();
+                assert!((x - m[i * 3 + j]).abs() < 1e-9);
+            }
+        }
+    }
+
+    #[test]
+    fn fid_is_zero_for_one_set_and_grows_with_a_shift() {
+        let mut r = Rng::new(3);
+        let a: Vec<Vec<f32>> = (0..300).map(|_| (0..4).map(|_| r.range(-1.0, 1.0)).collect()).collect();
+        assert!(fid(&a, &a) < 1e-3);
+        let b: Vec<Vec<f32>> = a.iter().map(|x| x.iter().map(|v| v + 1.0).collect()).collect();
+        // A shift of 1 in 4 dimensions: |mu1 - mu2|^2 = 4, same covariance.
+        assert!((fid(&a, &b) - 4.0).abs() < 1e-2, "{}", fid(&a, &b));
+        let c: Vec<Vec<f32>> = a.iter().map(|x| x.iter().map(|v| v * 2.0).collect()).collect();
+        assert!(fid(&a, &c) > 0.1);
+    }
+
+    #[test]
+    fn diversity_and_multimodality_see_spread() {
+        let mut r = Rng::new(1);
+        let x: Vec<Vec<f32>> = (0..50).map(|i| vec![(i % 2) as f32 * 10.0, r.unit()]).collect();
+        let v: Vec<Vec<usize>> = (0..50).map(|i| vec![i % 2]).collect();
+        let d = diversity(&x, 200, &mut r);
+        let m = multimodality(&x, &v, 20, &mut r);
+        assert!(d > 3.0 && m < 1.0, "{d} {m}");
+        let i = interval(&[1.0, 2.0, 3.0]);
+        assert!((i.mean - 2.0).abs() < 1e-6 && i.ci95 > 0.0);
+    }
+}

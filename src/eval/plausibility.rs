@@ -1,0 +1,169 @@
+//! What the paper had people judge by eye, as numbers: how far the body goes through the floor
+//! and through itself, how much a weight-bearing foot slides, joint-limit violations, jerk,
+//! the jump at each phase boundary against the typical frame-to-frame motion, and whether the
+//! fall ends lying still.
+
+use serde::{Deserialize, Serialize};
+
+use crate::body::Body;
+use crate::clip::Clip;
+use crate::contact::Capsules;
+use crate::kinematics::{JointTransforms, forward};
+use crate::skeleton::{JOINT_COUNT, joint, within_limits};
+
+/// The measures of one clip.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Plausibility {
+    /// Deepest point of the skin below the floor over the clip, metres (0: never below).
+    pub floor_depth: f32,
+    /// Deepest capsule overlap (the body through itself), metres.
+    pub self_depth: f32,
+    /// Mean horizontal speed of a foot while it bears weight (within 3 cm of the floor and
+    /// the lower foot), m/s.
+    pub foot_slide: f32,
+    /// Share of frames with a joint beyond its limits.
+    pub limit_frames: f32,
+    /// Mean magnitude of the joints' third derivative, m/s^3.
+    pub jerk: f32,
+    /// Largest joint step into a phase's first frame over the clip's median largest step (1:
+    /// as smooth as anywhere else; 0 when the clip has no phases).
+    pub boundary_jump: f32,
+    /// The last half second has the pelvis low (below 40% of its rest height) and the joints
+    /// near still (mean speed under 0.15 m/s).
+    pub ends_lying_still: bool,
+}
+
+fn poses(clip: &Clip, body: &Body) -> Vec<JointTransforms> {
+    let k = body.rest.pelvis_height() / clip.pelvis_height;
+    (0..clip.frame_count())
+        .map(|f| {
+            let mut p = clip.frame(f);
+            p.trans *= k;
+            forward(&body.rest, &p)
+        })
+        .collect()
+}
+
+/// Measures a clip played by `body`.
+pub fn measure(clip: &Clip, body: &Body, capsules: &Capsules) -> Plausibility {
+    let fk = poses(clip, body);
+    let n = fk.len();
+    let dt = 1.0 / clip.fps;
+    let floor_depth = fk.iter().map(|p| (-body.lowest_point(p, 3)).max(0.0)).fold(0.0, f32::max);
+    let self_depth = capsules.deepest_in(&fk);
+    // Feet: the foot joints' heights stand for the soles (the joint is about 5 cm above).
+    let feet = [joint::LEFT_FOOT, joint::RIGHT_FOOT];
+    let rest_foot = feet.map(|f| body.rest.joints[f].y);
+    let (mut slide, mut contacts) = (0.0f32, 0usize);
+    for f in 1..n {
+        let h = feet.map(|j| fk[f].positions[j].y);
+        for (s, &j) in feet.iter().enumerate() {
+            let bearing = h[s] - rest_foot[s] < 0.03 && h[s] <= h[1 - s] + 0.01;
+            if bearing {
+                let d = fk[f].positions[j] - fk[f - 1].positions[j];
+                slide += (d.x * d.x + d.z * d.z).sqrt() / dt;
+                contacts += 1;
+            }
+        }
+    }
+    let limit_frames = (0..n)
+        .filter(|&f| (0..JOINT_COUNT).any(|j| !within_limits(j, clip.rotations[f][j])))
+        .count() as f32
+        / n.max(1) as f32;
+    let mut jerk = 0.0f32;
+    for f in 3..n {
+        for j in 0..JOINT_COUNT {
+            let p = |i: usize| fk[i].positions[j];
+            let third = p(f) - 3.0 * p(f - 1) + 3.0 * p(f - 2) - p(f - 3);
+            jerk += third.length() / (dt * dt * dt);
+        }
+    }
+    let jerk = jerk / ((n.saturating_sub(3)).max(1) * JOINT_COUNT) as f32;
+    let step = |f: usize| -> f32 {
+        (0..JOINT_COUNT).map(|j| (fk[f + 1].positions[j] - fk[f].positions[j]).length()).fold(0.0, f32::max)
+    };
+    let boundaries: Vec<usize> =
+        clip.phases.iter().skip(1).map(|p| p.start).filter(|&b| b > 0 && b < n).collect();
+    let mut steps: Vec<f32> = (0..n.saturating_sub(1)).map(step).collect();
+    steps.sort_by(|a, b| a.total_cmp(b));
+    let typical = steps.get(steps.len() / 2).copied().unwrap_or(0.0).max(1e-4);
+    let boundary_jump = boundaries.iter().map(|&b| step(b - 1) / typical).fold(0.0, f32::max);
+    let tail = ((0.5 * clip.fps) as usize).clamp(1, n.saturating_sub(1).max(1));
+    let pelvis_low = fk[n - 1].positions[0].y < 0.4 * body.rest.pelvis_height();
+    let mut speed = 0.0f32;
+    for f in n.saturating_sub(tail)..n.saturating_sub(1) {
+        for j in 0..JOINT_COUNT {
+            speed += (fk[f + 1].positions[j] - fk[f].positions[j]).length() / dt;
+        }
+    }
+    let speed = speed / (tail.max(1) * JOINT_COUNT) as f32;
+    Plausibility {
+        floor_depth,
+        self_depth,
+        foot_slide: if contacts > 0 { slide / contacts as f32 } else { 0.0 },
+        limit_frames,
+        jerk,
+        boundary_jump,
+        ends_lying_still: pelvis_low && speed < 0.15,
+    }
+}
+
+/// The mean of each measure over clips (the share of clips for `ends_lying_still`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PlausibilitySummary {
+    pub floor_depth: f32,
+    pub self_depth: f32,
+    pub foot_slide: f32,
+    pub limit_frames: f32,
+    pub jerk: f32,
+    pub boundary_jump: f32,
+    pub ends_lying_still: f32,
+}
+
+pub fn summarise(all: &[Plausibility]) -> PlausibilitySummary {
+    let n = all.len().max(1) as f32;
+    let mean = |f: &dyn Fn(&Plausibility) -> f32| all.iter().map(f).sum::<f32>() / n;
+    PlausibilitySummary {
+        floor_depth: mean(&|p| p.floor_depth),
+        self_depth: mean(&|p| p.self_depth),
+        foot_slide: mean(&|p| p.foot_slide),
+        limit_frames: mean(&|p| p.limit_frames),
+        jerk: mean(&|p| p.jerk),
+        boundary_jump: mean(&|p| p.boundary_jump),
+        ends_lying_still: mean(&|p| if p.ends_lying_still { 1.0 } else { 0.0 }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_clean_fall_measures_clean_and_a_broken_one_does_not() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/data/bodies/male.glb");
+        let body = Body::from_glb(path, &std::fs::read(path).unwrap()).unwrap();
+        let caps = Capsules::fit(&body);
+        let clip = crate::demo::demo_clip();
+        let good = measure(&clip, &body, &caps);
+        assert!(good.floor_depth < 0.02, "{good:?}");
+        assert!(good.boundary_jump < 3.0, "{good:?}");
+        let mut bad = clip.clone();
+        for t in &mut bad.trans {
+            t.y -= 0.1;
+        }
+        let b = bad.phases[1].start;
+        for f in b..bad.frame_count() {
+            bad.trans[f].x += 0.4;
+        }
+        // Shaking the trailing frames makes the end neither still nor smooth.
+        let n = bad.frame_count();
+        for f in n - 10..n {
+            bad.trans[f].z += if f % 2 == 0 { 0.05 } else { -0.05 };
+        }
+        let m = measure(&bad, &body, &caps);
+        assert!(m.floor_depth > 0.08, "{m:?}");
+        assert!(m.boundary_jump > 3.0 * good.boundary_jump.max(1.0), "{m:?} vs {good:?}");
+        assert!(m.jerk > good.jerk, "{m:?}");
+        assert!(!m.ends_lying_still);
+    }
+}

@@ -1,0 +1,105 @@
+//! The shipped weights: they load, they describe themselves, every variant generates a
+//! sample of all label combinations cleanly (finite, on the floor, continuous), the same
+//! inputs give the same fall, and broken or mismatched files are errors that say what is wrong.
+
+use std::path::Path;
+
+use burn::prelude::*;
+use fallgen::ontology::Ontology;
+use fallgen::vae::inference::{generate_fall, problems, settle};
+use fallgen::vae::weights::{Weights, with_ext};
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn read(name: &str) -> Weights {
+    Weights::read(&root().join("weights").join(name), &Device::flex()).unwrap_or_else(|e| panic!("{e}"))
+}
+
+#[test]
+fn every_variant_generates_a_spread_of_combinations_cleanly() {
+    let o = Ontology::falls();
+    let bodies = fallgen::dataset::load_bodies(&root().join("data/bodies")).unwrap();
+    let device = Device::flex();
+    let groups: Vec<(usize, usize, usize)> = o.groups().map(|(p, g, gr)| (p, g, gr.values.len())).collect();
+    let total: usize = groups.iter().map(|g| g.2).product();
+    for (name, baseline) in [("concat", false), ("add", false), ("baseline", true)] {
+        let w = read(name);
+        assert_eq!(w.meta.baseline, baseline);
+        assert!(w.meta.held_out_joint_error_mm.is_some_and(|e| e.is_finite()));
+        // A stride through the odometer of combinations that is prime to every group's size,
+        // so each value of each group comes up.
+        for (i, n) in (0..total).step_by(397).take(if baseline { 8 } else { 16 }).enumerate() {
+            let mut l = o.default_labels();
+            let mut k = n;
+            for &(p, g, count) in &groups {
+                l.choices[p][g] = k % count;
+                k /= count;
+            }
+            for seed in [1u64, 2] {
+                let seeds = [seed * 1000, seed * 1000 + 1, seed * 1000 + 2];
+                let raw = generate_fall(&w, &l, &seeds, &[], 1.0, &device);
+                let body = bodies.values().nth(i % 2).unwrap();
+                let clip = settle(&raw, body);
+                let p = problems(&clip, body);
+                assert!(p.is_empty(), "{name} {} seed {seed}: {p:?}", o.describe(&l));
+                assert_eq!(clip.phases.len(), 3);
+            }
+        }
+    }
+}
+
+#[test]
+fn the_same_inputs_give_the_same_fall_and_other_seeds_another() {
+    let o = Ontology::falls();
+    let w = read("concat");
+    let l = o.parse("impact=arms.explosion&glitch=flail.fast&fall=surrender.side.crumpled").unwrap_or_else(|_| o.default_labels());
+    let device = Device::flex();
+    let a = generate_fall(&w, &l, &[4, 5, 6], &[], 1.0, &device);
+    let b = generate_fall(&w, &l, &[4, 5, 6], &[], 1.0, &device);
+    assert_eq!(a, b);
+    let c = generate_fall(&w, &l, &[4, 5, 7], &[], 1.0, &device);
+    assert_eq!(a.trans[..a.phases[2].start], c.trans[..c.phases[2].start], "earlier phases are kept");
+    assert_ne!(a.trans, c.trans);
+    // Requested lengths are kept.
+    let d = generate_fall(&w, &l, &[4, 5, 6], &[Some(10), Some(20), Some(30)], 1.0, &device);
+    assert_eq!(d.frame_count(), 60);
+}
+
+#[test]
+fn broken_and_mismatched_weights_say_what_is_wrong() {
+    let base = root().join("weights/concat");
+    let meta = std::fs::read_to_string(with_ext(&base, "json")).unwrap();
+    let bin = std::fs::read(with_ext(&base, "bin")).unwrap();
+    let device = Device::flex();
+    let load = |m: &str, b: Vec<u8>| Weights::from_bytes("concat.json", m, "concat.bin", b, &device).err().unwrap();
+
+    let e = load(&meta, b"not weights".to_vec());
+    assert!(e.contains("concat.bin") && e.contains("not a weights file"), "{e}");
+    let e = load(&meta, bin[..bin.len() / 2].to_vec());
+    assert!(e.contains("concat.bin"), "{e}");
+    let e = load("{ not json", bin.clone());
+    assert!(e.contains("concat.json") && e.contains("not fallgen weights metadata"), "{e}");
+
+    let mut v: serde_json::Value = serde_json::from_str(&meta).unwrap();
+    v["format"] = serde_json::json!(99);
+    let e = load(&v.to_string(), bin.clone());
+    assert!(e.contains("format 99"), "{e}");
+
+    let mut v: serde_json::Value = serde_json::from_str(&meta).unwrap();
+    v["ontology"]["phases"][0]["groups"][0]["values"][0]["name"] = serde_json::json!("elbow");
+    let e = load(&v.to_string(), bin.clone());
+    assert!(e.contains("another ontology"), "{e}");
+
+    // A model config that does not fit the weights (another width).
+    let mut v: serde_json::Value = serde_json::from_str(&meta).unwrap();
+    v["settings"]["model"]["d_model"] = serde_json::json!(32);
+    let e = load(&v.to_string(), bin.clone());
+    assert!(e.contains("do not fit the model"), "{e}");
+
+    // The baseline's weights with the cyclic model's metadata.
+    let baseline = std::fs::read(with_ext(&root().join("weights/baseline"), "bin")).unwrap();
+    let e = load(&meta, baseline);
+    assert!(e.contains("do not fit"), "{e}");
+}
