@@ -107,6 +107,10 @@ enum Command {
         /// Go on from OUT.ckpt (written every `checkpoint_every` epochs).
         #[arg(long)]
         resume: bool,
+        /// `flex` (Burn's CPU backend) or `wgpu` (a GPU through wgpu; needs a build with
+        /// `--features wgpu`).
+        #[arg(long, default_value = "flex")]
+        backend: String,
     },
     /// Generate a fall with trained weights, phase by phase; writes npz, bvh or json.
     Generate {
@@ -373,6 +377,7 @@ fn train(
     bodies: &std::path::Path,
     epochs: Option<usize>,
     resume: bool,
+    backend: &str,
 ) -> Result<(), String> {
     use burn::prelude::*;
     use fallgen::vae::weights::{Weights, WeightsMeta, with_ext};
@@ -387,7 +392,7 @@ fn train(
     let split = data::Split::load(&o, dir, baseline, file.model.fps)?;
     let groups = fallgen::vae::model::VaeConfig::groups_for(&o, baseline);
     let durations = data::DurationStats::from_samples(&o, &split.train_phases);
-    let device = Device::flex().autodiff();
+    let device = train_device(backend)?.autodiff();
     device.seed(file.train.seed);
     let cfg = file.vae_config(groups.clone());
     let mut model = cfg.init(&device);
@@ -496,7 +501,7 @@ fn train(
             },
         },
     );
-    let model = model.valid();
+    let model = model.valid().to_device(&Device::flex());
     meta.held_out_joint_error_mm = Some(training::reconstruction_error_mm(&model, &split.test, !baseline));
     meta.final_losses = last_row.into_inner();
     meta.training_seconds = seconds_before + started.elapsed().as_secs_f32();
@@ -512,6 +517,18 @@ fn train(
         meta.held_out_joint_error_mm.unwrap_or(f32::NAN)
     );
     Ok(())
+}
+
+/// The device training runs on.
+fn train_device(backend: &str) -> Result<burn::prelude::Device, String> {
+    match backend {
+        "flex" => Ok(burn::prelude::Device::flex()),
+        #[cfg(feature = "wgpu")]
+        "wgpu" => Ok(burn::prelude::Device::wgpu(burn::tensor::DeviceKind::DefaultDevice)),
+        #[cfg(not(feature = "wgpu"))]
+        "wgpu" => Err("this fallgen was built without the wgpu feature: cargo run --release --features wgpu -- train ...".into()),
+        other => Err(format!("--backend {other}: flex or wgpu")),
+    }
 }
 
 fn load_weights(weights: &std::path::Path) -> Result<fallgen::vae::weights::Weights, String> {
@@ -779,8 +796,8 @@ fn run(cli: Cli) -> Result<(), String> {
                 .map_err(|e| format!("{}: {e}", out.display()))?;
             say!("wrote {}", out.display());
         }
-        Command::Train { config, out, baseline, dir, bodies, epochs, resume } => {
-            train(&config, &out, baseline, &dir, &bodies, epochs, resume)?
+        Command::Train { config, out, baseline, dir, bodies, epochs, resume, backend } => {
+            train(&config, &out, baseline, &dir, &bodies, epochs, resume, &backend)?
         }
         Command::Generate { weights, labels, seed, frames, temperature, body, bodies, out } => {
             generate(&weights, &labels, seed.as_deref(), frames.as_deref(), temperature, body.as_deref(), &bodies, &out)?

@@ -21,7 +21,7 @@ use crate::rng::Rng;
 use crate::vae::data::{self, Frame, PhaseSample, Split};
 use metrics::Interval;
 use plausibility::PlausibilitySummary;
-use recognizer::{Recognizer, RecognizerConfig};
+use recognizer::{Fall, Recognizer, RecognizerConfig};
 
 /// How the recognizer is trained.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -36,7 +36,7 @@ pub struct RecognizerTraining {
 
 impl Default for RecognizerTraining {
     fn default() -> Self {
-        RecognizerTraining { epochs: 40, batch: 16, learning_rate: 2e-3, seed: 11, fps: 15.0 }
+        RecognizerTraining { epochs: 80, batch: 16, learning_rate: 2e-3, seed: 11, fps: 15.0 }
     }
 }
 
@@ -62,12 +62,25 @@ fn head_names(o: &Ontology) -> Vec<String> {
     o.groups().map(|(p, _, g)| format!("{}.{}", o.phases[p].name, g.name)).collect()
 }
 
+/// Each trial's phase spans at `fps`.
+pub fn trial_spans(o: &Ontology, dir: &Path, fps: f32) -> Result<BTreeMap<String, Vec<(usize, usize)>>, String> {
+    let m = crate::dataset::read_manifest(dir)?;
+    m.trials
+        .iter()
+        .map(|t| {
+            let clip = crate::dataset::load_trial(o, dir, t)?.resample(fps);
+            Ok((t.trial.clone(), clip.phases.iter().map(|p| (p.start, p.end)).collect()))
+        })
+        .collect()
+}
+
 /// Recognizer features of falls, [N][C].
-pub fn features(model: &Recognizer, falls: &[&[Frame]]) -> Vec<Vec<f32>> {
+pub fn features(model: &Recognizer, falls: &[Fall]) -> Vec<Vec<f32>> {
     let device = Device::flex();
     let mut out = Vec::with_capacity(falls.len());
     for chunk in falls.chunks(16) {
-        let f = model.features(recognizer::batch(chunk, &device));
+        let (x, m) = recognizer::batch(chunk, model.phases(), &device);
+        let f = model.features(x, m);
         let [b, c] = f.dims();
         let v: Vec<f32> = f.into_data().try_to_vec::<f32>().unwrap_or_default();
         out.extend((0..b).map(|i| v[i * c..(i + 1) * c].to_vec()));
@@ -76,13 +89,14 @@ pub fn features(model: &Recognizer, falls: &[&[Frame]]) -> Vec<Vec<f32>> {
 }
 
 /// Each head's predicted value for falls, [N][heads].
-pub fn predict(model: &Recognizer, falls: &[&[Frame]]) -> Vec<Vec<usize>> {
+pub fn predict(model: &Recognizer, falls: &[Fall]) -> Vec<Vec<usize>> {
     let device = Device::flex();
     let mut out = Vec::with_capacity(falls.len());
     for chunk in falls.chunks(16) {
-        let heads = model.heads(model.features(recognizer::batch(chunk, &device)));
+        let (x, m) = recognizer::batch(chunk, model.phases(), &device);
+        let heads = model.heads(model.features(x, m));
         let preds: Vec<Vec<i64>> =
-            heads.into_iter().map(|h| h.argmax(1).into_data().try_to_vec::<i64>().unwrap_or_default()).collect();
+            heads.into_iter().map(|h| h.argmax(1).into_data().iter::<i64>().collect()).collect();
         for i in 0..chunk.len() {
             out.push(preds.iter().map(|p| p[i] as usize).collect());
         }
@@ -113,7 +127,9 @@ pub fn train_recognizer(
     let split = Split::load(o, dir, true, t.fps)?;
     let (train, test) = (&split.train[0], &split.test[0]);
     let heads: Vec<usize> = o.groups().map(|(_, _, g)| g.values.len()).collect();
-    let config = RecognizerConfig::new(heads.clone());
+    let head_phases: Vec<usize> = o.groups().map(|(p, _, _)| p).collect();
+    let config = RecognizerConfig::new(heads.clone(), head_phases, o.phases.len());
+    let spans = trial_spans(o, dir, t.fps)?;
     let device = Device::flex().autodiff();
     device.seed(t.seed);
     let mut model = config.init(&device);
@@ -144,13 +160,15 @@ pub fn train_recognizer(
                     data::augment(s, &aug, &bodies[&k], &capsules[&k], depth[i], &mut r).unwrap_or_else(|| s.clone())
                 })
                 .collect();
-            let falls: Vec<&[Frame]> = samples.iter().map(|s| s.frames.as_slice()).collect();
-            let logits = model.heads(model.features(recognizer::batch(&falls, &device)));
+            let falls: Vec<Fall> =
+                samples.iter().map(|s| Fall { frames: &s.frames, phases: &spans[&s.trial] }).collect();
+            let (x, m) = recognizer::batch(&falls, o.phases.len(), &device);
+            let logits = model.heads(model.features(x, m));
             let mut loss: Option<Tensor<1>> = None;
             for (h, l) in logits.iter().enumerate() {
                 let target: Vec<i64> = samples.iter().map(|s| s.labels[h] as i64).collect();
                 let target = Tensor::<1, Int>::from_data(TensorData::new(target, [samples.len()]), &device);
-                let pred: Vec<i64> = l.clone().argmax(1).into_data().try_to_vec::<i64>().unwrap_or_default();
+                let pred: Vec<i64> = l.clone().argmax(1).into_data().iter::<i64>().collect();
                 correct += pred.iter().zip(&samples).filter(|(p, s)| **p as usize == s.labels[h]).count();
                 seen += samples.len();
                 let term = ce.forward(l.clone(), target);
@@ -168,7 +186,7 @@ pub fn train_recognizer(
         progress(epoch + 1, loss_sum / order.len().div_ceil(t.batch) as f32, correct as f32 / seen.max(1) as f32);
     }
     let model = model.valid();
-    let falls: Vec<&[Frame]> = test.iter().map(|s| s.frames.as_slice()).collect();
+    let falls: Vec<Fall> = test.iter().map(|s| Fall { frames: &s.frames, phases: &spans[&s.trial] }).collect();
     let labels: Vec<Vec<usize>> = test.iter().map(|s| s.labels.clone()).collect();
     let (per, _) = accuracy(&predict(&model, &falls), &labels);
     let manifest = std::fs::read(dir.join("manifest.json")).map_err(|e| e.to_string())?;
@@ -251,13 +269,14 @@ impl Evaluation<'_> {
         let (train, test) = (&split.train[0], &split.test[0]);
         let rec = &self.recognizer.model;
         let capsules: BTreeMap<BodyKind, Capsules> = self.bodies.iter().map(|(k, b)| (*k, Capsules::fit(b))).collect();
-        let train_falls: Vec<&[Frame]> = train.iter().map(|s| s.frames.as_slice()).collect();
+        let spans = trial_spans(self.o, self.dir, fps)?;
+        let train_falls: Vec<Fall> = train.iter().map(|s| Fall { frames: &s.frames, phases: &spans[&s.trial] }).collect();
         let train_features = features(rec, &train_falls);
         let heads = head_names(self.o);
         let mut rows = Vec::new();
 
         progress("real data");
-        let test_falls: Vec<&[Frame]> = test.iter().map(|s| s.frames.as_slice()).collect();
+        let test_falls: Vec<Fall> = test.iter().map(|s| Fall { frames: &s.frames, phases: &spans[&s.trial] }).collect();
         let test_features = features(rec, &test_falls);
         let test_labels: Vec<Vec<usize>> = test.iter().map(|s| s.labels.clone()).collect();
         let (per, all) = accuracy(&predict(rec, &test_falls), &test_labels);
@@ -269,7 +288,12 @@ impl Evaluation<'_> {
         let mut real_plaus = Vec::new();
         for s in train.iter().chain(test.iter()) {
             let k = split.bodies[&s.trial];
-            let clip = with_phases(self.o, data::decode_clip(&s.trial, &s.frames, fps), self.dir, &s.trial, fps)?;
+            let mut clip = data::decode_clip(&s.trial, &s.frames, fps);
+            clip.phases = spans[&s.trial]
+                .iter()
+                .zip(&self.o.phases)
+                .map(|(&(start, end), p)| crate::clip::PhaseSpan { phase: p.name.clone(), start, end, labels: Vec::new() })
+                .collect();
             real_plaus.push(plausibility::measure(&clip, &self.bodies[&k], &capsules[&k]));
         }
         rows.push(Row {
@@ -290,7 +314,7 @@ impl Evaluation<'_> {
             let mut plaus = Vec::new();
             for rep in 0..reps {
                 let mut r = Rng::new(self.seed).fork(&format!("{name} {rep}"));
-                let mut falls: Vec<Vec<Frame>> = Vec::with_capacity(train.len());
+                let mut falls: Vec<(Vec<Frame>, Vec<(usize, usize)>)> = Vec::with_capacity(train.len());
                 let mut labels = Vec::with_capacity(train.len());
                 for s in train {
                     // The training trials' label sets: generated and real share a distribution.
@@ -307,10 +331,10 @@ impl Evaluation<'_> {
                     if rep == 0 {
                         plaus.push(plausibility::measure(&clip, &self.bodies[&kind], &capsules[&kind]));
                     }
-                    falls.push(data::encode(&clip));
+                    falls.push((data::encode(&clip), clip.phases.iter().map(|p| (p.start, p.end)).collect()));
                     labels.push(s.labels.clone());
                 }
-                let refs: Vec<&[Frame]> = falls.iter().map(|f| f.as_slice()).collect();
+                let refs: Vec<Fall> = falls.iter().map(|(f, p)| Fall { frames: f, phases: p }).collect();
                 let feats = features(rec, &refs);
                 let (per, all) = accuracy(&predict(rec, &refs), &labels);
                 fids.push(metrics::fid(&feats, &train_features));
@@ -333,16 +357,6 @@ impl Evaluation<'_> {
         }
         Ok(Table { heads, repetitions: reps, generated_per_repetition: train.len(), rows })
     }
-}
-
-/// A whole-fall sample's clip with the trial's phase boundaries (at `fps`), for the boundary
-/// measure.
-fn with_phases(o: &Ontology, mut clip: crate::clip::Clip, dir: &Path, trial: &str, fps: f32) -> Result<crate::clip::Clip, String> {
-    let m = crate::dataset::read_manifest(dir)?;
-    let t = m.trials.iter().find(|t| t.trial == trial).ok_or_else(|| format!("no trial {trial}"))?;
-    let full = crate::dataset::load_trial(o, dir, t)?.resample(fps);
-    clip.phases = full.phases;
-    Ok(clip)
 }
 
 impl Table {

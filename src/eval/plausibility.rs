@@ -25,8 +25,9 @@ pub struct Plausibility {
     pub limit_frames: f32,
     /// Mean magnitude of the joints' third derivative, m/s^3.
     pub jerk: f32,
-    /// Largest joint step into a phase's first frame over the clip's median largest step (1:
-    /// as smooth as anywhere else; 0 when the clip has no phases).
+    /// Largest joint step into a phase's first frame over the mean of the two steps before and
+    /// the two after it (about 1: the boundary is as smooth as its neighbourhood; 0 when the
+    /// clip has no phases).
     pub boundary_jump: f32,
     /// The last half second has the pelvis low (below 40% of its rest height) and the joints
     /// near still (mean speed under 0.15 m/s).
@@ -83,11 +84,16 @@ pub fn measure(clip: &Clip, body: &Body, capsules: &Capsules) -> Plausibility {
         (0..JOINT_COUNT).map(|j| (fk[f + 1].positions[j] - fk[f].positions[j]).length()).fold(0.0, f32::max)
     };
     let boundaries: Vec<usize> =
-        clip.phases.iter().skip(1).map(|p| p.start).filter(|&b| b > 0 && b < n).collect();
-    let mut steps: Vec<f32> = (0..n.saturating_sub(1)).map(step).collect();
-    steps.sort_by(|a, b| a.total_cmp(b));
-    let typical = steps.get(steps.len() / 2).copied().unwrap_or(0.0).max(1e-4);
-    let boundary_jump = boundaries.iter().map(|&b| step(b - 1) / typical).fold(0.0, f32::max);
+        clip.phases.iter().skip(1).map(|p| p.start).filter(|&b| b >= 3 && b + 3 < n).collect();
+    // The step into a phase's first frame against the steps just around it: a seam shows as
+    // a spike, a fast movement that runs through the boundary does not.
+    let boundary_jump = boundaries
+        .iter()
+        .map(|&b| {
+            let around = (step(b - 3) + step(b - 2) + step(b) + step(b + 1)) / 4.0;
+            step(b - 1) / around.max(1e-3)
+        })
+        .fold(0.0, f32::max);
     let tail = ((0.5 * clip.fps) as usize).clamp(1, n.saturating_sub(1).max(1));
     let pelvis_low = fk[n - 1].positions[0].y < 0.4 * body.rest.pelvis_height();
     let mut speed = 0.0f32;
