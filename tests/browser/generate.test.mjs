@@ -34,6 +34,12 @@ async function nativeFrames(preset) {
   return JSON.parse(await readFile(out, 'utf8'));
 }
 
+/** The model's motion of frames [from, to): rotations and horizontal root path (settling on
+ * the floor, which looks at the whole fall, may only change heights). */
+function motion(clip, from, to) {
+  return { rotations: clip.rotations.slice(from, to), path: clip.trans.slice(from, to).map((t) => [t[0], t[2]]) };
+}
+
 /** Largest difference between two clips' numbers (translations in metres, quaternions). */
 function maxDifference(a, b) {
   assert.equal(a.trans.length, b.trans.length, 'frame counts');
@@ -111,8 +117,8 @@ for (const mode of ['webgl', 'webgpu']) {
       assert.ok(answer.ms >= 0 && answer.phaseMs.length === 2);
       const after = await page.evaluate(() => fallgen.frames());
       const impactEnd = before.phases[0][1];
-      assert.deepEqual(after.trans.slice(0, impactEnd), before.trans.slice(0, impactEnd), 'the impact is kept');
-      assert.notDeepEqual(after.trans.slice(impactEnd), before.trans.slice(impactEnd));
+      assert.deepEqual(motion(after, 0, impactEnd), motion(before, 0, impactEnd), 'the impact is kept');
+      assert.notDeepEqual(after.rotations.slice(impactEnd), before.rotations.slice(impactEnd));
       const s1 = await page.evaluate(() => fallgen.state());
       assert.ok(Math.abs(s1.time / s1.duration - 0.5) < 0.02, `playhead at ${s1.time} of ${s1.duration}`);
     });
@@ -129,7 +135,7 @@ for (const mode of ['webgl', 'webgpu']) {
       await until(page, () => !fallgen.state().generating, null, 'the new fall');
       const framesAfter = await page.evaluate(() => fallgen.frames());
       const impactEnd = framesBefore.phases[0][1];
-      assert.deepEqual(framesAfter.trans.slice(0, impactEnd), framesBefore.trans.slice(0, impactEnd));
+      assert.deepEqual(motion(framesAfter, 0, impactEnd), motion(framesBefore, 0, impactEnd), 'the locked impact is kept');
       // Surprise keeps the locked phase's words too.
       const impactWords = (await page.evaluate(() => fallgen.getPreset())).match(/impact=[^&]+/)[0];
       await page.evaluate(() => fallgen.surprise());
