@@ -51,6 +51,7 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         final_learning_rate: None,
         kl_weight: 1e-5,
         initial_weight: 1.0,
+        initial_vertex_weight: 1.0,
         joint_weight: 1.0,
         vertex_weight: 1.0,
         vertex_stride: 200,

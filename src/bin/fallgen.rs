@@ -413,7 +413,7 @@ fn train(
         held_out_joint_error_mm: None,
         training_seconds: 0.0,
     };
-    let header = "epoch,params,kl,initial,joints,vertices,floor,steps_per_s\n";
+    let header = "epoch,params,kl,initial,initial_vertices,joints,vertices,floor,steps_per_s\n";
     let mut csv = String::from(header);
     let ckpt = with_ext(out, "ckpt");
     let mut first_epoch = 0;
@@ -459,8 +459,16 @@ fn train(
     );
     let row_csv = |row: &training::LogRow| {
         format!(
-            "{},{},{},{},{},{},{},{}\n",
-            row.epoch, row.params, row.kl, row.initial, row.joints, row.vertices, row.floor, row.steps_per_s
+            "{},{},{},{},{},{},{},{},{}\n",
+            row.epoch,
+            row.params,
+            row.kl,
+            row.initial,
+            row.initial_vertices,
+            row.joints,
+            row.vertices,
+            row.floor,
+            row.steps_per_s
         )
     };
     let last_row: std::cell::RefCell<Option<training::LogRow>> = std::cell::RefCell::new(None);
@@ -480,10 +488,10 @@ fn train(
                 let left = started.elapsed().as_secs_f32() / done as f32 * (total - row.epoch) as f32;
                 let bar = (row.epoch * 20 / total.max(1)).min(20);
                 eprintln!(
-                    "[{}{}] epoch {:>4}/{total}  params {:.5}  kl {:.3}  initial {:.5}  joints {:.5}  vertices {:.5}  floor {:.6}  {:.1} steps/s ({steps} an epoch)  {:.0} s left",
+                    "[{}{}] epoch {:>4}/{total}  params {:.5}  kl {:.3}  initial {:.5} ({:.5} on the skin)  joints {:.5}  vertices {:.5}  floor {:.6}  {:.1} steps/s ({steps} an epoch)  {:.0} s left",
                     "#".repeat(bar),
                     " ".repeat(20 - bar),
-                    row.epoch, row.params, row.kl, row.initial, row.joints, row.vertices, row.floor, row.steps_per_s, left
+                    row.epoch, row.params, row.kl, row.initial, row.initial_vertices, row.joints, row.vertices, row.floor, row.steps_per_s, left
                 );
                 csv_cell.borrow_mut().push_str(&row_csv(row));
                 *last_row.borrow_mut() = Some(row.clone());

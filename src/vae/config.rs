@@ -40,7 +40,11 @@ pub struct TrainSettings {
     #[serde(default)]
     pub final_learning_rate: Option<f64>,
     pub kl_weight: f32,
+    /// Weight of the L2 between the first frame and the initial pose, on the parameters.
     pub initial_weight: f32,
+    /// And on the skin sample's vertices.
+    #[serde(default)]
+    pub initial_vertex_weight: f32,
     /// Weight of the L2 on world joint positions (forward kinematics of both sequences).
     #[serde(default)]
     pub joint_weight: f32,
@@ -104,6 +108,8 @@ pub struct LogRow {
     pub vertices: f32,
     #[serde(default)]
     pub floor: f32,
+    #[serde(default)]
+    pub initial_vertices: f32,
     pub steps_per_s: f32,
 }
 

@@ -54,6 +54,7 @@ pub struct Losses {
     pub params: f32,
     pub kl: f32,
     pub initial: f32,
+    pub initial_vertices: f32,
     pub joints: f32,
     pub vertices: f32,
     pub floor: f32,
@@ -85,6 +86,17 @@ pub fn batch_loss(
     let w = if uses_initial { cfg.initial_weight } else { 0.0 };
     let mut total =
         params.clone() + kl.clone().mul_scalar(cfg.kl_weight) + initial_loss.clone().mul_scalar(w);
+    let mut initial_vertices = 0.0;
+    if let (Some(skin), true) = (skin, uses_initial && cfg.initial_vertex_weight > 0.0) {
+        // And on the body: the first frame's skin against the initial pose's.
+        let [bb, _, f] = recon.dims();
+        let first = recon.clone().slice(s![.., 0..1, ..]);
+        let got = skin.skin(first);
+        let want = skin.skin(b.initial.clone().reshape([bb, 1, f]));
+        let v = (got - want).powi_scalar(2).mean();
+        initial_vertices = v.clone().into_scalar();
+        total = total + v.mul_scalar(cfg.initial_vertex_weight);
+    }
     let mut joints = 0.0;
     if cfg.joint_weight > 0.0 {
         // The body, not just its parameters: world joint positions of both sequences.
@@ -123,6 +135,7 @@ pub fn batch_loss(
         params: params.into_scalar(),
         kl: kl.into_scalar(),
         initial: initial_loss.into_scalar(),
+        initial_vertices,
         joints,
         vertices,
         floor,
@@ -161,7 +174,8 @@ pub fn train(
         let start = std::time::Instant::now();
         let mut rng = Rng::new(cfg.seed).fork(&format!("epoch {epoch}"));
         device.seed(rng.next_u64());
-        let (mut sp, mut sk, mut si, mut sj, mut sv, mut sf, mut n) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0usize);
+        let (mut sp, mut sk, mut si, mut sj, mut sv, mut sf, mut siv, mut n) =
+            (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0usize);
         for (p, samples) in phases.iter().enumerate() {
             let mut order: Vec<usize> = (0..samples.len()).collect();
             for i in (1..order.len()).rev() {
@@ -189,6 +203,7 @@ pub fn train(
                 sj += losses.joints;
                 sv += losses.vertices;
                 sf += losses.floor;
+                siv += losses.initial_vertices;
                 n += 1;
             }
         }
@@ -201,6 +216,7 @@ pub fn train(
             joints: sj / k,
             vertices: sv / k,
             floor: sf / k,
+            initial_vertices: siv / k,
             steps_per_s: n as f32 / start.elapsed().as_secs_f32().max(1e-6),
         };
         (hooks.progress)(&row);

@@ -5,7 +5,7 @@
 import { describe, it, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { execFileSync } from 'node:child_process';
-import { mkdtemp, readFile } from 'node:fs/promises';
+import { mkdir, mkdtemp, readFile, writeFile } from 'node:fs/promises';
 import os from 'node:os';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
@@ -97,6 +97,13 @@ for (const mode of ['webgl', 'webgpu']) {
       // SwiftShader is a software adapter: the model runs on the CPU either way.
       assert.equal(b.inference, 'CPU (burn-flex)');
       assert.equal(b.renderer, MODES[mode].backend);
+      // A picture of the app with its score, mid-fall, for the docs (docs/app.png is copied
+      // from it).
+      await page.evaluate(() => { fallgen.pause(); fallgen.seek(fallgen.state().duration * 0.7); fallgen.setCamera({ yaw: 0.9, pitch: 0.25, distance: 4.4 }); fallgen.redraw(); });
+      const drawn = await page.evaluate(() => fallgen.state().framesDrawn);
+      await until(page, (d) => fallgen.state().framesDrawn >= d + 2, drawn, 'the picture');
+      await mkdir(path.join(here, 'out'), { recursive: true });
+      await writeFile(path.join(here, 'out', `app-${mode}.png`), await page.screenshot());
     });
 
     it('generates the frames the native decoder generates for the same preset', async () => {
