@@ -525,8 +525,9 @@ impl FallgenApp {
             (None, None) => "Model: loading…".to_string(),
         };
         ui.label(inference);
-        if let Some((ms, _)) = &self.last_timing {
-            ui.label(RichText::new(format!("last fall generated in {ms:.0} ms")).small().weak());
+        if let Some((_, phases)) = &self.last_timing {
+            let ms: f64 = phases.iter().sum();
+            ui.label(RichText::new(format!("last fall: {ms:.1} ms of generating")).small().weak());
         }
     }
 
@@ -770,7 +771,7 @@ impl eframe::App for FallgenApp {
             self.settle();
         }
         let before = self.preset.clone();
-        egui::Panel::left("side").resizable(false).exact_size(290.0).show(ui, |ui| {
+        egui::Panel::left("side").resizable(false).exact_size(320.0).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| self.side_panel(ui))
         });
         egui::Panel::bottom("timeline").resizable(false).show(ui, |ui| {

@@ -56,6 +56,7 @@ pub fn show(
 ) -> Asked {
     let mut asked = Asked::default();
     locks.resize(o.phases.len(), false);
+    ui.spacing_mut().slider_width = 92.0;
     ui.horizontal(|ui| {
         ui.strong("Score");
         if busy {
@@ -66,21 +67,22 @@ pub fn show(
     for (p, phase) in o.phases.iter().enumerate() {
         ui.add_space(4.0);
         ui.horizontal(|ui| {
-            ui.label(RichText::new(format!("■ {}", phase.name)).strong().color(super::timeline::phase_color(p)));
-            ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
-                let lock = if locks[p] { "🔒" } else { "🔓" };
-                if ui
-                    .selectable_label(locks[p], lock)
-                    .on_hover_text("lock: keep this phase when re-rolling or surprising")
-                    .clicked()
-                {
-                    locks[p] = !locks[p];
-                }
-                if ui.button("🎲").on_hover_text("re-roll this phase's seed").clicked() {
-                    preset.seeds[p] = fresh_seed(counter);
-                }
-                ui.label(RichText::new(format!("seed {}", preset.seeds[p])).small().monospace());
-            });
+            ui.add_sized(
+                [86.0, 18.0],
+                egui::Label::new(RichText::new(format!("■ {}", phase.name)).strong().color(super::timeline::phase_color(p))),
+            );
+            ui.label(RichText::new(format!("seed {}", preset.seeds[p])).small().monospace());
+            if ui.small_button("re-roll").on_hover_text("a new seed for this phase").clicked() {
+                preset.seeds[p] = fresh_seed(counter);
+            }
+            let lock = if locks[p] { "locked" } else { "lock" };
+            if ui
+                .selectable_label(locks[p], lock)
+                .on_hover_text("lock: keep this phase when re-rolling or surprising")
+                .clicked()
+            {
+                locks[p] = !locks[p];
+            }
         });
         for (g, group) in phase.groups.iter().enumerate() {
             let current = &mut preset.labels.choices[p][g];
@@ -108,7 +110,7 @@ pub fn show(
                 !auto,
                 egui::Slider::new(&mut seconds, limits.duration.0..=limits.duration.1).suffix(" s").max_decimals(1),
             );
-            if ui.checkbox(&mut auto, "typical").on_hover_text("the data's typical length for these labels").changed()
+            if ui.checkbox(&mut auto, "auto").on_hover_text("the data's typical length for these words").changed()
                 || slider.changed()
             {
                 preset.durations[p] = if auto { None } else { Some((seconds * 10.0).round() / 10.0) };
@@ -122,13 +124,13 @@ pub fn show(
         ui.add(egui::Slider::new(&mut preset.temperature, limits.temperature.0..=limits.temperature.1).max_decimals(2));
     });
     ui.horizontal(|ui| {
-        if ui.button("🎲 re-roll").on_hover_text("new seeds for the unlocked phases").clicked() {
+        if ui.button("re-roll").on_hover_text("new seeds for the unlocked phases").clicked() {
             reroll(preset, locks, counter);
         }
-        if ui.button("✨ surprise me").on_hover_text("random words for the unlocked phases").clicked() {
+        if ui.button("surprise me").on_hover_text("random words for the unlocked phases").clicked() {
             surprise(o, preset, locks, counter);
         }
-        if ui.button("🔗 copy link").on_hover_text("a link that opens this very fall").clicked() {
+        if ui.button("copy link").on_hover_text("a link that opens this very fall").clicked() {
             asked.copy_link = true;
         }
     });

@@ -10,7 +10,7 @@ import { serve, launch, decodePng, skinPixels } from './lib.mjs';
 const here = path.dirname(fileURLToPath(import.meta.url));
 const root = path.resolve(here, '..', '..');
 const dist = path.resolve(process.env.FALLGEN_DIST ?? path.join(root, 'dist'));
-const VIEWPORT = { x: 310, y: 20, w: 950, h: 560 };
+const VIEWPORT = { x: 340, y: 20, w: 920, h: 560 };
 
 async function until(page, predicate, arg, what, timeout = 30000) {
   try {

@@ -11,7 +11,7 @@ const dist = path.resolve(process.env.FALLGEN_DIST ?? path.join(here, '..', '..'
 const outDir = path.join(here, 'out');
 const VIEW = { width: 1280, height: 720 };
 // The 3D viewport: right of the 250 px side panel, above the timeline.
-const VIEWPORT = { x: 310, y: 20, w: 950, h: 560 };
+const VIEWPORT = { x: 340, y: 20, w: 920, h: 560 };
 
 async function waitFor(page, predicate, arg, what, timeout = 30000) {
   try {
