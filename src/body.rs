@@ -171,6 +171,14 @@ impl Body {
             .sum()
     }
 
+    /// World joint transforms of every frame of `clip` played by this body (its translations
+    /// scaled to this body's pelvis height).
+    pub fn poses(&self, clip: &crate::clip::Clip) -> Vec<JointTransforms> {
+        (0..clip.frame_count())
+            .map(|f| crate::kinematics::forward(&self.rest, &clip.frame_for_body(f, self.rest.pelvis_height())))
+            .collect()
+    }
+
     /// The lowest point of the skinned body, looking at every `stride`-th vertex (1: all).
     pub fn lowest_point(&self, joints: &JointTransforms, stride: usize) -> f32 {
         let mats = joints.skinning_matrices(&self.rest);

@@ -116,6 +116,13 @@ impl Clip {
         p
     }
 
+    /// Frame `i` for a body with rest pelvis height `body_pelvis_height`.
+    pub fn frame_for_body(&self, i: usize, body_pelvis_height: f32) -> Pose {
+        let mut p = self.frame(i);
+        p.trans *= body_pelvis_height / self.pelvis_height;
+        p
+    }
+
     /// The clip at another frame rate, poses interpolated, phase boundaries moved to the
     /// nearest new frame (the model trains at a lower rate than the performer records).
     pub fn resample(&self, fps: f32) -> Clip {

@@ -6,7 +6,6 @@ use glam::Vec3;
 
 use crate::body::Body;
 use crate::kinematics::JointTransforms;
-use crate::skeleton::JOINT_COUNT;
 
 /// One capsule: the segment between two joints and a radius.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -136,8 +135,6 @@ impl Capsules {
         poses.iter().map(|p| self.deepest(p).0).fold(0.0, f32::max)
     }
 }
-
-const _: () = assert!(JOINT_COUNT == 24);
 
 #[cfg(test)]
 mod tests {

@@ -196,20 +196,8 @@ impl Preset {
 
     /// The fragment (without `#`) that gives this preset back.
     pub fn fragment(&self, o: &Ontology) -> String {
-        let mut parts: Vec<String> = o
-            .phases
-            .iter()
-            .enumerate()
-            .map(|(p, phase)| {
-                let words: Vec<&str> = phase
-                    .groups
-                    .iter()
-                    .enumerate()
-                    .map(|(g, group)| group.values[self.labels.choices[p][g]].name.as_str())
-                    .collect();
-                format!("{}={}", phase.name, words.join("."))
-            })
-            .collect();
+        // The words as the ontology writes a label set; the rest after them.
+        let mut parts = vec![o.describe(&self.labels)];
         parts.push(format!("body={}", self.body.name()));
         parts.push(format!("seed={}", self.seeds.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(".")));
         if self.durations.iter().any(|d| d.is_some()) {

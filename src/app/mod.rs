@@ -271,10 +271,7 @@ impl FallgenApp {
                 let old = self.preset.clone();
                 match command {
                     Reroll => score::reroll(&mut self.preset, &self.locks, &mut self.seed_counter),
-                    Surprise => {
-                        let o = self.ontology.clone();
-                        score::surprise(&o, &mut self.preset, &self.locks, &mut self.seed_counter)
-                    }
+                    Surprise => score::surprise(&self.ontology, &mut self.preset, &self.locks, &mut self.seed_counter),
                     SetLock(p, l) => {
                         if let Some(x) = self.locks.get_mut(p) {
                             *x = l;
@@ -394,11 +391,14 @@ impl FallgenApp {
         }
         let ratio = if self.clip.duration() > 0.0 { self.playback.time / self.clip.duration() } else { 0.0 };
         let first = self.first_fall_ms.is_none();
-        self.clip = made.clip.clone();
-        js_api::publish_frames(self.clip.frames_json().to_string());
-        self.raw_fall = Some(made.clip);
         self.settled_for = None;
+        self.raw_fall = Some(made.clip);
         self.settle();
+        if self.settled_for.is_none() {
+            // The body is still loading: the fall plays as the model made it until it is in.
+            self.clip = self.raw_fall.clone().expect("just set");
+            js_api::publish_frames(self.clip.frames_json().to_string());
+        }
         self.playback.time = if first { 0.0 } else { (ratio * self.clip.duration()).clamp(0.0, self.clip.duration()) };
         if first {
             self.playback.playing = true;
@@ -545,10 +545,9 @@ impl FallgenApp {
         };
         let typical = g.default_seconds(&self.preset);
         let busy = g.busy();
-        let o = self.ontology.clone();
         let asked = score::show(
             ui,
-            &o,
+            &self.ontology,
             &mut self.preset,
             &mut self.locks,
             &typical,

@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 use fallgen::body::{Body, BodyKind};
 use fallgen::camera::OrbitCamera;
 use fallgen::kinematics::Pose;
+use fallgen::vae::weights::with_ext;
 
 /// Prints a line; a closed pipe (`fallgen ... | head`) just ends the output.
 macro_rules! say {
@@ -380,7 +381,7 @@ fn train(
     backend: &str,
 ) -> Result<(), String> {
     use burn::prelude::*;
-    use fallgen::vae::weights::{Weights, WeightsMeta, with_ext};
+    use fallgen::vae::weights::{Weights, WeightsMeta};
     use fallgen::vae::{data, training};
     let text = std::fs::read_to_string(config).map_err(|e| format!("{}: {e}", config.display()))?;
     let mut file = training::TrainFile::from_toml(&config.display().to_string(), &text)?;
@@ -431,23 +432,9 @@ fn train(
         csv = std::fs::read_to_string(&log).map_err(|e| format!("{}: {e}", log.display()))?;
         say!("resuming at epoch {first_epoch} from {}", ckpt.display());
     }
-    let aug = data::AugmentConfig::default();
-    let capsules: std::collections::BTreeMap<_, _> =
-        bodies.iter().map(|(k, b)| (*k, fallgen::contact::Capsules::fit(b))).collect();
-    // How deep each original sample goes through itself: augmented copies may not go deeper.
-    let depths: std::collections::HashMap<(String, usize), f32> = split
-        .train
-        .iter()
-        .flatten()
-        .map(|s| {
-            let body = split.bodies[&s.trial];
-            ((s.trial.clone(), s.phase), data::contact(&bodies[&body], &capsules[&body], &s.frames, 16).1)
-        })
-        .collect();
-    let augment = |s: &data::PhaseSample, r: &mut fallgen::rng::Rng| {
-        let body = split.bodies[&s.trial];
-        data::augment(s, &aug, &bodies[&body], &capsules[&body], depths[&(s.trial.clone(), s.phase)], r)
-    };
+    let augmenter =
+        data::Augmenter::new(data::AugmentConfig::default(), &bodies, &split.bodies, split.train.iter().flatten());
+    let augment = |s: &data::PhaseSample, r: &mut fallgen::rng::Rng| augmenter.augment(s, r);
     let steps: usize = split.train.iter().map(|p| p.len().div_ceil(file.train.batch.max(1))).sum();
     let total = file.train.epochs;
     let started = std::time::Instant::now();
@@ -629,10 +616,6 @@ fn bench_generate(weights: &std::path::Path, runs: usize, bodies: &std::path::Pa
         })
     );
     Ok(())
-}
-
-fn with_ext(p: &std::path::Path, ext: &str) -> PathBuf {
-    fallgen::vae::weights::with_ext(p, ext)
 }
 
 /// "7.3.12" -> [7, 3, 12].

@@ -11,7 +11,6 @@ use std::path::Path;
 
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::prelude::*;
-use burn::store::ModuleRecord;
 use serde::{Deserialize, Serialize};
 
 use crate::body::{Body, BodyKind};
@@ -134,15 +133,7 @@ pub fn train_recognizer(
     device.seed(t.seed);
     let mut model = config.init(&device);
     let mut optim = AdamConfig::new().init();
-    let capsules: BTreeMap<BodyKind, Capsules> = bodies.iter().map(|(k, b)| (*k, Capsules::fit(b))).collect();
-    let depth: Vec<f32> = train
-        .iter()
-        .map(|s| {
-            let k = split.bodies[&s.trial];
-            data::contact(&bodies[&k], &capsules[&k], &s.frames, 16).1
-        })
-        .collect();
-    let aug = data::AugmentConfig::default();
+    let augmenter = data::Augmenter::new(data::AugmentConfig::default(), bodies, &split.bodies, train.iter());
     let ce = burn::nn::loss::CrossEntropyLossConfig::new().init(&device);
     for epoch in 0..t.epochs {
         let mut r = Rng::new(t.seed).fork(&format!("recognizer epoch {epoch}"));
@@ -155,9 +146,7 @@ pub fn train_recognizer(
             let samples: Vec<PhaseSample> = chunk
                 .iter()
                 .map(|&i| {
-                    let s = &train[i];
-                    let k = split.bodies[&s.trial];
-                    data::augment(s, &aug, &bodies[&k], &capsules[&k], depth[i], &mut r).unwrap_or_else(|| s.clone())
+                    augmenter.augment(&train[i], &mut r).unwrap_or_else(|| train[i].clone())
                 })
                 .collect();
             let falls: Vec<Fall> =
@@ -212,19 +201,10 @@ impl RecognizerWeights {
     }
 
     pub fn read(path: &Path) -> Result<RecognizerWeights, String> {
-        use crate::vae::weights::with_ext;
-        let (json, bin) = (with_ext(path, "json"), with_ext(path, "bin"));
-        let text = std::fs::read_to_string(&json).map_err(|e| format!("{}: {e}", json.display()))?;
-        let meta: RecognizerMeta =
-            serde_json::from_str(&text).map_err(|e| format!("{}: not recognizer metadata ({e})", json.display()))?;
-        let bytes = std::fs::read(&bin).map_err(|e| format!("{}: {e}", bin.display()))?;
-        let record = ModuleRecord::from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes))
-            .map_err(|e| format!("{}: not a weights file ({e:?})", bin.display()))?;
-        let model = meta
-            .config
-            .init(&Device::flex())
-            .try_load_record(record)
-            .map_err(|e| format!("{}: does not fit {} ({e:?})", bin.display(), json.display()))?;
+        let f = crate::vae::weights::Pair::read(path)?;
+        let meta: RecognizerMeta = serde_json::from_str(&f.json)
+            .map_err(|e| format!("{}: not recognizer metadata ({e})", f.json_name))?;
+        let model = crate::vae::weights::load_into(meta.config.init(&Device::flex()), &f.bin_name, &f.json_name, f.bin)?;
         Ok(RecognizerWeights { meta, model })
     }
 }

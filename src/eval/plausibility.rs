@@ -8,7 +8,6 @@ use serde::{Deserialize, Serialize};
 use crate::body::Body;
 use crate::clip::Clip;
 use crate::contact::Capsules;
-use crate::kinematics::{JointTransforms, forward};
 use crate::skeleton::{JOINT_COUNT, joint, within_limits};
 
 /// The measures of one clip.
@@ -34,20 +33,9 @@ pub struct Plausibility {
     pub ends_lying_still: bool,
 }
 
-fn poses(clip: &Clip, body: &Body) -> Vec<JointTransforms> {
-    let k = body.rest.pelvis_height() / clip.pelvis_height;
-    (0..clip.frame_count())
-        .map(|f| {
-            let mut p = clip.frame(f);
-            p.trans *= k;
-            forward(&body.rest, &p)
-        })
-        .collect()
-}
-
 /// Measures a clip played by `body`.
 pub fn measure(clip: &Clip, body: &Body, capsules: &Capsules) -> Plausibility {
-    let fk = poses(clip, body);
+    let fk = body.poses(clip);
     let n = fk.len();
     let dt = 1.0 / clip.fps;
     let floor_depth = fk.iter().map(|p| (-body.lowest_point(p, 3)).max(0.0)).fold(0.0, f32::max);

@@ -144,11 +144,7 @@ pub fn whole_sample(trial: &str, clip: &Clip, labels: &LabelSet) -> PhaseSample 
 /// The fixed split: 30% of the trials are held out, chosen by trial name (not by position, so
 /// adding trials does not move the others).
 pub fn held_out(trial: &str) -> bool {
-    let mut h = 0xcbf2_9ce4_8422_2325u64;
-    for b in trial.bytes() {
-        h = (h ^ b as u64).wrapping_mul(0x100_0000_01b3);
-    }
-    h % 10 < 3
+    crate::rng::fnv1a(trial.as_bytes()) % 10 < 3
 }
 
 /// The dataset as the model sees it: phase samples at the model's frame rate, split into
@@ -281,13 +277,6 @@ impl Default for AugmentConfig {
     }
 }
 
-fn gauss(r: &mut Rng) -> f32 {
-    // Box-Muller.
-    let u = r.unit().max(1e-7);
-    let v = r.unit();
-    (-2.0 * u.ln()).sqrt() * (std::f32::consts::TAU * v).cos()
-}
-
 /// Perturbs every feature channel in the frequency domain: magnitudes scaled, phases shifted,
 /// the mean (DC) kept, so the motion stays continuous and keeps its place.
 pub fn fft_perturb(frames: &[Frame], magnitude: f32, phase: f32, r: &mut Rng) -> Vec<Frame> {
@@ -301,8 +290,8 @@ pub fn fft_perturb(frames: &[Frame], magnitude: f32, phase: f32, r: &mut Rng) ->
     // One set of perturbations for the whole sample: every channel moves alike, so joints
     // stay coordinated.
     let half = n / 2;
-    let gains: Vec<f32> = (0..=half).map(|_| 1.0 + magnitude * gauss(r)).collect();
-    let shifts: Vec<f32> = (0..=half).map(|k| phase * gauss(r) * k as f32 / half.max(1) as f32).collect();
+    let gains: Vec<f32> = (0..=half).map(|_| 1.0 + magnitude * r.gauss()).collect();
+    let shifts: Vec<f32> = (0..=half).map(|k| phase * r.gauss() * k as f32 / half.max(1) as f32).collect();
     let mut out = frames.to_vec();
     for row in 0..ROWS {
         for c in 0..6 {
@@ -386,6 +375,44 @@ pub fn augment(
         return None;
     }
     Some(PhaseSample { initial: turned[0], frames: turned[1..].to_vec(), ..s.clone() })
+}
+
+/// Augmentation for a split's training samples: each trial's body, the bodies' capsules, and
+/// how deep each original sample already goes through itself (its copies may not go deeper),
+/// measured once.
+pub struct Augmenter<'a> {
+    config: AugmentConfig,
+    bodies: &'a BTreeMap<crate::body::BodyKind, Body>,
+    trial_bodies: &'a BTreeMap<String, crate::body::BodyKind>,
+    capsules: BTreeMap<crate::body::BodyKind, Capsules>,
+    depths: BTreeMap<(String, usize), f32>,
+}
+
+impl<'a> Augmenter<'a> {
+    pub fn new<'s>(
+        config: AugmentConfig,
+        bodies: &'a BTreeMap<crate::body::BodyKind, Body>,
+        trial_bodies: &'a BTreeMap<String, crate::body::BodyKind>,
+        samples: impl IntoIterator<Item = &'s PhaseSample>,
+    ) -> Augmenter<'a> {
+        let capsules: BTreeMap<_, _> = bodies.iter().map(|(k, b)| (*k, Capsules::fit(b))).collect();
+        let depths = samples
+            .into_iter()
+            .map(|s| {
+                let k = trial_bodies[&s.trial];
+                ((s.trial.clone(), s.phase), contact(&bodies[&k], &capsules[&k], &s.frames, 16).1)
+            })
+            .collect();
+        Augmenter { config, bodies, trial_bodies, capsules, depths }
+    }
+
+    /// An augmented copy of one of the samples given to [`Augmenter::new`], or `None` when
+    /// the copy is rejected.
+    pub fn augment(&self, s: &PhaseSample, r: &mut Rng) -> Option<PhaseSample> {
+        let k = self.trial_bodies[&s.trial];
+        let depth = *self.depths.get(&(s.trial.clone(), s.phase))?;
+        augment(s, &self.config, &self.bodies[&k], &self.capsules[&k], depth, r)
+    }
 }
 
 #[cfg(test)]

@@ -22,13 +22,7 @@ fn to_frames(v: &[f32]) -> Vec<Frame> {
 /// means the same fall natively and in the browser, whatever Burn's backend draws.
 pub fn latent(seed: u64, d: usize) -> Vec<f32> {
     let mut r = crate::rng::Rng::new(seed).fork("latent");
-    (0..d)
-        .map(|_| {
-            let u = r.unit().max(1e-7);
-            let v = r.unit();
-            (-2.0 * u.ln()).sqrt() * (std::f32::consts::TAU * v).cos()
-        })
-        .collect()
+    (0..d).map(|_| r.gauss()).collect()
 }
 
 /// Generates phase `p` from `initial` (the last frame before it, where it is on the floor):
@@ -159,14 +153,7 @@ pub fn generate_fall(
 /// How deep each frame of a clip takes `body` below the floor, metres (0 when clear): every
 /// fourth skin vertex.
 pub fn floor_depths(clip: &crate::clip::Clip, body: &crate::body::Body) -> Vec<f32> {
-    let k = body.rest.pelvis_height() / clip.pelvis_height;
-    (0..clip.frame_count())
-        .map(|f| {
-            let mut p = clip.frame(f);
-            p.trans *= k;
-            (-body.lowest_point(&crate::kinematics::forward(&body.rest, &p), 4)).max(0.0)
-        })
-        .collect()
+    body.poses(clip).iter().map(|fk| (-body.lowest_point(fk, 4)).max(0.0)).collect()
 }
 
 /// Settles a generated fall on the floor for the body that plays it: where the skin would go
@@ -207,14 +194,7 @@ pub fn problems(clip: &crate::clip::Clip, body: &crate::body::Body) -> Vec<Strin
         out.push("not finite or not a valid clip".to_string());
         return out;
     }
-    let ph = body.rest.pelvis_height();
-    let fks: Vec<_> = (0..clip.frame_count())
-        .map(|f| {
-            let mut p = clip.frame(f);
-            p.trans *= ph / clip.pelvis_height;
-            crate::kinematics::forward(&body.rest, &p)
-        })
-        .collect();
+    let fks = body.poses(clip);
     let low = fks.iter().map(|fk| body.lowest_point(fk, 3)).fold(f32::MAX, f32::min);
     if low < -0.02 {
         out.push(format!("the body goes {:.3} m below the floor", -low));

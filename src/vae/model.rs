@@ -198,26 +198,6 @@ fn label_sum(tables: &[Embedding], labels: &Tensor<2, Int>) -> Tensor<2> {
     acc.expect("a phase has at least one attribute group")
 }
 
-impl PhaseVae {
-    pub fn d_model(&self) -> usize {
-        self.decoder.d_model
-    }
-
-    pub fn encode(&self, frames: Tensor<3>, pad: Tensor<2, Bool>, labels: &Tensor<2, Int>) -> Latent {
-        self.encoder.encode(frames, pad, labels)
-    }
-
-    pub fn decode(
-        &self,
-        z: Tensor<2>,
-        labels: &Tensor<2, Int>,
-        initial: Option<Tensor<2>>,
-        pad: Tensor<2, Bool>,
-    ) -> Tensor<3> {
-        self.decoder.decode(z, labels, initial, pad)
-    }
-}
-
 impl PhaseEncoder {
     /// frames [B, T, F], pad [B, T] (true = padding), labels [B, G].
     pub fn encode(&self, frames: Tensor<3>, pad: Tensor<2, Bool>, labels: &Tensor<2, Int>) -> Latent {

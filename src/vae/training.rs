@@ -70,10 +70,10 @@ pub fn batch_loss(
     skin: Option<&super::kinematics::SkinSample>,
 ) -> Losses {
     let phase = &model.phases[p];
-    let latent = phase.encode(b.frames.clone(), b.pad.clone(), &b.labels);
+    let latent = phase.encoder.encode(b.frames.clone(), b.pad.clone(), &b.labels);
     let z = reparameterise(&latent);
     let initial = uses_initial.then(|| b.initial.clone());
-    let recon = phase.decode(z, &b.labels, initial, b.pad.clone());
+    let recon = phase.decoder.decode(z, &b.labels, initial, b.pad.clone());
     let valid = b.pad.clone().bool_not().float().unsqueeze_dim::<3>(2);
     let params = ((recon.clone() - b.frames.clone()).powi_scalar(2) * valid.clone()).sum()
         / valid.clone().sum().mul_scalar(FEATURES as f32);
@@ -250,8 +250,8 @@ pub fn reconstruction_error_mm(model: &FallVae, phases: &[Vec<PhaseSample>], use
             let refs: Vec<&PhaseSample> = chunk.iter().collect();
             let b = batch(&refs, &device);
             let phase = &model.phases[p];
-            let latent = phase.encode(b.frames.clone(), b.pad.clone(), &b.labels);
-            let recon = phase.decode(latent.mu, &b.labels, uses_initial.then(|| b.initial.clone()), b.pad.clone());
+            let latent = phase.encoder.encode(b.frames.clone(), b.pad.clone(), &b.labels);
+            let recon = phase.decoder.decode(latent.mu, &b.labels, uses_initial.then(|| b.initial.clone()), b.pad.clone());
             let got = super::kinematics::joint_positions(recon, &rest);
             let want = super::kinematics::joint_positions(b.frames.clone(), &rest);
             let dist = (got - want).powi_scalar(2).sum_dim(3).sqrt();

@@ -45,11 +45,7 @@ pub struct Weights {
 
 /// FNV-1a of some bytes, as hex.
 pub fn fnv(bytes: &[u8]) -> String {
-    let mut h = 0xcbf2_9ce4_8422_2325u64;
-    for b in bytes {
-        h = (h ^ *b as u64).wrapping_mul(0x100_0000_01b3);
-    }
-    format!("{h:016x}")
+    format!("{:016x}", crate::rng::fnv1a(bytes))
 }
 
 impl Weights {
@@ -81,22 +77,14 @@ impl Weights {
             ));
         }
         let cfg = meta.settings.vae_config(meta.groups.clone());
-        let record = ModuleRecord::from_bytes(burn::tensor::Bytes::from_bytes_vec(bin))
-            .map_err(|e| format!("{bin_name}: not a weights file ({e:?})"))?;
-        let model = cfg.init_decoders(device).try_load_record(record).map_err(|e| {
-            format!("{bin_name}: the weights do not fit the model that {meta_name} describes ({e:?})")
-        })?;
+        let model = load_into(cfg.init_decoders(device), bin_name, meta_name, bin)?;
         Ok(Weights { meta, model })
     }
 
     /// Reads `path.json` and `path.bin`.
     pub fn read(path: &std::path::Path, device: &Device) -> Result<Weights, String> {
-        let meta_path = with_ext(path, "json");
-        let bin_path = with_ext(path, "bin");
-        let text =
-            std::fs::read_to_string(&meta_path).map_err(|e| format!("{}: {e}", meta_path.display()))?;
-        let bin = std::fs::read(&bin_path).map_err(|e| format!("{}: {e}", bin_path.display()))?;
-        Weights::from_bytes(&meta_path.display().to_string(), &text, &bin_path.display().to_string(), bin, device)
+        let f = Pair::read(path)?;
+        Weights::from_bytes(&f.json_name, &f.json, &f.bin_name, f.bin, device)
     }
 
     /// Writes `path.json` and `path.bin`.
@@ -125,20 +113,43 @@ pub fn write_checkpoint(meta: &WeightsMeta, model: &FallVae, path: &std::path::P
 
 /// Reads a checkpoint written by [`write_checkpoint`].
 pub fn read_checkpoint(path: &std::path::Path, device: &Device) -> Result<(WeightsMeta, FallVae), String> {
-    let (json, bin) = (with_ext(path, "json"), with_ext(path, "bin"));
-    let text = std::fs::read_to_string(&json).map_err(|e| format!("{}: {e}", json.display()))?;
+    let f = Pair::read(path)?;
     let meta: WeightsMeta =
-        serde_json::from_str(&text).map_err(|e| format!("{}: not a checkpoint ({e})", json.display()))?;
-    let bytes = std::fs::read(&bin).map_err(|e| format!("{}: {e}", bin.display()))?;
-    let record = ModuleRecord::from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes))
-        .map_err(|e| format!("{}: not a checkpoint ({e:?})", bin.display()))?;
-    let model = meta
-        .settings
-        .vae_config(meta.groups.clone())
-        .init(device)
-        .try_load_record(record)
-        .map_err(|e| format!("{}: does not fit {} ({e:?})", bin.display(), json.display()))?;
+        serde_json::from_str(&f.json).map_err(|e| format!("{}: not a checkpoint ({e})", f.json_name))?;
+    let model = meta.settings.vae_config(meta.groups.clone()).init(device);
+    let model = load_into(model, &f.bin_name, &f.json_name, f.bin)?;
     Ok((meta, model))
+}
+
+/// A weights file's two halves as read from disk: `path.json` (text) and `path.bin` (bytes),
+/// with their names for messages.
+pub struct Pair {
+    pub json_name: String,
+    pub json: String,
+    pub bin_name: String,
+    pub bin: Vec<u8>,
+}
+
+impl Pair {
+    pub fn read(path: &std::path::Path) -> Result<Pair, String> {
+        let (json, bin) = (with_ext(path, "json"), with_ext(path, "bin"));
+        Ok(Pair {
+            json: std::fs::read_to_string(&json).map_err(|e| format!("{}: {e}", json.display()))?,
+            bin: std::fs::read(&bin).map_err(|e| format!("{}: {e}", bin.display()))?,
+            json_name: json.display().to_string(),
+            bin_name: bin.display().to_string(),
+        })
+    }
+}
+
+/// Loads burnpack bytes into `model` (built from what `meta_name` describes), or says which
+/// file does not fit.
+pub fn load_into<M: Module>(model: M, bin_name: &str, meta_name: &str, bytes: Vec<u8>) -> Result<M, String> {
+    let record = ModuleRecord::from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes))
+        .map_err(|e| format!("{bin_name}: not a weights file ({e:?})"))?;
+    model
+        .try_load_record(record)
+        .map_err(|e| format!("{bin_name}: the weights do not fit the model that {meta_name} describes ({e:?})"))
 }
 
 /// A model's record as bytes.
