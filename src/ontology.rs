@@ -195,6 +195,12 @@ impl Ontology {
 
     /// `impact=head.shot&glitch=stumble.fast&fall=release.back.extended`: one value per group,
     /// groups in ontology order, joined by dots.
+    /// A label set from one value per group, phase after phase (`groups()` order).
+    pub fn unflatten(&self, flat: &[usize]) -> LabelSet {
+        let mut it = flat.iter().copied();
+        LabelSet { choices: self.phases.iter().map(|p| p.groups.iter().map(|_| it.next().unwrap_or(0)).collect()).collect() }
+    }
+
     pub fn describe(&self, labels: &LabelSet) -> String {
         self.phases
             .iter()

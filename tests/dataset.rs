@@ -36,8 +36,8 @@ fn trials_regenerate_byte_for_byte() {
     let plans = dataset::plan(&o, m.trials.len(), m.seed);
     // A spread of trials (all of them: `fallgen dataset generate` and `git diff`).
     for i in (0..m.trials.len()).step_by(23) {
-        let clip = dataset::perform_trial(&o, &plans[i], &bodies).unwrap();
-        let (entry, bytes) = dataset::encode_trial(&o, i, &plans[i], &clip);
+        let (plan, clip) = dataset::take_trial(&o, &plans[i], &bodies).unwrap();
+        let (entry, bytes) = dataset::encode_trial(&o, i, &plan, &clip);
         assert_eq!(entry, m.trials[i], "manifest entry of trial {i}");
         let committed = std::fs::read(dir().join(&entry.file)).unwrap();
         assert!(committed == bytes, "{} differs from a fresh performance", entry.file);

@@ -177,6 +177,14 @@ enum Command {
         #[arg(long, default_value = "data/bodies")]
         bodies: PathBuf,
     },
+    /// The shipped recognizer on the held-out real trials: each head's accuracy and confusion
+    /// matrix (which values it takes for which).
+    Recognize {
+        #[arg(long, default_value = "weights/recognizer")]
+        weights: PathBuf,
+        #[arg(long, default_value = "data/dataset")]
+        dir: PathBuf,
+    },
     /// The evaluation table (Real, ACTOR baseline, ours by addition and by concatenation) from
     /// the shipped weights: writes OUT.md and OUT.json.
     Eval {
@@ -748,6 +756,23 @@ fn run(cli: Cli) -> Result<(), String> {
                 say!("{h:<24} held-out accuracy {a:.3}");
             }
             say!("trained in {:.0} s: {}.bin", w.meta.training_seconds, out.display());
+        }
+        Command::Recognize { weights, dir } => {
+            let o = fallgen::ontology::Ontology::falls();
+            let rec = fallgen::eval::RecognizerWeights::read(&weights)?;
+            let h = fallgen::eval::held_out(&o, &dir, &rec.model, rec.meta.training.fps)?;
+            for (((name, a), m), (_, _, g)) in rec.meta.heads.iter().zip(&h.accuracy).zip(&h.confusion).zip(o.groups()) {
+                say!("{name}: held-out accuracy {a:.3} (rows: true value, columns: predicted)");
+                let w = g.values.iter().map(|v| v.name.len()).max().unwrap_or(4).max(4);
+                say!("  {:w$} {}", "", g.values.iter().map(|v| format!("{:>5.5}", v.name)).collect::<Vec<_>>().join(" "));
+                for (v, row) in g.values.iter().zip(m) {
+                    say!("  {:w$} {}", v.name, row.iter().map(|c| format!("{c:>5}")).collect::<Vec<_>>().join(" "));
+                }
+            }
+            say!("misread trials:");
+            for m in &h.misreads {
+                say!("  {} {}: {} read as {} ({})", m.trial, rec.meta.heads[m.head], m.truth, m.predicted, m.labels);
+            }
         }
         Command::Eval { out, repetitions, weights, dir, bodies } => {
             let o = fallgen::ontology::Ontology::falls();

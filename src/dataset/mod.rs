@@ -16,7 +16,7 @@ use crate::ontology::{LabelSet, Ontology};
 use crate::rng::Rng;
 
 /// What `dataset generate` makes by default.
-pub const DEFAULT_TRIALS: usize = 160;
+pub const DEFAULT_TRIALS: usize = 320;
 pub const DEFAULT_SEED: u64 = 2024;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -102,6 +102,25 @@ pub fn perform_trial(o: &Ontology, p: &Plan, bodies: &BTreeMap<BodyKind, Body>) 
     crate::performer::perform(o, &p.labels, &bodies[&p.body], p.seed).map_err(|e| e.to_string())
 }
 
+/// Takes a performer may do of one trial before the dataset gives up on it.
+pub const MAX_TAKES: u64 = 8;
+
+/// Performs a trial until a take passes the dataset check, as a performer does another take
+/// when one goes wrong (a hand too fast, a knee past its range); each retake is seeded from the
+/// last. Gives the plan of the take kept (its seed is the one the manifest records) and its
+/// clip.
+pub fn take_trial(o: &Ontology, p: &Plan, bodies: &BTreeMap<BodyKind, Body>) -> Result<(Plan, Clip), String> {
+    let mut p = p.clone();
+    for _ in 0..MAX_TAKES {
+        let clip = perform_trial(o, &p, bodies)?;
+        if check::check_trial(&bodies[&p.body], &clip).iter().all(|m| m.pass) {
+            return Ok((p, clip));
+        }
+        p.seed = crate::rng::Rng::new(p.seed).fork("retake").next_u64();
+    }
+    Err(format!("{}: no take out of {MAX_TAKES} passed the dataset check", o.describe(&p.labels)))
+}
+
 /// The manifest entry and npz bytes of a performed trial.
 pub fn encode_trial(o: &Ontology, i: usize, p: &Plan, clip: &Clip) -> (TrialEntry, Vec<u8>) {
     let entry = TrialEntry {
@@ -182,8 +201,8 @@ pub fn generate(
         trials: Vec::new(),
     };
     for (i, p) in plan(o, n, seed).iter().enumerate() {
-        let clip = perform_trial(o, p, bodies)?;
-        let (entry, bytes) = encode_trial(o, i, p, &clip);
+        let (p, clip) = take_trial(o, p, bodies)?;
+        let (entry, bytes) = encode_trial(o, i, &p, &clip);
         let path = out.join(&entry.file);
         std::fs::write(&path, bytes).map_err(|e| format!("{}: {e}", path.display()))?;
         manifest.trials.push(entry);

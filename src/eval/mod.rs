@@ -113,6 +113,61 @@ pub fn accuracy(pred: &[Vec<usize>], labels: &[Vec<usize>]) -> (Vec<f32>, f32) {
     (per, all)
 }
 
+/// The recognizer read on the held-out real trials: per-head accuracy and, per head, a
+/// confusion matrix (row: the true value, column: the predicted one).
+pub struct HeldOut {
+    pub accuracy: Vec<f32>,
+    pub confusion: Vec<Vec<Vec<usize>>>,
+    /// Each misread: the trial, its labels, the head, the true and the predicted value.
+    pub misreads: Vec<Misread>,
+}
+
+pub struct Misread {
+    pub trial: String,
+    pub labels: String,
+    pub head: usize,
+    pub truth: String,
+    pub predicted: String,
+}
+
+/// Measures a recognizer on the dataset's held-out trials.
+pub fn held_out(o: &Ontology, dir: &Path, model: &Recognizer, fps: f32) -> Result<HeldOut, String> {
+    let split = Split::load(o, dir, true, fps)?;
+    let spans = trial_spans(o, dir, fps)?;
+    let test = &split.test[0];
+    let falls: Vec<Fall> = test.iter().map(|s| Fall { frames: &s.frames, phases: &spans[&s.trial] }).collect();
+    let labels: Vec<Vec<usize>> = test.iter().map(|s| s.labels.clone()).collect();
+    let pred = predict(model, &falls);
+    let (accuracy, _) = accuracy(&pred, &labels);
+    let confusion = o
+        .groups()
+        .enumerate()
+        .map(|(h, (_, _, g))| {
+            let mut m = vec![vec![0; g.values.len()]; g.values.len()];
+            for (p, l) in pred.iter().zip(&labels) {
+                m[l[h]][p[h]] += 1;
+            }
+            m
+        })
+        .collect();
+    let groups: Vec<_> = o.groups().map(|(_, _, g)| g).collect();
+    let mut misreads = Vec::new();
+    for ((s, p), l) in test.iter().zip(&pred).zip(&labels) {
+        for (h, g) in groups.iter().enumerate() {
+            if p[h] != l[h] {
+                misreads.push(Misread {
+                    trial: s.trial.clone(),
+                    labels: o.describe(&o.unflatten(&s.labels)),
+                    head: h,
+                    truth: g.values[l[h]].name.clone(),
+                    predicted: g.values[p[h]].name.clone(),
+                });
+            }
+        }
+    }
+    Ok(HeldOut { accuracy, confusion, misreads })
+}
+
 /// Trains the recognizer on the training split (with the models' augmentation) and measures
 /// it on the held-out trials.
 pub fn train_recognizer(
@@ -175,9 +230,7 @@ pub fn train_recognizer(
         progress(epoch + 1, loss_sum / order.len().div_ceil(t.batch) as f32, correct as f32 / seen.max(1) as f32);
     }
     let model = model.valid();
-    let falls: Vec<Fall> = test.iter().map(|s| Fall { frames: &s.frames, phases: &spans[&s.trial] }).collect();
-    let labels: Vec<Vec<usize>> = test.iter().map(|s| s.labels.clone()).collect();
-    let (per, _) = accuracy(&predict(&model, &falls), &labels);
+    let per = held_out(o, dir, &model, t.fps)?.accuracy;
     let manifest = std::fs::read(dir.join("manifest.json")).map_err(|e| e.to_string())?;
     Ok(RecognizerWeights {
         meta: RecognizerMeta {

@@ -186,12 +186,14 @@ fn impact(score: &Score, stance: &Spec, r: &mut Rng) -> Vec<Spec> {
             d.pitch = -0.05;
         }
         ("head", "contraction") => {
-            d.neck_flex = 0.8;
+            // The hollowing is in the neck and upper chest; the arms barely join it, so the
+            // head reads as the site.
+            d.neck_flex = 0.9;
             d.head_tilt = r.range(-0.2, 0.2);
-            d.spine_flex = 0.3;
+            d.spine_flex = 0.15;
             d.collar = [0.15, 0.15];
-            d.arm_fwd = [0.4, 0.4];
-            d.elbow = [0.5, 0.5];
+            d.arm_fwd = [0.2, 0.2];
+            d.elbow = [0.3, 0.3];
         }
         ("torso", "push") => {
             d.pitch = 0.2 * dir;
@@ -293,10 +295,12 @@ fn impact(score: &Score, stance: &Spec, r: &mut Rng) -> Vec<Spec> {
     }
     // Envelope: attack seconds, hold seconds, residual, decay seconds, overshoot.
     let (attack, hold, residual, decay) = match score.quality {
-        "push" => (r.range(0.22, 0.35), r.range(0.1, 0.2), 0.6, 0.45),
+        // A shove moves the part and lets it spring partly back; a contraction draws in slowly
+        // and stays hollowed.
+        "push" => (r.range(0.18, 0.26), r.range(0.15, 0.25), 0.4, 0.35),
         "prick" => (2.0 / FPS, 0.02, 0.1, 0.12),
         "shot" => (r.range(3.0, 4.0) / FPS, 0.05, 0.45, 0.35),
-        "contraction" => (r.range(0.35, 0.5), r.range(0.1, 0.2), 0.85, 0.6),
+        "contraction" => (r.range(0.45, 0.6), r.range(0.15, 0.25), 0.9, 0.8),
         _ => (r.range(5.0, 6.0) / FPS, 0.04, 0.35, 0.3),
     };
     if score.quality != "explosion" {
@@ -367,9 +371,9 @@ fn scale_parts(d: &mut Spec, head: f32, torso: f32, arms: f32, legs: f32) {
 /// Glitch speed as a rate factor.
 fn rate(speed: &str) -> f32 {
     match speed {
-        "slow" => 0.6,
+        "slow" => 0.5,
         "medium" => 1.0,
-        _ => 1.6,
+        _ => 2.0,
     }
 }
 
@@ -389,9 +393,10 @@ fn glitch(score: &Score, base: &Spec, r: &mut Rng) -> Vec<Spec> {
     let mut out = Vec::with_capacity(n);
     match score.glitch {
         "shake" => {
-            let f0 = r.range(7.0, 9.5) * k.sqrt();
+            // Under the 7.5 Hz the models and the recognizer see at 15 fps, so the tempo reads.
+            let f0 = r.range(5.2, 6.0) * k.powf(0.25);
             let ph: Vec<f32> = (0..12).map(|_| r.range(0.0, 2.0 * PI)).collect();
-            let a = r.range(0.8, 1.2);
+            let a = r.range(0.8, 1.2) * k.powf(0.3);
             for i in 0..n {
                 let t = (i + 1) as f32 / FPS;
                 let w = |j: usize, m: f32| (2.0 * PI * f0 * m * t + ph[j]).sin() * fade(t) * a;
@@ -428,7 +433,7 @@ fn glitch(score: &Score, base: &Spec, r: &mut Rng) -> Vec<Spec> {
         }
         "flash" => {
             let at = r.range(0.25, 0.4) * dur;
-            let len = r.range(0.5, 0.65) / k.sqrt();
+            let len = r.range(0.5, 0.65) / k.powf(0.35);
             let mut d = Spec::default();
             d.arm_raise = [1.1, 1.1];
             d.arm_fwd = [-0.4, -0.4];
@@ -459,7 +464,11 @@ fn glitch(score: &Score, base: &Spec, r: &mut Rng) -> Vec<Spec> {
             d.hip_flex = [0.25, 0.25];
             d.arm_raise = [r.range(0.3, 1.2), r.range(0.3, 1.2)];
             d.neck_flex = 0.3;
-            let steps = 4 + r.below(3);
+            let steps = match score.speed {
+                "slow" => 3,
+                "medium" => 5,
+                _ => 8,
+            } + r.below(2);
             let step = dur / steps as f32;
             let moving = 0.3;
             for i in 0..n {
@@ -488,7 +497,8 @@ fn glitch(score: &Score, base: &Spec, r: &mut Rng) -> Vec<Spec> {
             d.spine_flex = 0.25;
             for i in 0..n {
                 let t = (i + 1) as f32 / FPS;
-                let p = smoothstep(t / (dur * 0.85)) + 0.04 * (2.0 * PI * 1.3 * k * t).sin() * fade(t);
+                // The twist winds up in a time set by the speed, then holds with a tremor.
+                let p = smoothstep(t * k / 1.3) + 0.04 * (2.0 * PI * 1.3 * k * t).sin() * fade(t);
                 out.push(base.add_scaled(&d, p));
             }
         }
@@ -496,7 +506,11 @@ fn glitch(score: &Score, base: &Spec, r: &mut Rng) -> Vec<Spec> {
             // Off-balance steps: the swing leg lifts and reaches, the body lurches over it.
             let back = r.chance(0.35);
             let dir = if back { -1.0 } else { 1.0 };
-            let steps = 2 + r.below(2);
+            let steps = match score.speed {
+                "slow" => 2,
+                "medium" => 3,
+                _ => 4,
+            };
             let step = dur / steps as f32;
             let h = r.range(0.26, 0.34);
             let first = r.below(2);
@@ -518,9 +532,11 @@ fn glitch(score: &Score, base: &Spec, r: &mut Rng) -> Vec<Spec> {
                 // The lurch is in the trunk: tilting the pelvis would tilt both legs and leave
                 // one foot hanging above the floor.
                 d.spine_side = 0.12 * (PI * (t / step) + ph).sin() * e;
+                // Quicker steps swing the arms less (they keep up, no faster than a real lurch).
+                let swing_arm = 0.5 / k.sqrt();
                 d.arm_raise = [
-                    (0.7 + 0.5 * (2.0 * PI * t / step + ph).sin()) * e,
-                    (0.7 - 0.5 * (2.0 * PI * t / step + ph).sin()) * e,
+                    (0.7 + swing_arm * (2.0 * PI * t / step + ph).sin()) * e,
+                    (0.7 - swing_arm * (2.0 * PI * t / step + ph).sin()) * e,
                 ];
                 d.arm_fwd = [0.4 * dir * e, 0.4 * dir * e];
                 d.spine_flex = 0.3 * dir * e;
@@ -528,7 +544,7 @@ fn glitch(score: &Score, base: &Spec, r: &mut Rng) -> Vec<Spec> {
             }
         }
         "spin" => {
-            let turns = r.range(0.6, 1.2) * k.powf(0.25);
+            let turns = r.range(0.7, 1.1) * k.powf(0.3);
             let sgn = r.sign();
             let pivot = r.below(2);
             let free = 1 - pivot;
@@ -548,8 +564,23 @@ fn glitch(score: &Score, base: &Spec, r: &mut Rng) -> Vec<Spec> {
             }
         }
         _ => {
-            // freeze: stillness.
-            out.extend(std::iter::repeat_n(*base, n));
+            // freeze: caught mid-motion, the body locks into a held tension (snapped into at
+            // once when fast, settled into when slow) and then stays still.
+            let mut d = Spec::default();
+            d.knee = [0.2, 0.2];
+            d.spine_flex = 0.15;
+            d.neck_flex = 0.15;
+            d.arm_raise = [r.range(0.15, 0.35), r.range(0.15, 0.35)];
+            d.elbow = [0.35, 0.35];
+            let entry = match score.speed {
+                "slow" => 0.4,
+                "medium" => 0.25,
+                _ => 0.12,
+            };
+            for i in 0..n {
+                let t = (i + 1) as f32 / FPS;
+                out.push(base.add_scaled(&d, smoothstep(t / entry)));
+            }
         }
     }
     out
