@@ -1,7 +1,8 @@
 // The browser benchmark (not a test): in headless Chromium, for the shipped weights, the time
 // to generate a full fall (median of N after warm-up), the time from navigation to the first
 // fall shown, the frame time while a fall plays, and the bytes the first visit transfers
-// (raw and gzip). Prints JSON; scripts/bench turns it into the README's table.
+// (raw and gzip): the model on the CPU under a WebGL2 and a WebGPU view, and on WebGPU.
+// Prints JSON; scripts/bench writes it to docs/bench.json for the README's table.
 //   node benches/browser.mjs [dist] [runs]
 import path from 'node:path';
 import zlib from 'node:zlib';
@@ -15,7 +16,7 @@ const runs = Number(process.argv[3] ?? 30);
 const median = (xs) => { const s = [...xs].sort((a, b) => a - b); return s.length ? s[Math.floor(s.length / 2)] : null; };
 const pct = (xs, p) => { const s = [...xs].sort((a, b) => a - b); return s.length ? s[Math.min(s.length - 1, Math.floor(s.length * p))] : null; };
 
-async function measure(mode) {
+async function measure(mode, query = '') {
   const host = await serve(dist);
   const browser = await launch(mode);
   try {
@@ -23,7 +24,7 @@ async function measure(mode) {
     const page = await context.newPage();
     const fetched = new Map();
     page.on('response', (r) => { const u = new URL(r.url()); if (u.origin === host.origin) fetched.set(u.pathname, r.status()); });
-    await page.goto(host.origin + '/');
+    await page.goto(host.origin + '/' + query);
     await page.waitForFunction(() => window.fallgen?.state?.().clip.source === 'generated', null, { timeout: 180000, polling: 20 });
     const first = await page.evaluate(() => fallgen.state().firstFallMs);
     const times = [], computes = [];
@@ -67,4 +68,7 @@ async function measure(mode) {
 
 const out = {};
 for (const mode of ['webgl', 'webgpu']) out[mode] = await measure(mode);
+// The model on WebGPU (burn-wgpu), asked for: here the adapter is SwiftShader, a software
+// one, so these numbers say the path works, not how fast a GPU is.
+out['webgpu-inference'] = await measure('webgpu', '?inference=webgpu');
 console.log(JSON.stringify(out, null, 2));

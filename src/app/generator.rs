@@ -1,9 +1,14 @@
-//! Live generation in the page: the shipped decoders on Burn's CPU backend, a preset's phases
-//! generated one per frame (so a fall that is playing never stalls for a whole run), and the
-//! phases of the last run kept, so a change regenerates only the phase it touches and the
-//! ones after it.
+//! Live generation in the page: the shipped decoders on Burn's CPU backend (burn-flex) or on
+//! WebGPU (burn-wgpu on the page's own GPU device), a preset's phases generated one at a time
+//! (so a fall that is playing never stalls for a whole run), and the phases of the last run
+//! kept, so a change regenerates only the phase it touches and the ones after it.
+
+use std::cell::RefCell;
+use std::rc::Rc;
 
 use burn::prelude::*;
+
+use crate::vae::model::FallDecoder;
 
 use crate::clip::Clip;
 use crate::preset::Preset;
@@ -32,8 +37,13 @@ pub struct Made {
     pub ticket: Option<u32>,
 }
 
+/// A phase on the GPU: its values arrive when the browser has read them back.
+type Pending = Rc<RefCell<Option<Result<Vec<f32>, String>>>>;
+
 struct Job {
     preset: Preset,
+    /// The phase being computed on the GPU, and when it was started.
+    pending: Option<(Pending, f64)>,
     requests: Vec<PhaseRequest>,
     lengths: Vec<usize>,
     next: usize,
@@ -45,9 +55,21 @@ struct Job {
     ticket: Option<u32>,
 }
 
+/// The decoders on WebGPU.
+pub struct Gpu {
+    pub device: Device,
+    pub model: FallDecoder,
+    /// The adapter, as the browser names it.
+    pub adapter: String,
+}
+
 pub struct Generator {
+    /// The weights, on the CPU (always there: the fallback).
     pub weights: Weights,
-    device: Device,
+    cpu: Device,
+    gpu: Option<Gpu>,
+    /// Problems met on the GPU (each made the generator fall back to the CPU).
+    pub failures: Vec<String>,
     /// Phases and keys of the last finished run.
     phases: Vec<Vec<Frame>>,
     keys: Vec<PhaseKey>,
@@ -60,7 +82,47 @@ pub fn now_ms() -> f64 {
 
 impl Generator {
     pub fn new(weights: Weights) -> Generator {
-        Generator { weights, device: Device::flex(), phases: Vec::new(), keys: Vec::new(), job: None }
+        Generator {
+            weights,
+            cpu: Device::flex(),
+            gpu: None,
+            failures: Vec::new(),
+            phases: Vec::new(),
+            keys: Vec::new(),
+            job: None,
+        }
+    }
+
+    /// Runs the decoders on WebGPU from now on (None: on the CPU). The next run makes every
+    /// phase afresh: the two backends agree only within rounding.
+    pub fn set_gpu(&mut self, gpu: Option<Gpu>) {
+        self.gpu = gpu;
+        self.phases.clear();
+        self.keys.clear();
+        if let Some(job) = self.job.as_mut() {
+            job.pending = None;
+            job.next = 0;
+            job.phases.clear();
+            job.phase_ms.clear();
+            job.generated.clear();
+        }
+    }
+
+    pub fn on_gpu(&self) -> bool {
+        self.gpu.is_some()
+    }
+
+    /// The backend the decoders run on, for people.
+    pub fn inference(&self) -> String {
+        match &self.gpu {
+            Some(g) => format!("WebGPU (burn-wgpu, {})", g.adapter),
+            None => "CPU (burn-flex)".to_string(),
+        }
+    }
+
+    /// Waiting for the GPU: stepping again now would do nothing.
+    pub fn waiting(&self) -> bool {
+        self.job.as_ref().is_some_and(|j| j.pending.as_ref().is_some_and(|(p, _)| p.borrow().is_none()))
     }
 
     pub fn fps(&self) -> f32 {
@@ -104,6 +166,7 @@ impl Generator {
             preset: preset.clone(),
             requests,
             lengths,
+            pending: None,
             next: same,
             phases: self.phases[..same].to_vec(),
             keys,
@@ -114,23 +177,73 @@ impl Generator {
         });
     }
 
-    /// Generates one phase of the run under way; gives the fall when the run is done.
+    /// Generates one phase of the run under way (on the GPU: starts it, or takes it when it
+    /// is back); gives the fall when the run is done.
     pub fn step(&mut self) -> Option<Made> {
         let job = self.job.as_mut()?;
         if job.next < job.requests.len() {
-            let t0 = now_ms();
             let start = self.weights.meta.start_frame;
             let initial = job.phases.last().and_then(|p| p.last()).copied().unwrap_or(start);
             let p = job.next;
-            let frames = inference::generate_phase(
-                &self.weights.model,
-                p,
-                &job.requests[p],
-                &initial,
-                job.preset.temperature,
-                !self.weights.meta.baseline,
-                &self.device,
-            );
+            let uses_initial = !self.weights.meta.baseline;
+            let frames = match (&self.gpu, job.pending.take()) {
+                (None, _) => {
+                    let t0 = now_ms();
+                    let frames = inference::generate_phase(
+                        &self.weights.model,
+                        p,
+                        &job.requests[p],
+                        &initial,
+                        job.preset.temperature,
+                        uses_initial,
+                        &self.cpu,
+                    );
+                    Some((frames, t0))
+                }
+                (Some(gpu), None) => {
+                    let recon = inference::decode_phase(
+                        &gpu.model,
+                        p,
+                        &job.requests[p],
+                        &initial,
+                        job.preset.temperature,
+                        uses_initial,
+                        &gpu.device,
+                    );
+                    let cell: Pending = Rc::default();
+                    let out = cell.clone();
+                    wasm_bindgen_futures::spawn_local(async move {
+                        let values = recon
+                            .into_data_async()
+                            .await
+                            .map_err(|e| format!("{e:?}"))
+                            .and_then(|d| d.try_to_vec::<f32>().map_err(|e| format!("{e:?}")));
+                        *out.borrow_mut() = Some(values);
+                    });
+                    job.pending = Some((cell, now_ms()));
+                    None
+                }
+                (Some(_), Some((cell, t0))) => {
+                    let got = cell.borrow_mut().take();
+                    match got {
+                        None => {
+                            job.pending = Some((cell, t0));
+                            None
+                        }
+                        Some(Ok(values)) => Some((inference::place_phase(&values, &initial), t0)),
+                        Some(Err(e)) => {
+                            // The GPU failed (a lost device, say): the CPU takes over and makes
+                            // this run from its start.
+                            self.failures.push(format!(
+                                "WebGPU failed ({e}); the model runs on the CPU (burn-flex) from now on"
+                            ));
+                            self.set_gpu(None);
+                            return None;
+                        }
+                    }
+                }
+            };
+            let (frames, t0) = frames?;
             job.phases.push(frames);
             job.phase_ms.push(now_ms() - t0);
             job.generated.push(p);

@@ -16,7 +16,9 @@
 //! fallgen.getPreset();   // the current preset, as the URL fragment holds it
 //! await fallgen.generate("impact=legs.push&seed=4.4.4")
 //!                        // {ms, phaseMs, phases, frames, fps, preset, notices, inference}
-//! fallgen.backend();     // {inference: "CPU (burn-flex)", renderer: "WebGPU"}
+//! fallgen.backend();     // {inference: "CPU (burn-flex)", renderer: "WebGPU", choice: "auto",
+//!                        //  webgpu: {adapter: "...", software: true} or null}
+//! fallgen.setInference("webgpu");  // or "cpu", "auto": where the model runs
 //! fallgen.reroll(); fallgen.surprise(); fallgen.setLock({phase: 0, locked: true});
 //! fallgen.copyLink(); fallgen.lastLink();
 //! fallgen.frames();      // the fall on screen: {fps, trans: [[x,y,z]...], rotations: [[[x,y,z,w] x24]...]}
@@ -59,6 +61,8 @@ pub enum Command {
     Surprise,
     SetLock(usize, bool),
     CopyLink,
+    /// Where the model runs: "auto", "cpu" or "webgpu".
+    SetInference(String),
 }
 
 thread_local! {
@@ -183,6 +187,7 @@ pub fn install(ctx: &egui::Context) {
     command(&obj, "reroll", |_| Some(Command::Reroll));
     command(&obj, "surprise", |_| Some(Command::Surprise));
     command(&obj, "copyLink", |_| Some(Command::CopyLink));
+    command(&obj, "setInference", |v| v.as_string().map(Command::SetInference));
     // setLock({phase: 0, locked: true})
     command(&obj, "setLock", |v| {
         let phase = number(&v, "phase")?;

@@ -77,6 +77,67 @@ pub struct FallgenApp {
     /// the clip on screen is settled for.
     raw_fall: Option<Clip>,
     settled_for: Option<BodyKind>,
+    /// Where the user wants the model to run.
+    inference: Inference,
+    /// The page's WebGPU device (eframe's), when the view runs on WebGPU.
+    webgpu: Option<WebGpu>,
+}
+
+/// Where the model runs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Inference {
+    /// WebGPU on a hardware adapter, the CPU otherwise (a software adapter is slower than
+    /// the CPU backend for a decoder this small).
+    Auto,
+    Cpu,
+    WebGpu,
+}
+
+impl Inference {
+    fn parse(s: &str) -> Option<Inference> {
+        match s {
+            "auto" => Some(Inference::Auto),
+            "cpu" => Some(Inference::Cpu),
+            "webgpu" => Some(Inference::WebGpu),
+            _ => None,
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            Inference::Auto => "auto",
+            Inference::Cpu => "cpu",
+            Inference::WebGpu => "webgpu",
+        }
+    }
+}
+
+/// The view's WebGPU handles, which Burn shares (one device for drawing and inference), and
+/// Burn's device on them once registered.
+struct WebGpu {
+    render: egui_wgpu::RenderState,
+    adapter: String,
+    software: bool,
+    burn: Option<burn::prelude::Device>,
+}
+
+impl WebGpu {
+    fn device(&mut self) -> Result<burn::prelude::Device, String> {
+        if let Some(d) = &self.burn {
+            return Ok(d.clone());
+        }
+        let r = &self.render;
+        let setup = burn::tensor::wgpu::WgpuSetup {
+            instance: r.instance.clone(),
+            adapter: r.adapter.clone(),
+            device: r.device.clone(),
+            queue: r.queue.clone(),
+            backend: wgpu::Backend::BrowserWebGpu,
+        };
+        let d = burn::prelude::Device::wgpu_options().setup(setup).init().map_err(|e| format!("{e}"))?;
+        self.burn = Some(d.clone());
+        Ok(d)
+    }
 }
 
 impl FallgenApp {
@@ -92,6 +153,18 @@ impl FallgenApp {
             wgpu::Backend::Gl => "WebGL2".to_string(),
             other => format!("{other:?}"),
         };
+        let webgpu = (info.backend == wgpu::Backend::BrowserWebGpu).then(|| WebGpu {
+            render: render_state.clone(),
+            // Browsers often keep the adapter's name to themselves.
+            adapter: match (info.name.is_empty(), info.device_type == wgpu::DeviceType::Cpu) {
+                (false, _) => info.name.clone(),
+                (true, true) => "a software WebGPU adapter".to_string(),
+                (true, false) => "the browser's WebGPU adapter".to_string(),
+            },
+            software: info.device_type == wgpu::DeviceType::Cpu,
+            burn: None,
+        });
+        let (inference, inference_notice) = inference_from_query();
         js_api::install(&cc.egui_ctx);
         // A dark stage: the body reads best against it, whatever the system theme.
         cc.egui_ctx.set_theme(egui::Theme::Dark);
@@ -131,7 +204,10 @@ impl FallgenApp {
             chosen_clip: false,
             raw_fall: None,
             settled_for: None,
+            inference,
+            webgpu,
         };
+        app.notices.extend(inference_notice);
         if !link_notices.is_empty() {
             app.notices.push(format!("Parts of the link were left out: {}.", link_notices.join("; ")));
         }
@@ -173,9 +249,11 @@ impl FallgenApp {
                 }
                 loader::Arrival::Weights(result) => match *result {
                     Ok(w) => {
-                        let mut g = generator::Generator::new(w);
-                        g.start(&self.preset, None);
-                        self.generator = Some(g);
+                        self.generator = Some(generator::Generator::new(w));
+                        self.place_model();
+                        if let Some(g) = self.generator.as_mut() {
+                            g.start(&self.preset, None);
+                        }
                         self.publish_backend();
                     }
                     Err(e) => {
@@ -284,6 +362,10 @@ impl FallgenApp {
                 }
             }
             CopyLink => self.copy_link(),
+            SetInference(name) => match Inference::parse(&name) {
+                Some(c) => self.set_inference(c),
+                None => self.notices.push(format!("setInference: no backend named '{name}' (auto, cpu, webgpu)")),
+            },
             SetPreset(text) => {
                 let old = self.preset.clone();
                 let notices = self.take_preset(&text, ctx);
@@ -350,15 +432,74 @@ impl FallgenApp {
         self.preset.camera = if is_default && self.preset.camera.is_none() { None } else { Some(c) };
     }
 
-    fn publish_backend(&self) {
-        let inference = match (&self.generator, &self.model_error) {
-            (Some(_), _) => "CPU (burn-flex)".to_string(),
+    /// Where the model runs now, for people.
+    fn inference_name(&self) -> String {
+        match (&self.generator, &self.model_error) {
+            (Some(g), _) => g.inference(),
             (None, Some(_)) => "none (the model did not load)".to_string(),
             (None, None) => "loading".to_string(),
-        };
+        }
+    }
+
+    fn publish_backend(&self) {
+        let webgpu = self.webgpu.as_ref().map(|w| serde_json::json!({ "adapter": w.adapter, "software": w.software }));
         js_api::publish_backend(
-            serde_json::json!({ "inference": inference, "renderer": self.backend }).to_string(),
+            serde_json::json!({
+                "inference": self.inference_name(),
+                "renderer": self.backend,
+                "choice": self.inference.name(),
+                "webgpu": webgpu,
+            })
+            .to_string(),
         );
+    }
+
+    /// Puts the model where the user's choice says (WebGPU only on the page's WebGPU device);
+    /// a move regenerates the whole fall.
+    fn place_model(&mut self) {
+        let Some(g) = self.generator.as_mut() else { return };
+        let want = match (self.inference, &self.webgpu) {
+            (Inference::Cpu, _) | (_, None) => false,
+            (Inference::WebGpu, Some(_)) => true,
+            (Inference::Auto, Some(w)) => !w.software,
+        };
+        if g.on_gpu() == want {
+            return;
+        }
+        if !want {
+            g.set_gpu(None);
+        } else if let Some(w) = self.webgpu.as_mut() {
+            match w.device() {
+                Ok(device) => {
+                    use burn::module::Module as _;
+                    let model = g.weights.model.clone().to_device(&device);
+                    g.set_gpu(Some(generator::Gpu { device, model, adapter: w.adapter.clone() }));
+                }
+                Err(e) => {
+                    self.notices.push(format!("WebGPU could not run the model ({e}); it runs on the CPU."));
+                    return;
+                }
+            }
+        }
+        self.publish_backend();
+    }
+
+    fn set_inference(&mut self, choice: Inference) {
+        if choice == self.inference {
+            return;
+        }
+        self.inference = choice;
+        if choice == Inference::WebGpu && self.webgpu.is_none() {
+            self.notices.push(
+                "This page has no WebGPU (the view runs on WebGL2), so the model stays on the CPU.".to_string(),
+            );
+        }
+        let was = self.generator.as_ref().map(|g| g.on_gpu());
+        self.place_model();
+        self.publish_backend();
+        if was.is_some() && was != self.generator.as_ref().map(|g| g.on_gpu()) {
+            self.restart_generation();
+        }
     }
 
     /// Runs a step of generation; shows the fall when it is done, the playhead kept where it
@@ -379,10 +520,16 @@ impl FallgenApp {
             if let Some(made) = g.step() {
                 break made;
             }
-            if generator::now_ms() - budget_start > 8.0 {
+            if !g.failures.is_empty() {
+                self.notices.append(&mut g.failures);
+                self.publish_backend();
+                return;
+            }
+            if g.waiting() || generator::now_ms() - budget_start > 8.0 {
                 return;
             }
         };
+        let inference = g.inference();
         let auto = std::mem::replace(&mut self.auto_run, false);
         self.last_timing = Some((made.total_ms, made.phase_ms.clone()));
         if auto && self.chosen_clip {
@@ -420,7 +567,7 @@ impl FallgenApp {
                 "fps": self.clip.fps,
                 "preset": self.preset.fragment(&self.ontology),
                 "notices": notices,
-                "inference": "CPU (burn-flex)",
+                "inference": inference,
             });
             js_api::answer(ticket, &answer.to_string());
         }
@@ -519,12 +666,25 @@ impl FallgenApp {
         );
         ui.separator();
         ui.label(format!("Renderer: {}", self.backend));
-        let inference = match (&self.generator, &self.model_error) {
-            (Some(_), _) => "Model: CPU (burn-flex)".to_string(),
-            (None, Some(_)) => "Model: not loaded".to_string(),
-            (None, None) => "Model: loading…".to_string(),
-        };
-        ui.label(inference);
+        ui.label(format!("Model: {}", self.inference_name()));
+        let mut choice = self.inference;
+        ui.horizontal(|ui| {
+            ui.label("run it on");
+            ui.radio_value(&mut choice, Inference::Auto, "auto")
+                .on_hover_text("WebGPU on a hardware GPU, the CPU otherwise");
+            ui.radio_value(&mut choice, Inference::Cpu, "CPU");
+            let why = match &self.webgpu {
+                None => "no WebGPU in this browser (the view runs on WebGL2)".to_string(),
+                Some(w) if w.software => format!("{} is a software adapter: slower than the CPU here", w.adapter),
+                Some(w) => w.adapter.clone(),
+            };
+            ui.add_enabled_ui(self.webgpu.is_some(), |ui| {
+                ui.radio_value(&mut choice, Inference::WebGpu, "WebGPU").on_hover_text(&why).on_disabled_hover_text(&why);
+            });
+        });
+        if choice != self.inference {
+            self.set_inference(choice);
+        }
         if let Some((_, phases)) = &self.last_timing {
             let ms: f64 = phases.iter().sum();
             ui.label(RichText::new(format!("last fall: {ms:.1} ms of generating")).small().weak());
@@ -806,6 +966,24 @@ impl eframe::App for FallgenApp {
 }
 
 /// The page's fragment, without `#`.
+/// `?inference=cpu|webgpu|auto` in the page's address: where the model runs (not part of a
+/// preset: it says what the visitor's machine should do, not what the fall is).
+fn inference_from_query() -> (Inference, Option<String>) {
+    let search = web_sys::window().and_then(|w| w.location().search().ok()).unwrap_or_default();
+    for part in search.trim_start_matches('?').split('&') {
+        if let Some(v) = part.strip_prefix("inference=") {
+            return match Inference::parse(v) {
+                Some(c) => (c, None),
+                None => (
+                    Inference::Auto,
+                    Some(format!("The address asks for inference on '{v}', which is none of auto, cpu, webgpu: auto it is.")),
+                ),
+            };
+        }
+    }
+    (Inference::Auto, None)
+}
+
 fn location_hash() -> String {
     web_sys::window().and_then(|w| w.location().hash().ok()).unwrap_or_default()
 }

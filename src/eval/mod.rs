@@ -179,7 +179,7 @@ pub fn train_recognizer(
 ) -> Result<RecognizerWeights, String> {
     let started = std::time::Instant::now();
     let split = Split::load(o, dir, true, t.fps)?;
-    let (train, test) = (&split.train[0], &split.test[0]);
+    let train = &split.train[0];
     let heads: Vec<usize> = o.groups().map(|(_, _, g)| g.values.len()).collect();
     let head_phases: Vec<usize> = o.groups().map(|(p, _, _)| p).collect();
     let config = RecognizerConfig::new(heads.clone(), head_phases, o.phases.len());

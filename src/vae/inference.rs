@@ -38,6 +38,21 @@ pub fn generate_phase(
     uses_initial: bool,
     device: &Device,
 ) -> Vec<Frame> {
+    let recon = decode_phase(model, p, req, initial, temperature, uses_initial, device);
+    place_phase(&recon.into_data().try_to_vec::<f32>().unwrap_or_default(), initial)
+}
+
+/// The decoder's output for a phase, [1, frames, FEATURES], still on `device` (a GPU's output
+/// is read back with `place_phase` once it is there: the web cannot wait for it).
+pub fn decode_phase(
+    model: &FallDecoder,
+    p: usize,
+    req: &PhaseRequest,
+    initial: &Frame,
+    temperature: f32,
+    uses_initial: bool,
+    device: &Device,
+) -> Tensor<3> {
     let d = model.phases[p].d_model();
     let z: Vec<f32> = latent(req.seed, d).into_iter().map(|x| x * temperature).collect();
     let z = Tensor::<2>::from_data(TensorData::new(z, [1, d]), device);
@@ -50,9 +65,12 @@ pub fn generate_phase(
     let init = Tensor::<2>::from_data(TensorData::new(init, [1, FEATURES]), device);
     let frames = req.frames.max(1);
     let pad = Tensor::<2, Bool>::from_data(TensorData::new(vec![false; frames], [1, frames]), device);
-    let recon = model.phases[p].decode(z, &labels, uses_initial.then_some(init), pad);
-    let v: Vec<f32> = recon.into_data().try_to_vec::<f32>().unwrap_or_default();
-    let mut out = to_frames(&v);
+    model.phases[p].decode(z, &labels, uses_initial.then_some(init), pad)
+}
+
+/// A phase's frames from the decoder's values, moved to where `initial` stands.
+pub fn place_phase(values: &[f32], initial: &Frame) -> Vec<Frame> {
+    let mut out = to_frames(values);
     let (x, z) = (initial[JOINT_COUNT][0], initial[JOINT_COUNT][2]);
     for f in &mut out {
         f[JOINT_COUNT][0] += x;

@@ -106,11 +106,12 @@ for (const mode of ['webgl', 'webgpu']) {
       await writeFile(path.join(here, 'out', `app-${mode}.png`), await page.screenshot());
     });
 
-    it('generates the frames the native decoder generates for the same preset', async () => {
+    it('generates the frames the native decoder generates for the same preset', async (t) => {
       const browserFrames = await page.evaluate(() => fallgen.frames());
       const native = await nativeFrames(PRESET);
       assert.deepEqual(browserFrames.phases, native.phases);
       const d = maxDifference(browserFrames, native);
+      t.diagnostic(`CPU in the page against native burn-flex: largest difference ${d.toExponential(2)}`);
       assert.ok(d < 1e-3, `browser and native differ by up to ${d}`);
     });
 
@@ -167,6 +168,49 @@ for (const mode of ['webgl', 'webgpu']) {
       assert.equal(await p2.evaluate(() => fallgen.getPreset()), await page.evaluate(() => fallgen.getPreset()));
       await other.close();
     });
+
+    if (mode === 'webgpu') {
+      it('runs the model on WebGPU when asked, within float tolerance of the native decoder, and back on the CPU', async (t) => {
+        // SwiftShader is a software adapter, which "auto" leaves to the CPU; ?inference=webgpu
+        // makes the page use it (burn-wgpu on the page's own device), as a user's pick would.
+        const p2 = await context.newPage();
+        watch(p2, host, errors, foreign);
+        await p2.goto(`${host.origin}/?inference=webgpu#${PRESET}`);
+        await until(p2, () => fallgen.state().clip.source === 'generated', null, 'a fall made on WebGPU', 180000);
+        const b = await p2.evaluate(() => fallgen.backend());
+        assert.ok(b.inference.startsWith('WebGPU (burn-wgpu'), JSON.stringify(b));
+        assert.equal(b.choice, 'webgpu');
+        assert.equal(b.webgpu.software, true);
+        const native = await nativeFrames(PRESET);
+        const onGpu = await p2.evaluate(() => fallgen.frames());
+        assert.deepEqual(onGpu.phases, native.phases);
+        const d = maxDifference(onGpu, native);
+        t.diagnostic(`WebGPU (${b.webgpu.adapter}) against native burn-flex: largest difference ${d.toExponential(2)}`);
+        assert.ok(d < 1e-2, `WebGPU and native differ by up to ${d}`);
+        // A change regenerates on the GPU too, and the answer says where it ran.
+        const answer = await p2.evaluate(() => fallgen.generate('glitch=flail.slow'));
+        assert.ok(answer.inference.startsWith('WebGPU'), JSON.stringify(answer));
+        assert.deepEqual(answer.phases, [1, 2]);
+        // Back to the CPU: the whole fall is made again there, as natively.
+        await p2.evaluate(() => fallgen.generate(`glitch=stumble.medium`));
+        await p2.evaluate(() => fallgen.setInference('cpu'));
+        await until(p2, () => fallgen.backend().inference === 'CPU (burn-flex)' && !fallgen.state().generating, null, 'the CPU again');
+        await p2.evaluate(() => fallgen.redraw());
+        await until(p2, () => !fallgen.state().generating, null, 'the fall on the CPU');
+        const onCpu = await p2.evaluate(() => fallgen.frames());
+        assert.ok(maxDifference(onCpu, native) < 1e-3, 'the CPU fall is the native one');
+        await p2.close();
+      });
+    } else {
+      it('has no WebGPU to run the model on, says so when asked, and keeps the CPU', async () => {
+        const b = await page.evaluate(() => fallgen.backend());
+        assert.equal(b.webgpu, null);
+        await page.evaluate(() => fallgen.setInference('webgpu'));
+        await until(page, () => fallgen.state().notices.some((n) => n.includes('no WebGPU')), null, 'the notice');
+        assert.equal((await page.evaluate(() => fallgen.backend())).inference, 'CPU (burn-flex)');
+        await page.evaluate(() => fallgen.setInference('auto'));
+      });
+    }
 
     it('logs no console errors and asks no other origin', () => {
       assert.deepEqual(errors, []);
