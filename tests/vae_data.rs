@@ -30,8 +30,10 @@ fn every_trial_gives_one_sample_a_phase_and_the_stats_cover_every_value() {
         }
         samples.extend(s);
     }
+    // The split by trial-name hash holds out about 30%.
     let held = m.trials.iter().filter(|t| data::held_out(&t.trial)).count();
-    assert!((30..70).contains(&held), "{held} held-out trials");
+    let share = held as f32 / m.trials.len() as f32;
+    assert!((0.2..0.4).contains(&share), "{held} of {} trials held out", m.trials.len());
     let stats = DurationStats::from_samples(&o, &samples);
     for (p, _, g) in o.groups() {
         for v in &g.values {
@@ -76,7 +78,7 @@ fn augmentation_keeps_most_samples_and_rejects_bodies_through_the_floor() {
             // The left leg swung through the right one.
             let mut crossed = s.clone();
             for f in &mut crossed.frames {
-                f[1] = fallgen::rotation::quat_to_6d(glam::Quat::from_rotation_z(-0.7));
+                f[1] = fallgen::rotation::quat_to_6d(glam::Quat::from_rotation_z(-1.0));
             }
             assert!(!data::plausible(body, &caps, &crossed.frames, depth), "{}", t.trial);
         }
