@@ -4,10 +4,8 @@
 
 use std::path::Path;
 
-use fallgen::eval::recognizer::Fall;
-use fallgen::eval::{Evaluation, RecognizerWeights, accuracy, predict, trial_spans};
+use fallgen::eval::{Evaluation, RecognizerWeights, held_out};
 use fallgen::ontology::Ontology;
-use fallgen::vae::data::Split;
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -18,13 +16,7 @@ fn the_recognizer_reproduces_its_held_out_accuracy() {
     let o = Ontology::falls();
     let dir = root().join("data/dataset");
     let rec = RecognizerWeights::read(&root().join("weights/recognizer")).unwrap();
-    let fps = rec.meta.training.fps;
-    let split = Split::load(&o, &dir, true, fps).unwrap();
-    let spans = trial_spans(&o, &dir, fps).unwrap();
-    let test = &split.test[0];
-    let falls: Vec<Fall> = test.iter().map(|s| Fall { frames: &s.frames, phases: &spans[&s.trial] }).collect();
-    let labels: Vec<Vec<usize>> = test.iter().map(|s| s.labels.clone()).collect();
-    let (per, _) = accuracy(&predict(&rec.model, &falls), &labels);
+    let per = held_out(&o, &dir, &rec.model, rec.meta.training.fps).unwrap().accuracy;
     assert_eq!(per.len(), rec.meta.heads.len());
     for ((h, got), want) in rec.meta.heads.iter().zip(&per).zip(&rec.meta.held_out_accuracy) {
         assert!((got - want).abs() < 1e-6, "{h}: {got} now, {want} recorded");

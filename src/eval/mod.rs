@@ -133,16 +133,25 @@ pub struct Misread {
 /// Measures a recognizer on the dataset's held-out trials.
 pub fn held_out(o: &Ontology, dir: &Path, model: &Recognizer, fps: f32) -> Result<HeldOut, String> {
     let split = Split::load(o, dir, true, fps)?;
-    let spans = trial_spans(o, dir, fps)?;
-    let test = &split.test[0];
+    Ok(read_trials(o, model, &split.test[0], &trial_spans(o, dir, fps)?))
+}
+
+/// The recognizer's reading of whole-fall samples (`spans`: each trial's phases).
+fn read_trials(
+    o: &Ontology,
+    model: &Recognizer,
+    test: &[PhaseSample],
+    spans: &BTreeMap<String, Vec<(usize, usize)>>,
+) -> HeldOut {
     let falls: Vec<Fall> = test.iter().map(|s| Fall { frames: &s.frames, phases: &spans[&s.trial] }).collect();
     let labels: Vec<Vec<usize>> = test.iter().map(|s| s.labels.clone()).collect();
     let pred = predict(model, &falls);
     let (accuracy, _) = accuracy(&pred, &labels);
-    let confusion = o
-        .groups()
+    let groups: Vec<_> = o.groups().map(|(_, _, g)| g).collect();
+    let confusion = groups
+        .iter()
         .enumerate()
-        .map(|(h, (_, _, g))| {
+        .map(|(h, g)| {
             let mut m = vec![vec![0; g.values.len()]; g.values.len()];
             for (p, l) in pred.iter().zip(&labels) {
                 m[l[h]][p[h]] += 1;
@@ -150,7 +159,6 @@ pub fn held_out(o: &Ontology, dir: &Path, model: &Recognizer, fps: f32) -> Resul
             m
         })
         .collect();
-    let groups: Vec<_> = o.groups().map(|(_, _, g)| g).collect();
     let mut misreads = Vec::new();
     for ((s, p), l) in test.iter().zip(&pred).zip(&labels) {
         for (h, g) in groups.iter().enumerate() {
@@ -165,7 +173,7 @@ pub fn held_out(o: &Ontology, dir: &Path, model: &Recognizer, fps: f32) -> Resul
             }
         }
     }
-    Ok(HeldOut { accuracy, confusion, misreads })
+    HeldOut { accuracy, confusion, misreads }
 }
 
 /// Trains the recognizer on the training split (with the models' augmentation) and measures
@@ -179,7 +187,7 @@ pub fn train_recognizer(
 ) -> Result<RecognizerWeights, String> {
     let started = std::time::Instant::now();
     let split = Split::load(o, dir, true, t.fps)?;
-    let train = &split.train[0];
+    let (train, test) = (&split.train[0], &split.test[0]);
     let heads: Vec<usize> = o.groups().map(|(_, _, g)| g.values.len()).collect();
     let head_phases: Vec<usize> = o.groups().map(|(p, _, _)| p).collect();
     let config = RecognizerConfig::new(heads.clone(), head_phases, o.phases.len());
@@ -230,7 +238,7 @@ pub fn train_recognizer(
         progress(epoch + 1, loss_sum / order.len().div_ceil(t.batch) as f32, correct as f32 / seen.max(1) as f32);
     }
     let model = model.valid();
-    let per = held_out(o, dir, &model, t.fps)?.accuracy;
+    let per = read_trials(o, &model, test, &spans).accuracy;
     let manifest = std::fs::read(dir.join("manifest.json")).map_err(|e| e.to_string())?;
     Ok(RecognizerWeights {
         meta: RecognizerMeta {
