@@ -112,21 +112,20 @@ impl Inference {
     }
 }
 
-/// The view's WebGPU handles, which Burn shares (one device for drawing and inference), and
-/// Burn's device on them once registered.
+/// The view's WebGPU adapter, whose device Burn shares (one device for drawing and
+/// inference), and Burn's device on it once registered.
 struct WebGpu {
-    render: egui_wgpu::RenderState,
     adapter: String,
     software: bool,
     burn: Option<burn::prelude::Device>,
 }
 
 impl WebGpu {
-    fn device(&mut self) -> Result<burn::prelude::Device, String> {
+    /// Burn's device on the view's handles `r` (registered on first use).
+    fn device(&mut self, r: &egui_wgpu::RenderState) -> Result<burn::prelude::Device, String> {
         if let Some(d) = &self.burn {
             return Ok(d.clone());
         }
-        let r = &self.render;
         let setup = burn::tensor::wgpu::WgpuSetup {
             instance: r.instance.clone(),
             adapter: r.adapter.clone(),
@@ -154,7 +153,6 @@ impl FallgenApp {
             other => format!("{other:?}"),
         };
         let webgpu = (info.backend == wgpu::Backend::BrowserWebGpu).then(|| WebGpu {
-            render: render_state.clone(),
             // Browsers often keep the adapter's name to themselves.
             adapter: match (info.name.is_empty(), info.device_type == wgpu::DeviceType::Cpu) {
                 (false, _) => info.name.clone(),
@@ -455,21 +453,21 @@ impl FallgenApp {
     }
 
     /// Puts the model where the user's choice says (WebGPU only on the page's WebGPU device);
-    /// a move regenerates the whole fall.
-    fn place_model(&mut self) {
-        let Some(g) = self.generator.as_mut() else { return };
+    /// says whether it moved (the generator then makes its next run from the start).
+    fn place_model(&mut self) -> bool {
+        let Some(g) = self.generator.as_mut() else { return false };
         let want = match (self.inference, &self.webgpu) {
             (Inference::Cpu, _) | (_, None) => false,
             (Inference::WebGpu, Some(_)) => true,
             (Inference::Auto, Some(w)) => !w.software,
         };
         if g.on_gpu() == want {
-            return;
+            return false;
         }
         if !want {
             g.set_gpu(None);
         } else if let Some(w) = self.webgpu.as_mut() {
-            match w.device() {
+            match w.device(&self.render_state) {
                 Ok(device) => {
                     use burn::module::Module as _;
                     let model = g.weights.model.clone().to_device(&device);
@@ -477,11 +475,11 @@ impl FallgenApp {
                 }
                 Err(e) => {
                     self.notices.push(format!("WebGPU could not run the model ({e}); it runs on the CPU."));
-                    return;
+                    return false;
                 }
             }
         }
-        self.publish_backend();
+        true
     }
 
     fn set_inference(&mut self, choice: Inference) {
@@ -494,12 +492,10 @@ impl FallgenApp {
                 "This page has no WebGPU (the view runs on WebGL2), so the model stays on the CPU.".to_string(),
             );
         }
-        let was = self.generator.as_ref().map(|g| g.on_gpu());
-        self.place_model();
-        self.publish_backend();
-        if was.is_some() && was != self.generator.as_ref().map(|g| g.on_gpu()) {
+        if self.place_model() {
             self.restart_generation();
         }
+        self.publish_backend();
     }
 
     /// Runs a step of generation; shows the fall when it is done, the playhead kept where it
