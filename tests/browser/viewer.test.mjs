@@ -57,7 +57,10 @@ for (const mode of Object.keys(MODES)) {
       await page.goto(host.origin + '/');
       await waitFor(page, () => window.fallgen?.state?.().ready === true, null, 'the body to load', 120000);
       // These tests look at the built-in demo (a known clip); generate.test.mjs looks at the model.
+      // The command is applied on the app's next frame: wait for it, or a fall generated
+      // before it would still be on screen when the first test looks.
       await page.evaluate(() => fallgen.showDemo());
+      await waitFor(page, () => fallgen.state().clip.source === 'keyframed', null, 'the demo clip');
     });
 
     after(async () => {
