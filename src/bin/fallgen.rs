@@ -165,6 +165,15 @@ enum Command {
         #[arg(long, default_value = "data/bodies")]
         bodies: PathBuf,
     },
+    /// Write the decoders' tensors by path and one reference fall (inputs and each phase's
+    /// output) as .npz, for running the same decoder in another framework
+    /// (benches/torch_decoder.py does, in PyTorch).
+    ExportDecoder {
+        #[arg(long, default_value = "weights/concat")]
+        weights: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Train the evaluation's recognizer (ST-GCN, one head per attribute group) on the
     /// training split; prints its held-out accuracy per head.
     TrainRecognizer {
@@ -405,7 +414,8 @@ fn train(
     device.seed(file.train.seed);
     let cfg = file.vae_config(groups.clone());
     let mut model = cfg.init(&device);
-    let variant = if baseline { "baseline".to_string() } else { format!("{:?}", file.model.combine).to_lowercase() };
+    let variant =
+        if baseline { "baseline".to_string() } else { format!("{:?}", file.model.combine).to_lowercase() };
     let manifest_bytes = std::fs::read(dir.join("manifest.json")).map_err(|e| e.to_string())?;
     let mut meta = WeightsMeta {
         format: fallgen::vae::weights::FORMAT,
@@ -431,7 +441,10 @@ fn train(
         let (m, full) = fallgen::vae::weights::read_checkpoint(&ckpt, &device)
             .map_err(|e| format!("--resume: {e} (no checkpoint to resume from?)"))?;
         if m.settings.model != file.model || m.data_hash != meta.data_hash || m.baseline != baseline {
-            return Err(format!("--resume: {} was made with another model config or dataset", ckpt.display()));
+            return Err(format!(
+                "--resume: {} was made with another model config or dataset",
+                ckpt.display()
+            ));
         }
         first_epoch = m.final_losses.as_ref().map_or(0, |r| r.epoch);
         seconds_before = m.training_seconds;
@@ -440,8 +453,12 @@ fn train(
         csv = std::fs::read_to_string(&log).map_err(|e| format!("{}: {e}", log.display()))?;
         say!("resuming at epoch {first_epoch} from {}", ckpt.display());
     }
-    let augmenter =
-        data::Augmenter::new(data::AugmentConfig::default(), &bodies, &split.bodies, split.train.iter().flatten());
+    let augmenter = data::Augmenter::new(
+        data::AugmentConfig::default(),
+        &bodies,
+        &split.bodies,
+        split.train.iter().flatten(),
+    );
     let augment = |s: &data::PhaseSample, r: &mut fallgen::rng::Rng| augmenter.augment(s, r);
     let steps: usize = split.train.iter().map(|p| p.len().div_ceil(file.train.batch.max(1))).sum();
     let total = file.train.epochs;
@@ -486,7 +503,16 @@ fn train(
                     "[{}{}] epoch {:>4}/{total}  params {:.5}  kl {:.3}  initial {:.5} ({:.5} on the skin)  joints {:.5}  vertices {:.5}  floor {:.6}  {:.1} steps/s ({steps} an epoch)  {:.0} s left",
                     "#".repeat(bar),
                     " ".repeat(20 - bar),
-                    row.epoch, row.params, row.kl, row.initial, row.initial_vertices, row.joints, row.vertices, row.floor, row.steps_per_s, left
+                    row.epoch,
+                    row.params,
+                    row.kl,
+                    row.initial,
+                    row.initial_vertices,
+                    row.joints,
+                    row.vertices,
+                    row.floor,
+                    row.steps_per_s,
+                    left
                 );
                 csv_cell.borrow_mut().push_str(&row_csv(row));
                 *last_row.borrow_mut() = Some(row.clone());
@@ -495,8 +521,11 @@ fn train(
                 let mut m_meta = meta.clone();
                 m_meta.final_losses = last_row.borrow().clone();
                 m_meta.training_seconds = seconds_before + started.elapsed().as_secs_f32();
-                let saved = fallgen::vae::weights::write_checkpoint(&m_meta, &m.valid(), &ckpt)
-                    .and_then(|_| std::fs::write(with_ext(&ckpt, "csv"), csv_cell.borrow().as_bytes()).map_err(|e| e.to_string()));
+                let saved =
+                    fallgen::vae::weights::write_checkpoint(&m_meta, &m.valid(), &ckpt).and_then(|_| {
+                        std::fs::write(with_ext(&ckpt, "csv"), csv_cell.borrow().as_bytes())
+                            .map_err(|e| e.to_string())
+                    });
                 match saved {
                     Ok(()) => eprintln!("checkpoint at epoch {epoch}: {}", ckpt.display()),
                     Err(e) => eprintln!("checkpoint at epoch {epoch} not written: {e}"),
@@ -566,7 +595,8 @@ fn generate_check(
             let seeds: Vec<u64> = (0..o.phases.len() as u64).map(|p| seed * 1000 + p).collect();
             let raw = fallgen::vae::inference::generate_fall(&w, &l, &seeds, &[], temperature, &device);
             // Alternate the bodies, so each sees half of the combinations.
-            let (kind, body) = all_bodies.iter().nth((n / every.max(1) + seed as usize) % all_bodies.len()).unwrap();
+            let (kind, body) =
+                all_bodies.iter().nth((n / every.max(1) + seed as usize) % all_bodies.len()).unwrap();
             let deepest = fallgen::vae::inference::floor_depths(&raw, body).into_iter().fold(0.0, f32::max);
             if deepest > 0.02 {
                 raw_below += 1;
@@ -576,7 +606,12 @@ fn generate_check(
             let problems = fallgen::vae::inference::problems(&clip, body);
             checked += 1;
             if !problems.is_empty() {
-                failed.push(format!("{} seed {seed} ({}): {}", o.describe(&l), kind.name(), problems.join("; ")));
+                failed.push(format!(
+                    "{} seed {seed} ({}): {}",
+                    o.describe(&l),
+                    kind.name(),
+                    problems.join("; ")
+                ));
             }
         }
     }
@@ -609,6 +644,26 @@ fn bench_generate(weights: &std::path::Path, runs: usize, bodies: &std::path::Pa
             settle_ms.push(s);
         }
     }
+    // The decoders alone, phase by phase, on the fall `export-decoder` writes: what
+    // benches/torch_decoder.py times in PyTorch.
+    let (reqs, _) =
+        fallgen::vae::inference::requests(&w.meta, &l, &fallgen::vae::export::REFERENCE_SEEDS, &[]);
+    let mut decode_ms = Vec::new();
+    for i in 0..runs + 3 {
+        let t = std::time::Instant::now();
+        let phases = fallgen::vae::inference::generate(
+            &w.model,
+            &reqs,
+            w.meta.start_frame,
+            1.0,
+            !w.meta.baseline,
+            &device,
+        );
+        std::hint::black_box(phases);
+        if i >= 3 {
+            decode_ms.push(t.elapsed().as_secs_f64() * 1000.0);
+        }
+    }
     let median = |v: &mut Vec<f64>| {
         v.sort_by(|a, b| a.total_cmp(b));
         v[v.len() / 2]
@@ -617,13 +672,24 @@ fn bench_generate(weights: &std::path::Path, runs: usize, bodies: &std::path::Pa
         "{}",
         serde_json::json!({
             "backend": "burn-flex (native)",
+            "threads": rayon_threads(),
             "runs": runs,
             "frames": frames,
             "generateMs": median(&mut gen_ms),
             "settleMs": median(&mut settle_ms),
+            "decodeMs": median(&mut decode_ms),
         })
     );
     Ok(())
+}
+
+/// Threads burn-flex's matrix products may use: rayon's pool, which RAYON_NUM_THREADS sets.
+fn rayon_threads() -> usize {
+    std::env::var("RAYON_NUM_THREADS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .filter(|&n| n > 0)
+        .unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1))
 }
 
 /// "7.3.12" -> [7, 3, 12].
@@ -668,7 +734,14 @@ fn generate(
     if !(0.0..=10.0).contains(&temperature) {
         return Err(format!("temperature {temperature}: use 0 (the mean fall) to about 2"));
     }
-    let raw = fallgen::vae::inference::generate_fall(&w, &l, &seeds, &lengths, temperature, &burn::prelude::Device::flex());
+    let raw = fallgen::vae::inference::generate_fall(
+        &w,
+        &l,
+        &seeds,
+        &lengths,
+        temperature,
+        &burn::prelude::Device::flex(),
+    );
     let body = body.unwrap_or(preset.body.name());
     let b = body_named(bodies, body)?;
     let clip = fallgen::vae::inference::settle(&raw, &b);
@@ -740,6 +813,17 @@ fn run(cli: Cli) -> Result<(), String> {
             generate_check(&weights, seeds, every, temperature, &bodies)?
         }
         Command::BenchGenerate { weights, runs, bodies } => bench_generate(&weights, runs, &bodies)?,
+        Command::ExportDecoder { weights, out } => {
+            let w = load_weights(&weights)?;
+            let bytes = fallgen::vae::export::decoder_npz(&w, 1.0, &burn::prelude::Device::flex())?;
+            std::fs::write(&out, bytes).map_err(|e| format!("{}: {e}", out.display()))?;
+            say!(
+                "{}: {} decoders of {} and a reference fall",
+                out.display(),
+                w.model.phases.len(),
+                weights.display()
+            );
+        }
         Command::TrainRecognizer { out, epochs, dir, bodies } => {
             let o = fallgen::ontology::Ontology::falls();
             let bodies = fallgen::dataset::load_bodies(&bodies)?;
@@ -761,17 +845,34 @@ fn run(cli: Cli) -> Result<(), String> {
             let o = fallgen::ontology::Ontology::falls();
             let rec = fallgen::eval::RecognizerWeights::read(&weights)?;
             let h = fallgen::eval::held_out(&o, &dir, &rec.model, rec.meta.training.fps)?;
-            for (((name, a), m), (_, _, g)) in rec.meta.heads.iter().zip(&h.accuracy).zip(&h.confusion).zip(o.groups()) {
+            for (((name, a), m), (_, _, g)) in
+                rec.meta.heads.iter().zip(&h.accuracy).zip(&h.confusion).zip(o.groups())
+            {
                 say!("{name}: held-out accuracy {a:.3} (rows: true value, columns: predicted)");
                 let w = g.values.iter().map(|v| v.name.len()).max().unwrap_or(4).max(4);
-                say!("  {:w$} {}", "", g.values.iter().map(|v| format!("{:>5.5}", v.name)).collect::<Vec<_>>().join(" "));
+                say!(
+                    "  {:w$} {}",
+                    "",
+                    g.values.iter().map(|v| format!("{:>5.5}", v.name)).collect::<Vec<_>>().join(" ")
+                );
                 for (v, row) in g.values.iter().zip(m) {
-                    say!("  {:w$} {}", v.name, row.iter().map(|c| format!("{c:>5}")).collect::<Vec<_>>().join(" "));
+                    say!(
+                        "  {:w$} {}",
+                        v.name,
+                        row.iter().map(|c| format!("{c:>5}")).collect::<Vec<_>>().join(" ")
+                    );
                 }
             }
             say!("misread trials:");
             for m in &h.misreads {
-                say!("  {} {}: {} read as {} ({})", m.trial, rec.meta.heads[m.head], m.truth, m.predicted, m.labels);
+                say!(
+                    "  {} {}: {} read as {} ({})",
+                    m.trial,
+                    rec.meta.heads[m.head],
+                    m.truth,
+                    m.predicted,
+                    m.labels
+                );
             }
         }
         Command::Eval { out, repetitions, weights, dir, bodies } => {
@@ -780,18 +881,38 @@ fn run(cli: Cli) -> Result<(), String> {
             let rec = fallgen::eval::RecognizerWeights::read(&weights.join("recognizer"))?;
             let device = burn::prelude::Device::flex();
             let mut loaded = Vec::new();
-            for (name, file) in [("ACTOR baseline", "baseline"), ("Ours (addition)", "add"), ("Ours (concatenation)", "concat")] {
-                loaded.push((name.to_string(), fallgen::vae::weights::Weights::read(&weights.join(file), &device)?));
+            for (name, file) in [
+                ("ACTOR baseline", "baseline"),
+                ("Ours (addition)", "add"),
+                ("Ours (concatenation)", "concat"),
+            ] {
+                loaded.push((
+                    name.to_string(),
+                    fallgen::vae::weights::Weights::read(&weights.join(file), &device)?,
+                ));
             }
-            let models: Vec<(String, &fallgen::vae::weights::Weights)> = loaded.iter().map(|(n, w)| (n.clone(), w)).collect();
+            let models: Vec<(String, &fallgen::vae::weights::Weights)> =
+                loaded.iter().map(|(n, w)| (n.clone(), w)).collect();
             let started = std::time::Instant::now();
-            let table = fallgen::eval::Evaluation { o: &o, dir: &dir, bodies: &bodies, recognizer: &rec, repetitions, seed: 2024 }
-                .run(&models, &mut |what| eprintln!("evaluating {what} ({:.0} s)", started.elapsed().as_secs_f32()))?;
+            let table = fallgen::eval::Evaluation {
+                o: &o,
+                dir: &dir,
+                bodies: &bodies,
+                recognizer: &rec,
+                repetitions,
+                seed: 2024,
+            }
+            .run(&models, &mut |what| {
+                eprintln!("evaluating {what} ({:.0} s)", started.elapsed().as_secs_f32())
+            })?;
             let md = table.markdown();
             std::fs::write(with_ext(&out, "md"), &md).map_err(|e| e.to_string())?;
             std::fs::write(with_ext(&out, "svg"), table.svg()).map_err(|e| e.to_string())?;
-            std::fs::write(with_ext(&out, "json"), serde_json::to_string_pretty(&table).map_err(|e| e.to_string())?)
-                .map_err(|e| e.to_string())?;
+            std::fs::write(
+                with_ext(&out, "json"),
+                serde_json::to_string_pretty(&table).map_err(|e| e.to_string())?,
+            )
+            .map_err(|e| e.to_string())?;
             say!("{md}");
             say!("evaluated in {:.0} s: {}.md", started.elapsed().as_secs_f32(), out.display());
         }
@@ -815,9 +936,16 @@ fn run(cli: Cli) -> Result<(), String> {
         Command::Train { config, out, baseline, dir, bodies, epochs, resume, backend } => {
             train(&config, &out, baseline, &dir, &bodies, epochs, resume, &backend)?
         }
-        Command::Generate { weights, labels, seed, frames, temperature, body, bodies, out } => {
-            generate(&weights, &labels, seed.as_deref(), frames.as_deref(), temperature, body.as_deref(), &bodies, &out)?
-        }
+        Command::Generate { weights, labels, seed, frames, temperature, body, bodies, out } => generate(
+            &weights,
+            &labels,
+            seed.as_deref(),
+            frames.as_deref(),
+            temperature,
+            body.as_deref(),
+            &bodies,
+            &out,
+        )?,
         Command::Convert { input, output, map, body, bodies } => {
             let clip = read_motion(&input, map.as_deref())?;
             let out_name = output.display().to_string();

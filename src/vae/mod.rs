@@ -5,6 +5,8 @@
 
 pub mod config;
 pub mod data;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod export;
 pub mod inference;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod kinematics;

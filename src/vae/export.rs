@@ -1,0 +1,100 @@
+//! The shipped decoders for other frameworks: every tensor by its path in the model and one
+//! reference fall (its inputs and each phase's decoder output) in an `.npz`, so that a port
+//! (benches/torch_decoder.py) can load the same numbers and check itself against ours before
+//! anyone times it.
+
+use burn::prelude::*;
+use burn::store::ModuleSnapshot;
+
+use super::inference::{PhaseRequest, decode_phase, latent, place_phase, requests};
+use super::model::FEATURES;
+use super::weights::Weights;
+use crate::formats::npz::{Array, Data};
+
+/// Seeds of the reference fall: the first fall `fallgen bench-generate` times.
+pub const REFERENCE_SEEDS: [u64; 3] = [100, 200, 300];
+
+/// What the `.npz` holds, by entry name:
+/// - `config`: the decoder's config as JSON (d_model, d_ff, heads, layers, combine, residual),
+///   `variant`: "concat", "add" or "baseline";
+/// - `param/<path>`: each tensor, Burn's layout (a Linear's weight is [in, out]);
+/// - `start`: the pose the fall starts from, [25, 6];
+/// - `phase<p>/labels`, `phase<p>/z` (the latent, temperature applied), `phase<p>/output`
+///   (the decoder's frames before they are moved to where the phase starts, [T, 150]).
+pub fn decoder_npz(w: &Weights, temperature: f32, device: &Device) -> Result<Vec<u8>, String> {
+    let mut entries: Vec<(String, Array)> = Vec::new();
+    let cfg = w.meta.settings.vae_config(w.meta.groups.clone());
+    let config = serde_json::json!({
+        "d_model": cfg.d_model,
+        "d_ff": cfg.d_ff,
+        "heads": cfg.heads,
+        "layers": cfg.layers,
+        "combine": cfg.combine,
+        "residual": cfg.residual,
+        "features": FEATURES,
+    });
+    entries.push(("config".into(), Array::string(&config.to_string())));
+    entries.push(("variant".into(), Array::string(&w.meta.variant)));
+    for t in w.model.collect(None, None, true) {
+        let data = burn::store::bridge::to_data(&t).map_err(|e| format!("{}: {e:?}", t.name))?;
+        let shape = data.shape().to_vec();
+        let values = data.convert::<f32>().try_into_vec::<f32>().map_err(|e| format!("{}: {e:?}", t.name))?;
+        entries.push((format!("param/{}", t.name), Array::f32(shape, values)));
+    }
+    let start = w.meta.start_frame;
+    entries
+        .push(("start".into(), Array::f32(vec![start.len(), 6], start.iter().flatten().copied().collect())));
+
+    let l = w.meta.ontology.default_labels();
+    let (reqs, _) = requests(&w.meta, &l, &REFERENCE_SEEDS, &[]);
+    let mut initial = start;
+    for (p, req) in reqs.iter().enumerate() {
+        let PhaseRequest { labels, seed, .. } = req;
+        let d = w.model.phases[p].d_model();
+        let z: Vec<f32> = latent(*seed, d).into_iter().map(|x| x * temperature).collect();
+        let out = decode_phase(&w.model, p, req, &initial, temperature, !w.meta.baseline, device);
+        let values = out.into_data().try_into_vec::<f32>().map_err(|e| format!("phase {p}: {e:?}"))?;
+        let frames = place_phase(&values, &initial);
+        initial = *frames.last().unwrap_or(&initial);
+        entries.push((
+            format!("phase{p}/labels"),
+            Array { shape: vec![labels.len()], data: Data::I64(labels.iter().map(|&v| v as i64).collect()) },
+        ));
+        entries.push((format!("phase{p}/z"), Array::f32(vec![d], z)));
+        entries.push((format!("phase{p}/output"), Array::f32(vec![frames.len(), FEATURES], values)));
+    }
+    let refs: Vec<(&str, Array)> = entries.iter().map(|(n, a)| (n.as_str(), a.clone())).collect();
+    Ok(crate::formats::npz::write_npz(&refs))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::vae::inference::generate;
+
+    #[test]
+    fn the_reference_is_the_fall_generation_makes_and_every_tensor_is_there() {
+        let w = Weights::read(std::path::Path::new("weights/concat"), &Device::flex()).unwrap();
+        let bytes = decoder_npz(&w, 1.0, &Device::flex()).unwrap();
+        let npz = crate::formats::npz::read_npz("export", &bytes).unwrap();
+        let params = npz.keys().filter(|k| k.starts_with("param/")).count();
+        assert_eq!(params, w.model.collect(None, None, true).len());
+        assert!(
+            npz.contains_key("param/phases.0.decoder.layers.0.self_attn.query.weight"),
+            "{:?}",
+            npz.keys()
+        );
+
+        let l = w.meta.ontology.default_labels();
+        let (reqs, _) = requests(&w.meta, &l, &REFERENCE_SEEDS, &[]);
+        let phases = generate(&w.model, &reqs, w.meta.start_frame, 1.0, true, &Device::flex());
+        let mut initial = w.meta.start_frame;
+        for (p, frames) in phases.iter().enumerate() {
+            let out = npz[&format!("phase{p}/output")].to_f64().unwrap();
+            assert_eq!(out.len(), frames.len() * FEATURES);
+            let placed = place_phase(&out.iter().map(|&x| x as f32).collect::<Vec<_>>(), &initial);
+            assert_eq!(&placed, frames, "phase {p}");
+            initial = *frames.last().unwrap();
+        }
+    }
+}
