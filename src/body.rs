@@ -175,7 +175,9 @@ impl Body {
     /// scaled to this body's pelvis height).
     pub fn poses(&self, clip: &crate::clip::Clip) -> Vec<JointTransforms> {
         (0..clip.frame_count())
-            .map(|f| crate::kinematics::forward(&self.rest, &clip.frame_for_body(f, self.rest.pelvis_height())))
+            .map(|f| {
+                crate::kinematics::forward(&self.rest, &clip.frame_for_body(f, self.rest.pelvis_height()))
+            })
             .collect()
     }
 

@@ -95,8 +95,7 @@ impl Capsules {
         let capsules = SEGMENTS
             .iter()
             .map(|&(name, from, to)| {
-                let owners: Vec<usize> =
-                    if name == "torso" { vec![0, 3, 6, 9] } else { vec![from] };
+                let owners: Vec<usize> = if name == "torso" { vec![0, 3, 6, 9] } else { vec![from] };
                 let (a, b) = (body.rest.joints[from], body.rest.joints[to]);
                 let mut d: Vec<f32> = (0..body.positions.len())
                     .filter(|&v| {

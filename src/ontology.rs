@@ -198,7 +198,13 @@ impl Ontology {
     /// A label set from one value per group, phase after phase (`groups()` order).
     pub fn unflatten(&self, flat: &[usize]) -> LabelSet {
         let mut it = flat.iter().copied();
-        LabelSet { choices: self.phases.iter().map(|p| p.groups.iter().map(|_| it.next().unwrap_or(0)).collect()).collect() }
+        LabelSet {
+            choices: self
+                .phases
+                .iter()
+                .map(|p| p.groups.iter().map(|_| it.next().unwrap_or(0)).collect())
+                .collect(),
+        }
     }
 
     pub fn describe(&self, labels: &LabelSet) -> String {

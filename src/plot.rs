@@ -146,8 +146,19 @@ pub fn bar_panels(title: &str, rows: &[&str], panels: &[(&str, Vec<(f32, f32)>)]
         let x0 = gap + i as f32 * (pw + gap);
         let vmax = values.iter().map(|(v, c)| v + c).fold(0.0f32, f32::max).max(1e-6) * 1.15;
         let y = |v: f32| top + ph - ph * v / vmax;
-        let _ = writeln!(s, "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\" font-size=\"13\">{name}</text>", x0 + pw / 2.0, top - 10.0);
-        let _ = writeln!(s, "<line x1=\"{x0}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"#888\"/>", top + ph, x0 + pw, top + ph);
+        let _ = writeln!(
+            s,
+            "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\" font-size=\"13\">{name}</text>",
+            x0 + pw / 2.0,
+            top - 10.0
+        );
+        let _ = writeln!(
+            s,
+            "<line x1=\"{x0}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"#888\"/>",
+            top + ph,
+            x0 + pw,
+            top + ph
+        );
         let bw = pw / (values.len() as f32 + 1.0);
         for (k, (v, c)) in values.iter().enumerate() {
             let bx = x0 + bw * (k as f32 + 0.5);
@@ -161,14 +172,28 @@ pub fn bar_panels(title: &str, rows: &[&str], panels: &[(&str, Vec<(f32, f32)>)]
             );
             let cx = bx + bw * 0.4;
             if *c > 0.0 {
-                let _ = writeln!(s, "<line x1=\"{cx:.1}\" y1=\"{:.1}\" x2=\"{cx:.1}\" y2=\"{:.1}\" stroke=\"black\"/>", y(v + c), y((v - c).max(0.0)));
+                let _ = writeln!(
+                    s,
+                    "<line x1=\"{cx:.1}\" y1=\"{:.1}\" x2=\"{cx:.1}\" y2=\"{:.1}\" stroke=\"black\"/>",
+                    y(v + c),
+                    y((v - c).max(0.0))
+                );
             }
-            let _ = writeln!(s, "<text x=\"{cx:.1}\" y=\"{:.1}\" text-anchor=\"middle\" font-size=\"10\">{}</text>", y(v + c) - 4.0, short(*v));
+            let _ = writeln!(
+                s,
+                "<text x=\"{cx:.1}\" y=\"{:.1}\" text-anchor=\"middle\" font-size=\"10\">{}</text>",
+                y(v + c) - 4.0,
+                short(*v)
+            );
         }
     }
     for (k, r) in rows.iter().enumerate() {
         let ly = top + ph + bottom + 22.0 * k as f32;
-        let _ = writeln!(s, "<rect x=\"{gap}\" y=\"{ly}\" width=\"14\" height=\"14\" fill=\"{}\"/>", COLORS[k % COLORS.len()]);
+        let _ = writeln!(
+            s,
+            "<rect x=\"{gap}\" y=\"{ly}\" width=\"14\" height=\"14\" fill=\"{}\"/>",
+            COLORS[k % COLORS.len()]
+        );
         let _ = writeln!(s, "<text x=\"{}\" y=\"{}\">{r}</text>", gap + 20.0, ly + 12.0);
     }
     s.push_str("</svg>\n");
@@ -176,5 +201,11 @@ pub fn bar_panels(title: &str, rows: &[&str], panels: &[(&str, Vec<(f32, f32)>)]
 }
 
 fn short(v: f32) -> String {
-    if v.abs() >= 100.0 { format!("{v:.0}") } else if v.abs() >= 10.0 { format!("{v:.1}") } else { format!("{v:.2}") }
+    if v.abs() >= 100.0 {
+        format!("{v:.0}")
+    } else if v.abs() >= 10.0 {
+        format!("{v:.1}")
+    } else {
+        format!("{v:.2}")
+    }
 }

@@ -108,7 +108,10 @@ impl Preset {
                         match (s.parse::<u64>(), i < p.seeds.len()) {
                             (Ok(n), true) => p.seeds[i] = n,
                             (Ok(_), false) => {
-                                notices.push(format!("seed '{value}': one seed a phase, {} phases", p.seeds.len()));
+                                notices.push(format!(
+                                    "seed '{value}': one seed a phase, {} phases",
+                                    p.seeds.len()
+                                ));
                                 break;
                             }
                             (Err(_), _) => notices.push(format!("seed '{s}' is not a whole number")),
@@ -118,7 +121,10 @@ impl Preset {
                 "dur" => {
                     for (i, s) in value.split(',').enumerate() {
                         if i >= p.durations.len() {
-                            notices.push(format!("dur '{value}': one duration a phase, {} phases", p.durations.len()));
+                            notices.push(format!(
+                                "dur '{value}': one duration a phase, {} phases",
+                                p.durations.len()
+                            ));
                             break;
                         }
                         if s == "auto" || s.is_empty() {
@@ -159,7 +165,8 @@ impl Preset {
                         [Some(yaw), Some(pitch), Some(distance)] if *distance > 0.0 => {
                             p.camera = Some(CameraPreset { yaw: *yaw, pitch: *pitch, distance: *distance })
                         }
-                        _ => notices.push(format!("cam '{value}': yaw,pitch,distance (degrees, degrees, metres)")),
+                        _ => notices
+                            .push(format!("cam '{value}': yaw,pitch,distance (degrees, degrees, metres)")),
                     }
                 }
                 _ => notices.push(format!("'{key}' is not part of a preset")),
@@ -199,7 +206,8 @@ impl Preset {
         // The words as the ontology writes a label set; the rest after them.
         let mut parts = vec![o.describe(&self.labels)];
         parts.push(format!("body={}", self.body.name()));
-        parts.push(format!("seed={}", self.seeds.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(".")));
+        parts
+            .push(format!("seed={}", self.seeds.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(".")));
         if self.durations.iter().any(|d| d.is_some()) {
             let d: Vec<String> =
                 self.durations.iter().map(|d| d.map_or("auto".into(), trim_number)).collect();
@@ -230,12 +238,13 @@ impl Preset {
     /// The first phase whose inputs differ between two presets (the phases from there on must
     /// be generated again), or `None` when the motion is the same.
     pub fn first_changed_phase(&self, other: &Preset) -> Option<usize> {
-        (0..self.seeds.len()).find(|&p| {
-            self.labels.choices[p] != other.labels.choices[p]
-                || self.seeds[p] != other.seeds[p]
-                || self.durations[p] != other.durations[p]
-        })
-        .or((self.temperature != other.temperature).then_some(0))
+        (0..self.seeds.len())
+            .find(|&p| {
+                self.labels.choices[p] != other.labels.choices[p]
+                    || self.seeds[p] != other.seeds[p]
+                    || self.durations[p] != other.durations[p]
+            })
+            .or((self.temperature != other.temperature).then_some(0))
     }
 }
 
@@ -264,11 +273,18 @@ mod tests {
     fn short_forms_fill_what_they_name_and_keep_the_rest() {
         let o = Ontology::falls();
         let base = Preset::default_for(&o);
-        let (p, notices) =
-            Preset::parse_over(&base, &o, &Limits::default(), "#impact=head.shot&glitch=stumble&fall=release");
+        let (p, notices) = Preset::parse_over(
+            &base,
+            &o,
+            &Limits::default(),
+            "#impact=head.shot&glitch=stumble&fall=release",
+        );
         assert!(notices.is_empty(), "{notices:?}");
         assert_eq!(o.value(&p.labels, "glitch", "glitch"), Some("stumble"));
-        assert_eq!(o.value(&p.labels, "glitch", "glitch_speed"), o.value(&base.labels, "glitch", "glitch_speed"));
+        assert_eq!(
+            o.value(&p.labels, "glitch", "glitch_speed"),
+            o.value(&base.labels, "glitch", "glitch_speed")
+        );
         // Any order.
         let (q, _) = Preset::parse_over(&base, &o, &Limits::default(), "glitch=fast.spin");
         assert_eq!(o.value(&q.labels, "glitch", "glitch"), Some("spin"));
@@ -279,7 +295,8 @@ mod tests {
     fn broken_parts_are_named_and_the_rest_still_applies() {
         let o = Ontology::falls();
         let base = Preset::default_for(&o);
-        let text = "impact=head.wobble&body=robot&seed=7.x&dur=99,1&temp=hot&zoom=3&garbage&fall=hinge&speed=2";
+        let text =
+            "impact=head.wobble&body=robot&seed=7.x&dur=99,1&temp=hot&zoom=3&garbage&fall=hinge&speed=2";
         let (p, notices) = Preset::parse_over(&base, &o, &Limits::default(), text);
         let all = notices.join("\n");
         for bad in ["wobble", "robot", "'x'", "99", "hot", "zoom", "garbage"] {

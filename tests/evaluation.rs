@@ -34,7 +34,9 @@ fn a_short_evaluation_fills_every_cell() {
     let dir = root().join("data/dataset");
     let bodies = fallgen::dataset::load_bodies(&root().join("data/bodies")).unwrap();
     let rec = RecognizerWeights::read(&root().join("weights/recognizer")).unwrap();
-    let w = fallgen::vae::weights::Weights::read(&root().join("weights/concat"), &burn::prelude::Device::flex()).unwrap();
+    let w =
+        fallgen::vae::weights::Weights::read(&root().join("weights/concat"), &burn::prelude::Device::flex())
+            .unwrap();
     let table = Evaluation { o: &o, dir: &dir, bodies: &bodies, recognizer: &rec, repetitions: 2, seed: 1 }
         .run(&[("concat".to_string(), &w)], &mut |_| {})
         .unwrap();

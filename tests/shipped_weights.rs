@@ -54,7 +54,9 @@ fn every_variant_generates_a_spread_of_combinations_cleanly() {
 fn the_same_inputs_give_the_same_fall_and_other_seeds_another() {
     let o = Ontology::falls();
     let w = read("concat");
-    let l = o.parse("impact=arms.explosion&glitch=flail.fast&fall=surrender.side.crumpled").unwrap_or_else(|_| o.default_labels());
+    let l = o
+        .parse("impact=arms.explosion&glitch=flail.fast&fall=surrender.side.crumpled")
+        .unwrap_or_else(|_| o.default_labels());
     let device = Device::flex();
     let a = generate_fall(&w, &l, &[4, 5, 6], &[], 1.0, &device);
     let b = generate_fall(&w, &l, &[4, 5, 6], &[], 1.0, &device);
@@ -73,7 +75,8 @@ fn broken_and_mismatched_weights_say_what_is_wrong() {
     let meta = std::fs::read_to_string(with_ext(&base, "json")).unwrap();
     let bin = std::fs::read(with_ext(&base, "bin")).unwrap();
     let device = Device::flex();
-    let load = |m: &str, b: Vec<u8>| Weights::from_bytes("concat.json", m, "concat.bin", b, &device).err().unwrap();
+    let load =
+        |m: &str, b: Vec<u8>| Weights::from_bytes("concat.json", m, "concat.bin", b, &device).err().unwrap();
 
     let e = load(&meta, b"not weights".to_vec());
     assert!(e.contains("concat.bin") && e.contains("not a weights file"), "{e}");

@@ -86,4 +86,3 @@ fn augmentation_keeps_most_samples_and_rejects_bodies_through_the_floor() {
     eprintln!("{kept} of {tried} augmented samples kept");
     assert!(kept * 2 > tried, "{kept} of {tried} augmented samples kept");
 }
-

@@ -138,7 +138,9 @@ impl Generator {
     pub fn default_seconds(&self, preset: &Preset) -> Vec<f32> {
         let meta = &self.weights.meta;
         (0..meta.ontology.phases.len())
-            .map(|p| meta.durations.default_frames(&meta.ontology, p, &preset.labels.choices[p]) as f32 / meta.fps)
+            .map(|p| {
+                meta.durations.default_frames(&meta.ontology, p, &preset.labels.choices[p]) as f32 / meta.fps
+            })
             .collect()
     }
 

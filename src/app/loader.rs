@@ -88,7 +88,13 @@ pub fn load_weights(inbox: Inbox, ctx: egui::Context) {
             let meta = fetch_bytes(&json).await?;
             let meta = String::from_utf8(meta).map_err(|_| format!("{json}: not text"))?;
             let bytes = fetch_bytes(&bin).await?;
-            crate::vae::weights::Weights::from_bytes(&json, &meta, &bin, bytes, &burn::prelude::Device::flex())
+            crate::vae::weights::Weights::from_bytes(
+                &json,
+                &meta,
+                &bin,
+                bytes,
+                &burn::prelude::Device::flex(),
+            )
         }
         .await;
         deliver(&inbox, &ctx, Arrival::Weights(Box::new(result)));

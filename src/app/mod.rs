@@ -347,7 +347,9 @@ impl FallgenApp {
                 let old = self.preset.clone();
                 match command {
                     Reroll => score::reroll(&mut self.preset, &self.locks, &mut self.seed_counter),
-                    Surprise => score::surprise(&self.ontology, &mut self.preset, &self.locks, &mut self.seed_counter),
+                    Surprise => {
+                        score::surprise(&self.ontology, &mut self.preset, &self.locks, &mut self.seed_counter)
+                    }
                     SetLock(p, l) => {
                         if let Some(x) = self.locks.get_mut(p) {
                             *x = l;
@@ -362,7 +364,9 @@ impl FallgenApp {
             CopyLink => self.copy_link(),
             SetInference(name) => match Inference::parse(&name) {
                 Some(c) => self.set_inference(c),
-                None => self.notices.push(format!("setInference: no backend named '{name}' (auto, cpu, webgpu)")),
+                None => {
+                    self.notices.push(format!("setInference: no backend named '{name}' (auto, cpu, webgpu)"))
+                }
             },
             SetPreset(text) => {
                 let old = self.preset.clone();
@@ -384,8 +388,12 @@ impl FallgenApp {
                         self.ticket_notices.push((ticket, notices));
                     }
                     None => {
-                        let why = self.model_error.clone().unwrap_or_else(|| "the model is still loading".into());
-                        js_api::answer(ticket, &serde_json::json!({ "error": why, "notices": notices }).to_string());
+                        let why =
+                            self.model_error.clone().unwrap_or_else(|| "the model is still loading".into());
+                        js_api::answer(
+                            ticket,
+                            &serde_json::json!({ "error": why, "notices": notices }).to_string(),
+                        );
                     }
                 }
             }
@@ -440,7 +448,8 @@ impl FallgenApp {
     }
 
     fn publish_backend(&self) {
-        let webgpu = self.webgpu.as_ref().map(|w| serde_json::json!({ "adapter": w.adapter, "software": w.software }));
+        let webgpu =
+            self.webgpu.as_ref().map(|w| serde_json::json!({ "adapter": w.adapter, "software": w.software }));
         js_api::publish_backend(
             serde_json::json!({
                 "inference": self.inference_name(),
@@ -489,7 +498,8 @@ impl FallgenApp {
         self.inference = choice;
         if choice == Inference::WebGpu && self.webgpu.is_none() {
             self.notices.push(
-                "This page has no WebGPU (the view runs on WebGL2), so the model stays on the CPU.".to_string(),
+                "This page has no WebGPU (the view runs on WebGL2), so the model stays on the CPU."
+                    .to_string(),
             );
         }
         if self.place_model() {
@@ -542,7 +552,8 @@ impl FallgenApp {
             self.clip = self.raw_fall.clone().expect("just set");
             js_api::publish_frames(self.clip.frames_json().to_string());
         }
-        self.playback.time = if first { 0.0 } else { (ratio * self.clip.duration()).clamp(0.0, self.clip.duration()) };
+        self.playback.time =
+            if first { 0.0 } else { (ratio * self.clip.duration()).clamp(0.0, self.clip.duration()) };
         if first {
             self.playback.playing = true;
             self.first_fall_ms = Some(generator::now_ms());
@@ -671,11 +682,15 @@ impl FallgenApp {
             ui.radio_value(&mut choice, Inference::Cpu, "CPU");
             let why = match &self.webgpu {
                 None => "no WebGPU in this browser (the view runs on WebGL2)".to_string(),
-                Some(w) if w.software => format!("{} is a software adapter: slower than the CPU here", w.adapter),
+                Some(w) if w.software => {
+                    format!("{} is a software adapter: slower than the CPU here", w.adapter)
+                }
                 Some(w) => w.adapter.clone(),
             };
             ui.add_enabled_ui(self.webgpu.is_some(), |ui| {
-                ui.radio_value(&mut choice, Inference::WebGpu, "WebGPU").on_hover_text(&why).on_disabled_hover_text(&why);
+                ui.radio_value(&mut choice, Inference::WebGpu, "WebGPU")
+                    .on_hover_text(&why)
+                    .on_disabled_hover_text(&why);
             });
         });
         if choice != self.inference {
@@ -691,11 +706,16 @@ impl FallgenApp {
         let Some(g) = self.generator.as_ref() else {
             ui.strong("Score");
             match &self.model_error {
-                Some(e) => ui.label(RichText::new(format!("No model: {e}")).color(Color32::from_rgb(255, 190, 120))),
-                None => ui.horizontal(|ui| {
-                    ui.spinner();
-                    ui.label("loading the model…")
-                }).inner,
+                Some(e) => {
+                    ui.label(RichText::new(format!("No model: {e}")).color(Color32::from_rgb(255, 190, 120)))
+                }
+                None => {
+                    ui.horizontal(|ui| {
+                        ui.spinner();
+                        ui.label("loading the model…")
+                    })
+                    .inner
+                }
             };
             return;
         };
@@ -714,7 +734,11 @@ impl FallgenApp {
         if asked.copy_link {
             self.copy_link();
         }
-        ui.label(RichText::new("generated live in this browser by the model trained on synthetic falls").small().weak());
+        ui.label(
+            RichText::new("generated live in this browser by the model trained on synthetic falls")
+                .small()
+                .weak(),
+        );
     }
 
     fn copy_link(&mut self) {
@@ -926,9 +950,10 @@ impl eframe::App for FallgenApp {
             self.settle();
         }
         let before = self.preset.clone();
-        egui::Panel::left("side").resizable(false).exact_size(320.0).show(ui, |ui| {
-            egui::ScrollArea::vertical().show(ui, |ui| self.side_panel(ui))
-        });
+        egui::Panel::left("side")
+            .resizable(false)
+            .exact_size(320.0)
+            .show(ui, |ui| egui::ScrollArea::vertical().show(ui, |ui| self.side_panel(ui)));
         egui::Panel::bottom("timeline").resizable(false).show(ui, |ui| {
             ui.add_space(4.0);
             timeline::show(ui, &self.clip, &mut self.playback);
@@ -972,7 +997,9 @@ fn inference_from_query() -> (Inference, Option<String>) {
                 Some(c) => (c, None),
                 None => (
                     Inference::Auto,
-                    Some(format!("The address asks for inference on '{v}', which is none of auto, cpu, webgpu: auto it is.")),
+                    Some(format!(
+                        "The address asks for inference on '{v}', which is none of auto, cpu, webgpu: auto it is."
+                    )),
                 ),
             };
         }

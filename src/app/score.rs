@@ -69,7 +69,11 @@ pub fn show(
         ui.horizontal(|ui| {
             ui.add_sized(
                 [86.0, 18.0],
-                egui::Label::new(RichText::new(format!("■ {}", phase.name)).strong().color(super::timeline::phase_color(p))),
+                egui::Label::new(
+                    RichText::new(format!("■ {}", phase.name))
+                        .strong()
+                        .color(super::timeline::phase_color(p)),
+                ),
             );
             ui.label(RichText::new(format!("seed {}", preset.seeds[p])).small().monospace());
             if ui.small_button("re-roll").on_hover_text("a new seed for this phase").clicked() {
@@ -108,9 +112,14 @@ pub fn show(
             ui.add_sized([86.0, 18.0], egui::Label::new("duration"));
             let slider = ui.add_enabled(
                 !auto,
-                egui::Slider::new(&mut seconds, limits.duration.0..=limits.duration.1).suffix(" s").max_decimals(1),
+                egui::Slider::new(&mut seconds, limits.duration.0..=limits.duration.1)
+                    .suffix(" s")
+                    .max_decimals(1),
             );
-            if ui.checkbox(&mut auto, "auto").on_hover_text("the data's typical length for these words").changed()
+            if ui
+                .checkbox(&mut auto, "auto")
+                .on_hover_text("the data's typical length for these words")
+                .changed()
                 || slider.changed()
             {
                 preset.durations[p] = if auto { None } else { Some((seconds * 10.0).round() / 10.0) };
@@ -121,7 +130,10 @@ pub fn show(
     ui.horizontal(|ui| {
         ui.add_sized([86.0, 18.0], egui::Label::new("temperature"))
             .on_hover_text("0: the typical fall for these words; 1: as varied as the data; above: wilder");
-        ui.add(egui::Slider::new(&mut preset.temperature, limits.temperature.0..=limits.temperature.1).max_decimals(2));
+        ui.add(
+            egui::Slider::new(&mut preset.temperature, limits.temperature.0..=limits.temperature.1)
+                .max_decimals(2),
+        );
     });
     ui.horizontal(|ui| {
         if ui.button("re-roll").on_hover_text("new seeds for the unlocked phases").clicked() {

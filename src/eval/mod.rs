@@ -62,7 +62,11 @@ fn head_names(o: &Ontology) -> Vec<String> {
 }
 
 /// Each trial's phase spans at `fps`.
-pub fn trial_spans(o: &Ontology, dir: &Path, fps: f32) -> Result<BTreeMap<String, Vec<(usize, usize)>>, String> {
+pub fn trial_spans(
+    o: &Ontology,
+    dir: &Path,
+    fps: f32,
+) -> Result<BTreeMap<String, Vec<(usize, usize)>>, String> {
     let m = crate::dataset::read_manifest(dir)?;
     m.trials
         .iter()
@@ -107,8 +111,9 @@ pub fn predict(model: &Recognizer, falls: &[Fall]) -> Vec<Vec<usize>> {
 pub fn accuracy(pred: &[Vec<usize>], labels: &[Vec<usize>]) -> (Vec<f32>, f32) {
     let heads = labels.first().map_or(0, |l| l.len());
     let n = labels.len().max(1) as f32;
-    let per: Vec<f32> =
-        (0..heads).map(|h| pred.iter().zip(labels).filter(|(p, l)| p[h] == l[h]).count() as f32 / n).collect();
+    let per: Vec<f32> = (0..heads)
+        .map(|h| pred.iter().zip(labels).filter(|(p, l)| p[h] == l[h]).count() as f32 / n)
+        .collect();
     let all = pred.iter().zip(labels).filter(|(p, l)| p == l).count() as f32 / n;
     (per, all)
 }
@@ -143,7 +148,8 @@ fn read_trials(
     test: &[PhaseSample],
     spans: &BTreeMap<String, Vec<(usize, usize)>>,
 ) -> HeldOut {
-    let falls: Vec<Fall> = test.iter().map(|s| Fall { frames: &s.frames, phases: &spans[&s.trial] }).collect();
+    let falls: Vec<Fall> =
+        test.iter().map(|s| Fall { frames: &s.frames, phases: &spans[&s.trial] }).collect();
     let labels: Vec<Vec<usize>> = test.iter().map(|s| s.labels.clone()).collect();
     let pred = predict(model, &falls);
     let (accuracy, _) = accuracy(&pred, &labels);
@@ -208,9 +214,7 @@ pub fn train_recognizer(
         for chunk in order.chunks(t.batch) {
             let samples: Vec<PhaseSample> = chunk
                 .iter()
-                .map(|&i| {
-                    augmenter.augment(&train[i], &mut r).unwrap_or_else(|| train[i].clone())
-                })
+                .map(|&i| augmenter.augment(&train[i], &mut r).unwrap_or_else(|| train[i].clone()))
                 .collect();
             let falls: Vec<Fall> =
                 samples.iter().map(|s| Fall { frames: &s.frames, phases: &spans[&s.trial] }).collect();
@@ -232,10 +236,15 @@ pub fn train_recognizer(
             let loss = loss.expect("heads");
             loss_sum += loss.clone().into_scalar::<f32>();
             let grads = GradientsParams::from_grads(loss.backward(), &model);
-            let lr = t.learning_rate * 0.5 * (1.0 + (std::f64::consts::PI * epoch as f64 / t.epochs as f64).cos());
+            let lr =
+                t.learning_rate * 0.5 * (1.0 + (std::f64::consts::PI * epoch as f64 / t.epochs as f64).cos());
             model = optim.step(lr, model, grads);
         }
-        progress(epoch + 1, loss_sum / order.len().div_ceil(t.batch) as f32, correct as f32 / seen.max(1) as f32);
+        progress(
+            epoch + 1,
+            loss_sum / order.len().div_ceil(t.batch) as f32,
+            correct as f32 / seen.max(1) as f32,
+        );
     }
     let model = model.valid();
     let per = read_trials(o, &model, test, &spans).accuracy;
@@ -257,15 +266,23 @@ impl RecognizerWeights {
     pub fn write(&self, path: &Path) -> Result<(), String> {
         use crate::vae::weights::{model_bytes, with_ext};
         std::fs::write(with_ext(path, "bin"), model_bytes(&self.model)?).map_err(|e| e.to_string())?;
-        std::fs::write(with_ext(path, "json"), serde_json::to_string_pretty(&self.meta).map_err(|e| e.to_string())?)
-            .map_err(|e| e.to_string())
+        std::fs::write(
+            with_ext(path, "json"),
+            serde_json::to_string_pretty(&self.meta).map_err(|e| e.to_string())?,
+        )
+        .map_err(|e| e.to_string())
     }
 
     pub fn read(path: &Path) -> Result<RecognizerWeights, String> {
         let f = crate::vae::weights::Pair::read(path)?;
         let meta: RecognizerMeta = serde_json::from_str(&f.json)
             .map_err(|e| format!("{}: not recognizer metadata ({e})", f.json_name))?;
-        let model = crate::vae::weights::load_into(meta.config.init(&Device::flex()), &f.bin_name, &f.json_name, f.bin)?;
+        let model = crate::vae::weights::load_into(
+            meta.config.init(&Device::flex()),
+            &f.bin_name,
+            &f.json_name,
+            f.bin,
+        )?;
         Ok(RecognizerWeights { meta, model })
     }
 }
@@ -304,20 +321,27 @@ pub struct Evaluation<'a> {
 impl Evaluation<'_> {
     /// Runs it: the "Real" row (held-out trials against the training trials), then one row per
     /// named weights file. `progress` hears what is being done.
-    pub fn run(&self, models: &[(String, &crate::vae::weights::Weights)], progress: &mut dyn FnMut(&str)) -> Result<Table, String> {
+    pub fn run(
+        &self,
+        models: &[(String, &crate::vae::weights::Weights)],
+        progress: &mut dyn FnMut(&str),
+    ) -> Result<Table, String> {
         let fps = self.recognizer.meta.training.fps;
         let split = Split::load(self.o, self.dir, true, fps)?;
         let (train, test) = (&split.train[0], &split.test[0]);
         let rec = &self.recognizer.model;
-        let capsules: BTreeMap<BodyKind, Capsules> = self.bodies.iter().map(|(k, b)| (*k, Capsules::fit(b))).collect();
+        let capsules: BTreeMap<BodyKind, Capsules> =
+            self.bodies.iter().map(|(k, b)| (*k, Capsules::fit(b))).collect();
         let spans = trial_spans(self.o, self.dir, fps)?;
-        let train_falls: Vec<Fall> = train.iter().map(|s| Fall { frames: &s.frames, phases: &spans[&s.trial] }).collect();
+        let train_falls: Vec<Fall> =
+            train.iter().map(|s| Fall { frames: &s.frames, phases: &spans[&s.trial] }).collect();
         let train_features = features(rec, &train_falls);
         let heads = head_names(self.o);
         let mut rows = Vec::new();
 
         progress("real data");
-        let test_falls: Vec<Fall> = test.iter().map(|s| Fall { frames: &s.frames, phases: &spans[&s.trial] }).collect();
+        let test_falls: Vec<Fall> =
+            test.iter().map(|s| Fall { frames: &s.frames, phases: &spans[&s.trial] }).collect();
         let test_features = features(rec, &test_falls);
         let test_labels: Vec<Vec<usize>> = test.iter().map(|s| s.labels.clone()).collect();
         let (per, all) = accuracy(&predict(rec, &test_falls), &test_labels);
@@ -325,7 +349,8 @@ impl Evaluation<'_> {
         let mut r = Rng::new(self.seed).fork("real");
         let reps = self.repetitions.max(1);
         let div: Vec<f32> = (0..reps).map(|_| metrics::diversity(&test_features, 200, &mut r)).collect();
-        let mm: Vec<f32> = (0..reps).map(|_| metrics::multimodality(&test_features, &test_labels, 20, &mut r)).collect();
+        let mm: Vec<f32> =
+            (0..reps).map(|_| metrics::multimodality(&test_features, &test_labels, 20, &mut r)).collect();
         let mut real_plaus = Vec::new();
         for s in train.iter().chain(test.iter()) {
             let k = split.bodies[&s.trial];
@@ -333,7 +358,12 @@ impl Evaluation<'_> {
             clip.phases = spans[&s.trial]
                 .iter()
                 .zip(&self.o.phases)
-                .map(|(&(start, end), p)| crate::clip::PhaseSpan { phase: p.name.clone(), start, end, labels: Vec::new() })
+                .map(|(&(start, end), p)| crate::clip::PhaseSpan {
+                    phase: p.name.clone(),
+                    start,
+                    end,
+                    labels: Vec::new(),
+                })
                 .collect();
             real_plaus.push(plausibility::measure(&clip, &self.bodies[&k], &capsules[&k]));
         }
@@ -365,7 +395,8 @@ impl Evaluation<'_> {
                         l.choices[p][g] = s.labels[k];
                         k += 1;
                     }
-                    let seeds: Vec<u64> = (0..self.o.phases.len()).map(|_| r.next_u64() % 1_000_000).collect();
+                    let seeds: Vec<u64> =
+                        (0..self.o.phases.len()).map(|_| r.next_u64() % 1_000_000).collect();
                     let raw = crate::vae::inference::generate_fall(w, &l, &seeds, &[], 1.0, &device);
                     let kind = split.bodies[&s.trial];
                     let clip = crate::vae::inference::settle(&raw, &self.bodies[&kind]);
@@ -404,7 +435,8 @@ impl Table {
     /// The table as a picture: FID, all-heads accuracy and diversity per row, with intervals.
     pub fn svg(&self) -> String {
         let names: Vec<&str> = self.rows.iter().map(|r| r.name.as_str()).collect();
-        let col = |f: &dyn Fn(&Row) -> Interval| self.rows.iter().map(|r| f(r)).map(|i| (i.mean, i.ci95)).collect();
+        let col =
+            |f: &dyn Fn(&Row) -> Interval| self.rows.iter().map(|r| f(r)).map(|i| (i.mean, i.ci95)).collect();
         crate::plot::bar_panels(
             &format!("fallgen evaluation ({} repetitions, recognizer features)", self.repetitions),
             &names,
@@ -420,7 +452,11 @@ impl Table {
     /// The table as Markdown: the recognizer metrics, per-head accuracy, plausibility.
     pub fn markdown(&self) -> String {
         let iv = |i: &Interval, d: usize| {
-            if i.ci95 > 0.0 { format!("{:.*} ± {:.*}", d, i.mean, d, i.ci95) } else { format!("{:.*}", d, i.mean) }
+            if i.ci95 > 0.0 {
+                format!("{:.*} ± {:.*}", d, i.mean, d, i.ci95)
+            } else {
+                format!("{:.*}", d, i.mean)
+            }
         };
         let mut s = String::new();
         s += "| | FID ↓ | Accuracy, all heads ↑ | Diversity → | Multimodality → |\n|---|---|---|---|---|\n";
@@ -454,7 +490,14 @@ impl Table {
             let p = &r.plausibility;
             s += &format!(
                 "| {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.1} | {:.2} | {:.2} |\n",
-                r.name, p.floor_depth, p.self_depth, p.foot_slide, p.limit_frames, p.jerk, p.boundary_jump, p.ends_lying_still
+                r.name,
+                p.floor_depth,
+                p.self_depth,
+                p.foot_slide,
+                p.limit_frames,
+                p.jerk,
+                p.boundary_jump,
+                p.ends_lying_still
             );
         }
         s

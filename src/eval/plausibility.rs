@@ -55,10 +55,9 @@ pub fn measure(clip: &Clip, body: &Body, capsules: &Capsules) -> Plausibility {
             }
         }
     }
-    let limit_frames = (0..n)
-        .filter(|&f| (0..JOINT_COUNT).any(|j| !within_limits(j, clip.rotations[f][j])))
-        .count() as f32
-        / n.max(1) as f32;
+    let limit_frames =
+        (0..n).filter(|&f| (0..JOINT_COUNT).any(|j| !within_limits(j, clip.rotations[f][j]))).count() as f32
+            / n.max(1) as f32;
     let mut jerk = 0.0f32;
     for f in 3..n {
         for j in 0..JOINT_COUNT {

@@ -158,7 +158,11 @@ impl Recognizer {
     /// features, side by side: [B, P * C].
     pub fn features(&self, x: Tensor<4>, masks: Tensor<3>) -> Tensor<2> {
         let device = x.device();
-        let a = Tensor::<1>::from_floats(partitions().as_slice(), &device).reshape([PARTITIONS, JOINT_COUNT, JOINT_COUNT]);
+        let a = Tensor::<1>::from_floats(partitions().as_slice(), &device).reshape([
+            PARTITIONS,
+            JOINT_COUNT,
+            JOINT_COUNT,
+        ]);
         let mut h = self.input_norm.forward(x);
         for block in &self.blocks {
             h = block.forward(h, &a);

@@ -112,4 +112,3 @@ pub struct LogRow {
     pub initial_vertices: f32,
     pub steps_per_s: f32,
 }
-

@@ -4,8 +4,8 @@
 use burn::prelude::*;
 
 use super::data::Frame;
-use crate::skeleton::JOINT_COUNT;
 use super::model::{FEATURES, FallDecoder};
+use crate::skeleton::JOINT_COUNT;
 
 /// What to generate for one phase.
 pub struct PhaseRequest {
@@ -111,7 +111,11 @@ pub fn requests(
     let max = meta.settings.model.max_frames;
     let lengths: Vec<usize> = (0..o.phases.len())
         .map(|p| {
-            frames.get(p).copied().flatten().unwrap_or_else(|| meta.durations.default_frames(o, p, &l.choices[p]))
+            frames
+                .get(p)
+                .copied()
+                .flatten()
+                .unwrap_or_else(|| meta.durations.default_frames(o, p, &l.choices[p]))
         })
         .map(|n| n.clamp(1, max))
         .collect();
@@ -180,7 +184,8 @@ pub fn floor_depths(clip: &crate::clip::Clip, body: &crate::body::Body) -> Vec<f
 /// itself does not jerk. The model is trained with a floor penalty but does not always keep
 /// to it; this is the last step of generation, natively and in the browser alike.
 pub fn settle(clip: &crate::clip::Clip, body: &crate::body::Body) -> crate::clip::Clip {
-    let depth: Vec<f32> = floor_depths(clip, body).into_iter().map(|d| if d > 0.0 { d + 0.005 } else { 0.0 }).collect();
+    let depth: Vec<f32> =
+        floor_depths(clip, body).into_iter().map(|d| if d > 0.0 { d + 0.005 } else { 0.0 }).collect();
     let n = depth.len();
     if depth.iter().all(|&d| d == 0.0) {
         return clip.clone();

@@ -5,8 +5,8 @@
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::prelude::*;
 
-use super::data::{Frame, PhaseSample};
 pub use super::config::{LogRow, ModelSettings, TrainFile, TrainSettings};
+use super::data::{Frame, PhaseSample};
 use super::model::{FEATURES, FallVae, reparameterise};
 use crate::rng::Rng;
 
@@ -251,7 +251,12 @@ pub fn reconstruction_error_mm(model: &FallVae, phases: &[Vec<PhaseSample>], use
             let b = batch(&refs, &device);
             let phase = &model.phases[p];
             let latent = phase.encoder.encode(b.frames.clone(), b.pad.clone(), &b.labels);
-            let recon = phase.decoder.decode(latent.mu, &b.labels, uses_initial.then(|| b.initial.clone()), b.pad.clone());
+            let recon = phase.decoder.decode(
+                latent.mu,
+                &b.labels,
+                uses_initial.then(|| b.initial.clone()),
+                b.pad.clone(),
+            );
             let got = super::kinematics::joint_positions(recon, &rest);
             let want = super::kinematics::joint_positions(b.frames.clone(), &rest);
             let dist = (got - want).powi_scalar(2).sum_dim(3).sqrt();

@@ -7,9 +7,9 @@ use burn::prelude::*;
 use burn::store::ModuleRecord;
 use serde::{Deserialize, Serialize};
 
+use super::config::{LogRow, TrainFile};
 use super::data::{DurationStats, Frame};
 use super::model::{FallDecoder, FallVae};
-use super::config::{LogRow, TrainFile};
 use crate::ontology::Ontology;
 
 /// Format version of the metadata; a file with another version is refused by name.
@@ -147,9 +147,9 @@ impl Pair {
 pub fn load_into<M: Module>(model: M, bin_name: &str, meta_name: &str, bytes: Vec<u8>) -> Result<M, String> {
     let record = ModuleRecord::from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes))
         .map_err(|e| format!("{bin_name}: not a weights file ({e:?})"))?;
-    model
-        .try_load_record(record)
-        .map_err(|e| format!("{bin_name}: the weights do not fit the model that {meta_name} describes ({e:?})"))
+    model.try_load_record(record).map_err(|e| {
+        format!("{bin_name}: the weights do not fit the model that {meta_name} describes ({e:?})")
+    })
 }
 
 /// A model's record as bytes.
