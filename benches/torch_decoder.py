@@ -47,7 +47,7 @@ def sinusoids(length: int, d: int) -> torch.Tensor:
 
 
 class PhaseDecoder(nn.Module):
-    def __init__(self, cfg: dict, groups: list[int], max_frames: int):
+    def __init__(self, cfg: dict, groups: list[int]):
         super().__init__()
         d, f = cfg["d_model"], cfg["features"]
         self.residual = cfg["residual"]
@@ -60,7 +60,7 @@ class PhaseDecoder(nn.Module):
         )
         self.decoder = nn.TransformerDecoder(layer, cfg["layers"])
         self.out = nn.Linear(d, f)
-        self.register_buffer("positions", sinusoids(max_frames, d))
+        self.register_buffer("positions", sinusoids(cfg["max_frames"] + 2, d))
 
     def forward(self, z, labels, initial, frames: int):
         memory = z
@@ -87,7 +87,7 @@ def load(npz) -> tuple[list[PhaseDecoder], dict, str]:
         pre = f"phases.{p}."
         groups = sorted(int(k.split(".")[3]) for k in params if k.startswith(pre + "bias.") and k.endswith(".weight"))
         counts = [params[f"{pre}bias.{g}.weight"].shape[0] for g in groups]
-        m = PhaseDecoder(cfg, counts, max_frames=1024)
+        m = PhaseDecoder(cfg, counts)
         state = {}
         for g in groups:
             state[f"bias.{g}.weight"] = params[f"{pre}bias.{g}.weight"]

@@ -15,7 +15,8 @@ use crate::formats::npz::{Array, Data};
 pub const REFERENCE_SEEDS: [u64; 3] = [100, 200, 300];
 
 /// What the `.npz` holds, by entry name:
-/// - `config`: the decoder's config as JSON (d_model, d_ff, heads, layers, combine, residual),
+/// - `config`: the decoder's config as JSON (d_model, d_ff, heads, layers, combine, residual,
+///   max_frames),
 ///   `variant`: "concat", "add" or "baseline";
 /// - `param/<path>`: each tensor, Burn's layout (a Linear's weight is [in, out]);
 /// - `start`: the pose the fall starts from, [25, 6];
@@ -31,6 +32,7 @@ pub fn decoder_npz(w: &Weights, temperature: f32, device: &Device) -> Result<Vec
         "layers": cfg.layers,
         "combine": cfg.combine,
         "residual": cfg.residual,
+        "max_frames": cfg.max_frames,
         "features": FEATURES,
     });
     entries.push(("config".into(), Array::string(&config.to_string())));
