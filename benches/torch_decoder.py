@@ -127,10 +127,10 @@ def generate(decoders, requests, start: np.ndarray, uses_initial: bool) -> list[
         centred[JOINTS, 2] = 0.0
         init = torch.from_numpy(centred.reshape(1, -1)) if uses_initial else None
         raw = m(torch.from_numpy(z[None]), torch.from_numpy(labels[None]), init, frames)[0].numpy()
-        out.append(raw)
         placed = raw.reshape(frames, JOINTS + 1, 6).copy()
         placed[:, JOINTS, 0] += initial[JOINTS, 0]
         placed[:, JOINTS, 2] += initial[JOINTS, 2]
+        out.append(placed.reshape(frames, -1))
         initial = placed[-1]
     return out
 
@@ -146,13 +146,13 @@ def main() -> int:
     decoders, cfg, variant = load(npz)
     requests = []
     for p in range(len(decoders)):
-        ref = np.array(npz[f"phase{p}/output"])
+        ref = np.array(npz[f"phase{p}/frames"])
         requests.append((np.array(npz[f"phase{p}/labels"]), np.array(npz[f"phase{p}/z"]), ref.shape[0]))
     start = np.array(npz["start"], dtype=np.float32)
     uses_initial = variant != "baseline"
     with torch.inference_mode():
         ours = generate(decoders, requests, start, uses_initial)
-    diff = max(float(np.abs(o - np.array(npz[f"phase{p}/output"])).max()) for p, o in enumerate(ours))
+    diff = max(float(np.abs(o - np.array(npz[f"phase{p}/frames"])).max()) for p, o in enumerate(ours))
     result = {
         "backend": f"PyTorch {torch.__version__} (CPU)",
         "variant": variant,

@@ -201,13 +201,13 @@ fn crc32(data: &[u8]) -> u32 {
 }
 
 /// An `.npz`: each array stored uncompressed as `<name>.npy`, in the given order.
-pub fn write_npz(entries: &[(&str, Array)]) -> Vec<u8> {
+pub fn write_npz<S: AsRef<str>>(entries: &[(S, Array)]) -> Vec<u8> {
     let mut out = Vec::new();
     let mut central = Vec::new();
     // 1980-01-01 00:00: a fixed DOS time, so that the bytes depend on the content alone.
     let (time, date) = (0u16, (1u16 << 5) | 1);
     for (name, a) in entries {
-        let name = format!("{name}.npy");
+        let name = format!("{}.npy", name.as_ref());
         let data = write_npy(a);
         let crc = crc32(&data);
         let offset = out.len() as u32;

@@ -1,12 +1,12 @@
 //! The shipped decoders for other frameworks: every tensor by its path in the model and one
-//! reference fall (its inputs and each phase's decoder output) in an `.npz`, so that a port
+//! reference fall (its inputs and each phase's frames) in an `.npz`, so that a port
 //! (benches/torch_decoder.py) can load the same numbers and check itself against ours before
 //! anyone times it.
 
 use burn::prelude::*;
 use burn::store::ModuleSnapshot;
 
-use super::inference::{PhaseRequest, decode_phase, latent, place_phase, requests};
+use super::inference::{generate, latent, requests};
 use super::model::FEATURES;
 use super::weights::Weights;
 use crate::formats::npz::{Array, Data};
@@ -20,8 +20,8 @@ pub const REFERENCE_SEEDS: [u64; 3] = [100, 200, 300];
 ///   `variant`: "concat", "add" or "baseline";
 /// - `param/<path>`: each tensor, Burn's layout (a Linear's weight is [in, out]);
 /// - `start`: the pose the fall starts from, [25, 6];
-/// - `phase<p>/labels`, `phase<p>/z` (the latent, temperature applied), `phase<p>/output`
-///   (the decoder's frames before they are moved to where the phase starts, [T, 150]).
+/// - `phase<p>/labels`, `phase<p>/z` (the latent, temperature applied), `phase<p>/frames`
+///   (what generation made of them, each phase from the last frame of the one before, [T, 150]).
 pub fn decoder_npz(w: &Weights, temperature: f32, device: &Device) -> Result<Vec<u8>, String> {
     let mut entries: Vec<(String, Array)> = Vec::new();
     let cfg = w.meta.settings.vae_config(w.meta.groups.clone());
@@ -49,30 +49,29 @@ pub fn decoder_npz(w: &Weights, temperature: f32, device: &Device) -> Result<Vec
 
     let l = w.meta.ontology.default_labels();
     let (reqs, _) = requests(&w.meta, &l, &REFERENCE_SEEDS, &[]);
-    let mut initial = start;
-    for (p, req) in reqs.iter().enumerate() {
-        let PhaseRequest { labels, seed, .. } = req;
+    let phases = generate(&w.model, &reqs, start, temperature, !w.meta.baseline, device);
+    for (p, (req, frames)) in reqs.iter().zip(&phases).enumerate() {
         let d = w.model.phases[p].d_model();
-        let z: Vec<f32> = latent(*seed, d).into_iter().map(|x| x * temperature).collect();
-        let out = decode_phase(&w.model, p, req, &initial, temperature, !w.meta.baseline, device);
-        let values = out.into_data().try_into_vec::<f32>().map_err(|e| format!("phase {p}: {e:?}"))?;
-        let frames = place_phase(&values, &initial);
-        initial = *frames.last().unwrap_or(&initial);
+        let z: Vec<f32> = latent(req.seed, d).into_iter().map(|x| x * temperature).collect();
         entries.push((
             format!("phase{p}/labels"),
-            Array { shape: vec![labels.len()], data: Data::I64(labels.iter().map(|&v| v as i64).collect()) },
+            Array {
+                shape: vec![req.labels.len()],
+                data: Data::I64(req.labels.iter().map(|&v| v as i64).collect()),
+            },
         ));
         entries.push((format!("phase{p}/z"), Array::f32(vec![d], z)));
-        entries.push((format!("phase{p}/output"), Array::f32(vec![frames.len(), FEATURES], values)));
+        entries.push((
+            format!("phase{p}/frames"),
+            Array::f32(vec![frames.len(), FEATURES], frames.iter().flatten().flatten().copied().collect()),
+        ));
     }
-    let refs: Vec<(&str, Array)> = entries.iter().map(|(n, a)| (n.as_str(), a.clone())).collect();
-    Ok(crate::formats::npz::write_npz(&refs))
+    Ok(crate::formats::npz::write_npz(&entries))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::vae::inference::generate;
 
     #[test]
     fn the_reference_is_the_fall_generation_makes_and_every_tensor_is_there() {
@@ -90,13 +89,10 @@ mod tests {
         let l = w.meta.ontology.default_labels();
         let (reqs, _) = requests(&w.meta, &l, &REFERENCE_SEEDS, &[]);
         let phases = generate(&w.model, &reqs, w.meta.start_frame, 1.0, true, &Device::flex());
-        let mut initial = w.meta.start_frame;
         for (p, frames) in phases.iter().enumerate() {
-            let out = npz[&format!("phase{p}/output")].to_f64().unwrap();
-            assert_eq!(out.len(), frames.len() * FEATURES);
-            let placed = place_phase(&out.iter().map(|&x| x as f32).collect::<Vec<_>>(), &initial);
-            assert_eq!(&placed, frames, "phase {p}");
-            initial = *frames.last().unwrap();
+            let got = npz[&format!("phase{p}/frames")].to_f64().unwrap();
+            let want: Vec<f64> = frames.iter().flatten().flatten().map(|&x| x as f64).collect();
+            assert_eq!(got, want, "phase {p}");
         }
     }
 }
