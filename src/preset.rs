@@ -25,7 +25,12 @@ pub struct Preset {
     pub temperature: f32,
     pub camera: Option<CameraPreset>,
     pub speed: f32,
+    /// Candidates drawn per phase, the one the critic reads best kept (1: plain sampling).
+    pub pick: usize,
 }
+
+/// Most candidates a phase may draw (each costs one more decoder run).
+pub const MAX_PICK: usize = 8;
 
 /// What a preset may ask for (the model's limits).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -79,6 +84,7 @@ impl Preset {
             temperature: 1.0,
             camera: None,
             speed: 1.0,
+            pick: 1,
         }
     }
 
@@ -151,6 +157,10 @@ impl Preset {
                         limits.temperature.0, limits.temperature.1
                     )),
                 },
+                "pick" => match value.parse::<usize>() {
+                    Ok(k) if (1..=MAX_PICK).contains(&k) => p.pick = k,
+                    _ => notices.push(format!("pick '{value}': 1 to {MAX_PICK} candidates a phase")),
+                },
                 "speed" => match value.parse::<f32>() {
                     Ok(s) if s.is_finite() && s >= limits.speed.0 && s <= limits.speed.1 => p.speed = s,
                     _ => notices.push(format!(
@@ -216,6 +226,9 @@ impl Preset {
         if self.temperature != 1.0 {
             parts.push(format!("temp={}", trim_number(self.temperature)));
         }
+        if self.pick != 1 {
+            parts.push(format!("pick={}", self.pick));
+        }
         if let Some(c) = self.camera {
             parts.push(format!(
                 "cam={},{},{}",
@@ -244,7 +257,7 @@ impl Preset {
                     || self.seeds[p] != other.seeds[p]
                     || self.durations[p] != other.durations[p]
             })
-            .or((self.temperature != other.temperature).then_some(0))
+            .or((self.temperature != other.temperature || self.pick != other.pick).then_some(0))
     }
 }
 

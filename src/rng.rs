@@ -50,6 +50,16 @@ impl Rng {
     }
 
     /// -1 or +1.
+    /// 0..n in a random order (Fisher-Yates, drawn from the end): the one shuffle that
+    /// training, the critic and the recognizer use.
+    pub fn permutation(&mut self, n: usize) -> Vec<usize> {
+        let mut order: Vec<usize> = (0..n).collect();
+        for i in (1..n).rev() {
+            order.swap(i, self.below(i + 1));
+        }
+        order
+    }
+
     pub fn sign(&mut self) -> f32 {
         if self.next_u64() & 1 == 0 { -1.0 } else { 1.0 }
     }

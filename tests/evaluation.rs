@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use fallgen::eval::{Evaluation, RecognizerWeights, held_out};
+use fallgen::eval::{Evaluation, ModelRows, RecognizerWeights, SeedModel, held_out};
 use fallgen::ontology::Ontology;
 
 fn root() -> &'static Path {
@@ -37,10 +37,17 @@ fn a_short_evaluation_fills_every_cell() {
     let w =
         fallgen::vae::weights::Weights::read(&root().join("weights/concat"), &burn::prelude::Device::flex())
             .unwrap();
+    let models = [ModelRows {
+        name: "concat".to_string(),
+        seeds: vec![SeedModel { seed: 7, weights: &w, vae: None }],
+        diagnostics: false,
+        best_of: None,
+    }];
     let table = Evaluation { o: &o, dir: &dir, bodies: &bodies, recognizer: &rec, repetitions: 2, seed: 1 }
-        .run(&[("concat".to_string(), &w)], &mut |_| {})
+        .run(&models, &mut |_| {})
         .unwrap();
-    assert_eq!(table.rows.len(), 2);
+    // Real, real smoothed, the model.
+    assert_eq!(table.rows.len(), 3);
     for r in &table.rows {
         assert!(r.fid.mean.is_finite() && r.fid.mean >= 0.0);
         assert!((0.0..=1.0).contains(&r.accuracy.mean));
@@ -50,8 +57,14 @@ fn a_short_evaluation_fills_every_cell() {
         assert!(p.jerk.is_finite() && p.foot_slide.is_finite() && p.boundary_jump.is_finite());
     }
     // The generated falls are settled on the floor.
-    assert!(table.rows[1].plausibility.floor_depth < 0.02);
+    assert!(table.rows[2].plausibility.floor_depth < 0.02);
+    // The real trials pass their own signatures (the dataset check demands it at 30 fps; at
+    // the models' 15 fps nearly all still do), and the table reports them for the model too.
+    let real = &table.rows[0].signatures;
+    assert!(real.len() >= 14, "{real:?}");
+    assert!(real.values().all(|&v| v >= 0.75), "{real:?}");
+    assert!(!table.rows[2].signatures.is_empty());
     let md = table.markdown();
-    assert!(md.contains("| concat |") && md.contains("FID"));
+    assert!(md.contains("| concat (seed 7) |") && md.contains("FID") && md.contains("Label signatures"));
     assert!(table.svg().starts_with("<svg"));
 }

@@ -106,3 +106,24 @@ fn broken_and_mismatched_weights_say_what_is_wrong() {
     let e = load(&meta, baseline);
     assert!(e.contains("do not fit"), "{e}");
 }
+
+/// The shipped critic reproduces the held-out accuracy its file records, reads the phases far
+/// above chance, and is not the evaluation's recognizer (another architecture and seed).
+#[test]
+fn the_critic_reads_held_out_phases_as_its_file_says() {
+    let o = Ontology::falls();
+    let c = fallgen::vae::critic::CriticWeights::read(&root().join("weights/critic"), &Device::flex())
+        .unwrap_or_else(|e| panic!("{e}"));
+    let split = fallgen::vae::data::Split::load(&o, &root().join("data/dataset"), false, c.meta.fps).unwrap();
+    let acc = fallgen::vae::critic::training::accuracy(&c.model, &split.test);
+    assert_eq!(acc.len(), c.meta.heads.len());
+    for ((h, got), want) in c.meta.heads.iter().zip(&acc).zip(&c.meta.held_out_accuracy) {
+        assert!((got - want).abs() < 1e-6, "{h}: {got} now, {want} recorded");
+    }
+    for ((h, a), (_, _, g)) in c.meta.heads.iter().zip(&acc).zip(o.groups()) {
+        let chance = 1.0 / g.values.len() as f32;
+        assert!(*a > chance + 0.25, "{h}: {a} (chance {chance})");
+    }
+    let rec = fallgen::eval::RecognizerWeights::read(&root().join("weights/recognizer")).unwrap();
+    assert_ne!(rec.meta.training.seed, c.meta.seed, "the critic and the recognizer share a seed");
+}

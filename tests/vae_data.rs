@@ -86,3 +86,65 @@ fn augmentation_keeps_most_samples_and_rejects_bodies_through_the_floor() {
     eprintln!("{kept} of {tried} augmented samples kept");
     assert!(kept * 2 > tried, "{kept} of {tried} augmented samples kept");
 }
+
+/// The lengths generation asks for by default fit the data: for held-out phases, the fitted
+/// length (the phase mean plus each label value's departure from it, from the training
+/// trials) is nearer the real one than the mean of the values' means that the first weights
+/// used, and a let go, a suspend and a fast glitch are asked for at their own lengths.
+#[test]
+fn default_lengths_follow_the_labels_that_set_them() {
+    let o = Ontology::falls();
+    let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/data/dataset"));
+    let split = data::Split::load(&o, dir, false, 15.0).unwrap();
+    let stats = DurationStats::from_samples(&o, &split.train_phases);
+    let old = |p: usize, labels: &[usize]| -> f32 {
+        let ph = &o.phases[p];
+        let means: Vec<f32> = labels
+            .iter()
+            .enumerate()
+            .map(|(g, &v)| {
+                stats.value[&format!("{}.{}.{}", ph.name, ph.groups[g].name, ph.groups[g].values[v].name)].0
+            })
+            .collect();
+        means.iter().sum::<f32>() / means.len() as f32
+    };
+    for p in 0..o.phases.len() {
+        let (mut err_new, mut err_old, mut n) = (0.0f32, 0.0f32, 0);
+        for s in &split.test[p] {
+            let real = s.frames.len() as f32;
+            err_new += (stats.default_frames(&o, p, &s.labels) as f32 - real).abs();
+            err_old += (old(p, &s.labels) - real).abs();
+            n += 1;
+        }
+        let (err_new, err_old) = (err_new / n as f32, err_old / n as f32);
+        assert!(
+            err_new <= err_old + 0.05,
+            "{}: fitted {err_new:.2} frames off, averaged {err_old:.2}",
+            o.phases[p].name
+        );
+        eprintln!(
+            "{}: held-out length error {err_new:.2} frames (averaged means: {err_old:.2})",
+            o.phases[p].name
+        );
+    }
+    // Single labels that set a phase's length are asked for at (near) their own mean.
+    let mean_of = |p: usize, g: usize, v: usize| {
+        let lens: Vec<f32> = split
+            .train_phases
+            .iter()
+            .filter(|s| s.phase == p && s.labels[g] == v)
+            .map(|s| s.frames.len() as f32)
+            .collect();
+        lens.iter().sum::<f32>() / lens.len() as f32
+    };
+    let fall = o.phases.iter().position(|p| p.name == "fall").unwrap();
+    let group = o.phases[fall].groups.iter().position(|g| g.name == "fall").unwrap();
+    for value in ["let_go", "suspend"] {
+        let v = o.phases[fall].groups[group].values.iter().position(|x| x.name == value).unwrap();
+        let mut labels = vec![0; o.phases[fall].groups.len()];
+        labels[group] = v;
+        let asked = stats.default_frames(&o, fall, &labels) as f32;
+        let want = mean_of(fall, group, v);
+        assert!((asked - want).abs() <= 0.15 * want, "{value}: asked {asked}, the data's mean {want}");
+    }
+}

@@ -9,9 +9,9 @@ use burn::tensor::Bytes;
 use fallgen::dataset;
 use fallgen::ontology::Ontology;
 use fallgen::vae::data::{self, PhaseSample};
-use fallgen::vae::inference::{PhaseRequest, generate};
+use fallgen::vae::inference::{PhaseRequest, generate, generate_best_of, read_phase};
 use fallgen::vae::model::{Combine, VaeConfig};
-use fallgen::vae::training::{Hooks, TrainSettings, train};
+use fallgen::vae::training::{Extras, Hooks, TrainSettings, train};
 
 fn samples(o: &Ontology, n: usize) -> Vec<Vec<PhaseSample>> {
     let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/data/dataset"));
@@ -42,7 +42,9 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
     let phases = samples(&o, 3);
     let device = Device::flex().autodiff();
     device.seed(1);
-    let cfg = tiny(&o, Combine::Concat);
+    // With the decoder's several memory tokens, conditioned queries and full-band time table.
+    let cfg =
+        tiny(&o, Combine::Concat).with_memory_tokens(true).with_query_condition(true).with_full_band(true);
     let model = cfg.init(&device);
     let settings = TrainSettings {
         epochs: 12,
@@ -50,12 +52,16 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         learning_rate: 3e-3,
         final_learning_rate: None,
         kl_weight: 1e-5,
+        kl_sum: false,
         initial_weight: 1.0,
         initial_vertex_weight: 1.0,
         joint_weight: 1.0,
         vertex_weight: 1.0,
         vertex_stride: 200,
         floor_weight: 1.0,
+        spectrum_weight: 0.5,
+        critic_weight: 0.0,
+        critic: None,
         checkpoint_every: 0,
         seed: 3,
         augment: false,
@@ -64,7 +70,16 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
     let body = fallgen::body::Body::from_glb(path, &std::fs::read(path).unwrap()).unwrap();
     let skin = fallgen::vae::kinematics::SkinSample::new(&body, settings.vertex_stride, &device);
     let hooks = Hooks { first_epoch: 0, progress: &mut |_| {}, checkpoint: &mut |_, _| {} };
-    let (model, log) = train(model, &phases, &settings, true, &device, &|_, _| None, Some(&skin), hooks);
+    let (model, log) = train(
+        model,
+        &phases,
+        &settings,
+        true,
+        &device,
+        &|_, _| None,
+        Extras { skin: Some(&skin), critic: None },
+        hooks,
+    );
     assert!(
         log.last().unwrap().params < 0.7 * log[0].params,
         "loss {} -> {}",
@@ -116,6 +131,21 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         &plain,
     );
     assert_ne!(a, other, "another seed, another fall");
+
+    // Best of k by a critic: one candidate is plain sampling; more never read worse.
+    let critic = fallgen::vae::critic::CriticConfig::new(VaeConfig::groups_for(&o, false))
+        .with_channels(8)
+        .init(&plain);
+    let one = generate_best_of(&loaded, &critic, &req(), start, 1.0, true, 1, &plain, 0);
+    assert_eq!(one, a, "best of one is plain sampling");
+    let four = generate_best_of(&loaded, &critic, &req(), start, 1.0, true, 4, &plain, 0);
+    assert_ne!(four, a, "four candidates changed some phase");
+    let score = |frames: &[Vec<data::Frame>], p: usize, initial: &data::Frame| {
+        let r = read_phase(&critic, p, &frames[p], initial, &req()[p].labels, &plain);
+        r.confidence.iter().product::<f32>()
+    };
+    // The first phase starts from the same pose in both, so its pick reads at least as well.
+    assert!(score(&four, 0, &start) >= score(&a, 0, &start) - 1e-6);
 }
 
 #[test]

@@ -12,8 +12,9 @@ use crate::vae::model::FallDecoder;
 
 use crate::clip::Clip;
 use crate::preset::Preset;
+use crate::vae::critic::Critic;
 use crate::vae::data::Frame;
-use crate::vae::inference::{self, PhaseRequest};
+use crate::vae::inference::{self, PhaseReading, PhaseRequest};
 use crate::vae::weights::Weights;
 
 /// What one phase was made from: if a new preset asks the same, its frames are reused.
@@ -23,6 +24,7 @@ struct PhaseKey {
     frames: usize,
     seed: u64,
     temperature: f32,
+    pick: usize,
 }
 
 /// A finished run: the clip and how long it took.
@@ -35,6 +37,8 @@ pub struct Made {
     pub generated: Vec<usize>,
     /// The request this answers (a JS `generate()` call), if any.
     pub ticket: Option<u32>,
+    /// What the critic reads in each phase (empty without a critic).
+    pub readings: Vec<PhaseReading>,
 }
 
 /// A phase on the GPU: its values arrive when the browser has read them back.
@@ -48,6 +52,7 @@ struct Job {
     lengths: Vec<usize>,
     next: usize,
     phases: Vec<Vec<Frame>>,
+    readings: Vec<PhaseReading>,
     keys: Vec<PhaseKey>,
     started: f64,
     phase_ms: Vec<f64>,
@@ -70,10 +75,14 @@ pub struct Generator {
     gpu: Option<Gpu>,
     /// Problems met on the GPU (each made the generator fall back to the CPU).
     pub failures: Vec<String>,
-    /// Phases and keys of the last finished run.
+    /// Phases, readings and keys of the last finished run.
     phases: Vec<Vec<Frame>>,
+    readings: Vec<PhaseReading>,
     keys: Vec<PhaseKey>,
     job: Option<Job>,
+    /// The critic that reads each phase (and picks the best of several candidates), once
+    /// loaded; it runs on the CPU whatever the decoders run on.
+    critic: Option<Critic>,
 }
 
 pub fn now_ms() -> f64 {
@@ -88,9 +97,51 @@ impl Generator {
             gpu: None,
             failures: Vec::new(),
             phases: Vec::new(),
+            readings: Vec::new(),
             keys: Vec::new(),
             job: None,
+            critic: None,
         }
+    }
+
+    /// The critic, from now on: the last run's phases are read at once (and made again next
+    /// time if they asked for candidates that could not be picked without it).
+    pub fn set_critic(&mut self, critic: Critic) {
+        let labels: Vec<Vec<usize>> = self.keys.iter().map(|k| k.labels.clone()).collect();
+        self.readings = self.read_all(&critic, &self.phases, &labels);
+        if self.keys.iter().any(|k| k.pick > 1) {
+            self.keys.clear();
+            self.phases.clear();
+            self.readings.clear();
+        }
+        self.critic = Some(critic);
+    }
+
+    /// The critic's reading of each of a run's phases, chained from the start pose.
+    fn read_all(&self, critic: &Critic, phases: &[Vec<Frame>], labels: &[Vec<usize>]) -> Vec<PhaseReading> {
+        if self.weights.meta.baseline {
+            return Vec::new();
+        }
+        let mut initial = self.weights.meta.start_frame;
+        phases
+            .iter()
+            .zip(labels)
+            .enumerate()
+            .map(|(p, (frames, l))| {
+                let r = inference::read_phase(critic, p, frames, &initial, l, &self.cpu);
+                initial = frames.last().copied().unwrap_or(initial);
+                r
+            })
+            .collect()
+    }
+
+    /// What the critic read in the last finished run.
+    pub fn readings(&self) -> &[PhaseReading] {
+        &self.readings
+    }
+
+    pub fn has_critic(&self) -> bool {
+        self.critic.is_some()
     }
 
     /// Runs the decoders on WebGPU from now on (None: on the CPU). The next run makes every
@@ -98,11 +149,13 @@ impl Generator {
     pub fn set_gpu(&mut self, gpu: Option<Gpu>) {
         self.gpu = gpu;
         self.phases.clear();
+        self.readings.clear();
         self.keys.clear();
         if let Some(job) = self.job.as_mut() {
             job.pending = None;
             job.next = 0;
             job.phases.clear();
+            job.readings.clear();
             job.phase_ms.clear();
             job.generated.clear();
         }
@@ -160,10 +213,17 @@ impl Generator {
                 frames: r.frames,
                 seed: r.seed,
                 temperature: preset.temperature,
+                pick: preset.pick,
             })
             .collect();
         // Phases before the first changed one are kept as they were.
-        let same = keys.iter().zip(&self.keys).take_while(|(a, b)| a == b).count().min(self.phases.len());
+        let same = keys
+            .iter()
+            .zip(&self.keys)
+            .take_while(|(a, b)| a == b)
+            .count()
+            .min(self.phases.len())
+            .min(if self.critic.is_some() { self.readings.len() } else { usize::MAX });
         self.job = Some(Job {
             preset: preset.clone(),
             requests,
@@ -171,6 +231,7 @@ impl Generator {
             pending: None,
             next: same,
             phases: self.phases[..same].to_vec(),
+            readings: self.readings[..same.min(self.readings.len())].to_vec(),
             keys,
             started: now_ms(),
             phase_ms: Vec::new(),
@@ -191,15 +252,30 @@ impl Generator {
             let frames = match (&self.gpu, job.pending.take()) {
                 (None, _) => {
                     let t0 = now_ms();
-                    let frames = inference::generate_phase(
-                        &self.weights.model,
-                        p,
-                        &job.requests[p],
-                        &initial,
-                        job.preset.temperature,
-                        uses_initial,
-                        &self.cpu,
-                    );
+                    let frames = match (&self.critic, job.preset.pick > 1 && uses_initial) {
+                        (Some(critic), true) => inference::generate_best_of(
+                            &self.weights.model,
+                            critic,
+                            std::slice::from_ref(&job.requests[p]),
+                            initial,
+                            job.preset.temperature,
+                            uses_initial,
+                            job.preset.pick,
+                            &self.cpu,
+                            p,
+                        )
+                        .pop()
+                        .unwrap_or_default(),
+                        _ => inference::generate_phase(
+                            &self.weights.model,
+                            p,
+                            &job.requests[p],
+                            &initial,
+                            job.preset.temperature,
+                            uses_initial,
+                            &self.cpu,
+                        ),
+                    };
                     Some((frames, t0))
                 }
                 (Some(gpu), None) => {
@@ -246,6 +322,16 @@ impl Generator {
                 }
             };
             let (frames, t0) = frames?;
+            if let (Some(critic), false) = (&self.critic, self.weights.meta.baseline) {
+                job.readings.push(inference::read_phase(
+                    critic,
+                    p,
+                    &frames,
+                    &initial,
+                    &job.requests[p].labels,
+                    &self.cpu,
+                ));
+            }
             job.phases.push(frames);
             job.phase_ms.push(now_ms() - t0);
             job.generated.push(p);
@@ -254,11 +340,20 @@ impl Generator {
                 return None;
             }
         }
-        let job = self.job.take()?;
+        let mut job = self.job.take()?;
+        if let Some(critic) = &self.critic {
+            if job.readings.len() < job.phases.len() {
+                // The critic arrived while this run was under way.
+                let labels: Vec<Vec<usize>> = job.requests.iter().map(|r| r.labels.clone()).collect();
+                job.readings = self.read_all(critic, &job.phases, &labels);
+            }
+        }
         let clip = inference::assemble(&self.weights.meta, &job.preset.labels, &job.phases, &job.lengths);
         self.phases = job.phases;
+        self.readings = job.readings.clone();
         self.keys = job.keys;
         Some(Made {
+            readings: job.readings,
             clip,
             phase_ms: job.phase_ms,
             total_ms: now_ms() - job.started,

@@ -20,6 +20,9 @@ pub enum Arrival {
     Clip(Result<Clip, String>),
     /// The model's weights, loaded and checked.
     Weights(Box<Result<crate::vae::weights::Weights, String>>),
+    /// The critic that reads each generated phase (after the weights: the first fall does not
+    /// wait for it).
+    Critic(Box<Result<crate::vae::critic::CriticWeights, String>>),
 }
 
 pub type Inbox = Rc<RefCell<Vec<Arrival>>>;
@@ -78,28 +81,51 @@ pub fn load_manifest(inbox: Inbox, ctx: egui::Context) {
     });
 }
 
+/// A weights pair (`NAME.json` and `NAME.bin`) from the page's origin.
+async fn fetch_pair(name: &str) -> Result<crate::vae::weights::Pair, String> {
+    let (json_name, bin_name) = (format!("{name}.json"), format!("{name}.bin"));
+    let json = fetch_bytes(&json_name).await?;
+    let json = String::from_utf8(json).map_err(|_| format!("{json_name}: not text"))?;
+    let bin = fetch_bytes(&bin_name).await?;
+    Ok(crate::vae::weights::Pair { json_name, json, bin_name, bin })
+}
+
 /// The weights the app generates with (the concatenation variant: the paper's better one).
 pub const WEIGHTS: &str = "weights/concat";
 
 pub fn load_weights(inbox: Inbox, ctx: egui::Context) {
     wasm_bindgen_futures::spawn_local(async move {
-        let (json, bin) = (format!("{WEIGHTS}.json"), format!("{WEIGHTS}.bin"));
-        let result = async {
-            let meta = fetch_bytes(&json).await?;
-            let meta = String::from_utf8(meta).map_err(|_| format!("{json}: not text"))?;
-            let bytes = fetch_bytes(&bin).await?;
-            crate::vae::weights::Weights::from_bytes(
-                &json,
-                &meta,
-                &bin,
-                bytes,
+        let result = match fetch_pair(WEIGHTS).await {
+            Ok(f) => crate::vae::weights::Weights::from_bytes(
+                &f.json_name,
+                &f.json,
+                &f.bin_name,
+                f.bin,
                 &burn::prelude::Device::flex(),
-            )
-        }
-        .await;
+            ),
+            Err(e) => Err(e),
+        };
+        let ok = result.is_ok();
         deliver(&inbox, &ctx, Arrival::Weights(Box::new(result)));
+        if !ok {
+            return;
+        }
+        let critic = match fetch_pair(CRITIC).await {
+            Ok(f) => crate::vae::critic::CriticWeights::from_bytes(
+                &f.json_name,
+                &f.json,
+                &f.bin_name,
+                f.bin,
+                &burn::prelude::Device::flex(),
+            ),
+            Err(e) => Err(e),
+        };
+        deliver(&inbox, &ctx, Arrival::Critic(Box::new(critic)));
     });
 }
+
+/// The critic's weights.
+pub const CRITIC: &str = "weights/critic";
 
 pub fn load_trial(entry: TrialEntry, inbox: Inbox, ctx: egui::Context) {
     wasm_bindgen_futures::spawn_local(async move {

@@ -61,6 +61,8 @@ pub struct FallgenApp {
     model_error: Option<String>,
     /// Milliseconds of the last generation (total, per generated phase).
     last_timing: Option<(f64, Vec<f64>)>,
+    /// What the critic read in each phase of the generated fall on screen.
+    readings: Vec<crate::vae::inference::PhaseReading>,
     /// The fragment last written to the address bar.
     written_fragment: String,
     /// The preset's motion changed while a run was under way: run again when it ends.
@@ -194,6 +196,7 @@ impl FallgenApp {
             generator: None,
             model_error: None,
             last_timing: None,
+            readings: Vec::new(),
             written_fragment: String::new(),
             stale: false,
             ticket_notices: Vec::new(),
@@ -245,6 +248,23 @@ impl FallgenApp {
                     self.fetching = None;
                     self.show_clip(result);
                 }
+                loader::Arrival::Critic(result) => match (*result, self.generator.as_mut()) {
+                    (Ok(c), Some(g)) => {
+                        let picks = self.preset.pick > 1;
+                        g.set_critic(c.model);
+                        self.readings = g.readings().to_vec();
+                        if picks {
+                            self.restart_generation();
+                        }
+                    }
+                    (Ok(_), None) => {}
+                    (Err(e), _) => {
+                        log::warn!("{e}");
+                        self.notices.push(format!(
+                            "The critic could not be loaded, so the page cannot say how each phase reads: {e}."
+                        ));
+                    }
+                },
                 loader::Arrival::Weights(result) => match *result {
                     Ok(w) => {
                         self.generator = Some(generator::Generator::new(w));
@@ -545,6 +565,7 @@ impl FallgenApp {
         let ratio = if self.clip.duration() > 0.0 { self.playback.time / self.clip.duration() } else { 0.0 };
         let first = self.first_fall_ms.is_none();
         self.settled_for = None;
+        self.readings = made.readings;
         self.raw_fall = Some(made.clip);
         self.settle();
         if self.settled_for.is_none() {
@@ -575,6 +596,7 @@ impl FallgenApp {
                 "preset": self.preset.fragment(&self.ontology),
                 "notices": notices,
                 "inference": inference,
+                "reading": self.reading_json(),
             });
             js_api::answer(ticket, &answer.to_string());
         }
@@ -629,10 +651,39 @@ impl FallgenApp {
             },
             "generating": self.generator.as_ref().is_some_and(|g| g.busy()) || self.stale,
             "lastGenerationMs": self.last_timing.as_ref().map(|t| t.0),
+            "pick": self.preset.pick,
+            "reading": self.reading_json(),
             "firstFallMs": self.first_fall_ms,
             "locks": self.locks,
         })
         .to_string()
+    }
+
+    /// The critic's reading of the generated fall on screen, per phase: each group's asked
+    /// and read value by name (none when the screen shows something else).
+    fn reading_json(&self) -> serde_json::Value {
+        if self.clip.source != crate::clip::ClipSource::Generated {
+            return serde_json::Value::Array(Vec::new());
+        }
+        let o = &self.ontology;
+        serde_json::Value::Array(
+            self.readings
+                .iter()
+                .filter_map(|r| {
+                    let phase = o.phases.get(r.phase)?;
+                    let name = |g: usize, v: usize| {
+                        phase.groups.get(g).and_then(|gr| gr.values.get(v)).map(|x| x.name.clone())
+                    };
+                    Some(serde_json::json!({
+                        "phase": phase.name,
+                        "asked": r.asked.iter().enumerate().map(|(g, &v)| name(g, v)).collect::<Vec<_>>(),
+                        "read": r.read.iter().enumerate().map(|(g, &v)| name(g, v)).collect::<Vec<_>>(),
+                        "confidence": r.confidence,
+                        "asAsked": r.as_asked(),
+                    }))
+                })
+                .collect(),
+        )
     }
 
     fn side_panel(&mut self, ui: &mut egui::Ui) {
@@ -721,6 +772,12 @@ impl FallgenApp {
         };
         let typical = g.default_seconds(&self.preset);
         let busy = g.busy();
+        let has_critic = g.has_critic();
+        let readings = if self.clip.source == crate::clip::ClipSource::Generated {
+            self.readings.as_slice()
+        } else {
+            &[]
+        };
         let asked = score::show(
             ui,
             &self.ontology,
@@ -730,6 +787,8 @@ impl FallgenApp {
             &self.limits,
             busy,
             &mut self.seed_counter,
+            readings,
+            has_critic,
         );
         if asked.copy_link {
             self.copy_link();

@@ -53,6 +53,8 @@ pub fn show(
     limits: &Limits,
     busy: bool,
     counter: &mut u64,
+    readings: &[crate::vae::inference::PhaseReading],
+    has_critic: bool,
 ) -> Asked {
     let mut asked = Asked::default();
     locks.resize(o.phases.len(), false);
@@ -105,6 +107,9 @@ pub fn show(
                     });
             });
         }
+        if let Some(r) = readings.iter().find(|r| r.phase == p) {
+            reading_line(ui, phase, r);
+        }
         let typical = typical_seconds.get(p).copied().unwrap_or(1.0);
         let mut auto = preset.durations[p].is_none();
         let mut seconds = preset.durations[p].unwrap_or(typical);
@@ -136,6 +141,19 @@ pub fn show(
         );
     });
     ui.horizontal(|ui| {
+        ui.add_sized([86.0, 18.0], egui::Label::new("candidates")).on_hover_text(
+            "draw this many candidates for each phase and keep the one the critic reads best as its words \
+             (1: plain sampling; each candidate costs one more run of the phase's decoder)",
+        );
+        ui.add_enabled_ui(has_critic, |ui| {
+            for k in [1, 2, 4, 8] {
+                if ui.selectable_label(preset.pick == k, k.to_string()).clicked() {
+                    preset.pick = k;
+                }
+            }
+        });
+    });
+    ui.horizontal(|ui| {
         if ui.button("re-roll").on_hover_text("new seeds for the unlocked phases").clicked() {
             reroll(preset, locks, counter);
         }
@@ -147,4 +165,34 @@ pub fn show(
         }
     });
     asked
+}
+
+/// "reads as asked", or what the critic reads instead, for one phase.
+fn reading_line(ui: &mut Ui, phase: &crate::ontology::Phase, r: &crate::vae::inference::PhaseReading) {
+    let misread: Vec<String> = r
+        .asked
+        .iter()
+        .zip(&r.read)
+        .enumerate()
+        .filter(|(_, (a, b))| a != b)
+        .filter_map(|(g, (&a, &b))| {
+            let group = phase.groups.get(g)?;
+            Some(format!("{} (asked {})", group.values.get(b)?.display(), group.values.get(a)?.display()))
+        })
+        .collect();
+    let confidence = r.confidence.iter().copied().fold(1.0f32, f32::min);
+    ui.horizontal(|ui| {
+        ui.add_sized([86.0, 16.0], egui::Label::new(RichText::new("reads as").small().weak()));
+        let text = if misread.is_empty() {
+            RichText::new(format!("asked ({:.0}%)", confidence * 100.0))
+                .small()
+                .color(egui::Color32::from_rgb(140, 210, 140))
+        } else {
+            RichText::new(misread.join(", ")).small().color(egui::Color32::from_rgb(255, 190, 120))
+        };
+        ui.label(text).on_hover_text(
+            "what the critic (a small network trained on the dataset's phases) reads in this phase of the \
+             generated fall; the percentage is its confidence in the least sure of the asked words",
+        );
+    });
 }

@@ -125,6 +125,21 @@ pub fn check_trial(body: &Body, clip: &Clip) -> Vec<Measure> {
     out
 }
 
+/// The label signatures alone (the measures that say whether a clip reads as its words), for
+/// any clip with labelled phases: dataset trials and generated falls alike.
+pub fn signature_measures(body: &Body, clip: &Clip) -> Vec<Measure> {
+    let n = clip.frame_count();
+    if n < 3 {
+        return Vec::new();
+    }
+    let ph = body.rest.pelvis_height();
+    let fks: Vec<JointTransforms> =
+        (0..n).map(|f| forward(&body.rest, &clip.sample_for_body(f as f32 / clip.fps, ph))).collect();
+    let mut out = Vec::new();
+    signatures(clip, &fks, ph, &mut out);
+    out
+}
+
 fn signatures(clip: &Clip, fks: &[JointTransforms], ph: f32, out: &mut Vec<Measure>) {
     let fps = clip.fps;
     let n = fks.len();

@@ -206,10 +206,7 @@ pub fn train_recognizer(
     let ce = burn::nn::loss::CrossEntropyLossConfig::new().init(&device);
     for epoch in 0..t.epochs {
         let mut r = Rng::new(t.seed).fork(&format!("recognizer epoch {epoch}"));
-        let mut order: Vec<usize> = (0..train.len()).collect();
-        for i in (1..order.len()).rev() {
-            order.swap(i, r.below(i + 1));
-        }
+        let order = r.permutation(train.len());
         let (mut loss_sum, mut correct, mut seen) = (0.0, 0usize, 0usize);
         for chunk in order.chunks(t.batch) {
             let samples: Vec<PhaseSample> = chunk
@@ -287,7 +284,9 @@ impl RecognizerWeights {
     }
 }
 
-/// One row of the table.
+/// One row of the table. For a model trained with several seeds, each interval's mean is the
+/// mean over seeds, its ± the mean of the seeds' sampling intervals, and `range` the lowest
+/// and highest seed's mean.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Row {
     pub name: String,
@@ -298,6 +297,29 @@ pub struct Row {
     pub diversity: Interval,
     pub multimodality: Interval,
     pub plausibility: PlausibilitySummary,
+    /// Share of falls whose label signature passes (`dataset::check`), per signature
+    /// (the first repetition's falls).
+    #[serde(default)]
+    pub signatures: BTreeMap<String, f32>,
+    /// Share of falls whose skin went more than 2 cm below the floor before settling.
+    #[serde(default)]
+    pub below_floor_before_settling: f32,
+    /// Training seeds behind the row (empty for real data).
+    #[serde(default)]
+    pub seeds: Vec<u64>,
+    /// Lowest and highest seed mean of FID, all-heads accuracy and diversity.
+    #[serde(default)]
+    pub range: Option<SeedRange>,
+    /// A diagnostic row (not one of the compared models' plain sampling).
+    #[serde(default)]
+    pub diagnostic: bool,
+}
+
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
+pub struct SeedRange {
+    pub fid: (f32, f32),
+    pub accuracy: (f32, f32),
+    pub diversity: (f32, f32),
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -306,6 +328,43 @@ pub struct Table {
     pub repetitions: usize,
     pub generated_per_repetition: usize,
     pub rows: Vec<Row>,
+}
+
+/// One training seed of a model: its decoders and, where kept, the whole model (encoders too)
+/// for the reconstruction row.
+pub struct SeedModel<'a> {
+    pub seed: u64,
+    pub weights: &'a crate::vae::weights::Weights,
+    pub vae: Option<&'a crate::vae::model::FallVae>,
+}
+
+/// A model of the table: its seeds, and which diagnostic rows it gets.
+pub struct ModelRows<'a> {
+    pub name: String,
+    pub seeds: Vec<SeedModel<'a>>,
+    /// Rows at temperature 0 and 0.5, and the reconstruction through the encoder's mean.
+    pub diagnostics: bool,
+    /// Best of k candidates per phase, read by this critic (never the recognizer).
+    pub best_of: Option<(usize, &'a crate::vae::critic::Critic)>,
+}
+
+/// How a row's falls are drawn.
+#[derive(Clone, Copy)]
+enum Draw<'a> {
+    Prior { temperature: f32 },
+    BestOf { k: usize, critic: &'a crate::vae::critic::Critic },
+    Reconstruct,
+}
+
+/// A fall to be scored: frames at the recognizer's rate, phase spans, labels, the body.
+struct Drawn {
+    /// How deep the skin went below the floor before settling, metres (real data: none).
+    depth_before_settling: f32,
+    frames: Vec<Frame>,
+    phases: Vec<(usize, usize)>,
+    labels: Vec<usize>,
+    clip: crate::clip::Clip,
+    body: BodyKind,
 }
 
 /// What the evaluation compares: the real data and each model's weights.
@@ -318,14 +377,81 @@ pub struct Evaluation<'a> {
     pub seed: u64,
 }
 
+/// Smooths feature rows in time (a Gaussian of `sigma` frames, edges held): the real trials
+/// with their sharp moments taken out, to show what smoothing alone costs.
+fn smoothed(frames: &[Frame], sigma: f32) -> Vec<Frame> {
+    let r = (3.0 * sigma).ceil() as isize;
+    let w: Vec<f32> = (-r..=r).map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp()).collect();
+    let n = frames.len() as isize;
+    (0..n)
+        .map(|t| {
+            let mut f = [[0.0f32; 6]; data::ROWS];
+            let mut total = 0.0;
+            for (k, i) in (-r..=r).enumerate() {
+                let src = &frames[(t + i).clamp(0, n - 1) as usize];
+                total += w[k];
+                for (a, b) in f.iter_mut().zip(src) {
+                    for (x, y) in a.iter_mut().zip(b) {
+                        *x += w[k] * y;
+                    }
+                }
+            }
+            for row in &mut f {
+                for x in row.iter_mut() {
+                    *x /= total;
+                }
+            }
+            f
+        })
+        .collect()
+}
+
+/// Each label signature's key in the table: the measure, and for the impact's location the
+/// value it was asked for.
+fn signature_key(m: &crate::dataset::check::Measure, clip: &crate::clip::Clip) -> String {
+    if m.name == "impact_region_ok" {
+        let loc = clip.phases.iter().flat_map(|p| &p.labels).find(|l| l.group == "location");
+        format!("impact_first_{}", loc.map_or("?", |l| l.value.as_str()))
+    } else {
+        m.name.to_string()
+    }
+}
+
+/// Share of clips passing each label signature.
+pub fn signature_rates<'c>(
+    clips: impl Iterator<Item = (&'c crate::clip::Clip, &'c Body)>,
+) -> BTreeMap<String, f32> {
+    let mut tally: BTreeMap<String, (usize, usize)> = BTreeMap::new();
+    for (clip, body) in clips {
+        for m in crate::dataset::check::signature_measures(body, clip) {
+            let e = tally.entry(signature_key(&m, clip)).or_default();
+            e.0 += usize::from(m.pass);
+            e.1 += 1;
+        }
+    }
+    tally.into_iter().map(|(k, (p, n))| (k, p as f32 / n.max(1) as f32)).collect()
+}
+
+/// The label signatures of every dataset trial at `fps` (the rate falls are generated at).
+pub fn real_signature_rates(
+    o: &Ontology,
+    dir: &Path,
+    bodies: &BTreeMap<BodyKind, Body>,
+    fps: f32,
+) -> Result<BTreeMap<String, f32>, String> {
+    let m = crate::dataset::read_manifest(dir)?;
+    let mut clips = Vec::new();
+    for t in &m.trials {
+        clips.push((crate::dataset::load_trial(o, dir, t)?.resample(fps), t.body));
+    }
+    Ok(signature_rates(clips.iter().map(|(c, k)| (c, &bodies[k]))))
+}
+
 impl Evaluation<'_> {
-    /// Runs it: the "Real" row (held-out trials against the training trials), then one row per
-    /// named weights file. `progress` hears what is being done.
-    pub fn run(
-        &self,
-        models: &[(String, &crate::vae::weights::Weights)],
-        progress: &mut dyn FnMut(&str),
-    ) -> Result<Table, String> {
+    /// Runs it: the "Real" rows (held-out trials against the training trials, and the same
+    /// smoothed in time), then each model's rows. Every generated fall is asked for at the
+    /// phase lengths of the training trial it stands for, as ACTOR's protocol does.
+    pub fn run(&self, models: &[ModelRows], progress: &mut dyn FnMut(&str)) -> Result<Table, String> {
         let fps = self.recognizer.meta.training.fps;
         let split = Split::load(self.o, self.dir, true, fps)?;
         let (train, test) = (&split.train[0], &split.test[0]);
@@ -337,97 +463,363 @@ impl Evaluation<'_> {
             train.iter().map(|s| Fall { frames: &s.frames, phases: &spans[&s.trial] }).collect();
         let train_features = features(rec, &train_falls);
         let heads = head_names(self.o);
+        let reps = self.repetitions.max(1);
         let mut rows = Vec::new();
 
-        progress("real data");
-        let test_falls: Vec<Fall> =
-            test.iter().map(|s| Fall { frames: &s.frames, phases: &spans[&s.trial] }).collect();
-        let test_features = features(rec, &test_falls);
-        let test_labels: Vec<Vec<usize>> = test.iter().map(|s| s.labels.clone()).collect();
-        let (per, all) = accuracy(&predict(rec, &test_falls), &test_labels);
-        let fid = metrics::fid(&test_features, &train_features);
-        let mut r = Rng::new(self.seed).fork("real");
-        let reps = self.repetitions.max(1);
-        let div: Vec<f32> = (0..reps).map(|_| metrics::diversity(&test_features, 200, &mut r)).collect();
-        let mm: Vec<f32> =
-            (0..reps).map(|_| metrics::multimodality(&test_features, &test_labels, 20, &mut r)).collect();
-        let mut real_plaus = Vec::new();
-        for s in train.iter().chain(test.iter()) {
-            let k = split.bodies[&s.trial];
-            let mut clip = data::decode_clip(&s.trial, &s.frames, fps);
+        let real_clip = |s: &PhaseSample, frames: &[Frame]| {
+            let mut clip = data::decode_clip(&s.trial, frames, fps);
+            clip.source = crate::clip::ClipSource::Synthetic;
+            let labels = self.o.unflatten(&s.labels);
             clip.phases = spans[&s.trial]
                 .iter()
                 .zip(&self.o.phases)
-                .map(|(&(start, end), p)| crate::clip::PhaseSpan {
-                    phase: p.name.clone(),
+                .enumerate()
+                .map(|(p, (&(start, end), ph))| crate::clip::PhaseSpan {
+                    phase: ph.name.clone(),
                     start,
                     end,
-                    labels: Vec::new(),
+                    labels: self.o.phase_labels(&labels, p),
                 })
                 .collect();
-            real_plaus.push(plausibility::measure(&clip, &self.bodies[&k], &capsules[&k]));
-        }
-        rows.push(Row {
-            name: "Real (held-out vs training trials)".into(),
-            fid: Interval { mean: fid, ci95: 0.0 },
-            accuracy: Interval { mean: all, ci95: 0.0 },
-            head_accuracy: per.iter().map(|&a| Interval { mean: a, ci95: 0.0 }).collect(),
-            diversity: metrics::interval(&div),
-            multimodality: metrics::interval(&mm),
-            plausibility: plausibility::summarise(&real_plaus),
-        });
-
-        let device = Device::flex();
-        for (name, w) in models {
+            clip
+        };
+        for (name, sigma) in [
+            ("Real (held-out vs training trials)", None),
+            ("Real, smoothed in time (diagnostic)", Some(1.5f32)),
+        ] {
             progress(name);
-            let (mut fids, mut accs, mut divs, mut mms) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-            let mut head_accs: Vec<Vec<f32>> = vec![Vec::new(); heads.len()];
-            let mut plaus = Vec::new();
-            for rep in 0..reps {
-                let mut r = Rng::new(self.seed).fork(&format!("{name} {rep}"));
-                let mut falls: Vec<(Vec<Frame>, Vec<(usize, usize)>)> = Vec::with_capacity(train.len());
-                let mut labels = Vec::with_capacity(train.len());
-                for s in train {
-                    // The training trials' label sets: generated and real share a distribution.
-                    let mut l = self.o.default_labels();
-                    let mut k = 0;
-                    for (p, g, _) in self.o.groups() {
-                        l.choices[p][g] = s.labels[k];
-                        k += 1;
+            let drawn: Vec<Drawn> = test
+                .iter()
+                .map(|s| {
+                    let frames = sigma.map_or_else(|| s.frames.clone(), |sg| smoothed(&s.frames, sg));
+                    Drawn {
+                        depth_before_settling: 0.0,
+                        clip: real_clip(s, &frames),
+                        frames,
+                        phases: spans[&s.trial].clone(),
+                        labels: s.labels.clone(),
+                        body: split.bodies[&s.trial],
                     }
-                    let seeds: Vec<u64> =
-                        (0..self.o.phases.len()).map(|_| r.next_u64() % 1_000_000).collect();
-                    let raw = crate::vae::inference::generate_fall(w, &l, &seeds, &[], 1.0, &device);
-                    let kind = split.bodies[&s.trial];
-                    let clip = crate::vae::inference::settle(&raw, &self.bodies[&kind]);
-                    if rep == 0 {
-                        plaus.push(plausibility::measure(&clip, &self.bodies[&kind], &capsules[&kind]));
-                    }
-                    falls.push((data::encode(&clip), clip.phases.iter().map(|p| (p.start, p.end)).collect()));
-                    labels.push(s.labels.clone());
-                }
-                let refs: Vec<Fall> = falls.iter().map(|(f, p)| Fall { frames: f, phases: p }).collect();
-                let feats = features(rec, &refs);
-                let (per, all) = accuracy(&predict(rec, &refs), &labels);
-                fids.push(metrics::fid(&feats, &train_features));
-                accs.push(all);
-                for (h, a) in per.into_iter().enumerate() {
-                    head_accs[h].push(a);
-                }
-                divs.push(metrics::diversity(&feats, 200, &mut r));
-                mms.push(metrics::multimodality(&feats, &labels, 20, &mut r));
+                })
+                .collect();
+            let mut row = self.score(name, &[drawn], &train_features, &capsules, reps);
+            row.diagnostic = sigma.is_some();
+            if sigma.is_none() {
+                // Plausibility of the real data: all trials, training and held out.
+                let all: Vec<_> = train
+                    .iter()
+                    .chain(test.iter())
+                    .map(|s| {
+                        let k = split.bodies[&s.trial];
+                        plausibility::measure(&real_clip(s, &s.frames), &self.bodies[&k], &capsules[&k])
+                    })
+                    .collect();
+                row.plausibility = plausibility::summarise(&all);
             }
-            rows.push(Row {
-                name: name.clone(),
-                fid: metrics::interval(&fids),
-                accuracy: metrics::interval(&accs),
-                head_accuracy: head_accs.iter().map(|a| metrics::interval(a)).collect(),
-                diversity: metrics::interval(&divs),
-                multimodality: metrics::interval(&mms),
-                plausibility: plausibility::summarise(&plaus),
-            });
+            rows.push(row);
+        }
+
+        for m in models {
+            let mut variants: Vec<(String, Draw, usize, bool)> =
+                vec![(m.name.clone(), Draw::Prior { temperature: 1.0 }, reps, false)];
+            if let Some((k, critic)) = m.best_of {
+                variants.push((
+                    format!("{}, best of {k} by the critic", m.name),
+                    Draw::BestOf { k, critic },
+                    reps,
+                    false,
+                ));
+            }
+            if m.diagnostics {
+                variants.push((
+                    format!("{}, temperature 0.5", m.name),
+                    Draw::Prior { temperature: 0.5 },
+                    reps.min(5),
+                    true,
+                ));
+                variants.push((
+                    format!("{}, temperature 0", m.name),
+                    Draw::Prior { temperature: 0.0 },
+                    1,
+                    true,
+                ));
+                if m.seeds.iter().any(|s| s.vae.is_some()) {
+                    variants.push((
+                        format!("{}, held-out trials through the encoder's mean", m.name),
+                        Draw::Reconstruct,
+                        1,
+                        true,
+                    ));
+                }
+            }
+            for (name, draw, n_reps, diagnostic) in variants {
+                progress(&name);
+                let mut per_seed = Vec::new();
+                for sm in &m.seeds {
+                    let sets: Vec<Vec<Drawn>> = match draw {
+                        Draw::Reconstruct => match sm.vae {
+                            Some(vae) => vec![self.reconstruct(sm.weights, vae, test, &split, &spans)],
+                            None => continue,
+                        },
+                        _ => (0..n_reps)
+                            .map(|rep| {
+                                self.draw(
+                                    sm.weights,
+                                    draw,
+                                    train,
+                                    &split,
+                                    &spans,
+                                    &format!("{} {rep}", m.name),
+                                    fps,
+                                )
+                            })
+                            .collect(),
+                    };
+                    let mut row = self.score(&name, &sets, &train_features, &capsules, n_reps);
+                    row.seeds = vec![sm.seed];
+                    per_seed.push(row);
+                }
+                let mut row = combine_seeds(&name, per_seed);
+                row.diagnostic = diagnostic;
+                rows.push(row);
+            }
         }
         Ok(Table { heads, repetitions: reps, generated_per_repetition: train.len(), rows })
+    }
+
+    /// One repetition of a model's falls: one for every training trial's label set, at that
+    /// trial's phase lengths, settled on its body.
+    #[allow(clippy::too_many_arguments)]
+    fn draw(
+        &self,
+        w: &crate::vae::weights::Weights,
+        draw: Draw,
+        train: &[PhaseSample],
+        split: &Split,
+        spans: &BTreeMap<String, Vec<(usize, usize)>>,
+        stream: &str,
+        fps: f32,
+    ) -> Vec<Drawn> {
+        let device = Device::flex();
+        let mut r = Rng::new(self.seed).fork(stream);
+        train
+            .iter()
+            .map(|s| {
+                let l = self.o.unflatten(&s.labels);
+                let seeds: Vec<u64> = (0..self.o.phases.len()).map(|_| r.next_u64() % 1_000_000).collect();
+                // The real trial's lengths, at the model's rate.
+                let k = w.meta.fps / fps;
+                let frames: Vec<Option<usize>> = spans[&s.trial]
+                    .iter()
+                    .map(|&(a, b)| Some((((b - a) as f32) * k).round().max(1.0) as usize))
+                    .collect();
+                let raw = match draw {
+                    Draw::Prior { temperature } => {
+                        crate::vae::inference::generate_fall(w, &l, &seeds, &frames, temperature, &device)
+                    }
+                    Draw::BestOf { k, critic } => crate::vae::inference::generate_fall_picked(
+                        w,
+                        Some(critic),
+                        &l,
+                        &seeds,
+                        &frames,
+                        1.0,
+                        k,
+                        &device,
+                    ),
+                    Draw::Reconstruct => unreachable!("reconstruction has its own path"),
+                };
+                let kind = split.bodies[&s.trial];
+                let raw = raw.resample(fps);
+                let depth = crate::vae::inference::floor_depths(&raw, &self.bodies[&kind])
+                    .into_iter()
+                    .fold(0.0, f32::max);
+                let clip = crate::vae::inference::settle(&raw, &self.bodies[&kind]);
+                Drawn {
+                    depth_before_settling: depth,
+                    frames: data::encode(&clip),
+                    phases: clip.phases.iter().map(|p| (p.start, p.end)).collect(),
+                    labels: s.labels.clone(),
+                    clip,
+                    body: kind,
+                }
+            })
+            .collect()
+    }
+
+    /// The held-out trials through each phase's encoder mean and decoder (with the true
+    /// initial pose), chained as generation chains them: what the model can express at best.
+    fn reconstruct(
+        &self,
+        w: &crate::vae::weights::Weights,
+        vae: &crate::vae::model::FallVae,
+        test: &[PhaseSample],
+        split: &Split,
+        spans: &BTreeMap<String, Vec<(usize, usize)>>,
+    ) -> Vec<Drawn> {
+        let device = Device::flex();
+        let fps = w.meta.fps;
+        test.iter()
+            .filter_map(|s| {
+                let clip = crate::dataset::load_trial(
+                    self.o,
+                    self.dir,
+                    &crate::dataset::read_manifest(self.dir)
+                        .ok()?
+                        .trials
+                        .into_iter()
+                        .find(|t| t.trial == s.trial)?,
+                )
+                .ok()?
+                .resample(fps);
+                let labels = self.o.unflatten(&s.labels);
+                let samples: Vec<PhaseSample> = if w.meta.baseline {
+                    vec![data::whole_sample(&s.trial, &clip, &labels)]
+                } else {
+                    data::phase_samples(self.o, &s.trial, &clip, &labels)
+                };
+                let mut phases: Vec<Vec<Frame>> = Vec::new();
+                for (p, ps) in samples.iter().enumerate() {
+                    let b = crate::vae::training::batch(&[ps], &device);
+                    let pair = &vae.phases[p];
+                    let latent = pair.encoder.encode(b.frames.clone(), b.pad.clone(), &b.labels);
+                    let recon = pair.decoder.decode(
+                        latent.mu,
+                        &b.labels,
+                        (!w.meta.baseline).then(|| b.initial.clone()),
+                        b.pad,
+                    );
+                    // Placed where the real phase starts (phase samples are relative to it).
+                    let start = if p == 0 || w.meta.baseline {
+                        data::encode(&clip)[0]
+                    } else {
+                        data::encode(&clip)[clip.phases[p].start - 1]
+                    };
+                    phases.push(crate::vae::inference::place_phase(
+                        &recon.into_data().try_to_vec::<f32>().unwrap_or_default(),
+                        &start,
+                    ));
+                }
+                let lengths: Vec<usize> = clip.phases.iter().map(|p| p.end - p.start).collect();
+                let raw = crate::vae::inference::assemble(&w.meta, &labels, &phases, &lengths);
+                let kind = split.bodies[&s.trial];
+                let raw = raw.resample(self.recognizer.meta.training.fps);
+                let depth = crate::vae::inference::floor_depths(&raw, &self.bodies[&kind])
+                    .into_iter()
+                    .fold(0.0, f32::max);
+                let settled = crate::vae::inference::settle(&raw, &self.bodies[&kind]);
+                let _ = spans;
+                Some(Drawn {
+                    depth_before_settling: depth,
+                    frames: data::encode(&settled),
+                    phases: settled.phases.iter().map(|p| (p.start, p.end)).collect(),
+                    labels: s.labels.clone(),
+                    clip: settled,
+                    body: kind,
+                })
+            })
+            .collect()
+    }
+
+    /// Scores repetitions of drawn falls: FID against the training trials, accuracy, diversity,
+    /// multimodality over the repetitions; plausibility and signatures on the first.
+    fn score(
+        &self,
+        name: &str,
+        sets: &[Vec<Drawn>],
+        train_features: &[Vec<f32>],
+        capsules: &BTreeMap<BodyKind, Capsules>,
+        _reps: usize,
+    ) -> Row {
+        let rec = &self.recognizer.model;
+        let heads = head_names(self.o).len();
+        let (mut fids, mut accs, mut divs, mut mms) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let mut head_accs: Vec<Vec<f32>> = vec![Vec::new(); heads];
+        let mut r = Rng::new(self.seed).fork(&format!("score {name}"));
+        for set in sets {
+            let refs: Vec<Fall> = set.iter().map(|d| Fall { frames: &d.frames, phases: &d.phases }).collect();
+            let labels: Vec<Vec<usize>> = set.iter().map(|d| d.labels.clone()).collect();
+            let feats = features(rec, &refs);
+            let (per, all) = accuracy(&predict(rec, &refs), &labels);
+            fids.push(metrics::fid(&feats, train_features));
+            accs.push(all);
+            for (h, a) in per.into_iter().enumerate() {
+                head_accs[h].push(a);
+            }
+            divs.push(metrics::diversity(&feats, 200, &mut r));
+            mms.push(metrics::multimodality(&feats, &labels, 20, &mut r));
+        }
+        let first = sets.first().map(Vec::as_slice).unwrap_or(&[]);
+        let plaus: Vec<_> = first
+            .iter()
+            .map(|d| plausibility::measure(&d.clip, &self.bodies[&d.body], &capsules[&d.body]))
+            .collect();
+        let fixed = |xs: &[f32]| {
+            if xs.len() > 1 {
+                metrics::interval(xs)
+            } else {
+                Interval { mean: xs.first().copied().unwrap_or(0.0), ci95: 0.0 }
+            }
+        };
+        Row {
+            name: name.to_string(),
+            fid: fixed(&fids),
+            accuracy: fixed(&accs),
+            head_accuracy: head_accs.iter().map(|a| fixed(a)).collect(),
+            diversity: fixed(&divs),
+            multimodality: fixed(&mms),
+            plausibility: plausibility::summarise(&plaus),
+            signatures: signature_rates(first.iter().map(|d| (&d.clip, &self.bodies[&d.body]))),
+            below_floor_before_settling: first.iter().filter(|d| d.depth_before_settling > 0.02).count()
+                as f32
+                / first.len().max(1) as f32,
+            seeds: Vec::new(),
+            range: None,
+            diagnostic: false,
+        }
+    }
+}
+
+/// A model's rows over its training seeds: means over seeds, the seeds' mean sampling
+/// interval, and the range of the seed means.
+fn combine_seeds(name: &str, rows: Vec<Row>) -> Row {
+    if rows.len() == 1 {
+        let mut r = rows.into_iter().next().expect("one row");
+        r.name = name.to_string();
+        return r;
+    }
+    let n = rows.len().max(1) as f32;
+    let avg = |f: &dyn Fn(&Row) -> Interval| Interval {
+        mean: rows.iter().map(|r| f(r).mean).sum::<f32>() / n,
+        ci95: rows.iter().map(|r| f(r).ci95).sum::<f32>() / n,
+    };
+    let span = |f: &dyn Fn(&Row) -> f32| {
+        rows.iter().map(f).fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), x| (lo.min(x), hi.max(x)))
+    };
+    let heads = rows.first().map_or(0, |r| r.head_accuracy.len());
+    let mut signatures: BTreeMap<String, f32> = BTreeMap::new();
+    for r in &rows {
+        for (k, v) in &r.signatures {
+            *signatures.entry(k.clone()).or_default() += v / n;
+        }
+    }
+    Row {
+        name: name.to_string(),
+        fid: avg(&|r| r.fid),
+        accuracy: avg(&|r| r.accuracy),
+        head_accuracy: (0..heads).map(|h| avg(&|r| r.head_accuracy[h])).collect(),
+        diversity: avg(&|r| r.diversity),
+        multimodality: avg(&|r| r.multimodality),
+        plausibility: plausibility::mean_of(&rows.iter().map(|r| r.plausibility.clone()).collect::<Vec<_>>()),
+        signatures,
+        below_floor_before_settling: rows.iter().map(|r| r.below_floor_before_settling).sum::<f32>() / n,
+        seeds: rows.iter().flat_map(|r| r.seeds.clone()).collect(),
+        range: Some(SeedRange {
+            fid: span(&|r| r.fid.mean),
+            accuracy: span(&|r| r.accuracy.mean),
+            diversity: span(&|r| r.diversity.mean),
+        }),
+        diagnostic: false,
     }
 }
 
@@ -449,7 +841,8 @@ impl Table {
         )
     }
 
-    /// The table as Markdown: the recognizer metrics, per-head accuracy, plausibility.
+    /// The table as Markdown: the recognizer metrics, per-head accuracy, plausibility, the
+    /// label signatures. Diagnostic rows are in italics.
     pub fn markdown(&self) -> String {
         let iv = |i: &Interval, d: usize| {
             if i.ci95 > 0.0 {
@@ -458,12 +851,26 @@ impl Table {
                 format!("{:.*}", d, i.mean)
             }
         };
+        let span = |r: (f32, f32), d: usize| format!(" [{:.*}–{:.*}]", d, r.0, d, r.1);
+        let name = |r: &Row| {
+            let seeds = if r.seeds.len() > 1 {
+                format!(" (seeds {})", r.seeds.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", "))
+            } else if r.seeds.len() == 1 {
+                format!(" (seed {})", r.seeds[0])
+            } else {
+                String::new()
+            };
+            if r.diagnostic { format!("*{}{seeds}*", r.name) } else { format!("{}{seeds}", r.name) }
+        };
         let mut s = String::new();
         s += "| | FID ↓ | Accuracy, all heads ↑ | Diversity → | Multimodality → |\n|---|---|---|---|---|\n";
         for r in &self.rows {
+            let (fr, ar, dr) = r.range.map_or((String::new(), String::new(), String::new()), |x| {
+                (span(x.fid, 1), span(x.accuracy, 3), span(x.diversity, 2))
+            });
             s += &format!(
-                "| {} | {} | {} | {} | {} |\n",
-                r.name,
+                "| {} | {}{fr} | {}{ar} | {}{dr} | {} |\n",
+                name(r),
                 iv(&r.fid, 2),
                 iv(&r.accuracy, 3),
                 iv(&r.diversity, 2),
@@ -478,27 +885,50 @@ impl Table {
         s += &"---|".repeat(self.heads.len());
         s += "\n";
         for r in &self.rows {
-            s += &format!("| {} |", r.name);
+            s += &format!("| {} |", name(r));
             for a in &r.head_accuracy {
                 s += &format!(" {} |", iv(a, 2));
             }
             s += "\n";
         }
         s += "\nPlausibility (means over clips; for the models, the first repetition's falls)\n\n";
-        s += "| | floor depth (m) ↓ | self-penetration (m) ↓ | foot slide (m/s) ↓ | frames beyond joint limits ↓ | jerk (m/s³) ↓ | boundary jump (× typical step) ↓ | ends lying still ↑ |\n|---|---|---|---|---|---|---|---|\n";
+        s += "| | floor depth (m) ↓ | self-penetration (m) ↓ | foot slide (m/s) ↓ | frames beyond joint limits ↓ | jerk (m/s³) | boundary jump (× typical step) ↓ | ends lying still ↑ | > 2 cm below the floor before settling ↓ |\n|---|---|---|---|---|---|---|---|---|\n";
         for r in &self.rows {
             let p = &r.plausibility;
             s += &format!(
-                "| {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.1} | {:.2} | {:.2} |\n",
-                r.name,
+                "| {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.1} | {:.2} | {:.2} | {:.2} |\n",
+                name(r),
                 p.floor_depth,
                 p.self_depth,
                 p.foot_slide,
                 p.limit_frames,
                 p.jerk,
                 p.boundary_jump,
-                p.ends_lying_still
+                p.ends_lying_still,
+                r.below_floor_before_settling
             );
+        }
+        let keys: Vec<&String> = {
+            let mut k: Vec<&String> = self.rows.iter().flat_map(|r| r.signatures.keys()).collect();
+            k.sort();
+            k.dedup();
+            k
+        };
+        if !keys.is_empty() {
+            s += "\nLabel signatures (`dataset check`'s measures, read at the models' 15 fps): share of falls asked for that value whose signature passes ↑\n\n| |";
+            for k in &keys {
+                s += &format!(" {k} |");
+            }
+            s += "\n|---|";
+            s += &"---|".repeat(keys.len());
+            s += "\n";
+            for r in &self.rows {
+                s += &format!("| {} |", name(r));
+                for k in &keys {
+                    s += &r.signatures.get(*k).map_or(" – |".to_string(), |v| format!(" {v:.2} |"));
+                }
+                s += "\n";
+            }
         }
         s
     }

@@ -127,6 +127,41 @@ pub fn summarise(all: &[Plausibility]) -> PlausibilitySummary {
     }
 }
 
+/// The mean of several summaries (a model's training seeds).
+pub fn mean_of(all: &[PlausibilitySummary]) -> PlausibilitySummary {
+    let n = all.len().max(1) as f32;
+    let mut acc = [0.0f32; 7];
+    for p in all {
+        for (a, x) in acc.iter_mut().zip(p.fields()) {
+            *a += x / n;
+        }
+    }
+    let [floor_depth, self_depth, foot_slide, limit_frames, jerk, boundary_jump, ends_lying_still] = acc;
+    PlausibilitySummary {
+        floor_depth,
+        self_depth,
+        foot_slide,
+        limit_frames,
+        jerk,
+        boundary_jump,
+        ends_lying_still,
+    }
+}
+
+impl PlausibilitySummary {
+    fn fields(&self) -> [f32; 7] {
+        [
+            self.floor_depth,
+            self.self_depth,
+            self.foot_slide,
+            self.limit_frames,
+            self.jerk,
+            self.boundary_jump,
+            self.ends_lying_still,
+        ]
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

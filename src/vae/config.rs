@@ -23,6 +23,16 @@ pub struct ModelSettings {
     /// Frames a second the model works at (the data is resampled to it).
     #[serde(default = "default_fps")]
     pub fps: f32,
+    /// The decoder's memory holds several tokens: the joined condition, the latent, each
+    /// label's embedding and the pose (the first weights had one token).
+    #[serde(default)]
+    pub memory_tokens: bool,
+    /// The joined condition is added to each of the decoder's time queries.
+    #[serde(default)]
+    pub query_condition: bool,
+    /// The decoder's time queries reach 3 rad a frame (see `model::full_band_table`).
+    #[serde(default)]
+    pub full_band: bool,
 }
 
 fn default_fps() -> f32 {
@@ -40,6 +50,11 @@ pub struct TrainSettings {
     #[serde(default)]
     pub final_learning_rate: Option<f64>,
     pub kl_weight: f32,
+    /// The KL term summed over the batch and the latent's dimensions, as ACTOR's code sums it
+    /// (with its weight of 1e-5); otherwise averaged over both (a d-64 latent at batch 16 makes
+    /// the sum 1024 times the mean).
+    #[serde(default)]
+    pub kl_sum: bool,
     /// Weight of the L2 between the first frame and the initial pose, on the parameters.
     pub initial_weight: f32,
     /// And on the skin sample's vertices.
@@ -57,6 +72,19 @@ pub struct TrainSettings {
     /// Weight of the penalty on skin-sample vertices below the floor (squared depth).
     #[serde(default)]
     pub floor_weight: f32,
+    /// Weight of the L1 between the magnitude spectra (over time) of the joints' velocities:
+    /// unlike L2 it does not reward averaging away a tremor or a sting whose timing varies from
+    /// take to take, since it ignores the phase.
+    #[serde(default)]
+    pub spectrum_weight: f32,
+    /// Weight of the label loss on samples drawn from the prior, read by the critic
+    /// (`critic`, a separate network trained by `fallgen train-critic`; never the evaluation's
+    /// recognizer).
+    #[serde(default)]
+    pub critic_weight: f32,
+    /// The critic's weights (path without extension), needed when `critic_weight` > 0.
+    #[serde(default)]
+    pub critic: Option<String>,
     /// Epochs between checkpoints (0: none).
     #[serde(default)]
     pub checkpoint_every: usize,
@@ -92,6 +120,9 @@ impl TrainFile {
             .with_dropout(m.dropout)
             .with_max_frames(m.max_frames)
             .with_residual(m.residual && m.combine != Combine::None)
+            .with_memory_tokens(m.memory_tokens)
+            .with_query_condition(m.query_condition)
+            .with_full_band(m.full_band)
     }
 }
 
@@ -110,5 +141,9 @@ pub struct LogRow {
     pub floor: f32,
     #[serde(default)]
     pub initial_vertices: f32,
+    #[serde(default)]
+    pub spectrum: f32,
+    #[serde(default)]
+    pub critic: f32,
     pub steps_per_s: f32,
 }

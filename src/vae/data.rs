@@ -237,23 +237,26 @@ impl DurationStats {
         }
     }
 
-    /// The length to ask for a phase with these labels: the mean over its values' means.
+    /// The length to ask for a phase with these labels: the phase's mean plus each label
+    /// value's departure from it (a main-effects model, which on the balanced dataset is the
+    /// least-squares fit). Averaging the values' means instead pulls every request towards
+    /// the phase mean whenever one group sets the length and the others do not: a *let go*
+    /// (25 frames at 30 fps in the data) was asked for at 38.
     pub fn default_frames(&self, o: &Ontology, phase: usize, labels: &[usize]) -> usize {
         let p = &o.phases[phase];
-        let means: Vec<f32> = labels
+        let Some(&(mean, _, _)) = self.phase.get(&p.name) else {
+            return 30;
+        };
+        let effect: f32 = labels
             .iter()
             .enumerate()
             .filter_map(|(g, &v)| {
-                self.value.get(&format!("{}.{}.{}", p.name, p.groups[g].name, p.groups[g].values[v].name))
+                let group = p.groups.get(g)?;
+                self.value.get(&format!("{}.{}.{}", p.name, group.name, group.values.get(v)?.name))
             })
-            .map(|s| s.0)
-            .collect();
-        let m = if means.is_empty() {
-            self.phase.get(&p.name).map_or(30.0, |s| s.0)
-        } else {
-            means.iter().sum::<f32>() / means.len() as f32
-        };
-        m.round().max(1.0) as usize
+            .map(|s| s.0 - mean)
+            .sum();
+        (mean + effect).round().max(1.0) as usize
     }
 }
 

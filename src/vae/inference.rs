@@ -172,6 +172,153 @@ pub fn generate_fall(
     assemble(&w.meta, l, &phases, &lengths)
 }
 
+/// The seed of a phase's `i`-th candidate: the phase's own seed first, so one candidate is
+/// plain sampling.
+pub fn candidate_seed(seed: u64, i: usize) -> u64 {
+    if i == 0 {
+        seed
+    } else {
+        crate::rng::Rng::new(seed).fork(&format!("candidate {i}")).next_u64() % 1_000_000_007
+    }
+}
+
+/// How well a phase's frames (the decoder's output, around the origin) read as `labels` to the
+/// critic: the product of the probabilities it gives the asked values, and the value it reads
+/// in each group.
+pub fn critic_reading(
+    critic: &super::critic::Critic,
+    p: usize,
+    decoded: Tensor<3>,
+    labels: &[usize],
+) -> (f32, Vec<usize>, Vec<f32>) {
+    let [_, t, _] = decoded.dims();
+    let device = decoded.device();
+    let pad = Tensor::<2, Bool>::from_data(TensorData::new(vec![false; t], [1, t]), &device);
+    let probs = critic.phases[p].probabilities(decoded, pad);
+    let mut score = 1.0;
+    let mut read = Vec::new();
+    let mut asked = Vec::new();
+    for (g, group) in probs.iter().enumerate() {
+        let row = &group[0];
+        let want = labels.get(g).copied().unwrap_or(0);
+        let pw = row.get(want).copied().unwrap_or(0.0);
+        score *= pw;
+        asked.push(pw);
+        read.push(row.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).map_or(0, |(i, _)| i));
+    }
+    (score, read, asked)
+}
+
+/// What the critic reads in a generated phase, beside what was asked.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct PhaseReading {
+    pub phase: usize,
+    /// The value asked for in each of the phase's groups.
+    pub asked: Vec<usize>,
+    /// The value the critic reads in each group.
+    pub read: Vec<usize>,
+    /// The probability the critic gives each asked value.
+    pub confidence: Vec<f32>,
+}
+
+impl PhaseReading {
+    /// Every group reads as asked.
+    pub fn as_asked(&self) -> bool {
+        self.asked == self.read
+    }
+}
+
+/// The critic's reading of a phase's frames as placed (`initial`: the frame before it).
+pub fn read_phase(
+    critic: &super::critic::Critic,
+    p: usize,
+    frames: &[Frame],
+    initial: &Frame,
+    labels: &[usize],
+    device: &Device,
+) -> PhaseReading {
+    if frames.is_empty() {
+        return PhaseReading { phase: p, asked: labels.to_vec(), read: Vec::new(), confidence: Vec::new() };
+    }
+    let rel = super::data::relative_to(frames, initial);
+    let flat: Vec<f32> = rel.iter().flat_map(|f| f.iter().flat_map(|r| r.iter().copied())).collect();
+    let x = Tensor::<3>::from_data(TensorData::new(flat, [1, rel.len(), FEATURES]), device);
+    let (_, read, confidence) = critic_reading(critic, p, x, labels);
+    PhaseReading { phase: p, asked: labels.to_vec(), read, confidence }
+}
+
+/// Generates the phases in order (`phases[i]` is phase `first_phase + i`), drawing `k`
+/// candidates for each and keeping the one the critic reads best as its labels (k = 1: plain
+/// sampling, the same frames as [`generate`]).
+#[allow(clippy::too_many_arguments)]
+pub fn generate_best_of(
+    model: &FallDecoder,
+    critic: &super::critic::Critic,
+    phases: &[PhaseRequest],
+    start: Frame,
+    temperature: f32,
+    uses_initial: bool,
+    k: usize,
+    device: &Device,
+    first_phase: usize,
+) -> Vec<Vec<Frame>> {
+    let mut out: Vec<Vec<Frame>> = Vec::with_capacity(phases.len());
+    let mut initial = start;
+    for (i, req) in phases.iter().enumerate() {
+        let p = first_phase + i;
+        let mut best: Option<(f32, Vec<f32>)> = None;
+        for i in 0..k.max(1) {
+            let r = PhaseRequest {
+                labels: req.labels.clone(),
+                frames: req.frames,
+                seed: candidate_seed(req.seed, i),
+            };
+            let decoded = decode_phase(model, p, &r, &initial, temperature, uses_initial, device);
+            let (score, _, _) = critic_reading(critic, p, decoded.clone(), &req.labels);
+            if best.as_ref().is_none_or(|(b, _)| score > *b) {
+                best = Some((score, decoded.into_data().try_to_vec::<f32>().unwrap_or_default()));
+            }
+        }
+        let frames = place_phase(&best.map(|b| b.1).unwrap_or_default(), &initial);
+        initial = *frames.last().unwrap_or(&initial);
+        out.push(frames);
+    }
+    out
+}
+
+/// [`generate_fall`] drawing `pick` candidates per phase and keeping the one `critic` reads
+/// best (the baseline, which has no phases of its own, and `pick` 1 sample plainly).
+#[allow(clippy::too_many_arguments)]
+pub fn generate_fall_picked(
+    w: &super::weights::Weights,
+    critic: Option<&super::critic::Critic>,
+    l: &crate::ontology::LabelSet,
+    seeds: &[u64],
+    frames: &[Option<usize>],
+    temperature: f32,
+    pick: usize,
+    device: &Device,
+) -> crate::clip::Clip {
+    match critic {
+        Some(c) if pick > 1 && !w.meta.baseline => {
+            let (requests, lengths) = requests(&w.meta, l, seeds, frames);
+            let phases = generate_best_of(
+                &w.model,
+                c,
+                &requests,
+                w.meta.start_frame,
+                temperature,
+                true,
+                pick,
+                device,
+                0,
+            );
+            assemble(&w.meta, l, &phases, &lengths)
+        }
+        _ => generate_fall(w, l, seeds, frames, temperature, device),
+    }
+}
+
 /// How deep each frame of a clip takes `body` below the floor, metres (0 when clear): every
 /// fourth skin vertex.
 pub fn floor_depths(clip: &crate::clip::Clip, body: &crate::body::Body) -> Vec<f32> {

@@ -33,48 +33,68 @@ fn cross(a: Tensor<4>, b: Tensor<4>) -> Tensor<4> {
 
 /// Feature rows [B, T, 150] to world joint positions [B, T, 24, 3] on `rest`.
 pub fn joint_positions(frames: Tensor<3>, rest: &RestSkeleton) -> Tensor<4> {
-    let (_, pos) = forward(frames, rest);
-    Tensor::stack(pos, 2)
+    Tensor::stack(Chain::of(frames).positions(rest), 2)
 }
 
-/// World rotations ([B, T, 3, 3] a joint) and positions ([B, T, 3] a joint).
-fn forward(frames: Tensor<3>, rest: &RestSkeleton) -> (Vec<Tensor<4>>, Vec<Tensor<3>>) {
-    let [b, t, f] = frames.dims();
-    assert_eq!(f, FEATURES);
-    let device = frames.device();
-    let rows = frames.reshape([b, t, JOINT_COUNT + 1, 6]);
-    let six = rows.clone().slice(s![.., .., 0..JOINT_COUNT, ..]);
-    let a1 = six.clone().slice(s![.., .., .., 0..3]);
-    let a2 = six.slice(s![.., .., .., 3..6]);
-    let b1 = normalize(a1);
-    let b2 = normalize(a2.clone() - b1.clone() * dot(b1.clone(), a2));
-    let b3 = cross(b1.clone(), b2.clone());
-    // The 6D holds the first two rows: R = [b1; b2; b3], so R v = (b1.v, b2.v, b3.v).
-    let trans = rows.slice(s![.., .., JOINT_COUNT..JOINT_COUNT + 1, 0..3]).reshape([b, t, 3]);
-    // Local rotation matrices, rows b1, b2, b3: [B, T, 24, 3, 3].
-    let local = Tensor::stack::<5>(vec![b1, b2, b3], 3);
-    let mut world: Vec<Tensor<4>> = Vec::with_capacity(JOINT_COUNT);
-    let mut pos: Vec<Tensor<3>> = Vec::with_capacity(JOINT_COUNT);
-    for j in 0..JOINT_COUNT {
-        let r = local.clone().slice(s![.., .., j..j + 1, .., ..]).reshape([b, t, 3, 3]);
-        match PARENTS[j] {
-            None => {
-                let r0 = rest.joints[0];
-                let base = Tensor::<1>::from_floats([r0.x, r0.y, r0.z], &device).reshape([1, 1, 3]);
-                pos.push(trans.clone() + base);
-                world.push(r);
-            }
-            Some(p) => {
-                let off = rest.offset(j);
-                let off = Tensor::<1>::from_floats([off.x, off.y, off.z], &device)
-                    .reshape([1, 1, 3, 1])
-                    .expand([b, t, 3, 1]);
-                pos.push(pos[p].clone() + world[p].clone().matmul(off).reshape([b, t, 3]));
-                world.push(world[p].clone().matmul(r));
+/// The rotation half of forward kinematics, which does not depend on the skeleton's bone
+/// lengths: world rotations ([B, T, 3, 3] a joint) and the root translation [B, T, 3]. Losses
+/// that look at joints on one skeleton and skin on another share it.
+#[derive(Clone)]
+pub struct Chain {
+    world: Vec<Tensor<4>>,
+    trans: Tensor<3>,
+}
+
+impl Chain {
+    pub fn of(frames: Tensor<3>) -> Chain {
+        let [b, t, f] = frames.dims();
+        assert_eq!(f, FEATURES);
+        let rows = frames.reshape([b, t, JOINT_COUNT + 1, 6]);
+        let six = rows.clone().slice(s![.., .., 0..JOINT_COUNT, ..]);
+        let a1 = six.clone().slice(s![.., .., .., 0..3]);
+        let a2 = six.slice(s![.., .., .., 3..6]);
+        let b1 = normalize(a1);
+        let b2 = normalize(a2.clone() - b1.clone() * dot(b1.clone(), a2));
+        let b3 = cross(b1.clone(), b2.clone());
+        // The 6D holds the first two rows: R = [b1; b2; b3], so R v = (b1.v, b2.v, b3.v).
+        let trans = rows.slice(s![.., .., JOINT_COUNT..JOINT_COUNT + 1, 0..3]).reshape([b, t, 3]);
+        // Local rotation matrices, rows b1, b2, b3: [B, T, 24, 3, 3].
+        let local = Tensor::stack::<5>(vec![b1, b2, b3], 3);
+        let mut world: Vec<Tensor<4>> = Vec::with_capacity(JOINT_COUNT);
+        for j in 0..JOINT_COUNT {
+            let r = local.clone().slice(s![.., .., j..j + 1, .., ..]).reshape([b, t, 3, 3]);
+            let w = match PARENTS[j] {
+                None => r,
+                Some(p) => world[p].clone().matmul(r),
+            };
+            world.push(w);
+        }
+        Chain { world, trans }
+    }
+
+    /// World joint positions ([B, T, 3] a joint) on `rest`.
+    pub fn positions(&self, rest: &RestSkeleton) -> Vec<Tensor<3>> {
+        let [b, t, _] = self.trans.dims();
+        let device = self.trans.device();
+        let mut pos: Vec<Tensor<3>> = Vec::with_capacity(JOINT_COUNT);
+        for j in 0..JOINT_COUNT {
+            match PARENTS[j] {
+                None => {
+                    let r0 = rest.joints[0];
+                    let base = Tensor::<1>::from_floats([r0.x, r0.y, r0.z], &device).reshape([1, 1, 3]);
+                    pos.push(self.trans.clone() + base);
+                }
+                Some(p) => {
+                    let off = rest.offset(j);
+                    let off = Tensor::<1>::from_floats([off.x, off.y, off.z], &device)
+                        .reshape([1, 1, 3, 1])
+                        .expand([b, t, 3, 1]);
+                    pos.push(pos[p].clone() + self.world[p].clone().matmul(off).reshape([b, t, 3]));
+                }
             }
         }
+        pos
     }
-    (world, pos)
 }
 
 /// A few of a body's vertices, for a loss on the skin: rest positions and skinning weights, as
@@ -118,9 +138,15 @@ impl SkinSample {
     /// joints' 3x4 transforms are blended per vertex in one matrix product, then applied:
     /// a handful of large operations instead of a few per joint.
     pub fn skin(&self, frames: Tensor<3>) -> Tensor<4> {
-        let [b, t, _] = frames.dims();
-        let device = frames.device();
-        let (rot, pos) = forward(frames, &self.rest);
+        self.skin_chain(&Chain::of(frames))
+    }
+
+    /// The same from a chain already computed.
+    pub fn skin_chain(&self, chain: &Chain) -> Tensor<4> {
+        let [b, t, _] = chain.trans.dims();
+        let device = chain.trans.device();
+        let rot = &chain.world;
+        let pos = chain.positions(&self.rest);
         let v = self.vertices;
         // A_j = [G_j | p_j - G_j J_j]: carries a rest vertex to its place as joint j moves.
         let transforms: Vec<Tensor<4>> = (0..JOINT_COUNT)

@@ -4,6 +4,7 @@
 //! native only; the browser loads weights and generates.
 
 pub mod config;
+pub mod critic;
 pub mod data;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod export;

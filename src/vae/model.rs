@@ -55,6 +55,41 @@ pub struct VaeConfig {
     /// The decoder's output is a change from the initial pose (see `ModelSettings::residual`).
     #[config(default = false)]
     pub residual: bool,
+    /// The decoder's memory is several tokens (the joined condition, the latent, each label,
+    /// the pose) instead of one (see `ModelSettings::memory_tokens`).
+    #[config(default = false)]
+    pub memory_tokens: bool,
+    /// The joined condition is added to every time query, so the first self-attention layer
+    /// already sees the sample and not only the positions.
+    #[config(default = false)]
+    pub query_condition: bool,
+    /// The decoder's time queries span the frequencies up to `FULL_BAND_MAX` rad a frame
+    /// rather than Burn's table (which tops out at 1 rad a frame).
+    #[config(default = false)]
+    pub full_band: bool,
+}
+
+/// The fastest sinusoid of the full-band time table, rad a frame: a 7 Hz shake at 15 fps is
+/// 2.9 rad a frame, just under Nyquist's pi.
+pub const FULL_BAND_MAX: f32 = 3.0;
+
+/// Sinusoids [1, t, d] whose frequencies fall geometrically from `FULL_BAND_MAX` rad a frame to
+/// one cycle over 200 frames (the longest phase's scale): unlike Burn's table they reach the
+/// data's shakes and stings.
+pub fn full_band_table(t: usize, d: usize, device: &Device) -> Tensor<3> {
+    let pairs = (d / 2).max(1);
+    let low = std::f32::consts::TAU / 200.0;
+    let mut v = Vec::with_capacity(t * d);
+    for i in 0..t {
+        for k in 0..d {
+            let pair = k / 2;
+            let w = FULL_BAND_MAX
+                * (low / FULL_BAND_MAX).powf(pair as f32 / (pairs.saturating_sub(1)).max(1) as f32);
+            let a = w * i as f32;
+            v.push(if k % 2 == 0 { a.sin() } else { a.cos() });
+        }
+    }
+    Tensor::from_data(TensorData::new(v, [1, t, d]), device)
 }
 
 impl VaeConfig {
@@ -124,6 +159,9 @@ impl VaeConfig {
             out: LinearConfig::new(d, FEATURES).init(device),
             d_model: d,
             residual: self.residual,
+            memory_tokens: self.memory_tokens,
+            query_condition: self.query_condition,
+            full_band: self.full_band,
         }
     }
 }
@@ -152,6 +190,9 @@ pub struct PhaseDecoder {
     out: Linear,
     d_model: usize,
     residual: bool,
+    memory_tokens: bool,
+    query_condition: bool,
+    full_band: bool,
 }
 
 /// Encoder and decoder of one phase.
@@ -231,22 +272,44 @@ impl PhaseDecoder {
     ) -> Tensor<3> {
         let [b, t] = pad.dims();
         let device = z.device();
-        let mut memory = z + label_sum(&self.bias, labels);
+        let mut joined = z.clone() + label_sum(&self.bias, labels);
         let mut base = None;
+        let mut pose = None;
         if let (Some(embed), Some(init)) = (&self.initial, initial) {
             if self.residual {
                 base = Some(init.clone().unsqueeze_dim::<3>(1));
             }
-            let pose = embed.forward(init);
-            memory = match &self.join {
-                Some(join) => join.forward(Tensor::cat(vec![memory, pose], 1)),
-                None => memory + pose,
+            let p = embed.forward(init);
+            joined = match &self.join {
+                Some(join) => join.forward(Tensor::cat(vec![joined, p.clone()], 1)),
+                None => joined + p.clone(),
             };
+            pose = Some(p);
         }
-        let queries = self.positions.forward(Tensor::<3>::zeros([b, t, self.d_model], &device));
-        let dec = self.decoder.forward(
-            TransformerDecoderInput::new(queries, memory.unsqueeze_dim::<3>(1)).target_mask_pad(pad.clone()),
-        );
+        // One memory token makes cross-attention add the same vector at every step; several
+        // (what was joined, and each part on its own) let each step attend to what it needs.
+        let memory = if self.memory_tokens {
+            let mut tokens = vec![joined.clone().unsqueeze_dim::<3>(1), z.unsqueeze_dim::<3>(1)];
+            for (g, table) in self.bias.iter().enumerate() {
+                tokens.push(table.forward(labels.clone().slice(s![.., g..g + 1])));
+            }
+            if let Some(p) = pose {
+                tokens.push(p.unsqueeze_dim::<3>(1));
+            }
+            Tensor::cat(tokens, 1)
+        } else {
+            joined.clone().unsqueeze_dim::<3>(1)
+        };
+        let mut queries = if self.full_band {
+            full_band_table(t, self.d_model, &device).repeat_dim(0, b)
+        } else {
+            self.positions.forward(Tensor::<3>::zeros([b, t, self.d_model], &device))
+        };
+        if self.query_condition {
+            queries = queries + joined.unsqueeze_dim::<3>(1).repeat_dim(1, t);
+        }
+        let dec =
+            self.decoder.forward(TransformerDecoderInput::new(queries, memory).target_mask_pad(pad.clone()));
         let valid = pad.bool_not().float().unsqueeze_dim::<3>(2);
         let out = self.out.forward(dec);
         let out = match base {
@@ -261,4 +324,32 @@ impl PhaseDecoder {
 pub fn reparameterise(l: &Latent) -> Tensor<2> {
     let eps = Tensor::<2>::random(l.mu.dims(), Distribution::Normal(0.0, 1.0), &l.mu.device());
     l.mu.clone() + l.logvar.clone().mul_scalar(0.5).exp() * eps
+}
+
+/// Samples z = mu + sigma * eps with the noise from fallgen's own generator: phases trained on
+/// threads of their own then draw the same numbers whatever the threads' order (the backend's
+/// generator is shared by the device).
+pub fn reparameterise_with(l: &Latent, rng: &mut crate::rng::Rng) -> Tensor<2> {
+    let dims = l.mu.dims();
+    let eps: Vec<f32> = (0..dims[0] * dims[1]).map(|_| rng.gauss()).collect();
+    let eps = Tensor::<2>::from_data(TensorData::new(eps, dims), &l.mu.device());
+    l.mu.clone() + l.logvar.clone().mul_scalar(0.5).exp() * eps
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The full-band table's fastest pair turns at FULL_BAND_MAX rad a frame and its slowest
+    /// takes 200 frames a cycle; Burn's tops out at 1.
+    #[test]
+    fn the_full_band_table_reaches_the_shakes() {
+        let device = Device::flex();
+        let d = 16;
+        let v: Vec<f32> = full_band_table(3, d, &device).into_data().try_to_vec::<f32>().unwrap();
+        assert!((v[d] - FULL_BAND_MAX.sin()).abs() < 1e-6);
+        assert!((v[d + 1] - FULL_BAND_MAX.cos()).abs() < 1e-6);
+        let slow = std::f32::consts::TAU / 200.0;
+        assert!((v[d + d - 2] - slow.sin()).abs() < 1e-6);
+    }
 }

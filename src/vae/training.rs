@@ -7,7 +7,7 @@ use burn::prelude::*;
 
 pub use super::config::{LogRow, ModelSettings, TrainFile, TrainSettings};
 use super::data::{Frame, PhaseSample};
-use super::model::{FEATURES, FallVae, reparameterise};
+use super::model::{FEATURES, FallVae, reparameterise_with};
 use crate::rng::Rng;
 
 /// A batch of one phase's samples on a device.
@@ -58,28 +58,68 @@ pub struct Losses {
     pub joints: f32,
     pub vertices: f32,
     pub floor: f32,
+    pub spectrum: f32,
+    pub critic: f32,
 }
 
-/// Reconstructs a batch through phase `p` and scores it.
+/// What a phase's losses look at beyond the frames: the skin sample and the critic.
+#[derive(Clone, Copy)]
+pub struct Extras<'a> {
+    pub skin: Option<&'a super::kinematics::SkinSample>,
+    pub critic: Option<&'a super::critic::Critic>,
+}
+
+/// Orthonormal DFT bases [B, K, T] (cosine, sine) for K = T/2 + 1 bins.
+fn dft_bases(b: usize, t: usize, device: &Device) -> (Tensor<3>, Tensor<3>) {
+    let k = t / 2 + 1;
+    let norm = 1.0 / (t as f32).sqrt();
+    let (mut c, mut s) = (Vec::with_capacity(k * t), Vec::with_capacity(k * t));
+    for f in 0..k {
+        for i in 0..t {
+            let a = std::f32::consts::TAU * (f * i) as f32 / t as f32;
+            c.push(a.cos() * norm);
+            s.push(a.sin() * norm);
+        }
+    }
+    let c = Tensor::<2>::from_data(TensorData::new(c, [k, t]), device).unsqueeze_dim::<3>(0).repeat_dim(0, b);
+    let s = Tensor::<2>::from_data(TensorData::new(s, [k, t]), device).unsqueeze_dim::<3>(0).repeat_dim(0, b);
+    (c, s)
+}
+
+/// The magnitude spectrum over time of joint velocities: positions [B, T, 24, 3], valid
+/// [B, T] as floats; [B, K, 72].
+fn velocity_spectrum(pos: Tensor<4>, valid: Tensor<2>, bases: &(Tensor<3>, Tensor<3>)) -> Tensor<3> {
+    let [b, t, j, c] = pos.dims();
+    let flat = pos.reshape([b, t, j * c]);
+    let both = valid.clone().slice(s![.., 1..t]) * valid.slice(s![.., 0..t - 1]);
+    let vel = (flat.clone().slice(s![.., 1..t, ..]) - flat.slice(s![.., 0..t - 1, ..]))
+        * both.unsqueeze_dim::<3>(2);
+    let re = bases.0.clone().matmul(vel.clone());
+    let im = bases.1.clone().matmul(vel);
+    (re.powi_scalar(2) + im.powi_scalar(2)).add_scalar(1e-10).sqrt()
+}
+
+/// Reconstructs a batch through one phase's pair and scores it. `rng` draws the latent noise.
 pub fn batch_loss(
-    model: &FallVae,
-    p: usize,
+    phase: &super::model::PhaseVae,
+    critic: Option<&super::critic::PhaseCritic>,
     b: &Batch,
     cfg: &TrainSettings,
     uses_initial: bool,
     skin: Option<&super::kinematics::SkinSample>,
+    rng: &mut Rng,
 ) -> Losses {
-    let phase = &model.phases[p];
     let latent = phase.encoder.encode(b.frames.clone(), b.pad.clone(), &b.labels);
-    let z = reparameterise(&latent);
+    let z = reparameterise_with(&latent, rng);
     let initial = uses_initial.then(|| b.initial.clone());
-    let recon = phase.decoder.decode(z, &b.labels, initial, b.pad.clone());
-    let valid = b.pad.clone().bool_not().float().unsqueeze_dim::<3>(2);
+    let recon = phase.decoder.decode(z, &b.labels, initial.clone(), b.pad.clone());
+    let valid2 = b.pad.clone().bool_not().float();
+    let valid = valid2.clone().unsqueeze_dim::<3>(2);
     let params = ((recon.clone() - b.frames.clone()).powi_scalar(2) * valid.clone()).sum()
         / valid.clone().sum().mul_scalar(FEATURES as f32);
-    let kl = (latent.logvar.clone().add_scalar(1.0) - latent.mu.clone().powi_scalar(2) - latent.logvar.exp())
-        .mean()
-        .mul_scalar(-0.5);
+    let terms =
+        latent.logvar.clone().add_scalar(1.0) - latent.mu.clone().powi_scalar(2) - latent.logvar.exp();
+    let kl = if cfg.kl_sum { terms.sum() } else { terms.mean() }.mul_scalar(-0.5);
     // The first frame continues from the initial pose (one frame on).
     let first = recon.clone().slice(s![.., 0..1, ..]).squeeze_dim::<2>(1);
     let initial_loss = (first - b.initial.clone()).powi_scalar(2).mean();
@@ -97,25 +137,49 @@ pub fn batch_loss(
         initial_vertices = v.clone().into_scalar();
         total = total + v.mul_scalar(cfg.initial_vertex_weight);
     }
-    let mut joints = 0.0;
-    if cfg.joint_weight > 0.0 {
+    // Forward kinematics once per sequence: the joints (on the reference skeleton) and the
+    // skin (on the body) share the rotation chain.
+    let needs_chain = cfg.joint_weight > 0.0 || cfg.spectrum_weight > 0.0 || skin.is_some();
+    let chains = needs_chain.then(|| {
+        (super::kinematics::Chain::of(recon.clone()), super::kinematics::Chain::of(b.frames.clone()))
+    });
+    let (mut joints, mut spectrum) = (0.0, 0.0);
+    if let Some((got_chain, want_chain)) =
+        chains.as_ref().filter(|_| cfg.joint_weight > 0.0 || cfg.spectrum_weight > 0.0)
+    {
         // The body, not just its parameters: world joint positions of both sequences.
         let rest = crate::kinematics::RestSkeleton::reference();
-        let got = super::kinematics::joint_positions(recon.clone(), &rest);
-        let want = super::kinematics::joint_positions(b.frames.clone(), &rest);
-        let valid4 = valid.clone().unsqueeze_dim::<4>(3);
-        let j = ((got - want).powi_scalar(2) * valid4.clone()).sum()
-            / valid4.sum().mul_scalar((crate::skeleton::JOINT_COUNT * 3) as f32);
-        joints = j.clone().into_scalar();
-        total = total + j.mul_scalar(cfg.joint_weight);
+        let got = Tensor::stack::<4>(got_chain.positions(&rest), 2);
+        let want = Tensor::stack::<4>(want_chain.positions(&rest), 2);
+        if cfg.joint_weight > 0.0 {
+            let valid4 = valid.clone().unsqueeze_dim::<4>(3);
+            let j = ((got.clone() - want.clone()).powi_scalar(2) * valid4.clone()).sum()
+                / valid4.sum().mul_scalar((crate::skeleton::JOINT_COUNT * 3) as f32);
+            joints = j.clone().into_scalar();
+            total = total + j.mul_scalar(cfg.joint_weight);
+        }
+        let [bb, tt, _, _] = got.dims();
+        if cfg.spectrum_weight > 0.0 && tt > 2 {
+            // How much each joint moves at each frequency, whatever the timing: L2 alone is
+            // best served by the mean of takes whose tremors and stings fall at different
+            // times, which is no tremor and no sting.
+            let bases = dft_bases(bb, tt - 1, &got.device());
+            let sg = velocity_spectrum(got, valid2.clone(), &bases);
+            let sw = velocity_spectrum(want, valid2.clone(), &bases);
+            let sp = (sg - sw).abs().mean();
+            spectrum = sp.clone().into_scalar();
+            total = total + sp.mul_scalar(cfg.spectrum_weight);
+        }
     }
     let (mut vertices, mut floor) = (0.0, 0.0);
-    if let (Some(skin), true) = (skin, cfg.vertex_weight > 0.0 || cfg.floor_weight > 0.0) {
+    if let (Some(skin), Some((got_chain, want_chain)), true) =
+        (skin, chains.as_ref(), cfg.vertex_weight > 0.0 || cfg.floor_weight > 0.0)
+    {
         // And the skin: a sample of vertices, skinned from both sequences.
-        let got = skin.skin(recon);
-        let valid4 = valid.unsqueeze_dim::<4>(3);
+        let got = skin.skin_chain(got_chain);
+        let valid4 = valid.clone().unsqueeze_dim::<4>(3);
         if cfg.vertex_weight > 0.0 {
-            let want = skin.skin(b.frames.clone());
+            let want = skin.skin_chain(want_chain);
             let v = ((got.clone() - want).powi_scalar(2) * valid4.clone()).sum()
                 / valid4.clone().sum().mul_scalar((skin.vertices * 3) as f32);
             vertices = v.clone().into_scalar();
@@ -131,6 +195,29 @@ pub fn batch_loss(
             total = total + f.mul_scalar(cfg.floor_weight);
         }
     }
+    let mut critic_loss = 0.0;
+    if let (Some(critic), true) = (critic, cfg.critic_weight > 0.0) {
+        // Falls drawn from the prior, as generation draws them, should read as their labels
+        // to the critic (frozen: only the decoder learns from this term).
+        let [bb, d] = latent.mu.dims();
+        let eps: Vec<f32> = (0..bb * d).map(|_| rng.gauss()).collect();
+        let z = Tensor::<2>::from_data(TensorData::new(eps, [bb, d]), &b.frames.device());
+        let sampled = phase.decoder.decode(z, &b.labels, initial, b.pad.clone());
+        let ce = burn::nn::loss::CrossEntropyLossConfig::new().init(&b.frames.device());
+        let mut acc: Option<Tensor<1>> = None;
+        for (g, l) in critic.logits(sampled, b.pad.clone()).into_iter().enumerate() {
+            let target = b.labels.clone().slice(s![.., g..g + 1]).reshape([bb]);
+            let term = ce.forward(l, target);
+            acc = Some(match acc {
+                Some(a) => a + term,
+                None => term,
+            });
+        }
+        if let Some(c) = acc {
+            critic_loss = c.clone().into_scalar();
+            total = total + c.mul_scalar(cfg.critic_weight);
+        }
+    }
     Losses {
         params: params.into_scalar(),
         kl: kl.into_scalar(),
@@ -139,6 +226,8 @@ pub fn batch_loss(
         joints,
         vertices,
         floor,
+        spectrum,
+        critic: critic_loss,
         total,
     }
 }
@@ -149,83 +238,180 @@ pub struct Hooks<'a> {
     pub first_epoch: usize,
     /// Sees each epoch's row.
     pub progress: &'a mut dyn FnMut(&LogRow),
-    /// Called every `checkpoint_every` epochs with the model and the epochs done.
+    /// Called every `checkpoint_every` epochs with the model (off the autodiff device) and the
+    /// epochs done.
     pub checkpoint: &'a mut dyn FnMut(&FallVae, usize),
 }
 
+/// Sums of one phase's loss terms over an epoch.
+#[derive(Clone, Copy, Default)]
+struct Sums {
+    params: f32,
+    kl: f32,
+    initial: f32,
+    joints: f32,
+    vertices: f32,
+    floor: f32,
+    initial_vertices: f32,
+    spectrum: f32,
+    critic: f32,
+    steps: usize,
+}
+
+impl Sums {
+    fn add(&mut self, l: &Losses) {
+        self.params += l.params;
+        self.kl += l.kl;
+        self.initial += l.initial;
+        self.joints += l.joints;
+        self.vertices += l.vertices;
+        self.floor += l.floor;
+        self.initial_vertices += l.initial_vertices;
+        self.spectrum += l.spectrum;
+        self.critic += l.critic;
+        self.steps += 1;
+    }
+
+    fn merge(&mut self, o: &Sums) {
+        self.params += o.params;
+        self.kl += o.kl;
+        self.initial += o.initial;
+        self.joints += o.joints;
+        self.vertices += o.vertices;
+        self.floor += o.floor;
+        self.initial_vertices += o.initial_vertices;
+        self.spectrum += o.spectrum;
+        self.critic += o.critic;
+        self.steps += o.steps;
+    }
+}
+
+/// What a phase's thread reports after each epoch: its sums and, at checkpoints, its pair.
+struct EpochReport {
+    epoch: usize,
+    phase: usize,
+    sums: Sums,
+    snapshot: Option<super::model::PhaseVae>,
+}
+
 /// Trains `model` on per-phase sample lists (`phases[p]` holds phase p's samples).
-/// `augment(sample, rng)` may give an augmented copy. Each epoch draws its batches and noise
-/// from its own seed, so a resumed run sees the same batches an uninterrupted one would (Adam's
-/// moments restart, though).
+/// `augment(sample, rng)` may give an augmented copy. Under teacher forcing the phases do not
+/// depend on each other, so each trains on a thread of its own (Burn's CPU backend keeps one
+/// core busy a thread at these sizes), with its own optimiser and its own random stream per
+/// epoch: a resumed run sees the same batches an uninterrupted one would (Adam's moments
+/// restart, though), and the thread order changes nothing as long as dropout is 0 (dropout
+/// draws from the device's shared generator).
 #[allow(clippy::too_many_arguments)]
 pub fn train(
-    mut model: FallVae,
+    model: FallVae,
     phases: &[Vec<PhaseSample>],
     cfg: &TrainSettings,
     uses_initial: bool,
     device: &Device,
-    augment: &dyn Fn(&PhaseSample, &mut Rng) -> Option<PhaseSample>,
-    skin: Option<&super::kinematics::SkinSample>,
+    augment: &(dyn Fn(&PhaseSample, &mut Rng) -> Option<PhaseSample> + Sync),
+    extras: Extras,
     hooks: Hooks,
 ) -> (FallVae, Vec<LogRow>) {
-    let mut optim = AdamConfig::new().with_epsilon(1e-8).init();
     let mut log = Vec::new();
-    for epoch in hooks.first_epoch..cfg.epochs {
-        let start = std::time::Instant::now();
-        let mut rng = Rng::new(cfg.seed).fork(&format!("epoch {epoch}"));
-        device.seed(rng.next_u64());
-        let (mut sp, mut sk, mut si, mut sj, mut sv, mut sf, mut siv, mut n) =
-            (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0usize);
-        for (p, samples) in phases.iter().enumerate() {
-            let mut order: Vec<usize> = (0..samples.len()).collect();
-            for i in (1..order.len()).rev() {
-                order.swap(i, rng.below(i + 1));
-            }
-            for chunk in order.chunks(cfg.batch.max(1)) {
-                let owned: Vec<PhaseSample> = chunk
-                    .iter()
-                    .map(|&i| {
-                        if cfg.augment {
-                            augment(&samples[i], &mut rng).unwrap_or_else(|| samples[i].clone())
-                        } else {
-                            samples[i].clone()
+    let epochs = hooks.first_epoch..cfg.epochs;
+    device.seed(Rng::new(cfg.seed).fork("device").next_u64());
+    let (tx, rx) = std::sync::mpsc::channel::<EpochReport>();
+    let trained: Vec<super::model::PhaseVae> = std::thread::scope(|scope| {
+        let handles: Vec<_> = model
+            .phases
+            .into_iter()
+            .enumerate()
+            .map(|(p, mut pair)| {
+                let tx = tx.clone();
+                let samples = &phases[p];
+                let epochs = epochs.clone();
+                let critic = extras.critic.map(|c| &c.phases[p]);
+                let skin = extras.skin;
+                scope.spawn(move || {
+                    let mut optim = AdamConfig::new().with_epsilon(1e-8).init();
+                    for epoch in epochs {
+                        let mut rng = Rng::new(cfg.seed).fork(&format!("epoch {epoch} phase {p}"));
+                        let mut sums = Sums::default();
+                        for chunk in rng.permutation(samples.len()).chunks(cfg.batch.max(1)) {
+                            let owned: Vec<PhaseSample> = chunk
+                                .iter()
+                                .map(|&i| {
+                                    if cfg.augment {
+                                        augment(&samples[i], &mut rng).unwrap_or_else(|| samples[i].clone())
+                                    } else {
+                                        samples[i].clone()
+                                    }
+                                })
+                                .collect();
+                            let refs: Vec<&PhaseSample> = owned.iter().collect();
+                            let b = batch(&refs, device);
+                            let losses = batch_loss(&pair, critic, &b, cfg, uses_initial, skin, &mut rng);
+                            let grads = GradientsParams::from_grads(losses.total.backward(), &pair);
+                            pair = optim.step(learning_rate(cfg, epoch), pair, grads);
+                            sums.add(&losses);
                         }
-                    })
-                    .collect();
-                let refs: Vec<&PhaseSample> = owned.iter().collect();
-                let b = batch(&refs, device);
-                let losses = batch_loss(&model, p, &b, cfg, uses_initial, skin);
-                let grads = GradientsParams::from_grads(losses.total.backward(), &model);
-                model = optim.step(learning_rate(cfg, epoch), model, grads);
-                sp += losses.params;
-                sk += losses.kl;
-                si += losses.initial;
-                sj += losses.joints;
-                sv += losses.vertices;
-                sf += losses.floor;
-                siv += losses.initial_vertices;
-                n += 1;
+                        let due = cfg.checkpoint_every > 0
+                            && (epoch + 1) % cfg.checkpoint_every == 0
+                            && epoch + 1 < cfg.epochs;
+                        let snapshot = due.then(|| pair.valid());
+                        if tx.send(EpochReport { epoch, phase: p, sums, snapshot }).is_err() {
+                            break;
+                        }
+                    }
+                    pair
+                })
+            })
+            .collect();
+        drop(tx);
+        let count = handles.len();
+        // A short phase's thread runs ahead: its reports for later epochs wait here.
+        let mut early: Vec<EpochReport> = Vec::new();
+        let mut start = std::time::Instant::now();
+        for epoch in epochs.clone() {
+            let mut total = Sums::default();
+            let mut snapshots: Vec<Option<super::model::PhaseVae>> = (0..count).map(|_| None).collect();
+            let mut heard = 0;
+            while heard < count {
+                let r = match early.iter().position(|r| r.epoch == epoch) {
+                    Some(i) => early.swap_remove(i),
+                    None => match rx.recv() {
+                        Ok(r) if r.epoch == epoch => r,
+                        Ok(r) => {
+                            early.push(r);
+                            continue;
+                        }
+                        Err(_) => break,
+                    },
+                };
+                total.merge(&r.sums);
+                snapshots[r.phase] = r.snapshot;
+                heard += 1;
+            }
+            let k = total.steps.max(1) as f32;
+            let row = LogRow {
+                epoch: epoch + 1,
+                params: total.params / k,
+                kl: total.kl / k,
+                initial: total.initial / k,
+                joints: total.joints / k,
+                vertices: total.vertices / k,
+                floor: total.floor / k,
+                initial_vertices: total.initial_vertices / k,
+                spectrum: total.spectrum / k,
+                critic: total.critic / k,
+                steps_per_s: total.steps as f32 / start.elapsed().as_secs_f32().max(1e-6),
+            };
+            start = std::time::Instant::now();
+            (hooks.progress)(&row);
+            log.push(row);
+            if snapshots.iter().all(Option::is_some) {
+                let m = FallVae { phases: snapshots.into_iter().flatten().collect() };
+                (hooks.checkpoint)(&m, epoch + 1);
             }
         }
-        let k = n.max(1) as f32;
-        let row = LogRow {
-            epoch: epoch + 1,
-            params: sp / k,
-            kl: sk / k,
-            initial: si / k,
-            joints: sj / k,
-            vertices: sv / k,
-            floor: sf / k,
-            initial_vertices: siv / k,
-            steps_per_s: n as f32 / start.elapsed().as_secs_f32().max(1e-6),
-        };
-        (hooks.progress)(&row);
-        log.push(row);
-        if cfg.checkpoint_every > 0 && (epoch + 1) % cfg.checkpoint_every == 0 && epoch + 1 < cfg.epochs {
-            (hooks.checkpoint)(&model, epoch + 1);
-        }
-    }
-    (model, log)
+        handles.into_iter().map(|h| h.join().expect("a phase's training thread panicked")).collect()
+    });
+    (FallVae { phases: trained }, log)
 }
 
 /// The learning rate of an epoch: a half cosine from the start rate to the final one.
@@ -267,4 +453,34 @@ pub fn reconstruction_error_mm(model: &FallVae, phases: &[Vec<PhaseSample>], use
         }
     }
     (sum / count.max(1) as f64 * 1000.0) as f32
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The spectrum term ignores when a tremor happens but not whether it happens: a joint
+    /// swinging at a bin's frequency reads the same whatever its phase, and nothing like
+    /// standing still.
+    #[test]
+    fn the_velocity_spectrum_ignores_timing_but_not_motion() {
+        let device = Device::flex();
+        let (t, period) = (33usize, 8.0f32);
+        let wave = |phase: f32| {
+            let mut v = vec![0.0f32; t * 72];
+            for i in 0..t {
+                v[i * 72 + 3 * 20] = (std::f32::consts::TAU * i as f32 / period + phase).sin() * 0.05;
+            }
+            Tensor::<4>::from_data(TensorData::new(v, [1, t, 24, 3]), &device)
+        };
+        let valid = Tensor::<2>::ones([1, t], &device);
+        let bases = dft_bases(1, t - 1, &device);
+        let spec = |x: Tensor<4>| velocity_spectrum(x, valid.clone(), &bases);
+        let a = spec(wave(0.0));
+        let b = spec(wave(1.3));
+        let still = spec(Tensor::<4>::zeros([1, t, 24, 3], &device));
+        let shift: f32 = (a.clone() - b).abs().mean().into_scalar();
+        let gone: f32 = (a - still).abs().mean().into_scalar();
+        assert!(shift < 0.2 * gone, "timing moved the spectrum by {shift}, stillness by {gone}");
+    }
 }

@@ -131,6 +131,34 @@ for (const mode of ['webgl', 'webgpu']) {
       assert.ok(Math.abs(s1.time / s1.duration - 0.5) < 0.02, `playhead at ${s1.time} of ${s1.duration}`);
     });
 
+    it('reads each phase with the critic beside the words asked for, and keeps the best of several candidates', async () => {
+      await until(page, () => fallgen.state().reading.length === 3 && !fallgen.state().generating, null, 'the critic\'s reading');
+      const words = 'impact=torso.prick&glitch=shake.fast&fall=suspend.back.crumpled&seed=5.6.7';
+      const plain = await page.evaluate((w) => fallgen.generate(w), words);
+      assert.equal(plain.reading.length, 3, JSON.stringify(plain));
+      const s = await page.evaluate(() => fallgen.state());
+      assert.deepEqual(s.reading.map((r) => r.phase), ['impact', 'glitch', 'fall']);
+      assert.deepEqual(s.reading.map((r) => r.asked), [['torso', 'prick'], ['shake', 'fast'], ['suspend', 'back', 'crumpled']]);
+      for (const r of s.reading) {
+        assert.equal(r.read.length, r.asked.length);
+        assert.ok(r.confidence.every((c) => c >= 0 && c <= 1), JSON.stringify(r));
+        assert.equal(r.asAsked, r.read.every((v, i) => v === r.asked[i]));
+      }
+      // Four candidates a phase: the impact (which starts from the same pose either way) reads
+      // at least as surely as the plain draw, and the link says how the fall was made.
+      const picked = await page.evaluate((w) => fallgen.generate(`${w}&pick=4`), words);
+      assert.ok(picked.preset.includes('pick=4'), picked.preset);
+      const sure = (r) => r.confidence.reduce((a, b) => a * b, 1);
+      assert.ok(sure(picked.reading[0]) >= sure(plain.reading[0]) - 1e-6, `${JSON.stringify(picked.reading[0])} vs ${JSON.stringify(plain.reading[0])}`);
+      assert.equal((await page.evaluate(() => fallgen.state())).pick, 4);
+      await page.evaluate(() => fallgen.generate('pick=1'));
+      // A dataset trial on screen is not read as generated.
+      await page.evaluate(() => fallgen.loadTrial('trial_003'));
+      await until(page, () => fallgen.state().clip.source === 'synthetic', null, 'the trial');
+      assert.deepEqual((await page.evaluate(() => fallgen.state())).reading, []);
+      await page.evaluate((w) => fallgen.generate(w), PRESET);
+    });
+
     it('re-rolls the unlocked phases and keeps the locked one', async () => {
       await page.evaluate(() => fallgen.setLock({ phase: 0, locked: true }));
       const seedsBefore = (await page.evaluate(() => fallgen.getPreset())).match(/seed=([\d.]+)/)[1].split('.');

@@ -1,0 +1,296 @@
+//! The critic: a small per-phase network that reads a phase's labels from its feature rows, so
+//! that training can score falls drawn from the prior on whether they read as their words.
+//! It is deliberately not the evaluation's recognizer (an ST-GCN over world joint positions and
+//! velocities of the whole fall, `eval::recognizer`): the critic is a dilated temporal CNN over
+//! one phase's 6D rotation rows and root path (and their frame-to-frame change), trained on its
+//! own seed, so the table's instrument stays independent of what the model was pushed towards.
+
+use burn::module::Module;
+use burn::nn::conv::{Conv1d, Conv1dConfig};
+use burn::nn::{Linear, LinearConfig, PaddingConfig1d};
+use burn::prelude::*;
+use burn::tensor::activation::gelu;
+use serde::{Deserialize, Serialize};
+
+use super::model::FEATURES;
+
+#[derive(Config, Debug)]
+pub struct CriticConfig {
+    /// Value counts of each attribute group, per phase.
+    pub groups: Vec<Vec<usize>>,
+    #[config(default = 32)]
+    pub channels: usize,
+    #[config(default = 5)]
+    pub kernel: usize,
+}
+
+/// One phase's critic: three dilated temporal convolutions, masked mean and max over time, a
+/// head per attribute group.
+#[derive(Module, Debug)]
+pub struct PhaseCritic {
+    convs: Vec<Conv1d>,
+    heads: Vec<Linear>,
+}
+
+#[derive(Module, Debug)]
+pub struct Critic {
+    pub phases: Vec<PhaseCritic>,
+}
+
+impl CriticConfig {
+    pub fn init(&self, device: &Device) -> Critic {
+        let c = self.channels;
+        let k = self.kernel;
+        Critic {
+            phases: self
+                .groups
+                .iter()
+                .map(|groups| PhaseCritic {
+                    convs: [(2 * FEATURES, 1), (c, 2), (c, 4)]
+                        .into_iter()
+                        .map(|(input, dilation)| {
+                            let pad = dilation * (k / 2);
+                            Conv1dConfig::new(input, c, k)
+                                .with_dilation(dilation)
+                                .with_padding(PaddingConfig1d::Explicit(pad, pad))
+                                .init(device)
+                        })
+                        .collect(),
+                    heads: groups.iter().map(|&n| LinearConfig::new(2 * c, n).init(device)).collect(),
+                })
+                .collect(),
+        }
+    }
+}
+
+impl PhaseCritic {
+    /// Logits per attribute group ([B, values] each) for frames [B, T, F] with padding [B, T]
+    /// (true = padding). Frames are as the decoders make them (relative to the initial pose).
+    pub fn logits(&self, frames: Tensor<3>, pad: Tensor<2, Bool>) -> Vec<Tensor<2>> {
+        let [b, t, f] = frames.dims();
+        let device = frames.device();
+        let valid = pad.bool_not().float().unsqueeze_dim::<3>(2);
+        let x = frames * valid.clone();
+        // The change from frame to frame carries the stings and tremors; scaled to the size of
+        // the rows themselves.
+        let vel = if t > 1 {
+            let d = x.clone().slice(s![.., 1..t, ..]) - x.clone().slice(s![.., 0..t - 1, ..]);
+            Tensor::cat(vec![Tensor::zeros([b, 1, f], &device), d], 1) * valid.clone()
+        } else {
+            Tensor::zeros([b, t, f], &device)
+        };
+        let mut h = Tensor::cat(vec![x, vel.mul_scalar(4.0)], 2).swap_dims(1, 2);
+        for conv in &self.convs {
+            h = gelu(conv.forward(h));
+        }
+        let m = valid.swap_dims(1, 2); // [B, 1, T]
+        let count = m.clone().sum_dim(2).clamp_min(1.0);
+        let mean = (h.clone() * m.clone()).sum_dim(2) / count;
+        let max = (h + (m - 1.0).mul_scalar(1e4)).max_dim(2);
+        let feat = Tensor::cat(vec![mean, max], 1).squeeze_dim::<2>(2);
+        self.heads.iter().map(|head| head.forward(feat.clone())).collect()
+    }
+
+    /// Each group's predicted value, [B][groups].
+    pub fn predict(&self, frames: Tensor<3>, pad: Tensor<2, Bool>) -> Vec<Vec<usize>> {
+        let logits = self.logits(frames, pad);
+        let preds: Vec<Vec<i64>> =
+            logits.into_iter().map(|l| l.argmax(1).into_data().iter::<i64>().collect()).collect();
+        let b = preds.first().map_or(0, |p| p.len());
+        (0..b).map(|i| preds.iter().map(|p| p[i] as usize).collect()).collect()
+    }
+
+    /// The probability of each value of each group, [groups][B][values].
+    pub fn probabilities(&self, frames: Tensor<3>, pad: Tensor<2, Bool>) -> Vec<Vec<Vec<f32>>> {
+        self.logits(frames, pad)
+            .into_iter()
+            .map(|l| {
+                let [b, n] = l.dims();
+                let p: Vec<f32> = burn::tensor::activation::softmax(l, 1)
+                    .into_data()
+                    .try_to_vec::<f32>()
+                    .unwrap_or_default();
+                (0..b).map(|i| p[i * n..(i + 1) * n].to_vec()).collect()
+            })
+            .collect()
+    }
+}
+
+/// How the critic was trained, and how well it reads held-out trials.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct CriticMeta {
+    pub groups: Vec<Vec<usize>>,
+    pub channels: usize,
+    pub kernel: usize,
+    pub fps: f32,
+    pub epochs: usize,
+    pub seed: u64,
+    /// "phase.group" per head, phase by phase.
+    pub heads: Vec<String>,
+    /// Per-head accuracy on the held-out trials' phases.
+    pub held_out_accuracy: Vec<f32>,
+    pub data_hash: String,
+    pub training_seconds: f32,
+}
+
+pub struct CriticWeights {
+    pub meta: CriticMeta,
+    pub model: Critic,
+}
+
+impl CriticWeights {
+    pub fn config(meta: &CriticMeta) -> CriticConfig {
+        CriticConfig::new(meta.groups.clone()).with_channels(meta.channels).with_kernel(meta.kernel)
+    }
+
+    pub fn from_bytes(
+        meta_name: &str,
+        meta_text: &str,
+        bin_name: &str,
+        bin: Vec<u8>,
+        device: &Device,
+    ) -> Result<CriticWeights, String> {
+        let meta: CriticMeta =
+            serde_json::from_str(meta_text).map_err(|e| format!("{meta_name}: not critic metadata ({e})"))?;
+        let model = super::weights::load_into(Self::config(&meta).init(device), bin_name, meta_name, bin)?;
+        Ok(CriticWeights { meta, model })
+    }
+
+    pub fn read(path: &std::path::Path, device: &Device) -> Result<CriticWeights, String> {
+        let f = super::weights::Pair::read(path)?;
+        Self::from_bytes(&f.json_name, &f.json, &f.bin_name, f.bin, device)
+    }
+
+    pub fn write(&self, path: &std::path::Path) -> Result<(), String> {
+        use super::weights::{model_bytes, with_ext};
+        let bin = with_ext(path, "bin");
+        std::fs::write(&bin, model_bytes(&self.model)?).map_err(|e| format!("{}: {e}", bin.display()))?;
+        let json = with_ext(path, "json");
+        std::fs::write(&json, serde_json::to_string_pretty(&self.meta).map_err(|e| e.to_string())?)
+            .map_err(|e| format!("{}: {e}", json.display()))
+    }
+}
+
+/// Training the critic (native only: it needs autodiff).
+#[cfg(not(target_arch = "wasm32"))]
+pub mod training {
+    use std::collections::BTreeMap;
+
+    use burn::optim::{AdamConfig, GradientsParams};
+    use burn::prelude::*;
+
+    use super::*;
+    use crate::body::{Body, BodyKind};
+    use crate::ontology::Ontology;
+    use crate::rng::Rng;
+    use crate::vae::data::{self, PhaseSample, Split};
+    use crate::vae::training::batch;
+
+    /// Per-group accuracy of a critic on phase samples, phase by phase.
+    pub fn accuracy(model: &Critic, phases: &[Vec<PhaseSample>]) -> Vec<f32> {
+        let device = Device::flex();
+        let mut out = Vec::new();
+        for (p, samples) in phases.iter().enumerate() {
+            let groups = samples.first().map_or(0, |s| s.labels.len());
+            let mut right = vec![0usize; groups];
+            for chunk in samples.chunks(32) {
+                let refs: Vec<&PhaseSample> = chunk.iter().collect();
+                let b = batch(&refs, &device);
+                let pred = model.phases[p].predict(b.frames, b.pad);
+                for (s, pr) in chunk.iter().zip(&pred) {
+                    for g in 0..groups {
+                        right[g] += usize::from(s.labels[g] == pr[g]);
+                    }
+                }
+            }
+            out.extend(right.iter().map(|&r| r as f32 / samples.len().max(1) as f32));
+        }
+        out
+    }
+
+    /// Trains a critic on the training split's phases (with the models' augmentation) and
+    /// measures it on the held-out ones. `progress` hears (epoch, mean loss).
+    pub fn train(
+        o: &Ontology,
+        dir: &std::path::Path,
+        bodies: &BTreeMap<BodyKind, Body>,
+        fps: f32,
+        epochs: usize,
+        seed: u64,
+        progress: &mut dyn FnMut(usize, f32),
+    ) -> Result<CriticWeights, String> {
+        let started = std::time::Instant::now();
+        let split = Split::load(o, dir, false, fps)?;
+        let groups = crate::vae::model::VaeConfig::groups_for(o, false);
+        let config = CriticConfig::new(groups.clone());
+        let device = Device::flex().autodiff();
+        device.seed(seed);
+        let mut model = config.init(&device);
+        let mut optim = AdamConfig::new()
+            .with_weight_decay(Some(burn::optim::decay::WeightDecayConfig::new(1e-4)))
+            .init();
+        let augmenter = data::Augmenter::new(
+            data::AugmentConfig::default(),
+            bodies,
+            &split.bodies,
+            split.train.iter().flatten(),
+        );
+        let ce = burn::nn::loss::CrossEntropyLossConfig::new().init(&device);
+        let batch_size = 16;
+        for epoch in 0..epochs {
+            let mut r = Rng::new(seed).fork(&format!("critic epoch {epoch}"));
+            let lr = 2e-3 * 0.5 * (1.0 + (std::f64::consts::PI * epoch as f64 / epochs as f64).cos());
+            let (mut sum, mut n) = (0.0f32, 0usize);
+            for (p, samples) in split.train.iter().enumerate() {
+                let order = r.permutation(samples.len());
+                for chunk in order.chunks(batch_size) {
+                    let owned: Vec<PhaseSample> = chunk
+                        .iter()
+                        .map(|&i| {
+                            augmenter.augment(&samples[i], &mut r).unwrap_or_else(|| samples[i].clone())
+                        })
+                        .collect();
+                    let refs: Vec<&PhaseSample> = owned.iter().collect();
+                    let b = batch(&refs, &device);
+                    let logits = model.phases[p].logits(b.frames, b.pad);
+                    let mut loss: Option<Tensor<1>> = None;
+                    for (g, l) in logits.into_iter().enumerate() {
+                        let target: Vec<i64> = owned.iter().map(|s| s.labels[g] as i64).collect();
+                        let target =
+                            Tensor::<1, Int>::from_data(TensorData::new(target, [owned.len()]), &device);
+                        let term = ce.forward(l, target);
+                        loss = Some(match loss {
+                            Some(x) => x + term,
+                            None => term,
+                        });
+                    }
+                    let loss = loss.expect("a phase has groups");
+                    sum += loss.clone().into_scalar::<f32>();
+                    n += 1;
+                    let grads = GradientsParams::from_grads(loss.backward(), &model);
+                    model = optim.step(lr, model, grads);
+                }
+            }
+            progress(epoch + 1, sum / n.max(1) as f32);
+        }
+        let model = model.valid();
+        let held_out_accuracy = accuracy(&model, &split.test);
+        let manifest = std::fs::read(dir.join("manifest.json")).map_err(|e| e.to_string())?;
+        let heads = o.groups().map(|(p, _, g)| format!("{}.{}", o.phases[p].name, g.name)).collect();
+        Ok(CriticWeights {
+            meta: CriticMeta {
+                groups,
+                channels: config.channels,
+                kernel: config.kernel,
+                fps,
+                epochs,
+                seed,
+                heads,
+                held_out_accuracy,
+                data_hash: crate::vae::weights::fnv(&manifest),
+                training_seconds: started.elapsed().as_secs_f32(),
+            },
+            model,
+        })
+    }
+}
