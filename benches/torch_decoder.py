@@ -18,6 +18,10 @@ What has to match Burn 0.22.1 (src/vae/model.rs and burn-nn), and where the layo
 - A label set's bias is the sum of one embedding per attribute group; the initial pose is
   embedded and added (add) or concatenated with the latent and projected (concat); with
   `residual` the output is a change from the initial pose.
+- With `memory_tokens` the memory is [joined, z, each label's embedding, pose] rather than the
+  joined vector alone; with `query_condition` the joined vector is added to every query; with
+  `full_band` the queries' table is model::full_band_table (frequencies falling geometrically
+  from `full_band_max` rad a frame to 2 pi / 200), computed in float32.
 """
 
 import argparse
@@ -46,6 +50,18 @@ def sinusoids(length: int, d: int) -> torch.Tensor:
     return torch.from_numpy(table)
 
 
+def full_band(length: int, d: int, top: float) -> torch.Tensor:
+    pairs = max(d // 2, 1)
+    low = np.float32(2.0 * math.pi / 200.0)
+    table = np.zeros((length, d), dtype=np.float32)
+    for k in range(d):
+        pair = k // 2
+        w = np.float32(top) * (low / np.float32(top)) ** np.float32(pair / max(pairs - 1, 1))
+        a = np.float32(w) * np.arange(length, dtype=np.float32)
+        table[:, k] = np.sin(a) if k % 2 == 0 else np.cos(a)
+    return torch.from_numpy(table)
+
+
 class PhaseDecoder(nn.Module):
     def __init__(self, cfg: dict, groups: list[int]):
         super().__init__()
@@ -60,20 +76,35 @@ class PhaseDecoder(nn.Module):
         )
         self.decoder = nn.TransformerDecoder(layer, cfg["layers"])
         self.out = nn.Linear(d, f)
-        self.register_buffer("positions", sinusoids(cfg["max_frames"] + 2, d))
+        self.memory_tokens = cfg.get("memory_tokens", False)
+        self.query_condition = cfg.get("query_condition", False)
+        if cfg.get("full_band", False):
+            table = full_band(cfg["max_frames"] + 2, d, cfg["full_band_max"])
+        else:
+            table = sinusoids(cfg["max_frames"] + 2, d)
+        self.register_buffer("positions", table)
 
     def forward(self, z, labels, initial, frames: int):
-        memory = z
+        joined = z
         for g, table in enumerate(self.bias):
-            memory = memory + table(labels[:, g])
-        base = None
+            joined = joined + table(labels[:, g])
+        base, pose = None, None
         if self.initial is not None and initial is not None:
             if self.residual:
                 base = initial.unsqueeze(1)
             pose = self.initial(initial)
-            memory = self.join(torch.cat([memory, pose], 1)) if self.join is not None else memory + pose
+            joined = self.join(torch.cat([joined, pose], 1)) if self.join is not None else joined + pose
+        if self.memory_tokens:
+            tokens = [joined, z] + [table(labels[:, g]) for g, table in enumerate(self.bias)]
+            if pose is not None:
+                tokens.append(pose)
+            memory = torch.stack(tokens, 1)
+        else:
+            memory = joined.unsqueeze(1)
         queries = self.positions[:frames].unsqueeze(0).expand(z.shape[0], -1, -1)
-        out = self.out(self.decoder(queries, memory.unsqueeze(1)))
+        if self.query_condition:
+            queries = queries + joined.unsqueeze(1)
+        out = self.out(self.decoder(queries, memory))
         return out + base if base is not None else out
 
 

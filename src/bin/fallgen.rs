@@ -112,6 +112,10 @@ enum Command {
         /// `--features wgpu`).
         #[arg(long, default_value = "flex")]
         backend: String,
+        /// Instead of training, time this many steps of the glitch phase part by part and
+        /// print where a step's time goes (Markdown).
+        #[arg(long)]
+        profile: Option<usize>,
     },
     /// Train the critic (a per-phase temporal CNN that reads labels, for the label loss on
     /// prior samples; not the evaluation's recognizer).
@@ -461,6 +465,7 @@ fn train(
     epochs: Option<usize>,
     resume: bool,
     backend: &str,
+    profile: Option<usize>,
 ) -> Result<(), String> {
     use burn::prelude::*;
     use fallgen::vae::weights::{Weights, WeightsMeta};
@@ -564,6 +569,40 @@ fn train(
         (None, true) => return Err(format!("{}: critic_weight > 0 needs a critic", config.display())),
         _ => None,
     };
+    if let Some(steps) = profile {
+        let p = split.train.len().min(2) - 1;
+        let started = std::time::Instant::now();
+        let parts = training::profile(
+            model,
+            &split.train[p],
+            p,
+            &file.train,
+            !baseline,
+            &device,
+            &augment,
+            training::Extras { skin: Some(&skin), critic: critic.as_ref() },
+            steps.max(2),
+        );
+        let step: f64 = parts[..5].iter().map(|x| x.1).sum();
+        say!(
+            "One training step of `{}`, phase {p}, batch {}, mean of {} steps after the first (ms; one thread):\n",
+            config.display(),
+            file.train.batch,
+            steps.max(2) - 1
+        );
+        say!("| part | ms | share of the step |\n|---|---|---|");
+        for (i, (name, ms)) in parts.iter().enumerate() {
+            let share = if i < 5 {
+                format!("{:.0}%", 100.0 * ms / step)
+            } else {
+                "(compare with the forward pass)".into()
+            };
+            say!("| {name} | {ms:.1} | {share} |");
+        }
+        say!("| **the step** | **{step:.1}** | |");
+        say!("\n(profiled in {:.0} s)", started.elapsed().as_secs_f32());
+        return Ok(());
+    }
     let (model, _) = training::train(
         model,
         &split.train,
@@ -1114,8 +1153,8 @@ fn run(cli: Cli) -> Result<(), String> {
                 .map_err(|e| format!("{}: {e}", out.display()))?;
             say!("wrote {}", out.display());
         }
-        Command::Train { config, out, baseline, dir, bodies, epochs, resume, backend } => {
-            train(&config, &out, baseline, &dir, &bodies, epochs, resume, &backend)?
+        Command::Train { config, out, baseline, dir, bodies, epochs, resume, backend, profile } => {
+            train(&config, &out, baseline, &dir, &bodies, epochs, resume, &backend, profile)?
         }
         Command::Generate { weights, labels, seed, frames, temperature, body, bodies, out } => generate(
             &weights,

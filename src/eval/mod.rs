@@ -526,7 +526,8 @@ impl Evaluation<'_> {
                 variants.push((
                     format!("{}, best of {k} by the critic", m.name),
                     Draw::BestOf { k, critic },
-                    reps,
+                    // Half the repetitions: each costs k times the decoding.
+                    (reps / 2).max(1),
                     false,
                 ));
             }
@@ -554,31 +555,37 @@ impl Evaluation<'_> {
             }
             for (name, draw, n_reps, diagnostic) in variants {
                 progress(&name);
-                let mut per_seed = Vec::new();
-                for sm in &m.seeds {
-                    let sets: Vec<Vec<Drawn>> = match draw {
-                        Draw::Reconstruct => match sm.vae {
-                            Some(vae) => vec![self.reconstruct(sm.weights, vae, test, &split, &spans)],
-                            None => continue,
-                        },
-                        _ => (0..n_reps)
-                            .map(|rep| {
-                                self.draw(
-                                    sm.weights,
-                                    draw,
-                                    train,
-                                    &split,
-                                    &spans,
-                                    &format!("{} {rep}", m.name),
-                                    fps,
-                                )
+                // The seeds side by side, a thread each (the machine has two cores).
+                let per_seed: Vec<Row> = std::thread::scope(|scope| {
+                    let handles: Vec<_> = m
+                        .seeds
+                        .iter()
+                        .map(|sm| {
+                            let (name, split, spans, train_features, capsules) =
+                                (&name, &split, &spans, &train_features, &capsules);
+                            scope.spawn(move || {
+                                let sets: Vec<Vec<Drawn>> = match draw {
+                                    Draw::Reconstruct => {
+                                        vec![self.reconstruct(sm.weights, sm.vae?, test, split, spans)]
+                                    }
+                                    _ => (0..n_reps)
+                                        .map(|rep| {
+                                            let stream = format!("{} {rep}", m.name);
+                                            self.draw(sm.weights, draw, train, split, spans, &stream, fps)
+                                        })
+                                        .collect(),
+                                };
+                                let mut row = self.score(name, &sets, train_features, capsules, n_reps);
+                                row.seeds = vec![sm.seed];
+                                Some(row)
                             })
-                            .collect(),
-                    };
-                    let mut row = self.score(&name, &sets, &train_features, &capsules, n_reps);
-                    row.seeds = vec![sm.seed];
-                    per_seed.push(row);
-                }
+                        })
+                        .collect();
+                    handles
+                        .into_iter()
+                        .filter_map(|h| h.join().expect("an evaluation thread panicked"))
+                        .collect()
+                });
                 let mut row = combine_seeds(&name, per_seed);
                 row.diagnostic = diagnostic;
                 rows.push(row);

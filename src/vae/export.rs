@@ -16,7 +16,7 @@ pub const REFERENCE_SEEDS: [u64; 3] = [100, 200, 300];
 
 /// What the `.npz` holds, by entry name:
 /// - `config`: the decoder's config as JSON (d_model, d_ff, heads, layers, combine, residual,
-///   max_frames),
+///   max_frames, memory_tokens, query_condition, full_band, full_band_max),
 ///   `variant`: "concat", "add" or "baseline";
 /// - `param/<path>`: each tensor, Burn's layout (a Linear's weight is [in, out]);
 /// - `start`: the pose the fall starts from, [25, 6];
@@ -33,6 +33,10 @@ pub fn decoder_npz(w: &Weights, temperature: f32, device: &Device) -> Result<Vec
         "combine": cfg.combine,
         "residual": cfg.residual,
         "max_frames": cfg.max_frames,
+        "memory_tokens": cfg.memory_tokens,
+        "query_condition": cfg.query_condition,
+        "full_band": cfg.full_band,
+        "full_band_max": super::model::FULL_BAND_MAX,
         "features": FEATURES,
     });
     entries.push(("config".into(), Array::string(&config.to_string())));

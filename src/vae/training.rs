@@ -414,6 +414,76 @@ pub fn train(
     (FallVae { phases: trained }, log)
 }
 
+/// Where one training step's time goes, in milliseconds, over `steps` steps of phase `p`:
+/// augmenting the batch, stacking it into tensors, the forward pass with every loss, the
+/// backward pass, Adam's step; and the forward pass again without the critic's and without
+/// the spectrum's terms, so their share shows.
+#[allow(clippy::too_many_arguments)]
+pub fn profile(
+    model: FallVae,
+    samples: &[PhaseSample],
+    p: usize,
+    cfg: &TrainSettings,
+    uses_initial: bool,
+    device: &Device,
+    augment: &(dyn Fn(&PhaseSample, &mut Rng) -> Option<PhaseSample> + Sync),
+    extras: Extras,
+    steps: usize,
+) -> Vec<(&'static str, f64)> {
+    let mut pair = model.phases.into_iter().nth(p).expect("the phase exists");
+    let critic = extras.critic.map(|c| &c.phases[p]);
+    let mut optim = AdamConfig::new().with_epsilon(1e-8).init();
+    let mut rng = Rng::new(cfg.seed).fork("profile");
+    let mut t = [0.0f64; 7];
+    let ms = |s: std::time::Instant| s.elapsed().as_secs_f64() * 1000.0;
+    let no_critic = TrainSettings { critic_weight: 0.0, ..cfg.clone() };
+    let no_spectrum = TrainSettings { spectrum_weight: 0.0, ..cfg.clone() };
+    for step in 0..steps {
+        let order = rng.permutation(samples.len());
+        let chunk = &order[..cfg.batch.min(order.len())];
+        let s = std::time::Instant::now();
+        let owned: Vec<PhaseSample> = chunk
+            .iter()
+            .map(|&i| augment(&samples[i], &mut rng).unwrap_or_else(|| samples[i].clone()))
+            .collect();
+        let a = ms(s);
+        let s = std::time::Instant::now();
+        let refs: Vec<&PhaseSample> = owned.iter().collect();
+        let b = batch(&refs, device);
+        let bt = ms(s);
+        let s = std::time::Instant::now();
+        let losses = batch_loss(&pair, critic, &b, cfg, uses_initial, extras.skin, &mut rng);
+        let f = ms(s);
+        let s = std::time::Instant::now();
+        let grads = GradientsParams::from_grads(losses.total.backward(), &pair);
+        let bw = ms(s);
+        let s = std::time::Instant::now();
+        pair = optim.step(cfg.learning_rate, pair, grads);
+        let o = ms(s);
+        let s = std::time::Instant::now();
+        let _ = batch_loss(&pair, critic, &b, &no_critic, uses_initial, extras.skin, &mut rng);
+        let fc = ms(s);
+        let s = std::time::Instant::now();
+        let _ = batch_loss(&pair, critic, &b, &no_spectrum, uses_initial, extras.skin, &mut rng);
+        let fs = ms(s);
+        // The first step warms caches and allocators: left out.
+        if step > 0 {
+            for (x, v) in t.iter_mut().zip([a, bt, f, bw, o, fc, fs]) {
+                *x += v / (steps - 1) as f64;
+            }
+        }
+    }
+    vec![
+        ("augmentation (FFT perturbation, turn, floor and self-contact rejection)", t[0]),
+        ("stacking the batch into tensors", t[1]),
+        ("forward pass with every loss term", t[2]),
+        ("backward pass", t[3]),
+        ("Adam's step", t[4]),
+        ("forward pass without the critic's term", t[5]),
+        ("forward pass without the spectrum term", t[6]),
+    ]
+}
+
 /// The learning rate of an epoch: a half cosine from the start rate to the final one.
 pub fn learning_rate(cfg: &TrainSettings, epoch: usize) -> f64 {
     match cfg.final_learning_rate {
