@@ -1065,6 +1065,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 ("ACTOR baseline", "baseline"),
                 ("Ours (addition)", "add"),
                 ("Ours (concatenation)", "concat"),
+                ("Ours (concatenation), critic and spectrum terms", "concat-critic"),
             ] {
                 let mut paths = vec![weights.join(file)];
                 if let Ok(entries) = std::fs::read_dir(weights.join("seeds")) {
@@ -1074,8 +1075,13 @@ fn run(cli: Cli) -> Result<(), String> {
                         .filter(|p| {
                             p.extension().is_some_and(|x| x == "json")
                                 && !p.to_string_lossy().ends_with(".vae.json")
-                                && p.file_stem()
-                                    .is_some_and(|s| s.to_string_lossy().starts_with(&format!("{file}-")))
+                                && p.file_stem().is_some_and(|s| {
+                                    // NAME-SEED: a number after the name, so concat-critic-8 is
+                                    // not a seed of concat.
+                                    s.to_string_lossy()
+                                        .strip_prefix(&format!("{file}-"))
+                                        .is_some_and(|seed| seed.parse::<u64>().is_ok())
+                                })
                         })
                         .map(|p| p.with_extension(""))
                         .collect();
@@ -1109,8 +1115,11 @@ fn run(cli: Cli) -> Result<(), String> {
                             vae: vae.as_ref(),
                         })
                         .collect(),
-                    diagnostics: *file == "concat",
-                    best_of: critic.as_ref().filter(|_| *file == "concat").map(|c| (best_of, &c.model)),
+                    diagnostics: *file == "concat-critic",
+                    best_of: critic
+                        .as_ref()
+                        .filter(|_| *file == "concat-critic")
+                        .map(|c| (best_of, &c.model)),
                 })
                 .collect();
             let started = std::time::Instant::now();

@@ -177,6 +177,9 @@ fn parse_joint(
     }
 }
 
+/// The most frames a BVH may hold: 100,000 (over 13 minutes at 120 fps).
+pub const MAX_FRAMES: usize = 100_000;
+
 impl Bvh {
     pub fn parse(file: &str, text: &str) -> Result<Bvh, FormatError> {
         let mut l = Lines::new(file, text);
@@ -197,6 +200,24 @@ impl Bvh {
             return Err(l.err(format!("frame time {frame_time} s: expected a positive number")));
         }
         let width: usize = joints.iter().map(|j| j.channels.len()).sum();
+        if width == 0 {
+            return Err(l.err("no joint has channels: there is no motion to read".to_string()));
+        }
+        if n > MAX_FRAMES as f32 {
+            return Err(
+                l.err(format!("'Frames: {n}': more than {MAX_FRAMES} frames, the most fallgen reads"))
+            );
+        }
+        // The header's count is not trusted before the values are there: nothing is allocated
+        // for frames the file does not hold.
+        let remaining = l.tokens.len() - l.at;
+        if (n as usize).saturating_mul(width) > remaining {
+            return Err(l.err(format!(
+                "the file ends in frame {} of {n} (value {} of {width})",
+                remaining / width + 1,
+                remaining % width + 1
+            )));
+        }
         let mut frames = Vec::with_capacity(n as usize);
         for f in 0..n as usize {
             let mut row = Vec::with_capacity(width);
@@ -519,6 +540,9 @@ mod tests {
                 "frame time -1 s",
             ),
             (good.replacen("ROOT pelvis", "ROOT hips", 1), "no joint is named 'pelvis'"),
+            // A count in the header is checked before anything is allocated for it.
+            (good.replacen("Frames: 150", "Frames: 4000000000", 1), "more than 100000 frames"),
+            (good.replacen("Frames: 150", "Frames: 90000", 1), "the file ends in frame 151 of 90000"),
         ];
         for (text, want) in cases {
             let e = match read("bad.bvh", &text, None) {
