@@ -502,7 +502,7 @@ impl Evaluation<'_> {
                     }
                 })
                 .collect();
-            let mut row = self.score(name, &[drawn], &train_features, &capsules, reps);
+            let mut row = self.score(name, &[drawn], &train_features, &capsules);
             row.diagnostic = sigma.is_some();
             if sigma.is_none() {
                 // Plausibility of the real data: all trials, training and held out.
@@ -566,7 +566,7 @@ impl Evaluation<'_> {
                             scope.spawn(move || {
                                 let sets: Vec<Vec<Drawn>> = match draw {
                                     Draw::Reconstruct => {
-                                        vec![self.reconstruct(sm.weights, sm.vae?, test, split, spans)]
+                                        vec![self.reconstruct(sm.weights, sm.vae?, test, split)]
                                     }
                                     _ => (0..n_reps)
                                         .map(|rep| {
@@ -575,7 +575,7 @@ impl Evaluation<'_> {
                                         })
                                         .collect(),
                                 };
-                                let mut row = self.score(name, &sets, train_features, capsules, n_reps);
+                                let mut row = self.score(name, &sets, train_features, capsules);
                                 row.seeds = vec![sm.seed];
                                 Some(row)
                             })
@@ -662,23 +662,15 @@ impl Evaluation<'_> {
         vae: &crate::vae::model::FallVae,
         test: &[PhaseSample],
         split: &Split,
-        spans: &BTreeMap<String, Vec<(usize, usize)>>,
     ) -> Vec<Drawn> {
         let device = Device::flex();
         let fps = w.meta.fps;
+        let Ok(manifest) = crate::dataset::read_manifest(self.dir) else { return Vec::new() };
         test.iter()
             .filter_map(|s| {
-                let clip = crate::dataset::load_trial(
-                    self.o,
-                    self.dir,
-                    &crate::dataset::read_manifest(self.dir)
-                        .ok()?
-                        .trials
-                        .into_iter()
-                        .find(|t| t.trial == s.trial)?,
-                )
-                .ok()?
-                .resample(fps);
+                let entry = manifest.trials.iter().find(|t| t.trial == s.trial)?;
+                let clip = crate::dataset::load_trial(self.o, self.dir, entry).ok()?.resample(fps);
+                let rows = data::encode(&clip);
                 let labels = self.o.unflatten(&s.labels);
                 let samples: Vec<PhaseSample> = if w.meta.baseline {
                     vec![data::whole_sample(&s.trial, &clip, &labels)]
@@ -697,11 +689,8 @@ impl Evaluation<'_> {
                         b.pad,
                     );
                     // Placed where the real phase starts (phase samples are relative to it).
-                    let start = if p == 0 || w.meta.baseline {
-                        data::encode(&clip)[0]
-                    } else {
-                        data::encode(&clip)[clip.phases[p].start - 1]
-                    };
+                    let start =
+                        if p == 0 || w.meta.baseline { rows[0] } else { rows[clip.phases[p].start - 1] };
                     phases.push(crate::vae::inference::place_phase(
                         &recon.into_data().try_to_vec::<f32>().unwrap_or_default(),
                         &start,
@@ -715,7 +704,6 @@ impl Evaluation<'_> {
                     .into_iter()
                     .fold(0.0, f32::max);
                 let settled = crate::vae::inference::settle(&raw, &self.bodies[&kind]);
-                let _ = spans;
                 Some(Drawn {
                     depth_before_settling: depth,
                     frames: data::encode(&settled),
@@ -736,7 +724,6 @@ impl Evaluation<'_> {
         sets: &[Vec<Drawn>],
         train_features: &[Vec<f32>],
         capsules: &BTreeMap<BodyKind, Capsules>,
-        _reps: usize,
     ) -> Row {
         let rec = &self.recognizer.model;
         let heads = head_names(self.o).len();

@@ -260,16 +260,18 @@ struct Sums {
 
 impl Sums {
     fn add(&mut self, l: &Losses) {
-        self.params += l.params;
-        self.kl += l.kl;
-        self.initial += l.initial;
-        self.joints += l.joints;
-        self.vertices += l.vertices;
-        self.floor += l.floor;
-        self.initial_vertices += l.initial_vertices;
-        self.spectrum += l.spectrum;
-        self.critic += l.critic;
-        self.steps += 1;
+        self.merge(&Sums {
+            params: l.params,
+            kl: l.kl,
+            initial: l.initial,
+            joints: l.joints,
+            vertices: l.vertices,
+            floor: l.floor,
+            initial_vertices: l.initial_vertices,
+            spectrum: l.spectrum,
+            critic: l.critic,
+            steps: 1,
+        });
     }
 
     fn merge(&mut self, o: &Sums) {
