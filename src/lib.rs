@@ -1,28 +1,20 @@
-//! fallgen: design falls for performance. The motion toolkit (SMPL's 24-joint tree, rotations,
-//! kinematics, clips), the bodies, and the browser viewer built on them.
+//! fallgen: design falls for performance. The crate is layered, each folder one layer:
+//! `motion` (SMPL's 24-joint tree, rotations, kinematics, clips, bodies, files), `score` (the
+//! words of a fall and the presets that carry them), `performer` and `dataset` (the virtual
+//! performer and the labelled trials it makes), `vae` (the model), `eval` (the evaluation,
+//! native only), `figures` (pictures for the docs and the orbit camera) and `app` (the page,
+//! wasm only).
 
-pub mod body;
-pub mod camera;
-pub mod clip;
-pub mod contact;
 pub mod dataset;
-pub mod demo;
-pub mod formats;
-pub mod kinematics;
-pub mod ontology;
+pub mod figures;
+pub mod motion;
 pub mod performer;
-pub mod playback;
-pub mod plot;
-pub mod preset;
 pub mod rng;
-pub mod rotation;
-pub mod skeleton;
+pub mod score;
 pub mod vae;
 
 #[cfg(not(target_arch = "wasm32"))]
 pub mod eval;
-#[cfg(not(target_arch = "wasm32"))]
-pub mod render;
 
 #[cfg(target_arch = "wasm32")]
 pub mod app;

@@ -2,10 +2,10 @@
 
 use std::collections::{HashMap, HashSet};
 
-use fallgen::body::{Body, BodyKind};
-use fallgen::demo::strong_pose;
-use fallgen::kinematics::{Pose, forward};
-use fallgen::skeleton::{JOINT_COUNT, joint};
+use fallgen::motion::body::{Body, BodyKind};
+use fallgen::motion::demo::strong_pose;
+use fallgen::motion::kinematics::{Pose, forward};
+use fallgen::motion::skeleton::{JOINT_COUNT, joint};
 use glam::Vec3;
 
 fn load(kind: BodyKind) -> Body {

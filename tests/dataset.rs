@@ -4,13 +4,13 @@
 use std::path::Path;
 
 use fallgen::dataset::{self, check};
-use fallgen::ontology::Ontology;
+use fallgen::score::ontology::Ontology;
 
 fn dir() -> &'static Path {
     Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/data/dataset"))
 }
 
-fn bodies() -> std::collections::BTreeMap<fallgen::body::BodyKind, fallgen::body::Body> {
+fn bodies() -> std::collections::BTreeMap<fallgen::motion::body::BodyKind, fallgen::motion::body::Body> {
     dataset::load_bodies(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/data/bodies"))).unwrap()
 }
 
@@ -54,7 +54,7 @@ fn every_committed_trial_passes_the_dataset_check() {
     let mut failures = Vec::new();
     for t in &m.trials {
         let clip = dataset::load_trial(&o, dir(), t).unwrap();
-        assert_eq!(clip.source, fallgen::clip::ClipSource::Synthetic);
+        assert_eq!(clip.source, fallgen::motion::clip::ClipSource::Synthetic);
         let measures = check::check_trial(&bodies[&t.body], &clip);
         let report = check::TrialReport { trial: t.trial.clone(), labels: String::new(), measures };
         if !report.pass() {
@@ -74,7 +74,7 @@ fn the_check_catches_a_broken_trial() {
     let t = &m.trials[0];
     let body = &bodies[&t.body];
     let good = dataset::load_trial(&o, dir(), t).unwrap();
-    let fails = |clip: &fallgen::clip::Clip, name: &str| {
+    let fails = |clip: &fallgen::motion::clip::Clip, name: &str| {
         check::check_trial(body, clip).iter().any(|x| x.name == name && !x.pass)
     };
     let mut standing = good.clone();
@@ -89,14 +89,14 @@ fn the_check_catches_a_broken_trial() {
     }
     assert!(fails(&sunk, "lowest_vertex"));
     let mut bent = good.clone();
-    bent.rotations[5][fallgen::skeleton::joint::LEFT_KNEE] = glam::Quat::from_rotation_x(-1.0);
+    bent.rotations[5][fallgen::motion::skeleton::joint::LEFT_KNEE] = glam::Quat::from_rotation_x(-1.0);
     assert!(fails(&bent, "limit_violations"));
 }
 
 #[test]
 fn trials_round_trip_through_bvh_and_npz_within_a_millimetre() {
-    use fallgen::formats::{amass, bvh};
-    use fallgen::kinematics::forward;
+    use fallgen::motion::formats::{amass, bvh};
+    use fallgen::motion::kinematics::forward;
     let o = Ontology::falls();
     let m = dataset::read_manifest(dir()).unwrap();
     let bodies = bodies();
@@ -126,8 +126,11 @@ fn trials_round_trip_through_bvh_and_npz_within_a_millimetre() {
 fn the_shipped_joint_maps_name_only_smpl_joints() {
     for map in ["cmu", "mixamo"] {
         let path = format!("{}/data/bvh-maps/{map}.json", env!("CARGO_MANIFEST_DIR"));
-        let m = fallgen::formats::bvh::JointMap::from_json(&path, &std::fs::read_to_string(&path).unwrap())
-            .unwrap();
+        let m = fallgen::motion::formats::bvh::JointMap::from_json(
+            &path,
+            &std::fs::read_to_string(&path).unwrap(),
+        )
+        .unwrap();
         let targets: std::collections::HashSet<&str> = m.joints.values().map(|s| s.as_str()).collect();
         assert_eq!(targets.len(), 24, "{map} maps onto every SMPL joint");
     }
@@ -158,7 +161,8 @@ fn corrupted_motion_files_give_errors_and_never_panic() {
                     bytes.splice(i..i, junk);
                 }
             }
-            let result = std::panic::catch_unwind(|| fallgen::formats::open_motion(name, &bytes, None));
+            let result =
+                std::panic::catch_unwind(|| fallgen::motion::formats::open_motion(name, &bytes, None));
             match result {
                 Ok(Ok(clip)) => clip.validate().unwrap(),
                 Ok(Err(e)) => assert!(e.to_string().starts_with(name), "{e}"),

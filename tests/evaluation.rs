@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use fallgen::eval::{Evaluation, ModelRows, RecognizerWeights, SeedModel, held_out};
-use fallgen::ontology::Ontology;
+use fallgen::score::ontology::Ontology;
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))

@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use burn::prelude::*;
-use fallgen::ontology::Ontology;
+use fallgen::score::ontology::Ontology;
 use fallgen::vae::inference::{generate_fall, problems, settle};
 use fallgen::vae::weights::{Weights, with_ext};
 

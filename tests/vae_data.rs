@@ -3,10 +3,10 @@
 
 use std::path::Path;
 
-use fallgen::contact::Capsules;
 use fallgen::dataset;
-use fallgen::ontology::Ontology;
+use fallgen::motion::contact::Capsules;
 use fallgen::rng::Rng;
+use fallgen::score::ontology::Ontology;
 use fallgen::vae::data::{self, AugmentConfig, DurationStats};
 
 #[test]
@@ -21,7 +21,7 @@ fn every_trial_gives_one_sample_a_phase_and_the_stats_cover_every_value() {
         let s = data::phase_samples(&o, &t.trial, &clip, &labels);
         assert_eq!(s.len(), o.phases.len());
         // Each phase starts from the last frame of the one before, moved above the origin.
-        let j = fallgen::skeleton::JOINT_COUNT;
+        let j = fallgen::motion::skeleton::JOINT_COUNT;
         for w in s.windows(2) {
             let last = w[0].frames.last().unwrap();
             assert_eq!(w[1].initial[..j], last[..j]);
@@ -71,14 +71,14 @@ fn augmentation_keeps_most_samples_and_rejects_bodies_through_the_floor() {
             }
             let mut sunk = s.clone();
             for f in &mut sunk.frames {
-                f[fallgen::skeleton::JOINT_COUNT][1] -= 0.2;
+                f[fallgen::motion::skeleton::JOINT_COUNT][1] -= 0.2;
             }
             assert!(data::plausible(body, &caps, &s.frames, depth));
             assert!(!data::plausible(body, &caps, &sunk.frames, depth));
             // The left leg swung through the right one.
             let mut crossed = s.clone();
             for f in &mut crossed.frames {
-                f[1] = fallgen::rotation::quat_to_6d(glam::Quat::from_rotation_z(-1.0));
+                f[1] = fallgen::motion::rotation::quat_to_6d(glam::Quat::from_rotation_z(-1.0));
             }
             assert!(!data::plausible(body, &caps, &crossed.frames, depth), "{}", t.trial);
         }

@@ -7,7 +7,7 @@ use burn::prelude::*;
 use burn::store::ModuleRecord;
 use burn::tensor::Bytes;
 use fallgen::dataset;
-use fallgen::ontology::Ontology;
+use fallgen::score::ontology::Ontology;
 use fallgen::vae::data::{self, PhaseSample};
 use fallgen::vae::inference::{PhaseRequest, generate, generate_best_of, read_phase};
 use fallgen::vae::model::{Combine, VaeConfig};
@@ -67,7 +67,7 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         augment: false,
     };
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/data/bodies/male.glb");
-    let body = fallgen::body::Body::from_glb(path, &std::fs::read(path).unwrap()).unwrap();
+    let body = fallgen::motion::body::Body::from_glb(path, &std::fs::read(path).unwrap()).unwrap();
     let skin = fallgen::vae::kinematics::SkinSample::new(&body, settings.vertex_stride, &device);
     let hooks = Hooks { first_epoch: 0, progress: &mut |_| {}, checkpoint: &mut |_, _| {} };
     let (model, log) = train(

@@ -10,8 +10,8 @@ use burn::prelude::*;
 
 use crate::vae::model::FallDecoder;
 
-use crate::clip::Clip;
-use crate::preset::Preset;
+use crate::motion::clip::Clip;
+use crate::score::preset::Preset;
 use crate::vae::critic::Critic;
 use crate::vae::data::Frame;
 use crate::vae::inference::{self, PhaseReading, PhaseRequest};

@@ -8,9 +8,9 @@ use wasm_bindgen::JsCast;
 use wasm_bindgen::prelude::*;
 use wasm_bindgen_futures::JsFuture;
 
-use crate::body::{Body, BodyKind};
-use crate::clip::Clip;
 use crate::dataset::{Manifest, TrialEntry};
+use crate::motion::body::{Body, BodyKind};
+use crate::motion::clip::Clip;
 
 /// Something that finished loading.
 pub enum Arrival {
@@ -130,7 +130,7 @@ pub const CRITIC: &str = "weights/critic";
 pub fn load_trial(entry: TrialEntry, inbox: Inbox, ctx: egui::Context) {
     wasm_bindgen_futures::spawn_local(async move {
         let url = format!("{DATASET}/{}", entry.file);
-        let o = crate::ontology::Ontology::falls();
+        let o = crate::score::ontology::Ontology::falls();
         let result = fetch_bytes(&url).await.and_then(|b| crate::dataset::trial_clip(&o, &entry, &url, &b));
         deliver(&inbox, &ctx, Arrival::Clip(result));
     });
@@ -138,7 +138,7 @@ pub fn load_trial(entry: TrialEntry, inbox: Inbox, ctx: egui::Context) {
 
 /// Reads a file the user gave (picker or drop) as motion.
 pub fn open_bytes(name: &str, bytes: &[u8]) -> Result<Clip, String> {
-    crate::formats::open_motion(name, bytes, None).map_err(|e| e.to_string())
+    crate::motion::formats::open_motion(name, bytes, None).map_err(|e| e.to_string())
 }
 
 /// Reads a file dropped on the page.

@@ -15,13 +15,13 @@ use egui::{Color32, RichText};
 use wasm_bindgen::JsCast;
 use wasm_bindgen::JsValue;
 
-use crate::body::{Body, BodyKind};
-use crate::camera::OrbitCamera;
-use crate::clip::Clip;
-use crate::kinematics::forward;
-use crate::ontology::Ontology;
-use crate::playback::Playback;
-use crate::preset::{CameraPreset, Limits, Preset};
+use crate::figures::camera::OrbitCamera;
+use crate::motion::body::{Body, BodyKind};
+use crate::motion::clip::Clip;
+use crate::motion::kinematics::forward;
+use crate::motion::playback::Playback;
+use crate::score::ontology::Ontology;
+use crate::score::preset::{CameraPreset, Limits, Preset};
 
 /// Behind the floor's horizon, sRGB.
 const BACKGROUND: [f32; 3] = [0.16, 0.17, 0.19];
@@ -173,7 +173,7 @@ impl FallgenApp {
         let (preset, link_notices) =
             Preset::parse_over(&Preset::default_for(&ontology), &ontology, &limits, &location_hash());
         let mut app = FallgenApp {
-            clip: crate::demo::demo_clip(),
+            clip: crate::motion::demo::demo_clip(),
             playback: Playback::default(),
             camera: OrbitCamera::default(),
             body: BodyKind::Male,
@@ -360,7 +360,7 @@ impl FallgenApp {
             SetSpeed(s) => self.playback.speed = s,
             SetLoop(l) => self.playback.looping = l,
             LoadTrial(name) => self.request_trial(&name, ctx),
-            ShowDemo => self.show_clip(Ok(crate::demo::demo_clip())),
+            ShowDemo => self.show_clip(Ok(crate::motion::demo::demo_clip())),
             OpenBytes(name, bytes) => self.show_clip(loader::open_bytes(&name, &bytes)),
             Redraw => {}
             Reroll | Surprise | SetLock(..) => {
@@ -451,7 +451,7 @@ impl FallgenApp {
             pitch: round(self.camera.pitch.to_degrees()),
             distance: round(self.camera.distance),
         };
-        let default = crate::camera::OrbitCamera::default();
+        let default = crate::figures::camera::OrbitCamera::default();
         let is_default = (c.yaw - round(default.yaw.to_degrees())).abs() < 0.05
             && (c.pitch - round(default.pitch.to_degrees())).abs() < 0.05
             && (c.distance - round(default.distance)).abs() < 0.05;
@@ -662,7 +662,7 @@ impl FallgenApp {
     /// The critic's reading of the generated fall on screen, per phase: each group's asked
     /// and read value by name (none when the screen shows something else).
     fn reading_json(&self) -> serde_json::Value {
-        if self.clip.source != crate::clip::ClipSource::Generated {
+        if self.clip.source != crate::motion::clip::ClipSource::Generated {
             return serde_json::Value::Array(Vec::new());
         }
         let o = &self.ontology;
@@ -773,7 +773,7 @@ impl FallgenApp {
         let typical = g.default_seconds(&self.preset);
         let busy = g.busy();
         let has_critic = g.has_critic();
-        let readings = if self.clip.source == crate::clip::ClipSource::Generated {
+        let readings = if self.clip.source == crate::motion::clip::ClipSource::Generated {
             self.readings.as_slice()
         } else {
             &[]
@@ -864,7 +864,7 @@ impl FallgenApp {
                 loader::pick_file();
             }
             if ui.button("demo").clicked() {
-                self.show_clip(Ok(crate::demo::demo_clip()));
+                self.show_clip(Ok(crate::motion::demo::demo_clip()));
             }
             if self.fetching.is_some() {
                 ui.spinner();
@@ -897,7 +897,7 @@ impl FallgenApp {
         }
 
         let shown = self.bodies.get(&self.body);
-        let rest = shown.map_or_else(crate::kinematics::RestSkeleton::reference, |b| b.rest.clone());
+        let rest = shown.map_or_else(crate::motion::kinematics::RestSkeleton::reference, |b| b.rest.clone());
         let pose = self.clip.sample_for_body(self.playback.time, rest.pelvis_height());
         let fk = forward(&rest, &pose);
         self.camera.track(fk.positions[0]);

@@ -4,8 +4,8 @@
 
 use egui::{RichText, Ui};
 
-use crate::ontology::Ontology;
-use crate::preset::{Limits, Preset};
+use crate::score::ontology::Ontology;
+use crate::score::preset::{Limits, Preset};
 
 /// What the user asked for beyond editing the preset.
 #[derive(Default)]
@@ -168,7 +168,7 @@ pub fn show(
 }
 
 /// "reads as asked", or what the critic reads instead, for one phase.
-fn reading_line(ui: &mut Ui, phase: &crate::ontology::Phase, r: &crate::vae::inference::PhaseReading) {
+fn reading_line(ui: &mut Ui, phase: &crate::score::ontology::Phase, r: &crate::vae::inference::PhaseReading) {
     let misread: Vec<String> = r
         .asked
         .iter()

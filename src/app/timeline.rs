@@ -3,8 +3,8 @@
 
 use egui::{Align2, Color32, FontId, Sense, Stroke, StrokeKind, Ui, vec2};
 
-use crate::clip::Clip;
-use crate::playback::{Playback, SPEEDS};
+use crate::motion::clip::Clip;
+use crate::motion::playback::{Playback, SPEEDS};
 
 /// Colour of the `i`-th phase of a fall.
 pub fn phase_color(i: usize) -> Color32 {

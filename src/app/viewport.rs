@@ -8,8 +8,8 @@ use eframe::egui_wgpu::{self, CallbackTrait, wgpu};
 use glam::{Mat4, Vec3};
 use wgpu::util::DeviceExt;
 
-use crate::body::{Body, BodyKind};
-use crate::skeleton::JOINT_COUNT;
+use crate::motion::body::{Body, BodyKind};
+use crate::motion::skeleton::JOINT_COUNT;
 
 /// The depth buffer eframe is asked for (bits); the pipelines must match it.
 pub const DEPTH_BITS: u8 = 24;

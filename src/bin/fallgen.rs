@@ -4,9 +4,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use fallgen::body::{Body, BodyKind};
-use fallgen::camera::OrbitCamera;
-use fallgen::kinematics::Pose;
+use fallgen::figures::camera::OrbitCamera;
+use fallgen::motion::body::{Body, BodyKind};
+use fallgen::motion::kinematics::Pose;
 use fallgen::vae::weights::with_ext;
 
 /// Prints a line; a closed pipe (`fallgen ... | head`) just ends the output.
@@ -294,7 +294,7 @@ enum DatasetCommand {
 }
 
 fn dataset(command: DatasetCommand) -> Result<(), String> {
-    let o = fallgen::ontology::Ontology::falls();
+    let o = fallgen::score::ontology::Ontology::falls();
     match command {
         DatasetCommand::Generate { out, trials, seed, bodies } => {
             let bodies = fallgen::dataset::load_bodies(&bodies)?;
@@ -370,8 +370,11 @@ fn dataset(command: DatasetCommand) -> Result<(), String> {
                         rows.push(phase_strip(&bodies[body], clip, phase, frames));
                     }
                     let file = format!("{phase}-{}-{}.png", group.name, v.name);
-                    fallgen::render::write_png(&fallgen::render::sheet(&rows, 1), &out.join(&file))
-                        .map_err(|e| format!("{file}: {e}"))?;
+                    fallgen::figures::render::write_png(
+                        &fallgen::figures::render::sheet(&rows, 1),
+                        &out.join(&file),
+                    )
+                    .map_err(|e| format!("{file}: {e}"))?;
                     let names: Vec<&str> = picked.iter().map(|t| t.trial.as_str()).collect();
                     index += &format!(
                         "\n**{}** ({}): {}\n\n![{}]({file})\n",
@@ -428,32 +431,35 @@ fn dataset(command: DatasetCommand) -> Result<(), String> {
 /// A film strip of `frames` frames spread over one phase of a clip.
 fn phase_strip(
     body: &Body,
-    clip: &fallgen::clip::Clip,
+    clip: &fallgen::motion::clip::Clip,
     phase: &str,
     frames: usize,
-) -> fallgen::render::Image {
+) -> fallgen::figures::render::Image {
     let span =
         clip.phases.iter().find(|s| s.phase == phase).map_or((0, clip.frame_count()), |s| (s.start, s.end));
     let n = span.1 - span.0;
     let picks: Vec<usize> =
         (0..frames).map(|i| span.0 + i * n.saturating_sub(1) / (frames - 1).max(1)).collect();
-    fallgen::render::film_strip(body, clip, &picks, 1.1, (110, 150))
+    fallgen::figures::render::film_strip(body, clip, &picks, 1.1, (110, 150))
 }
 
-fn read_motion(path: &std::path::Path, map: Option<&std::path::Path>) -> Result<fallgen::clip::Clip, String> {
+fn read_motion(
+    path: &std::path::Path,
+    map: Option<&std::path::Path>,
+) -> Result<fallgen::motion::clip::Clip, String> {
     let name = path.display().to_string();
     let bytes = std::fs::read(path).map_err(|e| format!("{name}: {e}"))?;
     let map = match map {
         Some(m) => {
             let t = std::fs::read_to_string(m).map_err(|e| format!("{}: {e}", m.display()))?;
             Some(
-                fallgen::formats::bvh::JointMap::from_json(&m.display().to_string(), &t)
+                fallgen::motion::formats::bvh::JointMap::from_json(&m.display().to_string(), &t)
                     .map_err(|e| e.to_string())?,
             )
         }
         None => None,
     };
-    fallgen::formats::open_motion(&name, &bytes, map.as_ref()).map_err(|e| e.to_string())
+    fallgen::motion::formats::open_motion(&name, &bytes, map.as_ref()).map_err(|e| e.to_string())
 }
 
 fn train(
@@ -475,7 +481,7 @@ fn train(
     if let Some(e) = epochs {
         file.train.epochs = e;
     }
-    let o = fallgen::ontology::Ontology::falls();
+    let o = fallgen::score::ontology::Ontology::falls();
     let bodies = fallgen::dataset::load_bodies(bodies)?;
     let split = data::Split::load(&o, dir, baseline, file.model.fps)?;
     let groups = fallgen::vae::model::VaeConfig::groups_for(&o, baseline);
@@ -536,7 +542,7 @@ fn train(
     let started = std::time::Instant::now();
     // The skin losses look at a sample of the male body's vertices (the reference's size).
     let skin = fallgen::vae::kinematics::SkinSample::new(
-        &bodies[&fallgen::body::BodyKind::Male],
+        &bodies[&fallgen::motion::body::BodyKind::Male],
         file.train.vertex_stride,
         &device,
     );
@@ -855,7 +861,7 @@ fn generate(
 ) -> Result<(), String> {
     let w = load_weights(weights)?;
     let o = &w.meta.ontology;
-    use fallgen::preset::{Limits, Preset};
+    use fallgen::score::preset::{Limits, Preset};
     let (preset, notices) = Preset::parse_over(&Preset::default_for(o), o, &Limits::default(), labels);
     if !notices.is_empty() {
         return Err(format!("'{labels}': {}", notices.join("; ")));
@@ -898,8 +904,8 @@ fn generate(
     let clip = fallgen::vae::inference::settle(&raw, &b);
     let out_name = out.display().to_string();
     let bytes = match out.extension().and_then(|e| e.to_str()).unwrap_or("") {
-        "npz" => fallgen::formats::amass::write(&clip, body),
-        "bvh" => fallgen::formats::bvh::write(&clip, &b.rest).into_bytes(),
+        "npz" => fallgen::motion::formats::amass::write(&clip, body),
+        "bvh" => fallgen::motion::formats::bvh::write(&clip, &b.rest).into_bytes(),
         "json" => clip.frames_json().to_string().into_bytes(),
         _ => return Err(format!("{out_name}: write .npz, .bvh or .json")),
     };
@@ -934,7 +940,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 say!(
                     "  {:>2} {:<15} {:7.3} {:7.3} {:7.3}",
                     j,
-                    fallgen::skeleton::JOINT_NAMES[j],
+                    fallgen::motion::skeleton::JOINT_NAMES[j],
                     p.x,
                     p.y,
                     p.z
@@ -945,13 +951,13 @@ fn run(cli: Cli) -> Result<(), String> {
             let kind =
                 BodyKind::from_name(&body).ok_or_else(|| format!("no body named '{body}' (male, female)"))?;
             let b = load(&bodies.join(kind.file_name()))?;
-            let o = fallgen::ontology::Ontology::falls();
+            let o = fallgen::score::ontology::Ontology::falls();
             let l = o.parse(&labels).map_err(|e| e.to_string())?;
             let clip = fallgen::performer::perform(&o, &l, &b, seed).map_err(|e| e.to_string())?;
             let n = clip.frame_count();
             let picks: Vec<usize> = (0..frames).map(|i| i * (n - 1) / (frames - 1).max(1)).collect();
-            fallgen::render::write_png(
-                &fallgen::render::film_strip(&b, &clip, &picks, yaw, (200, 280)),
+            fallgen::figures::render::write_png(
+                &fallgen::figures::render::film_strip(&b, &clip, &picks, yaw, (200, 280)),
                 &out,
             )
             .map_err(|e| format!("{}: {e}", out.display()))?;
@@ -976,7 +982,7 @@ fn run(cli: Cli) -> Result<(), String> {
             );
         }
         Command::TrainCritic { out, epochs, seed, fps, dir, bodies } => {
-            let o = fallgen::ontology::Ontology::falls();
+            let o = fallgen::score::ontology::Ontology::falls();
             let bodies = fallgen::dataset::load_bodies(&bodies)?;
             let w = fallgen::vae::critic::training::train(
                 &o,
@@ -1003,7 +1009,7 @@ fn run(cli: Cli) -> Result<(), String> {
             );
         }
         Command::TrainRecognizer { out, epochs, dir, bodies } => {
-            let o = fallgen::ontology::Ontology::falls();
+            let o = fallgen::score::ontology::Ontology::falls();
             let bodies = fallgen::dataset::load_bodies(&bodies)?;
             let mut t = fallgen::eval::RecognizerTraining::default();
             if let Some(e) = epochs {
@@ -1020,7 +1026,7 @@ fn run(cli: Cli) -> Result<(), String> {
             say!("trained in {:.0} s: {}.bin", w.meta.training_seconds, out.display());
         }
         Command::Recognize { weights, dir } => {
-            let o = fallgen::ontology::Ontology::falls();
+            let o = fallgen::score::ontology::Ontology::falls();
             let rec = fallgen::eval::RecognizerWeights::read(&weights)?;
             let h = fallgen::eval::held_out(&o, &dir, &rec.model, rec.meta.training.fps)?;
             for (((name, a), m), (_, _, g)) in
@@ -1054,7 +1060,7 @@ fn run(cli: Cli) -> Result<(), String> {
             }
         }
         Command::Eval { out, repetitions, weights, dir, bodies, best_of, critic } => {
-            let o = fallgen::ontology::Ontology::falls();
+            let o = fallgen::score::ontology::Ontology::falls();
             let bodies = fallgen::dataset::load_bodies(&bodies)?;
             let rec = fallgen::eval::RecognizerWeights::read(&weights.join("recognizer"))?;
             let device = burn::prelude::Device::flex();
@@ -1151,15 +1157,18 @@ fn run(cli: Cli) -> Result<(), String> {
                 let name = log.display().to_string();
                 let text = std::fs::read_to_string(log).map_err(|e| format!("{name}: {e}"))?;
                 let stem = log.file_stem().and_then(|s| s.to_str()).unwrap_or("log");
-                for mut s in fallgen::plot::csv_series(&name, &text, &["steps_per_s"])? {
+                for mut s in fallgen::figures::plot::csv_series(&name, &text, &["steps_per_s"])? {
                     if logs.len() > 1 {
                         s.name = format!("{stem} {}", s.name);
                     }
                     series.push(s);
                 }
             }
-            std::fs::write(&out, fallgen::plot::log_chart("training losses (log scale)", "epoch", &series))
-                .map_err(|e| format!("{}: {e}", out.display()))?;
+            std::fs::write(
+                &out,
+                fallgen::figures::plot::log_chart("training losses (log scale)", "epoch", &series),
+            )
+            .map_err(|e| format!("{}: {e}", out.display()))?;
             say!("wrote {}", out.display());
         }
         Command::Train { config, out, baseline, dir, bodies, epochs, resume, backend, profile } => {
@@ -1181,10 +1190,9 @@ fn run(cli: Cli) -> Result<(), String> {
             let bytes =
                 match output.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase().as_str()
                 {
-                    "npz" => fallgen::formats::amass::write(&clip, &body),
-                    "bvh" => {
-                        fallgen::formats::bvh::write(&clip, &body_named(&bodies, &body)?.rest).into_bytes()
-                    }
+                    "npz" => fallgen::motion::formats::amass::write(&clip, &body),
+                    "bvh" => fallgen::motion::formats::bvh::write(&clip, &body_named(&bodies, &body)?.rest)
+                        .into_bytes(),
                     _ => return Err(format!("{out_name}: write .npz or .bvh")),
                 };
             std::fs::write(&output, bytes).map_err(|e| format!("{out_name}: {e}"))?;
@@ -1195,8 +1203,8 @@ fn run(cli: Cli) -> Result<(), String> {
             let b = body_named(&bodies, &body)?;
             let n = clip.frame_count();
             let picks: Vec<usize> = (0..frames).map(|i| i * (n - 1) / (frames - 1).max(1)).collect();
-            fallgen::render::write_png(
-                &fallgen::render::film_strip(&b, &clip, &picks, 1.1, (200, 280)),
+            fallgen::figures::render::write_png(
+                &fallgen::figures::render::film_strip(&b, &clip, &picks, 1.1, (200, 280)),
                 &out,
             )
             .map_err(|e| format!("{}: {e}", out.display()))?;
@@ -1214,14 +1222,17 @@ fn run(cli: Cli) -> Result<(), String> {
             let b = body_named(&bodies, &body)?;
             // The clip on the body it was made for: scaled to its own pelvis height.
             let k = clip.pelvis_height / b.rest.pelvis_height();
-            let rest = fallgen::kinematics::RestSkeleton { joints: b.rest.joints.map(|j| j * k) };
-            let fk = fallgen::kinematics::forward(&rest, &clip.frame(frame));
+            let rest = fallgen::motion::kinematics::RestSkeleton { joints: b.rest.joints.map(|j| j * k) };
+            let fk = fallgen::motion::kinematics::forward(&rest, &clip.frame(frame));
             let joints: serde_json::Map<String, serde_json::Value> = fk
                 .positions
                 .iter()
                 .enumerate()
                 .map(|(j, p)| {
-                    (fallgen::skeleton::JOINT_NAMES[j].to_string(), serde_json::json!([p.x, p.y, p.z]))
+                    (
+                        fallgen::motion::skeleton::JOINT_NAMES[j].to_string(),
+                        serde_json::json!([p.x, p.y, p.z]),
+                    )
                 })
                 .collect();
             say!("{}", serde_json::Value::Object(joints));
@@ -1230,8 +1241,8 @@ fn run(cli: Cli) -> Result<(), String> {
             let mut panels = Vec::new();
             for kind in BodyKind::ALL {
                 let body = load(&bodies.join(kind.file_name()))?;
-                for mut pose in [Pose::rest(), fallgen::demo::strong_pose()] {
-                    fallgen::demo::rest_on_floor(&body.rest, &mut pose);
+                for mut pose in [Pose::rest(), fallgen::motion::demo::strong_pose()] {
+                    fallgen::motion::demo::rest_on_floor(&body.rest, &mut pose);
                     for yaw in [0.0f32, 1.2] {
                         let cam = OrbitCamera {
                             yaw,
@@ -1240,14 +1251,14 @@ fn run(cli: Cli) -> Result<(), String> {
                             target: glam::Vec3::new(0.0, 0.85, 0.0),
                             follow: false,
                         };
-                        panels.push(fallgen::render::render(&body, &pose, &cam, 360, 480));
+                        panels.push(fallgen::figures::render::render(&body, &pose, &cam, 360, 480));
                     }
                 }
             }
             if let Some(dir) = out.parent() {
                 std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
             }
-            fallgen::render::write_png(&fallgen::render::sheet(&panels, 4), &out)
+            fallgen::figures::render::write_png(&fallgen::figures::render::sheet(&panels, 4), &out)
                 .map_err(|e| format!("{}: {e}", out.display()))?;
             say!("wrote {}", out.display());
         }

@@ -4,11 +4,11 @@
 use glam::{Vec3, Vec3Swizzles};
 use rustfft::{FftPlanner, num_complex::Complex};
 
-use crate::body::Body;
-use crate::clip::Clip;
-use crate::kinematics::{JointTransforms, forward};
+use crate::motion::body::Body;
+use crate::motion::clip::Clip;
+use crate::motion::kinematics::{JointTransforms, forward};
+use crate::motion::skeleton::{JOINT_COUNT, joint::*, within_limits};
 use crate::performer::ground::{Stance, foot_point};
-use crate::skeleton::{JOINT_COUNT, joint::*, within_limits};
 
 /// A measure, its value, and whether it passes.
 #[derive(Clone, Debug, PartialEq)]
@@ -44,7 +44,7 @@ fn m(name: &'static str, value: f32, pass: bool, rule: &'static str) -> Measure 
     Measure { name, value, pass, rule }
 }
 
-fn phase<'a>(clip: &'a Clip, name: &str) -> Option<&'a crate::clip::PhaseSpan> {
+fn phase<'a>(clip: &'a Clip, name: &str) -> Option<&'a crate::motion::clip::PhaseSpan> {
     clip.phases.iter().find(|p| p.phase == name)
 }
 

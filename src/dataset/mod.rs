@@ -9,11 +9,11 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::body::{Body, BodyKind};
-use crate::clip::{Clip, ClipSource, PhaseSpan};
-use crate::formats::amass;
-use crate::ontology::{LabelSet, Ontology};
+use crate::motion::body::{Body, BodyKind};
+use crate::motion::clip::{Clip, ClipSource, PhaseSpan};
+use crate::motion::formats::amass;
 use crate::rng::Rng;
+use crate::score::ontology::{LabelSet, Ontology};
 
 /// What `dataset generate` makes by default.
 pub const DEFAULT_TRIALS: usize = 320;
@@ -237,11 +237,11 @@ pub fn trial_clip(o: &Ontology, t: &TrialEntry, file: &str, bytes: &[u8]) -> Res
         let groups = t.labels.get(&p.phase).cloned().unwrap_or_default();
         // Labels in the ontology's group order.
         let phase = o.phases.iter().find(|x| x.name == p.phase);
-        let mut labels: Vec<crate::clip::Label> = Vec::new();
+        let mut labels: Vec<crate::motion::clip::Label> = Vec::new();
         if let Some(phase) = phase {
             for g in &phase.groups {
                 if let Some(v) = groups.get(&g.name) {
-                    labels.push(crate::clip::Label { group: g.name.clone(), value: v.clone() });
+                    labels.push(crate::motion::clip::Label { group: g.name.clone(), value: v.clone() });
                 }
             }
         }

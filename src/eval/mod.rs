@@ -13,10 +13,10 @@ use burn::optim::{AdamConfig, GradientsParams};
 use burn::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::body::{Body, BodyKind};
-use crate::contact::Capsules;
-use crate::ontology::Ontology;
+use crate::motion::body::{Body, BodyKind};
+use crate::motion::contact::Capsules;
 use crate::rng::Rng;
+use crate::score::ontology::Ontology;
 use crate::vae::data::{self, Frame, PhaseSample, Split};
 use metrics::Interval;
 use plausibility::PlausibilitySummary;
@@ -363,7 +363,7 @@ struct Drawn {
     frames: Vec<Frame>,
     phases: Vec<(usize, usize)>,
     labels: Vec<usize>,
-    clip: crate::clip::Clip,
+    clip: crate::motion::clip::Clip,
     body: BodyKind,
 }
 
@@ -408,7 +408,7 @@ fn smoothed(frames: &[Frame], sigma: f32) -> Vec<Frame> {
 
 /// Each label signature's key in the table: the measure, and for the impact's location the
 /// value it was asked for.
-fn signature_key(m: &crate::dataset::check::Measure, clip: &crate::clip::Clip) -> String {
+fn signature_key(m: &crate::dataset::check::Measure, clip: &crate::motion::clip::Clip) -> String {
     if m.name == "impact_region_ok" {
         let loc = clip.phases.iter().flat_map(|p| &p.labels).find(|l| l.group == "location");
         format!("impact_first_{}", loc.map_or("?", |l| l.value.as_str()))
@@ -419,7 +419,7 @@ fn signature_key(m: &crate::dataset::check::Measure, clip: &crate::clip::Clip) -
 
 /// Share of clips passing each label signature.
 pub fn signature_rates<'c>(
-    clips: impl Iterator<Item = (&'c crate::clip::Clip, &'c Body)>,
+    clips: impl Iterator<Item = (&'c crate::motion::clip::Clip, &'c Body)>,
 ) -> BTreeMap<String, f32> {
     let mut tally: BTreeMap<String, (usize, usize)> = BTreeMap::new();
     for (clip, body) in clips {
@@ -468,13 +468,13 @@ impl Evaluation<'_> {
 
         let real_clip = |s: &PhaseSample, frames: &[Frame]| {
             let mut clip = data::decode_clip(&s.trial, frames, fps);
-            clip.source = crate::clip::ClipSource::Synthetic;
+            clip.source = crate::motion::clip::ClipSource::Synthetic;
             let labels = self.o.unflatten(&s.labels);
             clip.phases = spans[&s.trial]
                 .iter()
                 .zip(&self.o.phases)
                 .enumerate()
-                .map(|(p, (&(start, end), ph))| crate::clip::PhaseSpan {
+                .map(|(p, (&(start, end), ph))| crate::motion::clip::PhaseSpan {
                     phase: ph.name.clone(),
                     start,
                     end,
@@ -823,7 +823,7 @@ impl Table {
         let names: Vec<&str> = self.rows.iter().map(|r| r.name.as_str()).collect();
         let col =
             |f: &dyn Fn(&Row) -> Interval| self.rows.iter().map(|r| f(r)).map(|i| (i.mean, i.ci95)).collect();
-        crate::plot::bar_panels(
+        crate::figures::plot::bar_panels(
             &format!("fallgen evaluation ({} repetitions, recognizer features)", self.repetitions),
             &names,
             &[

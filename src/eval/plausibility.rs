@@ -5,10 +5,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::body::Body;
-use crate::clip::Clip;
-use crate::contact::Capsules;
-use crate::skeleton::{JOINT_COUNT, joint, within_limits};
+use crate::motion::body::Body;
+use crate::motion::clip::Clip;
+use crate::motion::contact::Capsules;
+use crate::motion::skeleton::{JOINT_COUNT, joint, within_limits};
 
 /// The measures of one clip.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -171,7 +171,7 @@ mod tests {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/data/bodies/male.glb");
         let body = Body::from_glb(path, &std::fs::read(path).unwrap()).unwrap();
         let caps = Capsules::fit(&body);
-        let clip = crate::demo::demo_clip();
+        let clip = crate::motion::demo::demo_clip();
         let good = measure(&clip, &body, &caps);
         assert!(good.floor_depth < 0.02, "{good:?}");
         assert!(good.boundary_jump < 3.0, "{good:?}");

@@ -11,7 +11,7 @@ use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig, PaddingConfig2d
 use burn::prelude::*;
 use burn::tensor::activation::relu;
 
-use crate::skeleton::{JOINT_COUNT, PARENTS};
+use crate::motion::skeleton::{JOINT_COUNT, PARENTS};
 use crate::vae::data::Frame;
 
 /// Frames a fall is padded (by holding its last pose) or cut to: longer than any fall in the
@@ -198,13 +198,13 @@ impl Recognizer {
 /// and their velocities (per frame: speed and tempo are what several attributes are about),
 /// [6, FRAMES, 24] flattened, the last pose held to fill.
 pub fn input(frames: &[Frame]) -> Vec<f32> {
-    let rest = crate::kinematics::RestSkeleton::reference();
+    let rest = crate::motion::kinematics::RestSkeleton::reference();
     let poses = crate::vae::data::decode(frames);
     let mut out = vec![0.0f32; CHANNELS * FRAMES * JOINT_COUNT];
     let mut last: Option<[glam::Vec3; JOINT_COUNT]> = None;
     for t in 0..FRAMES {
         let pose = &poses[t.min(poses.len().saturating_sub(1))];
-        let fk = crate::kinematics::forward(&rest, pose);
+        let fk = crate::motion::kinematics::forward(&rest, pose);
         for (j, p) in fk.positions.iter().enumerate() {
             let v = last.map_or(glam::Vec3::ZERO, |l| *p - l[j]);
             for (c, x) in [p.x, p.y, p.z, v.x, v.y, v.z].into_iter().enumerate() {
@@ -247,7 +247,7 @@ mod tests {
         assert_eq!(a[v * v + 1 * v + 0], 0.0);
         let device = Device::flex();
         let r = RecognizerConfig::new(vec![4, 5], vec![0, 1], 2).with_channels(vec![8, 16]).init(&device);
-        let frames = crate::vae::data::encode(&crate::demo::demo_clip());
+        let frames = crate::vae::data::encode(&crate::motion::demo::demo_clip());
         let spans = [(0, 40), (40, 100)];
         let falls = vec![Fall { frames: &frames, phases: &spans }; 2];
         let (x, m) = batch(&falls, 2, &device);

@@ -4,9 +4,9 @@
 
 use glam::{Quat, Vec2, Vec3, Vec3Swizzles};
 
-use crate::body::Body;
-use crate::kinematics::{JointTransforms, Pose, RestSkeleton, forward};
-use crate::skeleton::{PARENTS, joint::*};
+use crate::motion::body::Body;
+use crate::motion::kinematics::{JointTransforms, Pose, RestSkeleton, forward};
+use crate::motion::skeleton::{PARENTS, joint::*};
 
 use super::spec::Spec;
 
@@ -239,11 +239,12 @@ pub fn realise(body: &Body, specs: &[Spec]) -> Vec<Pose> {
                     reach(rest, pose, LEGS[s], held.lerp(target, w), spec_fk.rotations[ankle]);
                     // Keep the ankle in range: as much of the held turn as it allows.
                     let held_turn = pose.rotations[ankle];
-                    if !crate::skeleton::within_limits(ankle, held_turn) {
+                    if !crate::motion::skeleton::within_limits(ankle, held_turn) {
                         let (mut lo, mut hi) = (0.0f32, 1.0f32);
                         for _ in 0..8 {
                             let mid = 0.5 * (lo + hi);
-                            if crate::skeleton::within_limits(ankle, spec_ankle.slerp(held_turn, mid)) {
+                            if crate::motion::skeleton::within_limits(ankle, spec_ankle.slerp(held_turn, mid))
+                            {
                                 lo = mid;
                             } else {
                                 hi = mid;
@@ -260,7 +261,7 @@ pub fn realise(body: &Body, specs: &[Spec]) -> Vec<Pose> {
         let mut strained = false;
         for s in 0..2 {
             let ankle = LEGS[s][2];
-            if plants[s].is_some() && !crate::skeleton::within_limits(ankle, pose.rotations[ankle]) {
+            if plants[s].is_some() && !crate::motion::skeleton::within_limits(ankle, pose.rotations[ankle]) {
                 let fk = forward(rest, &pose);
                 plants[s] = None;
                 releases[s] = Some(Release { ankle: fk.positions[ankle], frames: 0 });

@@ -7,10 +7,10 @@ pub mod spec;
 
 use std::f32::consts::{FRAC_PI_2, PI};
 
-use crate::body::Body;
-use crate::clip::{Clip, ClipSource, PhaseSpan};
-use crate::ontology::{LabelSet, Ontology};
+use crate::motion::body::Body;
+use crate::motion::clip::{Clip, ClipSource, PhaseSpan};
 use crate::rng::Rng;
+use crate::score::ontology::{LabelSet, Ontology};
 use spec::{Spec, standing};
 
 /// Frames a second of the dataset (the paper's ~30 fps).
@@ -21,7 +21,7 @@ pub enum PerformError {
     #[error("the performer cannot perform {group} = '{value}': it knows {known}")]
     Unknown { group: String, value: String, known: String },
     #[error(transparent)]
-    Labels(#[from] crate::ontology::OntologyError),
+    Labels(#[from] crate::score::ontology::OntologyError),
 }
 
 /// The label values the performer reads, by name.

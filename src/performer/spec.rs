@@ -4,9 +4,9 @@
 
 use glam::{Quat, Vec3};
 
-use crate::kinematics::Pose;
-use crate::rotation::{rx, ry, rz};
-use crate::skeleton::{JOINT_COUNT, joint::*};
+use crate::motion::kinematics::Pose;
+use crate::motion::rotation::{rx, ry, rz};
+use crate::motion::skeleton::{JOINT_COUNT, joint::*};
 
 /// Left is index 0, right index 1; right-side angles are written as for the left and mirrored.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -154,7 +154,7 @@ pub fn standing() -> Spec {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kinematics::{RestSkeleton, forward};
+    use crate::motion::kinematics::{RestSkeleton, forward};
 
     fn fk(s: &Spec) -> [Vec3; JOINT_COUNT] {
         forward(&RestSkeleton::reference(), &s.to_pose()).positions
@@ -190,7 +190,7 @@ mod tests {
         let a = fk(&s);
         let b = fk(&s.mirrored());
         for j in 0..JOINT_COUNT {
-            let m = crate::skeleton::mirror(j);
+            let m = crate::motion::skeleton::mirror(j);
             let p = a[j];
             assert!((b[m] - Vec3::new(-p.x, p.y, p.z)).length() < 0.03, "joint {j}");
         }

@@ -180,9 +180,9 @@ pub mod training {
     use burn::prelude::*;
 
     use super::*;
-    use crate::body::{Body, BodyKind};
-    use crate::ontology::Ontology;
+    use crate::motion::body::{Body, BodyKind};
     use crate::rng::Rng;
+    use crate::score::ontology::Ontology;
     use crate::vae::data::{self, PhaseSample, Split};
     use crate::vae::training::batch;
 

@@ -10,14 +10,14 @@ use glam::{Quat, Vec3};
 use rustfft::{FftPlanner, num_complex::Complex};
 use serde::{Deserialize, Serialize};
 
-use crate::body::Body;
-use crate::clip::{Clip, ClipSource};
-use crate::contact::Capsules;
-use crate::kinematics::{Pose, RestSkeleton, forward};
-use crate::ontology::{LabelSet, Ontology};
+use crate::motion::body::Body;
+use crate::motion::clip::{Clip, ClipSource};
+use crate::motion::contact::Capsules;
+use crate::motion::kinematics::{Pose, RestSkeleton, forward};
+use crate::motion::rotation::{quat_from_6d, quat_to_6d};
+use crate::motion::skeleton::JOINT_COUNT;
 use crate::rng::Rng;
-use crate::rotation::{quat_from_6d, quat_to_6d};
-use crate::skeleton::JOINT_COUNT;
+use crate::score::ontology::{LabelSet, Ontology};
 
 /// Rows a frame: the joints, then the root translation.
 pub const ROWS: usize = JOINT_COUNT + 1;
@@ -157,7 +157,7 @@ pub struct Split {
     /// Per-phase samples of the training trials (also for the baseline): the duration
     /// statistics and the start pose come from these.
     pub train_phases: Vec<PhaseSample>,
-    pub bodies: BTreeMap<String, crate::body::BodyKind>,
+    pub bodies: BTreeMap<String, crate::motion::body::BodyKind>,
 }
 
 impl Split {
@@ -385,17 +385,17 @@ pub fn augment(
 /// measured once.
 pub struct Augmenter<'a> {
     config: AugmentConfig,
-    bodies: &'a BTreeMap<crate::body::BodyKind, Body>,
-    trial_bodies: &'a BTreeMap<String, crate::body::BodyKind>,
-    capsules: BTreeMap<crate::body::BodyKind, Capsules>,
+    bodies: &'a BTreeMap<crate::motion::body::BodyKind, Body>,
+    trial_bodies: &'a BTreeMap<String, crate::motion::body::BodyKind>,
+    capsules: BTreeMap<crate::motion::body::BodyKind, Capsules>,
     depths: BTreeMap<(String, usize), f32>,
 }
 
 impl<'a> Augmenter<'a> {
     pub fn new<'s>(
         config: AugmentConfig,
-        bodies: &'a BTreeMap<crate::body::BodyKind, Body>,
-        trial_bodies: &'a BTreeMap<String, crate::body::BodyKind>,
+        bodies: &'a BTreeMap<crate::motion::body::BodyKind, Body>,
+        trial_bodies: &'a BTreeMap<String, crate::motion::body::BodyKind>,
         samples: impl IntoIterator<Item = &'s PhaseSample>,
     ) -> Augmenter<'a> {
         let capsules: BTreeMap<_, _> = bodies.iter().map(|(k, b)| (*k, Capsules::fit(b))).collect();
@@ -430,7 +430,7 @@ mod tests {
 
     #[test]
     fn features_round_trip_and_start_at_the_origin() {
-        let mut clip = crate::demo::demo_clip();
+        let mut clip = crate::motion::demo::demo_clip();
         for t in &mut clip.trans {
             t.x += 2.0;
         }
@@ -447,7 +447,7 @@ mod tests {
 
     #[test]
     fn zero_perturbation_is_identity_and_perturbation_changes_but_keeps_the_mean() {
-        let f = encode(&crate::demo::demo_clip());
+        let f = encode(&crate::motion::demo::demo_clip());
         let mut r = Rng::new(1);
         assert!(close(&fft_perturb(&f, 0.0, 0.0, &mut r), &f, 1e-6));
         let g = fft_perturb(&f, 0.2, 0.5, &mut r);
@@ -470,7 +470,7 @@ mod tests {
 
     #[test]
     fn turning_about_the_vertical_keeps_heights_and_turns_the_path() {
-        let f = encode(&crate::demo::demo_clip());
+        let f = encode(&crate::motion::demo::demo_clip());
         let g = yaw_rotate(&f, std::f32::consts::FRAC_PI_2);
         for (a, b) in f.iter().zip(&g) {
             let (ta, tb) = (a[JOINT_COUNT], b[JOINT_COUNT]);

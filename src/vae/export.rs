@@ -9,7 +9,7 @@ use burn::store::ModuleSnapshot;
 use super::inference::{generate, latent, requests};
 use super::model::FEATURES;
 use super::weights::Weights;
-use crate::formats::npz::{Array, Data};
+use crate::motion::formats::npz::{Array, Data};
 
 /// Seeds of the reference fall: the first fall `fallgen bench-generate` times.
 pub const REFERENCE_SEEDS: [u64; 3] = [100, 200, 300];
@@ -70,7 +70,7 @@ pub fn decoder_npz(w: &Weights, temperature: f32, device: &Device) -> Result<Vec
             Array::f32(vec![frames.len(), FEATURES], frames.iter().flatten().flatten().copied().collect()),
         ));
     }
-    Ok(crate::formats::npz::write_npz(&entries))
+    Ok(crate::motion::formats::npz::write_npz(&entries))
 }
 
 #[cfg(test)]
@@ -81,7 +81,7 @@ mod tests {
     fn the_reference_is_the_fall_generation_makes_and_every_tensor_is_there() {
         let w = Weights::read(std::path::Path::new("weights/concat"), &Device::flex()).unwrap();
         let bytes = decoder_npz(&w, 1.0, &Device::flex()).unwrap();
-        let npz = crate::formats::npz::read_npz("export", &bytes).unwrap();
+        let npz = crate::motion::formats::npz::read_npz("export", &bytes).unwrap();
         let params = npz.keys().filter(|k| k.starts_with("param/")).count();
         assert_eq!(params, w.model.collect(None, None, true).len());
         assert!(

@@ -5,7 +5,7 @@ use burn::prelude::*;
 
 use super::data::Frame;
 use super::model::{FEATURES, FallDecoder};
-use crate::skeleton::JOINT_COUNT;
+use crate::motion::skeleton::JOINT_COUNT;
 
 /// What to generate for one phase.
 pub struct PhaseRequest {
@@ -102,7 +102,7 @@ pub fn generate(
 /// over the whole fall), lengths from `frames` or the data's defaults.
 pub fn requests(
     meta: &super::weights::WeightsMeta,
-    l: &crate::ontology::LabelSet,
+    l: &crate::score::ontology::LabelSet,
     seeds: &[u64],
     frames: &[Option<usize>],
 ) -> (Vec<PhaseRequest>, Vec<usize>) {
@@ -134,10 +134,10 @@ pub fn requests(
 /// sequence is cut at the requested lengths).
 pub fn assemble(
     meta: &super::weights::WeightsMeta,
-    l: &crate::ontology::LabelSet,
+    l: &crate::score::ontology::LabelSet,
     phases: &[Vec<Frame>],
     lengths: &[usize],
-) -> crate::clip::Clip {
+) -> crate::motion::clip::Clip {
     let o = &meta.ontology;
     let all: Vec<Frame> = phases.iter().flatten().copied().collect();
     let mut clip = super::data::decode_clip(&o.describe(l), &all, meta.fps);
@@ -145,7 +145,7 @@ pub fn assemble(
     for (p, &n) in lengths.iter().enumerate() {
         let n = if meta.baseline { n } else { phases[p].len() };
         let end = (start + n).min(all.len());
-        clip.phases.push(crate::clip::PhaseSpan {
+        clip.phases.push(crate::motion::clip::PhaseSpan {
             phase: o.phases[p].name.clone(),
             start: start.min(end),
             end,
@@ -161,12 +161,12 @@ pub fn assemble(
 /// temperature. The clip carries its phases and labels.
 pub fn generate_fall(
     w: &super::weights::Weights,
-    l: &crate::ontology::LabelSet,
+    l: &crate::score::ontology::LabelSet,
     seeds: &[u64],
     frames: &[Option<usize>],
     temperature: f32,
     device: &Device,
-) -> crate::clip::Clip {
+) -> crate::motion::clip::Clip {
     let (requests, lengths) = requests(&w.meta, l, seeds, frames);
     let phases = generate(&w.model, &requests, w.meta.start_frame, temperature, !w.meta.baseline, device);
     assemble(&w.meta, l, &phases, &lengths)
@@ -292,13 +292,13 @@ pub fn generate_best_of(
 pub fn generate_fall_picked(
     w: &super::weights::Weights,
     critic: Option<&super::critic::Critic>,
-    l: &crate::ontology::LabelSet,
+    l: &crate::score::ontology::LabelSet,
     seeds: &[u64],
     frames: &[Option<usize>],
     temperature: f32,
     pick: usize,
     device: &Device,
-) -> crate::clip::Clip {
+) -> crate::motion::clip::Clip {
     match critic {
         Some(c) if pick > 1 && !w.meta.baseline => {
             let (requests, lengths) = requests(&w.meta, l, seeds, frames);
@@ -321,7 +321,7 @@ pub fn generate_fall_picked(
 
 /// How deep each frame of a clip takes `body` below the floor, metres (0 when clear): every
 /// fourth skin vertex.
-pub fn floor_depths(clip: &crate::clip::Clip, body: &crate::body::Body) -> Vec<f32> {
+pub fn floor_depths(clip: &crate::motion::clip::Clip, body: &crate::motion::body::Body) -> Vec<f32> {
     body.poses(clip).iter().map(|fk| (-body.lowest_point(fk, 4)).max(0.0)).collect()
 }
 
@@ -330,7 +330,10 @@ pub fn floor_depths(clip: &crate::clip::Clip, body: &crate::body::Body) -> Vec<f
 /// the ones looked at), along a smooth envelope (0.2 s either side) so that the correction
 /// itself does not jerk. The model is trained with a floor penalty but does not always keep
 /// to it; this is the last step of generation, natively and in the browser alike.
-pub fn settle(clip: &crate::clip::Clip, body: &crate::body::Body) -> crate::clip::Clip {
+pub fn settle(
+    clip: &crate::motion::clip::Clip,
+    body: &crate::motion::body::Body,
+) -> crate::motion::clip::Clip {
     let depth: Vec<f32> =
         floor_depths(clip, body).into_iter().map(|d| if d > 0.0 { d + 0.005 } else { 0.0 }).collect();
     let n = depth.len();
@@ -358,7 +361,7 @@ pub fn settle(clip: &crate::clip::Clip, body: &crate::body::Body) -> crate::clip
 /// What is wrong with a generated fall, if anything: values that are not finite, a body more
 /// than 2 cm through the floor, or a phase that does not continue from the one before (a jump
 /// at the boundary above three times the clip's typical largest joint step).
-pub fn problems(clip: &crate::clip::Clip, body: &crate::body::Body) -> Vec<String> {
+pub fn problems(clip: &crate::motion::clip::Clip, body: &crate::motion::body::Body) -> Vec<String> {
     let mut out = Vec::new();
     if clip.validate().is_err() {
         out.push("not finite or not a valid clip".to_string());
@@ -370,7 +373,7 @@ pub fn problems(clip: &crate::clip::Clip, body: &crate::body::Body) -> Vec<Strin
         out.push(format!("the body goes {:.3} m below the floor", -low));
     }
     let step = |f: usize| -> f32 {
-        (0..crate::skeleton::JOINT_COUNT)
+        (0..crate::motion::skeleton::JOINT_COUNT)
             .map(|j| (fks[f + 1].positions[j] - fks[f].positions[j]).length())
             .fold(0.0, f32::max)
     };
@@ -397,8 +400,8 @@ mod tests {
     #[test]
     fn the_checks_pass_real_falls_and_catch_broken_ones() {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/data/bodies/male.glb");
-        let body = crate::body::Body::from_glb(path, &std::fs::read(path).unwrap()).unwrap();
-        let clip = crate::demo::demo_clip();
+        let body = crate::motion::body::Body::from_glb(path, &std::fs::read(path).unwrap()).unwrap();
+        let clip = crate::motion::demo::demo_clip();
         assert!(problems(&clip, &body).is_empty(), "{:?}", problems(&clip, &body));
         let mut sunk = clip.clone();
         for t in &mut sunk.trans {

@@ -5,8 +5,8 @@
 use burn::prelude::*;
 
 use super::model::FEATURES;
-use crate::kinematics::RestSkeleton;
-use crate::skeleton::{JOINT_COUNT, PARENTS};
+use crate::motion::kinematics::RestSkeleton;
+use crate::motion::skeleton::{JOINT_COUNT, PARENTS};
 
 /// Unit vectors along the last axis. The epsilon inside the root keeps the gradient finite for
 /// zero vectors (padded frames are all zeros).
@@ -110,7 +110,7 @@ pub struct SkinSample {
 
 impl SkinSample {
     /// Every `stride`-th vertex of `body`.
-    pub fn new(body: &crate::body::Body, stride: usize, device: &Device) -> SkinSample {
+    pub fn new(body: &crate::motion::body::Body, stride: usize, device: &Device) -> SkinSample {
         let picks: Vec<usize> = (0..body.positions.len()).step_by(stride.max(1)).collect();
         let v = picks.len();
         let rest_positions: Vec<f32> = picks
@@ -169,13 +169,13 @@ impl SkinSample {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kinematics::forward;
+    use crate::motion::kinematics::forward;
 
     #[test]
     fn tensor_skinning_matches_the_cpu_skin() {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/data/bodies/female.glb");
-        let body = crate::body::Body::from_glb(path, &std::fs::read(path).unwrap()).unwrap();
-        let mut clip = crate::demo::demo_clip();
+        let body = crate::motion::body::Body::from_glb(path, &std::fs::read(path).unwrap()).unwrap();
+        let mut clip = crate::motion::demo::demo_clip();
         for t in &mut clip.trans {
             *t *= body.rest.pelvis_height() / clip.pelvis_height;
         }
@@ -205,7 +205,7 @@ mod tests {
 
     #[test]
     fn tensor_kinematics_match_the_toolkit() {
-        let clip = crate::demo::demo_clip();
+        let clip = crate::motion::demo::demo_clip();
         let rest = RestSkeleton::reference();
         let frames = crate::vae::data::encode(&clip);
         let device = Device::flex();

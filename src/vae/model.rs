@@ -16,7 +16,7 @@ use burn::tensor::Distribution;
 use serde::{Deserialize, Serialize};
 
 use super::data::ROWS;
-use crate::ontology::Ontology;
+use crate::score::ontology::Ontology;
 
 /// Numbers a frame: 25 rows of six.
 pub const FEATURES: usize = ROWS * 6;

@@ -148,13 +148,13 @@ pub fn batch_loss(
         chains.as_ref().filter(|_| cfg.joint_weight > 0.0 || cfg.spectrum_weight > 0.0)
     {
         // The body, not just its parameters: world joint positions of both sequences.
-        let rest = crate::kinematics::RestSkeleton::reference();
+        let rest = crate::motion::kinematics::RestSkeleton::reference();
         let got = Tensor::stack::<4>(got_chain.positions(&rest), 2);
         let want = Tensor::stack::<4>(want_chain.positions(&rest), 2);
         if cfg.joint_weight > 0.0 {
             let valid4 = valid.clone().unsqueeze_dim::<4>(3);
             let j = ((got.clone() - want.clone()).powi_scalar(2) * valid4.clone()).sum()
-                / valid4.sum().mul_scalar((crate::skeleton::JOINT_COUNT * 3) as f32);
+                / valid4.sum().mul_scalar((crate::motion::skeleton::JOINT_COUNT * 3) as f32);
             joints = j.clone().into_scalar();
             total = total + j.mul_scalar(cfg.joint_weight);
         }
@@ -501,7 +501,7 @@ pub fn learning_rate(cfg: &TrainSettings, epoch: usize) -> f64 {
 /// true initial pose), the mean distance of the 24 joints from where they should be, mm.
 pub fn reconstruction_error_mm(model: &FallVae, phases: &[Vec<PhaseSample>], uses_initial: bool) -> f32 {
     let device = Device::flex();
-    let rest = crate::kinematics::RestSkeleton::reference();
+    let rest = crate::motion::kinematics::RestSkeleton::reference();
     let (mut sum, mut count) = (0.0f64, 0usize);
     for (p, samples) in phases.iter().enumerate() {
         for chunk in samples.chunks(16) {
@@ -521,7 +521,7 @@ pub fn reconstruction_error_mm(model: &FallVae, phases: &[Vec<PhaseSample>], use
             let valid = b.pad.bool_not().float().unsqueeze_dim::<3>(2).unsqueeze_dim::<4>(3);
             let frames: usize = chunk.iter().map(|s| s.frames.len()).sum();
             sum += (dist * valid).sum().into_scalar::<f32>() as f64;
-            count += frames * crate::skeleton::JOINT_COUNT;
+            count += frames * crate::motion::skeleton::JOINT_COUNT;
         }
     }
     (sum / count.max(1) as f64 * 1000.0) as f32

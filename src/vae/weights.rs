@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use super::config::{LogRow, TrainFile};
 use super::data::{DurationStats, Frame};
 use super::model::{FallDecoder, FallVae};
-use crate::ontology::Ontology;
+use crate::score::ontology::Ontology;
 
 /// Format version of the metadata; a file with another version is refused by name.
 pub const FORMAT: u32 = 1;

@@ -18,7 +18,7 @@ import sys
 
 import numpy as np
 
-# SMPL's 24 joints, in SMPL's order, with their parents. The Rust side (src/skeleton.rs) holds the
+# SMPL's 24 joints, in SMPL's order, with their parents. The Rust side (src/motion/skeleton.rs) holds the
 # same table and the bake test checks the two agree through the written glTF node names.
 SMPL_JOINTS = [
     "pelvis", "left_hip", "right_hip", "spine1", "left_knee", "right_knee", "spine2",

@@ -12,10 +12,10 @@ use glam::{Quat, Vec3};
 use serde::Deserialize;
 
 use super::FormatError;
-use crate::clip::{Clip, ClipSource};
-use crate::kinematics::{RestSkeleton, forward};
-use crate::rotation::{Axis, EulerOrder, quat_to_euler};
-use crate::skeleton::{JOINT_COUNT, JOINT_NAMES, PARENTS, joint_index};
+use crate::motion::clip::{Clip, ClipSource};
+use crate::motion::kinematics::{RestSkeleton, forward};
+use crate::motion::rotation::{Axis, EulerOrder, quat_to_euler};
+use crate::motion::skeleton::{JOINT_COUNT, JOINT_NAMES, PARENTS, joint_index};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Channel {
@@ -401,7 +401,7 @@ pub fn write(clip: &Clip, rest: &RestSkeleton) -> String {
     // Rest joint positions as the clip's body had them: scale the given skeleton so its pelvis
     // stands at the clip's pelvis height.
     let k = clip.pelvis_height / rest.pelvis_height();
-    let fk = forward(rest, &crate::kinematics::Pose::rest());
+    let fk = forward(rest, &crate::motion::kinematics::Pose::rest());
     // Motion values go in the order the hierarchy lists the joints (depth first).
     let mut order_dfs = Vec::with_capacity(JOINT_COUNT);
     fn write_joint(
@@ -425,13 +425,15 @@ pub fn write(clip: &Clip, rest: &RestSkeleton) -> String {
         } else {
             let _ = writeln!(s, "{pad}  CHANNELS 3 Zrotation Xrotation Yrotation");
         }
-        let kids: Vec<usize> = crate::skeleton::children(j).collect();
+        let kids: Vec<usize> = crate::motion::skeleton::children(j).collect();
         for c in &kids {
             write_joint(s, order_dfs, *c, depth + 1, rest, k, fk);
         }
         if kids.is_empty() {
             // Feet end on the floor, so a reader finds the floor at rest; others a little beyond.
-            let end = if j == crate::skeleton::joint::LEFT_FOOT || j == crate::skeleton::joint::RIGHT_FOOT {
+            let end = if j == crate::motion::skeleton::joint::LEFT_FOOT
+                || j == crate::motion::skeleton::joint::RIGHT_FOOT
+            {
                 Vec3::new(0.0, -fk[j].y * k, 0.04)
             } else {
                 rest.offset(j).normalize_or(Vec3::Y) * 0.05
@@ -476,7 +478,7 @@ mod tests {
 
     #[test]
     fn round_trip_keeps_joint_positions_within_a_millimetre() {
-        let clip = crate::demo::demo_clip();
+        let clip = crate::motion::demo::demo_clip();
         let rest = RestSkeleton::reference();
         let text = write(&clip, &rest);
         let back = read("demo.bvh", &text, None).unwrap();
@@ -506,12 +508,14 @@ mod tests {
         assert!((clip.trans[1].x - 0.5).abs() < 1e-6);
         // Chest 20 + Twist 10 degrees about X: the neck (after spine1's unmapped SMPL children)
         // carries the Twist joint's turn.
-        let spine1 = clip.rotations[1][crate::skeleton::joint::SPINE1];
+        let spine1 = clip.rotations[1][crate::motion::skeleton::joint::SPINE1];
         assert!((spine1.angle_between(Quat::IDENTITY).to_degrees() - 20.0).abs() < 1e-3);
-        let neck = clip.rotations[1][crate::skeleton::joint::NECK];
+        let neck = clip.rotations[1][crate::motion::skeleton::joint::NECK];
         assert!((neck.angle_between(Quat::IDENTITY).to_degrees() - 10.0).abs() < 1e-3);
         assert!(
-            (clip.rotations[1][crate::skeleton::joint::LEFT_HIP].angle_between(Quat::IDENTITY).to_degrees()
+            (clip.rotations[1][crate::motion::skeleton::joint::LEFT_HIP]
+                .angle_between(Quat::IDENTITY)
+                .to_degrees()
                 - 30.0)
                 .abs()
                 < 1e-3
@@ -520,7 +524,7 @@ mod tests {
 
     #[test]
     fn malformed_files_name_the_line_and_what_was_expected() {
-        let good = write(&crate::demo::demo_clip(), &RestSkeleton::reference());
+        let good = write(&crate::motion::demo::demo_clip(), &RestSkeleton::reference());
         let cases: Vec<(String, &str)> = vec![
             ("nothing here".to_string(), "line 1: expected 'HIERARCHY'"),
             (

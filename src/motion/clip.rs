@@ -4,8 +4,8 @@
 use glam::{Quat, Vec3};
 use serde::{Deserialize, Serialize};
 
-use crate::kinematics::Pose;
-use crate::skeleton::JOINT_COUNT;
+use crate::motion::kinematics::Pose;
+use crate::motion::skeleton::JOINT_COUNT;
 
 /// Where a clip's motion came from. Synthetic motion is never shown as capture.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -209,7 +209,7 @@ mod tests {
 
     #[test]
     fn resampling_to_half_the_rate_keeps_every_other_frame_and_the_phases() {
-        let clip = crate::demo::demo_clip();
+        let clip = crate::motion::demo::demo_clip();
         let half = clip.resample(clip.fps / 2.0);
         assert_eq!(half.validate(), Ok(()));
         assert_eq!(half.frame_count(), (clip.frame_count() - 1) / 2 + 1);

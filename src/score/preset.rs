@@ -2,8 +2,8 @@
 //! temperature, camera, playback speed), and its human-readable form in a URL fragment, e.g.
 //! `#impact=head.shot&glitch=stumble&fall=release&body=female&seed=7.3.12`.
 
-use crate::body::BodyKind;
-use crate::ontology::{LabelSet, Ontology};
+use crate::motion::body::BodyKind;
+use crate::score::ontology::{LabelSet, Ontology};
 
 /// The camera part of a preset: orbit angles in degrees and distance in metres.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -179,7 +179,7 @@ pub const HINGE_SLACK: f32 = 0.2;
 
 /// Whether a local rotation is within the joint's human range.
 pub fn within_limits(j: usize, q: glam::Quat) -> bool {
-    let aa = crate::rotation::quat_to_axis_angle(q);
+    let aa = crate::motion::rotation::quat_to_axis_angle(q);
     if aa.length() > JOINT_LIMIT[j] {
         return false;
     }

@@ -3,8 +3,8 @@
 
 use glam::{Mat4, Quat, Vec3};
 
-use crate::kinematics::{JointTransforms, RestSkeleton};
-use crate::skeleton::{JOINT_COUNT, JOINT_NAMES};
+use crate::motion::kinematics::{JointTransforms, RestSkeleton};
+use crate::motion::skeleton::{JOINT_COUNT, JOINT_NAMES};
 
 /// Which of the shipped bodies.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize, serde::Deserialize)]
@@ -75,7 +75,7 @@ impl Body {
         let mut rest = [None::<Vec3>; JOINT_COUNT];
         for node in skin.joints() {
             let name = node.name().unwrap_or("");
-            let j = crate::skeleton::joint_index(name).ok_or_else(|| {
+            let j = crate::motion::skeleton::joint_index(name).ok_or_else(|| {
                 content(file, format!("skin joint '{name}' is not one of SMPL's 24 joint names"))
             })?;
             let (_, r, t) = node_world[node.index()].to_scale_rotation_translation();
@@ -173,10 +173,13 @@ impl Body {
 
     /// World joint transforms of every frame of `clip` played by this body (its translations
     /// scaled to this body's pelvis height).
-    pub fn poses(&self, clip: &crate::clip::Clip) -> Vec<JointTransforms> {
+    pub fn poses(&self, clip: &crate::motion::clip::Clip) -> Vec<JointTransforms> {
         (0..clip.frame_count())
             .map(|f| {
-                crate::kinematics::forward(&self.rest, &clip.frame_for_body(f, self.rest.pelvis_height()))
+                crate::motion::kinematics::forward(
+                    &self.rest,
+                    &clip.frame_for_body(f, self.rest.pelvis_height()),
+                )
             })
             .collect()
     }

@@ -5,9 +5,9 @@ use std::path::Path;
 
 use glam::{Vec3, Vec4, Vec4Swizzles};
 
-use crate::body::Body;
-use crate::camera::OrbitCamera;
-use crate::kinematics::{Pose, forward};
+use crate::figures::camera::OrbitCamera;
+use crate::motion::body::Body;
+use crate::motion::kinematics::{Pose, forward};
 
 pub struct Image {
     pub width: usize,
@@ -151,7 +151,7 @@ pub fn sheet(panels: &[Image], cols: usize) -> Image {
 /// Frames of a clip side by side, every `step` frames, each framed on the body.
 pub fn film_strip(
     body: &Body,
-    clip: &crate::clip::Clip,
+    clip: &crate::motion::clip::Clip,
     frames: &[usize],
     yaw: f32,
     size: (usize, usize),

@@ -27,7 +27,7 @@ pub fn open_motion(
     name: &str,
     bytes: &[u8],
     map: Option<&bvh::JointMap>,
-) -> Result<crate::clip::Clip, FormatError> {
+) -> Result<crate::motion::clip::Clip, FormatError> {
     let ext = name.rsplit('.').next().unwrap_or("").to_ascii_lowercase();
     match ext.as_str() {
         "npz" => amass::read(name, bytes),

@@ -10,9 +10,9 @@ use glam::{Quat, Vec3};
 
 use super::FormatError;
 use super::npz::{Array, read_npz, write_npz};
-use crate::clip::{Clip, ClipSource};
-use crate::rotation::{quat_from_axis_angle, quat_to_axis_angle};
-use crate::skeleton::JOINT_COUNT;
+use crate::motion::clip::{Clip, ClipSource};
+use crate::motion::rotation::{quat_from_axis_angle, quat_to_axis_angle};
+use crate::motion::skeleton::JOINT_COUNT;
 
 /// The SMPL mean shape's rest pelvis (J0), metres, in SMPL's model frame.
 pub const SMPL_MEAN_PELVIS: Vec3 = Vec3::new(0.0019, -0.2242, 0.0282);
@@ -153,11 +153,11 @@ pub fn read(file: &str, bytes: &[u8]) -> Result<Clip, FormatError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kinematics::{RestSkeleton, forward};
+    use crate::motion::kinematics::{RestSkeleton, forward};
 
     #[test]
     fn round_trip_keeps_joint_positions_within_a_millimetre() {
-        let clip = crate::demo::demo_clip();
+        let clip = crate::motion::demo::demo_clip();
         let back = read("demo.npz", &write(&clip, "male")).unwrap();
         let rest = RestSkeleton::reference();
         assert_eq!(back.frame_count(), clip.frame_count());
@@ -173,7 +173,7 @@ mod tests {
 
     #[test]
     fn wrong_fields_are_named() {
-        let good = write(&crate::demo::demo_clip(), "male");
+        let good = write(&crate::motion::demo::demo_clip(), "male");
         let mut arrays = read_npz("x", &good).unwrap();
         arrays.remove("trans");
         let entries: Vec<(&str, Array)> = arrays.iter().map(|(k, v)| (k.as_str(), v.clone())).collect();

@@ -3,7 +3,7 @@
 
 use glam::{Mat4, Quat, Vec3};
 
-use crate::skeleton::{JOINT_COUNT, PARENTS};
+use crate::motion::skeleton::{JOINT_COUNT, PARENTS};
 
 /// One frame of motion: where the pelvis is displaced to and every joint's local rotation.
 ///
@@ -125,7 +125,7 @@ pub fn forward(rest: &RestSkeleton, pose: &Pose) -> JointTransforms {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::skeleton::joint;
+    use crate::motion::skeleton::joint;
 
     #[test]
     fn rest_pose_reproduces_rest_joints() {

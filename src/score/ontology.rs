@@ -3,10 +3,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::clip::Label;
+use crate::motion::clip::Label;
 
 /// The ontology shipped with fallgen.
-pub const ONTOLOGY_JSON: &str = include_str!("../data/ontology.json");
+pub const ONTOLOGY_JSON: &str = include_str!("../../data/ontology.json");
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Ontology {

@@ -4,8 +4,8 @@
 
 use glam::Vec3;
 
-use crate::body::Body;
-use crate::kinematics::JointTransforms;
+use crate::motion::body::Body;
+use crate::motion::kinematics::JointTransforms;
 
 /// One capsule: the segment between two joints and a radius.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -138,7 +138,7 @@ impl Capsules {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kinematics::{Pose, forward};
+    use crate::motion::kinematics::{Pose, forward};
     use glam::Quat;
 
     fn male() -> Body {

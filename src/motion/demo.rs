@@ -3,10 +3,10 @@
 
 use glam::{Quat, Vec3};
 
-use crate::clip::{Clip, ClipSource, Label, PhaseSpan};
-use crate::kinematics::{Pose, RestSkeleton, forward};
-use crate::rotation::{rx, ry, rz};
-use crate::skeleton::{JOINT_COUNT, joint::*};
+use crate::motion::clip::{Clip, ClipSource, Label, PhaseSpan};
+use crate::motion::kinematics::{Pose, RestSkeleton, forward};
+use crate::motion::rotation::{rx, ry, rz};
+use crate::motion::skeleton::{JOINT_COUNT, joint::*};
 
 pub const DEMO_FPS: f32 = 30.0;
 

@@ -1,0 +1,7 @@
+//! Pictures: the orbit camera (the page's view and the docs' renders), the CPU renderer of film
+//! strips and contact sheets (native only) and SVG line charts.
+
+pub mod camera;
+pub mod plot;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod render;
