@@ -6,6 +6,7 @@
 //! wasm only).
 
 pub mod dataset;
+pub mod error;
 pub mod figures;
 pub mod motion;
 pub mod performer;

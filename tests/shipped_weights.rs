@@ -6,6 +6,7 @@ use std::path::Path;
 
 use burn::prelude::*;
 use fallgen::score::ontology::Ontology;
+use fallgen::vae::VaeError;
 use fallgen::vae::inference::{generate_fall, problems, settle};
 use fallgen::vae::weights::{Weights, with_ext};
 
@@ -78,34 +79,56 @@ fn broken_and_mismatched_weights_say_what_is_wrong() {
     let device = Device::flex();
     let load =
         |m: &str, b: Vec<u8>| Weights::from_bytes("concat.json", m, "concat.bin", b, &device).err().unwrap();
+    // Each failure is its own variant, and its message (with its causes) names the file.
+    let says = |e: &VaeError, file: &str, what: &str| {
+        let line = fallgen::error::report(e);
+        assert!(line.contains(file) && line.contains(what), "{line}");
+    };
 
     let e = load(&meta, b"not weights".to_vec());
-    assert!(e.contains("concat.bin") && e.contains("not a weights file"), "{e}");
+    assert!(matches!(&e, VaeError::Record { file, .. } if file == "concat.bin"), "{e:?}");
+    says(&e, "concat.bin", "not a weights file");
     let e = load(&meta, bin[..bin.len() / 2].to_vec());
-    assert!(e.contains("concat.bin"), "{e}");
+    assert!(matches!(&e, VaeError::Record { .. } | VaeError::Fit { .. }), "{e:?}");
+    says(&e, "concat.bin", "");
     let e = load("{ not json", bin.clone());
-    assert!(e.contains("concat.json") && e.contains("not fallgen weights metadata"), "{e}");
+    assert!(matches!(&e, VaeError::Meta { file, .. } if file == "concat.json"), "{e:?}");
+    says(&e, "concat.json", "not fallgen weights metadata");
 
     let mut v: serde_json::Value = serde_json::from_str(&meta).unwrap();
     v["format"] = serde_json::json!(99);
     let e = load(&v.to_string(), bin.clone());
-    assert!(e.contains("format 99"), "{e}");
+    assert!(matches!(e, VaeError::Version { found: 99, .. }), "{e:?}");
+    says(&e, "concat.json", "format 99");
 
     let mut v: serde_json::Value = serde_json::from_str(&meta).unwrap();
     v["ontology"]["phases"][0]["groups"][0]["values"][0]["name"] = serde_json::json!("elbow");
     let e = load(&v.to_string(), bin.clone());
-    assert!(e.contains("another ontology"), "{e}");
+    assert!(matches!(e, VaeError::Ontology { .. }), "{e:?}");
+    says(&e, "concat.json", "another ontology");
 
     // A model config that does not fit the weights (another width).
     let mut v: serde_json::Value = serde_json::from_str(&meta).unwrap();
     v["settings"]["model"]["d_model"] = serde_json::json!(32);
     let e = load(&v.to_string(), bin.clone());
-    assert!(e.contains("do not fit the model"), "{e}");
+    assert!(matches!(e, VaeError::Fit { .. }), "{e:?}");
+    says(&e, "concat.bin", "do not fit the model");
 
     // The baseline's weights with the cyclic model's metadata.
     let baseline = std::fs::read(with_ext(&root().join("weights/baseline"), "bin")).unwrap();
     let e = load(&meta, baseline);
-    assert!(e.contains("do not fit"), "{e}");
+    assert!(matches!(e, VaeError::Fit { .. }), "{e:?}");
+    says(&e, "concat.bin", "do not fit");
+
+    // A missing file keeps its path and the system's error as the cause.
+    let e = Weights::read(&root().join("weights/no-such-model"), &device).err().unwrap();
+    match &e {
+        VaeError::Io(io) => {
+            assert!(io.path.ends_with("no-such-model.json"), "{io:?}");
+            assert_eq!(io.source.kind(), std::io::ErrorKind::NotFound);
+        }
+        other => panic!("{other:?}"),
+    }
 }
 
 /// The shipped critic reproduces the held-out accuracy its file records, reads the phases far

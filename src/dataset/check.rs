@@ -337,6 +337,35 @@ fn high_band_fraction(clip: &Clip, fks: &[JointTransforms], a: usize, b: usize, 
     if all > 0.0 { hi / all } else { 0.0 }
 }
 
+/// Measures every trial of the dataset in `dir`.
+pub fn check_dataset(
+    o: &crate::score::ontology::Ontology,
+    dir: &std::path::Path,
+    bodies: &std::collections::BTreeMap<crate::motion::body::BodyKind, Body>,
+) -> Result<Vec<TrialReport>, super::DatasetError> {
+    let m = super::read_manifest(dir)?;
+    let mut reports = Vec::new();
+    for t in &m.trials {
+        let clip = super::load_trial(o, dir, t)?;
+        let labels = super::entry_labels(o, t)?;
+        reports.push(TrialReport {
+            trial: t.trial.clone(),
+            labels: o.describe(&labels),
+            measures: check_trial(&bodies[&t.body], &clip),
+        });
+    }
+    Ok(reports)
+}
+
+/// The check as a page of its own (docs/dataset-check.md); `out` is where it is written.
+pub fn document(reports: &[TrialReport], out: &std::path::Path) -> String {
+    format!(
+        "# Dataset check\n\nMade by `fallgen dataset check --out {}` on the committed dataset (synthetic: the virtual performer).\n\n{}",
+        out.display(),
+        markdown(reports)
+    )
+}
+
 /// The Markdown table of a dataset check.
 pub fn markdown(reports: &[TrialReport]) -> String {
     let mut names: Vec<(&str, &str)> = Vec::new();

@@ -9,11 +9,51 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::motion::body::{Body, BodyKind};
+use crate::error::{self, IoError};
+use crate::motion::body::{Body, BodyError, BodyKind};
+use crate::motion::clip::ClipError;
 use crate::motion::clip::{Clip, ClipSource, PhaseSpan};
-use crate::motion::formats::amass;
+use crate::motion::formats::{FormatError, amass};
+use crate::performer::PerformError;
 use crate::rng::Rng;
-use crate::score::ontology::{LabelSet, Ontology};
+use crate::score::ontology::{LabelSet, Ontology, OntologyError};
+
+/// What can go wrong making or reading the dataset.
+#[derive(Debug, thiserror::Error)]
+pub enum DatasetError {
+    #[error(transparent)]
+    Io(#[from] IoError),
+    #[error("{}: not a dataset manifest", path.display())]
+    Manifest {
+        path: std::path::PathBuf,
+        #[source]
+        source: serde_json::Error,
+    },
+    #[error(transparent)]
+    Format(#[from] FormatError),
+    #[error(transparent)]
+    Body(#[from] BodyError),
+    #[error(transparent)]
+    Perform(#[from] PerformError),
+    #[error("{labels}: no take out of {MAX_TAKES} passed the dataset check")]
+    NoTake { labels: String },
+    #[error("{file}")]
+    Clip {
+        file: String,
+        #[source]
+        source: ClipError,
+    },
+    #[error("{trial}: no label for {phase}.{group}")]
+    NoLabel { trial: String, phase: String, group: String },
+    #[error("{trial}")]
+    Label {
+        trial: String,
+        #[source]
+        source: OntologyError,
+    },
+    #[error("{dir}: no training trials for some phase")]
+    NoTrials { dir: String },
+}
 
 /// What `dataset generate` makes by default.
 pub const DEFAULT_TRIALS: usize = 320;
@@ -98,8 +138,12 @@ fn labels_map(o: &Ontology, l: &LabelSet) -> BTreeMap<String, BTreeMap<String, S
 }
 
 /// Performs one planned trial.
-pub fn perform_trial(o: &Ontology, p: &Plan, bodies: &BTreeMap<BodyKind, Body>) -> Result<Clip, String> {
-    crate::performer::perform(o, &p.labels, &bodies[&p.body], p.seed).map_err(|e| e.to_string())
+pub fn perform_trial(
+    o: &Ontology,
+    p: &Plan,
+    bodies: &BTreeMap<BodyKind, Body>,
+) -> Result<Clip, DatasetError> {
+    Ok(crate::performer::perform(o, &p.labels, &bodies[&p.body], p.seed)?)
 }
 
 /// Takes a performer may do of one trial before the dataset gives up on it.
@@ -109,7 +153,11 @@ pub const MAX_TAKES: u64 = 8;
 /// when one goes wrong (a hand too fast, a knee past its range); each retake is seeded from the
 /// last. Gives the plan of the take kept (its seed is the one the manifest records) and its
 /// clip.
-pub fn take_trial(o: &Ontology, p: &Plan, bodies: &BTreeMap<BodyKind, Body>) -> Result<(Plan, Clip), String> {
+pub fn take_trial(
+    o: &Ontology,
+    p: &Plan,
+    bodies: &BTreeMap<BodyKind, Body>,
+) -> Result<(Plan, Clip), DatasetError> {
     let mut p = p.clone();
     for _ in 0..MAX_TAKES {
         let clip = perform_trial(o, &p, bodies)?;
@@ -118,7 +166,7 @@ pub fn take_trial(o: &Ontology, p: &Plan, bodies: &BTreeMap<BodyKind, Body>) -> 
         }
         p.seed = crate::rng::Rng::new(p.seed).fork("retake").next_u64();
     }
-    Err(format!("{}: no take out of {MAX_TAKES} passed the dataset check", o.describe(&p.labels)))
+    Err(DatasetError::NoTake { labels: o.describe(&p.labels) })
 }
 
 /// The manifest entry and npz bytes of a performed trial.
@@ -150,7 +198,8 @@ pub fn manifest_csv(o: &Ontology, m: &Manifest) -> String {
         cols.push(format!("{}_start", ph.name));
         cols.push(format!("{}_end", ph.name));
     }
-    let mut out = cols.join(",") + "\n";
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut rows = vec![cols];
     for t in &m.trials {
         let mut row = vec![
             t.trial.clone(),
@@ -167,20 +216,23 @@ pub fn manifest_csv(o: &Ontology, m: &Manifest) -> String {
             row.push(ph.start.to_string());
             row.push(ph.end.to_string());
         }
-        out += &(row.join(",") + "\n");
+        rows.push(row);
     }
-    out
+    for row in rows {
+        w.write_record(&row).expect("writing to memory cannot fail");
+    }
+    String::from_utf8(w.into_inner().expect("writing to memory cannot fail")).expect("the fields are text")
 }
 
-pub fn load_bodies(dir: &Path) -> Result<BTreeMap<BodyKind, Body>, String> {
-    BodyKind::ALL
-        .into_iter()
-        .map(|k| {
-            let path = dir.join(k.file_name());
-            let bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-            Body::from_glb(&path.display().to_string(), &bytes).map(|b| (k, b)).map_err(|e| e.to_string())
-        })
-        .collect()
+/// Both shipped bodies from a folder of `.glb` files.
+pub fn load_bodies(dir: &Path) -> Result<BTreeMap<BodyKind, Body>, DatasetError> {
+    BodyKind::ALL.into_iter().map(|k| Ok((k, load_body(&dir.join(k.file_name()))?))).collect()
+}
+
+/// One body from a `.glb` file.
+pub fn load_body(path: &Path) -> Result<Body, DatasetError> {
+    let bytes = error::read(path)?;
+    Ok(Body::from_glb(&path.display().to_string(), &bytes)?)
 }
 
 /// Writes the whole dataset into `out`: the npz files, `manifest.json`, `manifest.csv`.
@@ -190,8 +242,8 @@ pub fn generate(
     out: &Path,
     n: usize,
     seed: u64,
-) -> Result<Manifest, String> {
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+) -> Result<Manifest, DatasetError> {
+    error::create_dir_all(out)?;
     let mut manifest = Manifest {
         name: "fallgen synthetic falls".into(),
         synthetic: true,
@@ -203,33 +255,31 @@ pub fn generate(
     for (i, p) in plan(o, n, seed).iter().enumerate() {
         let (p, clip) = take_trial(o, p, bodies)?;
         let (entry, bytes) = encode_trial(o, i, &p, &clip);
-        let path = out.join(&entry.file);
-        std::fs::write(&path, bytes).map_err(|e| format!("{}: {e}", path.display()))?;
+        error::write(&out.join(&entry.file), bytes)?;
         manifest.trials.push(entry);
     }
     let json = serde_json::to_string_pretty(&manifest).unwrap() + "\n";
-    std::fs::write(out.join("manifest.json"), json).map_err(|e| format!("manifest.json: {e}"))?;
-    std::fs::write(out.join("manifest.csv"), manifest_csv(o, &manifest))
-        .map_err(|e| format!("manifest.csv: {e}"))?;
+    error::write(&out.join("manifest.json"), json)?;
+    error::write(&out.join("manifest.csv"), manifest_csv(o, &manifest))?;
     Ok(manifest)
 }
 
-pub fn read_manifest(dir: &Path) -> Result<Manifest, String> {
+pub fn read_manifest(dir: &Path) -> Result<Manifest, DatasetError> {
     let path = dir.join("manifest.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+    let text = error::read_to_string(&path)?;
+    serde_json::from_str(&text).map_err(|source| DatasetError::Manifest { path, source })
 }
 
 /// Reads one trial's clip, with its phases and labels from the manifest.
-pub fn load_trial(o: &Ontology, dir: &Path, t: &TrialEntry) -> Result<Clip, String> {
+pub fn load_trial(o: &Ontology, dir: &Path, t: &TrialEntry) -> Result<Clip, DatasetError> {
     let path = dir.join(&t.file);
-    let bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let bytes = error::read(&path)?;
     trial_clip(o, t, &path.display().to_string(), &bytes)
 }
 
 /// A trial's clip from its npz bytes (`file` names it in errors), labelled from the manifest.
-pub fn trial_clip(o: &Ontology, t: &TrialEntry, file: &str, bytes: &[u8]) -> Result<Clip, String> {
-    let mut clip = amass::read(file, bytes).map_err(|e| e.to_string())?;
+pub fn trial_clip(o: &Ontology, t: &TrialEntry, file: &str, bytes: &[u8]) -> Result<Clip, DatasetError> {
+    let mut clip = amass::read(file, bytes)?;
     clip.name = t.trial.clone();
     clip.source = ClipSource::Synthetic;
     clip.phases = Vec::new();
@@ -247,21 +297,22 @@ pub fn trial_clip(o: &Ontology, t: &TrialEntry, file: &str, bytes: &[u8]) -> Res
         }
         clip.phases.push(PhaseSpan { phase: p.phase.clone(), start: p.start, end: p.end, labels });
     }
-    clip.validate().map_err(|e| format!("{file}: {e}"))?;
+    clip.validate().map_err(|source| DatasetError::Clip { file: file.to_string(), source })?;
     Ok(clip)
 }
 
 /// The label set of a manifest entry.
-pub fn entry_labels(o: &Ontology, t: &TrialEntry) -> Result<LabelSet, String> {
+pub fn entry_labels(o: &Ontology, t: &TrialEntry) -> Result<LabelSet, DatasetError> {
     let mut l = o.default_labels();
     for (p, g, group) in o.groups() {
         let phase = &o.phases[p].name;
-        let v = t
-            .labels
-            .get(phase)
-            .and_then(|m| m.get(&group.name))
-            .ok_or_else(|| format!("{}: no label for {phase}.{}", t.trial, group.name))?;
-        l.choices[p][g] = o.find(phase, &group.name, v).map_err(|e| format!("{}: {e}", t.trial))?.2;
+        let v = t.labels.get(phase).and_then(|m| m.get(&group.name)).ok_or_else(|| {
+            DatasetError::NoLabel { trial: t.trial.clone(), phase: phase.clone(), group: group.name.clone() }
+        })?;
+        l.choices[p][g] = o
+            .find(phase, &group.name, v)
+            .map_err(|source| DatasetError::Label { trial: t.trial.clone(), source })?
+            .2;
     }
     Ok(l)
 }

@@ -2,7 +2,9 @@
 //! accuracy), and the comparison table of real data and the trained models on recognizer
 //! metrics and plausibility.
 
+pub mod generated;
 pub mod metrics;
+pub mod models;
 pub mod plausibility;
 pub mod recognizer;
 
@@ -57,6 +59,17 @@ pub struct RecognizerWeights {
     pub model: Recognizer,
 }
 
+/// What can go wrong evaluating: reading the dataset or a model.
+#[derive(Debug, thiserror::Error)]
+pub enum EvalError {
+    #[error(transparent)]
+    Io(#[from] crate::error::IoError),
+    #[error(transparent)]
+    Dataset(#[from] crate::dataset::DatasetError),
+    #[error(transparent)]
+    Vae(#[from] crate::vae::VaeError),
+}
+
 fn head_names(o: &Ontology) -> Vec<String> {
     o.groups().map(|(p, _, g)| format!("{}.{}", o.phases[p].name, g.name)).collect()
 }
@@ -66,7 +79,7 @@ pub fn trial_spans(
     o: &Ontology,
     dir: &Path,
     fps: f32,
-) -> Result<BTreeMap<String, Vec<(usize, usize)>>, String> {
+) -> Result<BTreeMap<String, Vec<(usize, usize)>>, EvalError> {
     let m = crate::dataset::read_manifest(dir)?;
     m.trials
         .iter()
@@ -136,7 +149,7 @@ pub struct Misread {
 }
 
 /// Measures a recognizer on the dataset's held-out trials.
-pub fn held_out(o: &Ontology, dir: &Path, model: &Recognizer, fps: f32) -> Result<HeldOut, String> {
+pub fn held_out(o: &Ontology, dir: &Path, model: &Recognizer, fps: f32) -> Result<HeldOut, EvalError> {
     let split = Split::load(o, dir, true, fps)?;
     Ok(read_trials(o, model, &split.test[0], &trial_spans(o, dir, fps)?))
 }
@@ -190,7 +203,7 @@ pub fn train_recognizer(
     bodies: &BTreeMap<BodyKind, Body>,
     t: &RecognizerTraining,
     progress: &mut dyn FnMut(usize, f32, f32),
-) -> Result<RecognizerWeights, String> {
+) -> Result<RecognizerWeights, EvalError> {
     let started = std::time::Instant::now();
     let split = Split::load(o, dir, true, t.fps)?;
     let (train, test) = (&split.train[0], &split.test[0]);
@@ -245,7 +258,7 @@ pub fn train_recognizer(
     }
     let model = model.valid();
     let per = read_trials(o, &model, test, &spans).accuracy;
-    let manifest = std::fs::read(dir.join("manifest.json")).map_err(|e| e.to_string())?;
+    let manifest = crate::error::read(&dir.join("manifest.json"))?;
     Ok(RecognizerWeights {
         meta: RecognizerMeta {
             config,
@@ -260,20 +273,13 @@ pub fn train_recognizer(
 }
 
 impl RecognizerWeights {
-    pub fn write(&self, path: &Path) -> Result<(), String> {
-        use crate::vae::weights::{model_bytes, with_ext};
-        std::fs::write(with_ext(path, "bin"), model_bytes(&self.model)?).map_err(|e| e.to_string())?;
-        std::fs::write(
-            with_ext(path, "json"),
-            serde_json::to_string_pretty(&self.meta).map_err(|e| e.to_string())?,
-        )
-        .map_err(|e| e.to_string())
+    pub fn write(&self, path: &Path) -> Result<(), EvalError> {
+        Ok(crate::vae::weights::Pair::write(path, &self.meta, &self.model)?)
     }
 
-    pub fn read(path: &Path) -> Result<RecognizerWeights, String> {
+    pub fn read(path: &Path) -> Result<RecognizerWeights, EvalError> {
         let f = crate::vae::weights::Pair::read(path)?;
-        let meta: RecognizerMeta = serde_json::from_str(&f.json)
-            .map_err(|e| format!("{}: not recognizer metadata ({e})", f.json_name))?;
+        let meta: RecognizerMeta = crate::vae::weights::parse_meta(&f.json_name, "recognizer", &f.json)?;
         let model = crate::vae::weights::load_into(
             meta.config.init(&Device::flex()),
             &f.bin_name,
@@ -438,7 +444,7 @@ pub fn real_signature_rates(
     dir: &Path,
     bodies: &BTreeMap<BodyKind, Body>,
     fps: f32,
-) -> Result<BTreeMap<String, f32>, String> {
+) -> Result<BTreeMap<String, f32>, EvalError> {
     let m = crate::dataset::read_manifest(dir)?;
     let mut clips = Vec::new();
     for t in &m.trials {
@@ -451,7 +457,7 @@ impl Evaluation<'_> {
     /// Runs it: the "Real" rows (held-out trials against the training trials, and the same
     /// smoothed in time), then each model's rows. Every generated fall is asked for at the
     /// phase lengths of the training trial it stands for, as ACTOR's protocol does.
-    pub fn run(&self, models: &[ModelRows], progress: &mut dyn FnMut(&str)) -> Result<Table, String> {
+    pub fn run(&self, models: &[ModelRows], progress: &mut dyn FnMut(&str)) -> Result<Table, EvalError> {
         let fps = self.recognizer.meta.training.fps;
         let split = Split::load(self.o, self.dir, true, fps)?;
         let (train, test) = (&split.train[0], &split.test[0]);

@@ -1,7 +1,9 @@
 //! Pictures: the orbit camera (the page's view and the docs' renders), the CPU renderer of film
-//! strips and contact sheets (native only) and SVG line charts.
+//! strips and contact sheets (native only: `render`, `sheets`) and SVG line charts.
 
 pub mod camera;
 pub mod plot;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod render;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod sheets;

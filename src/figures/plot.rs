@@ -88,26 +88,36 @@ pub fn log_chart(title: &str, x_label: &str, series: &[Series]) -> String {
     s
 }
 
+/// A loss log that is not one: which file, which line, what is wrong.
+#[derive(Debug, thiserror::Error)]
+#[error("{file}: line {line}: {what}")]
+pub struct LogError {
+    pub file: String,
+    pub line: u64,
+    pub what: String,
+}
+
 /// Reads a loss log (the CSV `fallgen train` writes): one series per column after the first.
-pub fn csv_series(name: &str, text: &str, skip: &[&str]) -> Result<Vec<Series>, String> {
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().ok_or_else(|| format!("{name}: empty"))?.split(',').collect();
+pub fn csv_series(name: &str, text: &str, skip: &[&str]) -> Result<Vec<Series>, LogError> {
+    let fail = |line: u64, what: String| LogError { file: name.to_string(), line, what };
+    let mut reader = csv::Reader::from_reader(text.as_bytes());
+    let header = reader.headers().map_err(|e| fail(1, e.to_string()))?.clone();
+    if header.len() < 2 {
+        return Err(fail(1, "no columns after the first".into()));
+    }
     let mut series: Vec<Series> =
-        header[1..].iter().map(|h| Series { name: h.to_string(), points: Vec::new() }).collect();
-    for (i, line) in lines.enumerate() {
-        let v: Vec<f32> = line
-            .split(',')
+        header.iter().skip(1).map(|h| Series { name: h.to_string(), points: Vec::new() }).collect();
+    for record in reader.records() {
+        let record = record.map_err(|e| {
+            let line = e.position().map_or(0, |p| p.line());
+            fail(line, e.to_string())
+        })?;
+        let line = record.position().map_or(0, |p| p.line());
+        let v: Vec<f32> = record
+            .iter()
             .map(|x| x.trim().parse::<f32>())
             .collect::<Result<_, _>>()
-            .map_err(|_| format!("{name}: line {}: not numbers", i + 2))?;
-        if v.len() != header.len() {
-            return Err(format!(
-                "{name}: line {}: {} values, the header has {}",
-                i + 2,
-                v.len(),
-                header.len()
-            ));
-        }
+            .map_err(|_| fail(line, "not numbers".into()))?;
         for (k, s) in series.iter_mut().enumerate() {
             s.points.push((v[0], v[k + 1]));
         }
@@ -128,7 +138,9 @@ mod tests {
         assert_eq!(s[0].points[2], (3.0, 0.05));
         let svg = log_chart("losses", "epoch", &s);
         assert!(svg.starts_with("<svg") && svg.contains("params") && svg.contains("polyline"));
-        assert!(csv_series("bad.csv", "epoch,a\n1,x\n", &[]).unwrap_err().contains("line 2"));
+        assert_eq!(csv_series("bad.csv", "epoch,a\n1,x\n", &[]).unwrap_err().line, 2);
+        let short = csv_series("short.csv", "epoch,a\n1,0.5\n2\n", &[]).unwrap_err();
+        assert_eq!((short.line, short.file.as_str()), (3, "short.csv"), "{short}");
     }
 }
 

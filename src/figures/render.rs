@@ -174,12 +174,53 @@ pub fn film_strip(
     sheet(&panels, panels.len())
 }
 
-pub fn write_png(img: &Image, path: &Path) -> std::io::Result<()> {
-    let file = std::io::BufWriter::new(std::fs::File::create(path)?);
-    let mut enc = png::Encoder::new(file, img.width as u32, img.height as u32);
-    enc.set_color(png::ColorType::Rgb);
-    enc.set_depth(png::BitDepth::Eight);
-    let mut w = enc.write_header().map_err(std::io::Error::other)?;
-    w.write_image_data(img.rgb.as_flattened()).map_err(std::io::Error::other)?;
-    Ok(())
+/// Writes an image as an 8-bit RGB PNG, making the folder if needed.
+pub fn write_png(img: &Image, path: &Path) -> Result<(), crate::error::IoError> {
+    let written = (|| -> std::io::Result<()> {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir)?;
+        }
+        let file = std::io::BufWriter::new(std::fs::File::create(path)?);
+        let mut enc = png::Encoder::new(file, img.width as u32, img.height as u32);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        let mut w = enc.write_header().map_err(std::io::Error::other)?;
+        w.write_image_data(img.rgb.as_flattened()).map_err(std::io::Error::other)?;
+        Ok(())
+    })();
+    written.map_err(|e| crate::error::IoError::new(path, e))
+}
+
+/// `count` frame indices spread evenly over `start..start + len`, first and last included.
+pub fn spread(start: usize, len: usize, count: usize) -> Vec<usize> {
+    (0..count).map(|i| start + i * len.saturating_sub(1) / count.saturating_sub(1).max(1)).collect()
+}
+
+/// A film strip of `count` frames spread over one phase of a clip (the whole clip if it has no
+/// such phase), as the contact sheets show it.
+pub fn phase_strip(body: &Body, clip: &crate::motion::clip::Clip, phase: &str, count: usize) -> Image {
+    let (start, end) =
+        clip.phases.iter().find(|s| s.phase == phase).map_or((0, clip.frame_count()), |s| (s.start, s.end));
+    film_strip(body, clip, &spread(start, end - start, count), 1.1, (110, 150))
+}
+
+/// Both bodies at rest and in a strong pose, from the front and the side (docs/bodies.png).
+pub fn bodies_figure(bodies: &[Body]) -> Image {
+    let mut panels = Vec::new();
+    for body in bodies {
+        for mut pose in [Pose::rest(), crate::motion::demo::strong_pose()] {
+            crate::motion::demo::rest_on_floor(&body.rest, &mut pose);
+            for yaw in [0.0f32, 1.2] {
+                let cam = OrbitCamera {
+                    yaw,
+                    pitch: 0.12,
+                    distance: 3.6,
+                    target: Vec3::new(0.0, 0.85, 0.0),
+                    follow: false,
+                };
+                panels.push(render(body, &pose, &cam, 360, 480));
+            }
+        }
+    }
+    sheet(&panels, 4)
 }

@@ -106,8 +106,8 @@ pub struct TrainFile {
 
 impl TrainFile {
     #[cfg(not(target_arch = "wasm32"))]
-    pub fn from_toml(file: &str, text: &str) -> Result<TrainFile, String> {
-        toml::from_str(text).map_err(|e| format!("{file}: {e}"))
+    pub fn from_toml(file: &str, text: &str) -> Result<TrainFile, super::VaeError> {
+        toml::from_str(text).map_err(|source| super::VaeError::Config { file: file.into(), source })
     }
 
     pub fn vae_config(&self, groups: Vec<Vec<usize>>) -> VaeConfig {
@@ -134,13 +134,13 @@ pub struct LogRow {
     pub kl: f32,
     pub initial: f32,
     #[serde(default)]
+    pub initial_vertices: f32,
+    #[serde(default)]
     pub joints: f32,
     #[serde(default)]
     pub vertices: f32,
     #[serde(default)]
     pub floor: f32,
-    #[serde(default)]
-    pub initial_vertices: f32,
     #[serde(default)]
     pub spectrum: f32,
     #[serde(default)]

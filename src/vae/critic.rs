@@ -149,25 +149,19 @@ impl CriticWeights {
         bin_name: &str,
         bin: Vec<u8>,
         device: &Device,
-    ) -> Result<CriticWeights, String> {
-        let meta: CriticMeta =
-            serde_json::from_str(meta_text).map_err(|e| format!("{meta_name}: not critic metadata ({e})"))?;
+    ) -> Result<CriticWeights, super::VaeError> {
+        let meta: CriticMeta = super::weights::parse_meta(meta_name, "critic", meta_text)?;
         let model = super::weights::load_into(Self::config(&meta).init(device), bin_name, meta_name, bin)?;
         Ok(CriticWeights { meta, model })
     }
 
-    pub fn read(path: &std::path::Path, device: &Device) -> Result<CriticWeights, String> {
+    pub fn read(path: &std::path::Path, device: &Device) -> Result<CriticWeights, super::VaeError> {
         let f = super::weights::Pair::read(path)?;
         Self::from_bytes(&f.json_name, &f.json, &f.bin_name, f.bin, device)
     }
 
-    pub fn write(&self, path: &std::path::Path) -> Result<(), String> {
-        use super::weights::{model_bytes, with_ext};
-        let bin = with_ext(path, "bin");
-        std::fs::write(&bin, model_bytes(&self.model)?).map_err(|e| format!("{}: {e}", bin.display()))?;
-        let json = with_ext(path, "json");
-        std::fs::write(&json, serde_json::to_string_pretty(&self.meta).map_err(|e| e.to_string())?)
-            .map_err(|e| format!("{}: {e}", json.display()))
+    pub fn write(&self, path: &std::path::Path) -> Result<(), super::VaeError> {
+        super::weights::Pair::write(path, &self.meta, &self.model)
     }
 }
 
@@ -218,7 +212,7 @@ pub mod training {
         epochs: usize,
         seed: u64,
         progress: &mut dyn FnMut(usize, f32),
-    ) -> Result<CriticWeights, String> {
+    ) -> Result<CriticWeights, crate::vae::VaeError> {
         let started = std::time::Instant::now();
         let split = Split::load(o, dir, false, fps)?;
         let groups = crate::vae::model::VaeConfig::groups_for(o, false);
@@ -275,7 +269,7 @@ pub mod training {
         }
         let model = model.valid();
         let held_out_accuracy = accuracy(&model, &split.test);
-        let manifest = std::fs::read(dir.join("manifest.json")).map_err(|e| e.to_string())?;
+        let manifest = crate::error::read(&dir.join("manifest.json"))?;
         let heads = o.groups().map(|(p, _, g)| format!("{}.{}", o.phases[p].name, g.name)).collect();
         Ok(CriticWeights {
             meta: CriticMeta {

@@ -162,7 +162,12 @@ pub struct Split {
 
 impl Split {
     /// Loads every trial of the dataset in `dir`, resampled to `fps`.
-    pub fn load(o: &Ontology, dir: &std::path::Path, baseline: bool, fps: f32) -> Result<Split, String> {
+    pub fn load(
+        o: &Ontology,
+        dir: &std::path::Path,
+        baseline: bool,
+        fps: f32,
+    ) -> Result<Split, crate::dataset::DatasetError> {
         let m = crate::dataset::read_manifest(dir)?;
         let slots = if baseline { 1 } else { o.phases.len() };
         let mut split = Split {
@@ -190,7 +195,7 @@ impl Split {
             }
         }
         if split.train.iter().any(|p| p.is_empty()) {
-            return Err(format!("{}: no training trials for some phase", dir.display()));
+            return Err(crate::dataset::DatasetError::NoTrials { dir: dir.display().to_string() });
         }
         Ok(split)
     }

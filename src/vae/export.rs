@@ -22,7 +22,7 @@ pub const REFERENCE_SEEDS: [u64; 3] = [100, 200, 300];
 /// - `start`: the pose the fall starts from, [25, 6];
 /// - `phase<p>/labels`, `phase<p>/z` (the latent, temperature applied), `phase<p>/frames`
 ///   (what generation made of them, each phase from the last frame of the one before, [T, 150]).
-pub fn decoder_npz(w: &Weights, temperature: f32, device: &Device) -> Result<Vec<u8>, String> {
+pub fn decoder_npz(w: &Weights, temperature: f32, device: &Device) -> Result<Vec<u8>, super::VaeError> {
     let mut entries: Vec<(String, Array)> = Vec::new();
     let cfg = w.meta.settings.vae_config(w.meta.groups.clone());
     let config = serde_json::json!({
@@ -42,9 +42,13 @@ pub fn decoder_npz(w: &Weights, temperature: f32, device: &Device) -> Result<Vec
     entries.push(("config".into(), Array::string(&config.to_string())));
     entries.push(("variant".into(), Array::string(&w.meta.variant)));
     for t in w.model.collect(None, None, true) {
-        let data = burn::store::bridge::to_data(&t).map_err(|e| format!("{}: {e:?}", t.name))?;
+        let tensor_error = |e: &dyn std::fmt::Debug| super::VaeError::Tensor {
+            what: t.name.clone(),
+            reason: format!("{e:?}"),
+        };
+        let data = burn::store::bridge::to_data(&t).map_err(|e| tensor_error(&e))?;
         let shape = data.shape().to_vec();
-        let values = data.convert::<f32>().try_into_vec::<f32>().map_err(|e| format!("{}: {e:?}", t.name))?;
+        let values = data.convert::<f32>().try_into_vec::<f32>().map_err(|e| tensor_error(&e))?;
         entries.push((format!("param/{}", t.name), Array::f32(shape, values)));
     }
     let start = w.meta.start_frame;

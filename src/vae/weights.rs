@@ -1,5 +1,5 @@
-//! Trained weights as shipped: the decoders' record (the encoders are only for training) (Burn's burnpack bytes) and the metadata
-//! everything else needs to use them (ontology, model config, frame rate, duration statistics,
+//! Trained weights as shipped: the decoders' record (Burn's burnpack bytes; the encoders are
+//! only for training and evaluation) and the metadata everything else needs to use them (ontology, model config, frame rate, duration statistics,
 //! the start pose, a hash of the training data, the losses it reached). Loaded from bytes, so
 //! the app reads the same files the CLI writes.
 
@@ -7,9 +7,11 @@ use burn::prelude::*;
 use burn::store::ModuleRecord;
 use serde::{Deserialize, Serialize};
 
+use super::VaeError;
 use super::config::{LogRow, TrainFile};
 use super::data::{DurationStats, Frame};
 use super::model::{FallDecoder, FallVae};
+use crate::error;
 use crate::score::ontology::Ontology;
 
 /// Format version of the metadata; a file with another version is refused by name.
@@ -57,24 +59,18 @@ impl Weights {
         bin_name: &str,
         bin: Vec<u8>,
         device: &Device,
-    ) -> Result<Weights, String> {
-        let meta: WeightsMeta = serde_json::from_str(meta_text)
-            .map_err(|e| format!("{meta_name}: not fallgen weights metadata ({e})"))?;
+    ) -> Result<Weights, VaeError> {
+        let meta: WeightsMeta = parse_meta(meta_name, "fallgen weights", meta_text)?;
         if meta.format != FORMAT {
-            return Err(format!("{meta_name}: weights format {} (this build reads {FORMAT})", meta.format));
+            return Err(VaeError::Version { file: meta_name.into(), found: meta.format, expected: FORMAT });
         }
         let ours = Ontology::falls();
         if meta.ontology != ours {
-            return Err(format!(
-                "{meta_name}: the weights were trained on another ontology than this build's data/ontology.json"
-            ));
+            return Err(VaeError::Ontology { file: meta_name.into() });
         }
         let groups = super::model::VaeConfig::groups_for(&ours, meta.baseline);
         if meta.groups != groups {
-            return Err(format!(
-                "{meta_name}: attribute groups {:?} do not match the ontology's {:?}",
-                meta.groups, groups
-            ));
+            return Err(VaeError::Groups { file: meta_name.into(), found: meta.groups, expected: groups });
         }
         let cfg = meta.settings.vae_config(meta.groups.clone());
         let model = load_into(cfg.init_decoders(device), bin_name, meta_name, bin)?;
@@ -82,47 +78,35 @@ impl Weights {
     }
 
     /// Reads `path.json` and `path.bin`.
-    pub fn read(path: &std::path::Path, device: &Device) -> Result<Weights, String> {
+    pub fn read(path: &std::path::Path, device: &Device) -> Result<Weights, VaeError> {
         let f = Pair::read(path)?;
         Weights::from_bytes(&f.json_name, &f.json, &f.bin_name, f.bin, device)
     }
 
     /// Writes `path.json` and `path.bin`.
-    pub fn write(meta: &WeightsMeta, model: &FallDecoder, path: &std::path::Path) -> Result<(), String> {
-        if let Some(parent) = path.parent() {
-            std::fs::create_dir_all(parent).map_err(|e| format!("{}: {e}", parent.display()))?;
-        }
-        let bytes = model_bytes(model)?;
-        let bin = with_ext(path, "bin");
-        std::fs::write(&bin, bytes).map_err(|e| format!("{}: {e}", bin.display()))?;
-        let json = with_ext(path, "json");
-        std::fs::write(&json, serde_json::to_string_pretty(meta).map_err(|e| e.to_string())?)
-            .map_err(|e| format!("{}: {e}", json.display()))
+    pub fn write(meta: &WeightsMeta, model: &FallDecoder, path: &std::path::Path) -> Result<(), VaeError> {
+        Pair::write(path, meta, model)
     }
 }
 
 /// A training checkpoint: the whole model (encoders too, to go on training) and the metadata
 /// as it stood.
-pub fn write_checkpoint(meta: &WeightsMeta, model: &FallVae, path: &std::path::Path) -> Result<(), String> {
-    let bin = with_ext(path, "bin");
-    std::fs::write(&bin, model_bytes(model)?).map_err(|e| format!("{}: {e}", bin.display()))?;
-    let json = with_ext(path, "json");
-    std::fs::write(&json, serde_json::to_string_pretty(meta).map_err(|e| e.to_string())?)
-        .map_err(|e| format!("{}: {e}", json.display()))
+pub fn write_checkpoint(meta: &WeightsMeta, model: &FallVae, path: &std::path::Path) -> Result<(), VaeError> {
+    Pair::write(path, meta, model)
 }
 
 /// Reads a checkpoint written by [`write_checkpoint`].
-pub fn read_checkpoint(path: &std::path::Path, device: &Device) -> Result<(WeightsMeta, FallVae), String> {
+pub fn read_checkpoint(path: &std::path::Path, device: &Device) -> Result<(WeightsMeta, FallVae), VaeError> {
     let f = Pair::read(path)?;
-    let meta: WeightsMeta =
-        serde_json::from_str(&f.json).map_err(|e| format!("{}: not a checkpoint ({e})", f.json_name))?;
+    let meta: WeightsMeta = parse_meta(&f.json_name, "checkpoint", &f.json)?;
     let model = meta.settings.vae_config(meta.groups.clone()).init(device);
     let model = load_into(model, &f.bin_name, &f.json_name, f.bin)?;
     Ok((meta, model))
 }
 
-/// A weights file's two halves as read from disk: `path.json` (text) and `path.bin` (bytes),
-/// with their names for messages.
+/// A weights file's two halves, `path.json` (text) and `path.bin` (bytes), with their names
+/// for messages: every model the project ships (decoders, checkpoints, the critic, the
+/// recognizer) is read and written as one.
 pub struct Pair {
     pub json_name: String,
     pub json: String,
@@ -131,30 +115,66 @@ pub struct Pair {
 }
 
 impl Pair {
-    pub fn read(path: &std::path::Path) -> Result<Pair, String> {
+    pub fn read(path: &std::path::Path) -> Result<Pair, VaeError> {
         let (json, bin) = (with_ext(path, "json"), with_ext(path, "bin"));
         Ok(Pair {
-            json: std::fs::read_to_string(&json).map_err(|e| format!("{}: {e}", json.display()))?,
-            bin: std::fs::read(&bin).map_err(|e| format!("{}: {e}", bin.display()))?,
+            json: error::read_to_string(&json)?,
+            bin: error::read(&bin)?,
             json_name: json.display().to_string(),
             bin_name: bin.display().to_string(),
         })
     }
+
+    /// Writes `path.bin` (the module's record) and `path.json` (the metadata), making the
+    /// folder if needed.
+    pub fn write<M: Module>(
+        path: &std::path::Path,
+        meta: &impl Serialize,
+        model: &M,
+    ) -> Result<(), VaeError> {
+        if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+            error::create_dir_all(parent)?;
+        }
+        error::write(&with_ext(path, "bin"), model_bytes(model)?)?;
+        let json = serde_json::to_string_pretty(meta).expect("metadata is plain data");
+        Ok(error::write(&with_ext(path, "json"), json)?)
+    }
+}
+
+/// Reads metadata of type `T` from `text`; `what` says what `file` was expected to be.
+pub fn parse_meta<T: serde::de::DeserializeOwned>(
+    file: &str,
+    what: &'static str,
+    text: &str,
+) -> Result<T, VaeError> {
+    serde_json::from_str(text).map_err(|source| VaeError::Meta { file: file.into(), what, source })
 }
 
 /// Loads burnpack bytes into `model` (built from what `meta_name` describes), or says which
 /// file does not fit.
-pub fn load_into<M: Module>(model: M, bin_name: &str, meta_name: &str, bytes: Vec<u8>) -> Result<M, String> {
+pub fn load_into<M: Module>(
+    model: M,
+    bin_name: &str,
+    meta_name: &str,
+    bytes: Vec<u8>,
+) -> Result<M, VaeError> {
     let record = ModuleRecord::from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes))
-        .map_err(|e| format!("{bin_name}: not a weights file ({e:?})"))?;
-    model.try_load_record(record).map_err(|e| {
-        format!("{bin_name}: the weights do not fit the model that {meta_name} describes ({e:?})")
+        .map_err(|e| VaeError::Record { file: bin_name.into(), reason: format!("{e:?}") })?;
+    model.try_load_record(record).map_err(|e| VaeError::Fit {
+        bin: bin_name.into(),
+        meta: meta_name.into(),
+        reason: format!("{e:?}"),
     })
 }
 
 /// A model's record as bytes.
-pub fn model_bytes<M: Module>(model: &M) -> Result<Vec<u8>, String> {
-    Ok(model.clone().into_record().into_bytes().map_err(|e| format!("saving weights: {e:?}"))?.to_vec())
+pub fn model_bytes<M: Module>(model: &M) -> Result<Vec<u8>, VaeError> {
+    let bytes = model
+        .clone()
+        .into_record()
+        .into_bytes()
+        .map_err(|e| VaeError::Tensor { what: "saving weights".into(), reason: format!("{e:?}") })?;
+    Ok(bytes.to_vec())
 }
 
 /// `path` with `.ext` appended (weights paths have no extension of their own).

@@ -44,3 +44,21 @@ pub fn open_motion(
         _ => Err(FormatError::new(name, "file name", "not a motion file: open a .bvh or an .npz")),
     }
 }
+
+/// Writes a clip in the format its file name asks for: `.npz` (AMASS-style, `body` as its
+/// gender), `.bvh` (on `rest`, the body's skeleton) or `.json` (the frames as the page's API
+/// gives them).
+pub fn save_motion(
+    name: &str,
+    clip: &crate::motion::clip::Clip,
+    body: crate::motion::body::BodyKind,
+    rest: &crate::motion::kinematics::RestSkeleton,
+) -> Result<Vec<u8>, FormatError> {
+    let ext = name.rsplit('.').next().unwrap_or("").to_ascii_lowercase();
+    match ext.as_str() {
+        "npz" => Ok(amass::write(clip, body.name())),
+        "bvh" => Ok(bvh::write(clip, rest).into_bytes()),
+        "json" => Ok(clip.frames_json().to_string().into_bytes()),
+        _ => Err(FormatError::new(name, "file name", "write .npz, .bvh or .json")),
+    }
+}

@@ -189,17 +189,6 @@ pub fn read_npy(file: &str, name: &str, b: &[u8]) -> Result<Array, FormatError> 
     Ok(Array { shape, data })
 }
 
-fn crc32(data: &[u8]) -> u32 {
-    let mut crc = !0u32;
-    for &b in data {
-        crc ^= b as u32;
-        for _ in 0..8 {
-            crc = if crc & 1 != 0 { (crc >> 1) ^ 0xEDB8_8320 } else { crc >> 1 };
-        }
-    }
-    !crc
-}
-
 /// An `.npz`: each array stored uncompressed as `<name>.npy`, in the given order.
 pub fn write_npz<S: AsRef<str>>(entries: &[(S, Array)]) -> Vec<u8> {
     let mut out = Vec::new();
@@ -209,7 +198,7 @@ pub fn write_npz<S: AsRef<str>>(entries: &[(S, Array)]) -> Vec<u8> {
     for (name, a) in entries {
         let name = format!("{}.npy", name.as_ref());
         let data = write_npy(a);
-        let crc = crc32(&data);
+        let crc = crc32fast::hash(&data);
         let offset = out.len() as u32;
         let local = |sig: u32, out: &mut Vec<u8>, central: bool| {
             out.extend(sig.to_le_bytes());
@@ -305,7 +294,7 @@ pub fn read_npz(file: &str, b: &[u8]) -> Result<BTreeMap<String, Array>, FormatE
                 )));
             }
         };
-        if crc32(&data) != crc {
+        if crc32fast::hash(&data) != crc {
             return Err(entry_err("checksum mismatch: the file is corrupt".into()));
         }
         let key = name.strip_suffix(".npy").unwrap_or(&name).to_string();

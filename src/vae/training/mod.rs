@@ -2,6 +2,8 @@
 //! initial pose, masked L2 on the parameters + KL + initial-pose continuity, Adam, on-the-fly
 //! augmentation, a log row per epoch.
 
+pub mod run;
+
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::prelude::*;
 

@@ -1,0 +1,103 @@
+//! Arguments more than one command takes, defined once.
+
+use std::path::PathBuf;
+
+use clap::{Args, ValueEnum};
+use fallgen::motion::body::{Body, BodyKind};
+
+/// Where the bodies are.
+#[derive(Args)]
+pub struct Bodies {
+    /// The folder of the bodies' .glb files.
+    #[arg(long, default_value = "data/bodies")]
+    pub bodies: PathBuf,
+}
+
+impl Bodies {
+    pub fn load_all(&self) -> anyhow::Result<std::collections::BTreeMap<BodyKind, Body>> {
+        Ok(fallgen::dataset::load_bodies(&self.bodies)?)
+    }
+
+    pub fn load(&self, kind: BodyKind) -> anyhow::Result<Body> {
+        Ok(fallgen::dataset::load_body(&self.bodies.join(kind.file_name()))?)
+    }
+}
+
+/// Where the dataset and the bodies are.
+#[derive(Args)]
+pub struct Data {
+    /// The dataset folder (manifest.json and one npz a trial).
+    #[arg(long, default_value = "data/dataset")]
+    pub dir: PathBuf,
+    #[command(flatten)]
+    pub bodies: Bodies,
+}
+
+/// One of the shipped bodies.
+#[derive(Clone, Copy, ValueEnum)]
+pub enum BodyArg {
+    Male,
+    Female,
+}
+
+impl From<BodyArg> for BodyKind {
+    fn from(b: BodyArg) -> BodyKind {
+        match b {
+            BodyArg::Male => BodyKind::Male,
+            BodyArg::Female => BodyKind::Female,
+        }
+    }
+}
+
+/// A body and where to find it.
+#[derive(Args)]
+pub struct BodyChoice {
+    /// The body the motion is played on.
+    #[arg(long, value_enum, default_value = "male")]
+    pub body: BodyArg,
+    #[command(flatten)]
+    pub bodies: Bodies,
+}
+
+impl BodyChoice {
+    pub fn kind(&self) -> BodyKind {
+        self.body.into()
+    }
+
+    pub fn load(&self) -> anyhow::Result<Body> {
+        self.bodies.load(self.kind())
+    }
+}
+
+/// Where the Burn backend trains.
+#[derive(Clone, Copy, ValueEnum)]
+pub enum Backend {
+    /// Burn's CPU backend.
+    Flex,
+    /// A GPU through wgpu (needs a build with `--features wgpu`).
+    Wgpu,
+}
+
+impl Backend {
+    pub fn device(self) -> anyhow::Result<burn::prelude::Device> {
+        match self {
+            Backend::Flex => Ok(burn::prelude::Device::flex()),
+            #[cfg(feature = "wgpu")]
+            Backend::Wgpu => Ok(burn::prelude::Device::wgpu(burn::tensor::DeviceKind::DefaultDevice)),
+            #[cfg(not(feature = "wgpu"))]
+            Backend::Wgpu => anyhow::bail!(
+                "this fallgen was built without the wgpu feature: cargo run --release --features wgpu -- train ..."
+            ),
+        }
+    }
+}
+
+/// Reads the weights pair at a path without extension.
+pub fn weights(path: &std::path::Path) -> anyhow::Result<fallgen::vae::weights::Weights> {
+    Ok(fallgen::vae::weights::Weights::read(path, &burn::prelude::Device::flex())?)
+}
+
+/// Writes a file, saying which one failed.
+pub fn write(path: &std::path::Path, bytes: impl AsRef<[u8]>) -> anyhow::Result<()> {
+    Ok(fallgen::error::write(path, bytes)?)
+}

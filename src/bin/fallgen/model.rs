@@ -1,0 +1,324 @@
+//! Commands of the model: train it, generate with it, check and time what it makes.
+
+use std::path::{Path, PathBuf};
+
+use clap::Subcommand;
+use fallgen::score::ontology::Ontology;
+use fallgen::vae::training::run::{Progress, Run, Sink};
+
+use crate::args::{self, Backend, Bodies, BodyArg, Data};
+use crate::say;
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// Train a model (the cyclic VAE or the ACTOR baseline) on the dataset's training split.
+    Train {
+        /// TOML with [model] and [train] tables (configs/*.toml).
+        #[arg(long)]
+        config: PathBuf,
+        /// Writes OUT.bin (weights), OUT.json (metadata), OUT.csv (loss log), OUT.vae.* (the
+        /// whole model).
+        #[arg(long)]
+        out: PathBuf,
+        /// Train the ACTOR baseline (one pair over the whole fall) instead.
+        #[arg(long)]
+        baseline: bool,
+        #[command(flatten)]
+        data: Data,
+        /// Override the config's epochs.
+        #[arg(long)]
+        epochs: Option<usize>,
+        /// Go on from OUT.ckpt (written every `checkpoint_every` epochs).
+        #[arg(long)]
+        resume: bool,
+        #[arg(long, value_enum, default_value = "flex")]
+        backend: Backend,
+        /// Instead of training, time this many steps of the glitch phase part by part and
+        /// print where a step's time goes (Markdown).
+        #[arg(long)]
+        profile: Option<usize>,
+    },
+    /// Train the critic (a per-phase temporal CNN that reads labels, for the label loss on
+    /// prior samples; not the evaluation's recognizer).
+    TrainCritic {
+        #[arg(long, default_value = "weights/critic")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 40)]
+        epochs: usize,
+        #[arg(long, default_value_t = 23)]
+        seed: u64,
+        #[arg(long, default_value_t = 15.0)]
+        fps: f32,
+        #[command(flatten)]
+        data: Data,
+    },
+    /// Generate a fall with trained weights, phase by phase; writes npz, bvh or json.
+    Generate {
+        /// The weights' path without extension (as given to `train --out`).
+        #[arg(long, default_value = "weights/concat")]
+        weights: PathBuf,
+        /// A preset as the app's links hold it: impact=head.shot&glitch=stumble&fall=release
+        /// (words not given keep their defaults; seed=7.3.12, dur=0.8,auto,2 and temp=0.5 too).
+        labels: String,
+        /// One seed, or one per phase separated by dots (7.3.12); default: the preset's.
+        #[arg(long)]
+        seed: Option<String>,
+        /// Frames of each phase, dotted (40.60.90); default: the preset's durations, else the
+        /// data's mean for the labels.
+        #[arg(long)]
+        frames: Option<String>,
+        /// Default: the preset's (1).
+        #[arg(long)]
+        temperature: Option<f32>,
+        /// The body it is settled on the floor for (and a BVH's skeleton); default: the
+        /// preset's (male).
+        #[arg(long, value_enum)]
+        body: Option<BodyArg>,
+        #[command(flatten)]
+        bodies: Bodies,
+        /// The critic that picks the best of `pick=` candidates.
+        #[arg(long, default_value = "weights/critic")]
+        critic: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Generate every label combination with a few seeds and check each fall (finite, above
+    /// the floor, continuous across phases); fails if any fall fails.
+    GenerateCheck {
+        #[arg(long)]
+        weights: PathBuf,
+        #[arg(long, default_value_t = 2)]
+        seeds: u64,
+        /// Check only every n-th combination (1: all).
+        #[arg(long, default_value_t = 1)]
+        every: usize,
+        #[arg(long, default_value_t = 1.0)]
+        temperature: f32,
+        /// The real trials' signature rates are read from here.
+        #[command(flatten)]
+        data: Data,
+    },
+    /// Time generating whole falls natively (burn-flex): the median of `runs` after warm-up,
+    /// printed as JSON (scripts/bench puts it beside the browser's numbers).
+    BenchGenerate {
+        #[arg(long, default_value = "weights/concat")]
+        weights: PathBuf,
+        #[arg(long, default_value_t = 30)]
+        runs: usize,
+        #[command(flatten)]
+        bodies: Bodies,
+    },
+    /// Write the decoders' tensors by path and one reference fall (inputs and each phase's
+    /// output) as .npz, for running the same decoder in another framework
+    /// (benches/torch_decoder.py does, in PyTorch).
+    ExportDecoder {
+        #[arg(long, default_value = "weights/concat")]
+        weights: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+/// Training's progress on stderr: a bar, the losses, the time left.
+struct Terminal;
+
+impl Sink for Terminal {
+    fn resumed(&mut self, epoch: usize, checkpoint: &Path) {
+        say!("resuming at epoch {epoch} from {}", checkpoint.display());
+    }
+
+    fn epoch(&mut self, row: &fallgen::vae::config::LogRow, p: &Progress) {
+        let bar = (row.epoch * 20 / p.epochs.max(1)).min(20);
+        eprintln!(
+            "[{}{}] epoch {:>4}/{}  params {:.5}  kl {:.3}  initial {:.5} ({:.5} on the skin)  joints {:.5}  vertices {:.5}  floor {:.6}  spectrum {:.5}  critic {:.4}  {:.1} steps/s ({} an epoch)  {:.0} s left",
+            "#".repeat(bar),
+            " ".repeat(20 - bar),
+            row.epoch,
+            p.epochs,
+            row.params,
+            row.kl,
+            row.initial,
+            row.initial_vertices,
+            row.joints,
+            row.vertices,
+            row.floor,
+            row.spectrum,
+            row.critic,
+            row.steps_per_s,
+            p.steps_per_epoch,
+            p.seconds_left
+        );
+    }
+
+    fn checkpoint(&mut self, epoch: usize, path: &Path, written: Result<(), &fallgen::vae::VaeError>) {
+        match written {
+            Ok(()) => eprintln!("checkpoint at epoch {epoch}: {}", path.display()),
+            Err(e) => eprintln!("checkpoint at epoch {epoch} not written: {}", fallgen::error::report(e)),
+        }
+    }
+}
+
+/// "7.3.12" -> [7, 3, 12].
+fn dotted<T: std::str::FromStr>(what: &str, text: &str) -> anyhow::Result<Vec<T>> {
+    text.split('.')
+        .map(|s| s.parse::<T>().map_err(|_| anyhow::anyhow!("{what} '{text}': numbers separated by dots")))
+        .collect()
+}
+
+pub fn run(command: Command) -> anyhow::Result<()> {
+    match command {
+        Command::Train { config, out, baseline, data, epochs, resume, backend, profile } => {
+            let bodies = data.bodies.load_all()?;
+            let device = backend.device()?.autodiff();
+            let run = Run::new(&config, &out, baseline, &data.dir, &bodies, epochs, device)?;
+            if let Some(steps) = profile {
+                say!("{}", run.profile(steps)?.markdown());
+                return Ok(());
+            }
+            let trained = run.train(resume, &mut Terminal)?;
+            say!(
+                "trained in {:.0} s: {}.bin; held-out joint error {:.1} mm",
+                trained.meta.training_seconds,
+                trained.out.display(),
+                trained.meta.held_out_joint_error_mm.unwrap_or(f32::NAN)
+            );
+        }
+        Command::TrainCritic { out, epochs, seed, fps, data } => {
+            let o = Ontology::falls();
+            let bodies = data.bodies.load_all()?;
+            let w = fallgen::vae::critic::training::train(
+                &o,
+                &data.dir,
+                &bodies,
+                fps,
+                epochs,
+                seed,
+                &mut |e, loss| eprintln!("critic epoch {e:>3}/{epochs}  loss {loss:.4}"),
+            )?;
+            w.write(&out)?;
+            let heads: Vec<String> = w
+                .meta
+                .heads
+                .iter()
+                .zip(&w.meta.held_out_accuracy)
+                .map(|(h, a)| format!("{h} {a:.2}"))
+                .collect();
+            say!(
+                "critic in {:.0} s: {}.bin; held out: {}",
+                w.meta.training_seconds,
+                out.display(),
+                heads.join(", ")
+            );
+        }
+        Command::Generate { weights, labels, seed, frames, temperature, body, bodies, critic, out } => {
+            generate(&weights, &labels, seed, frames, temperature, body, &bodies, &critic, &out)?
+        }
+        Command::GenerateCheck { weights, seeds, every, temperature, data } => {
+            let w = args::weights(&weights)?;
+            let bodies = data.bodies.load_all()?;
+            let c = fallgen::eval::generated::check(&w, &bodies, seeds, every, temperature);
+            say!(
+                "{} falls generated, {} with problems; before settling on the floor {} went more than 2 cm below it (deepest {:.3} m)",
+                c.checked,
+                c.failed.len(),
+                c.raw_below,
+                c.raw_worst
+            );
+            // Beside the real data's rates (the held-out and training trials at the model's rate).
+            let real = fallgen::eval::real_signature_rates(&w.meta.ontology, &data.dir, &bodies, w.meta.fps)
+                .unwrap_or_default();
+            say!(
+                "label signatures (share of falls asked for the value that pass; real trials at {} fps beside):",
+                w.meta.fps
+            );
+            for (k, (p, n)) in &c.signatures {
+                say!(
+                    "  {k:<24} {:.2} of {n:>5}   real {}",
+                    *p as f32 / (*n).max(1) as f32,
+                    real.get(k).map_or("-".to_string(), |r| format!("{r:.2}"))
+                );
+            }
+            if !c.failed.is_empty() {
+                anyhow::bail!("{}", c.failed.into_iter().take(20).collect::<Vec<_>>().join("\n"));
+            }
+        }
+        Command::BenchGenerate { weights, runs, bodies } => {
+            let w = args::weights(&weights)?;
+            let body = bodies.load(fallgen::motion::body::BodyKind::Male)?;
+            say!("{}", serde_json::to_string(&fallgen::vae::bench::run(&w, &body, runs))?);
+        }
+        Command::ExportDecoder { weights, out } => {
+            let w = args::weights(&weights)?;
+            let bytes = fallgen::vae::export::decoder_npz(&w, 1.0, &burn::prelude::Device::flex())?;
+            args::write(&out, bytes)?;
+            say!(
+                "{}: {} decoders of {} and a reference fall",
+                out.display(),
+                w.model.phases.len(),
+                weights.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn generate(
+    weights: &Path,
+    labels: &str,
+    seed: Option<String>,
+    frames: Option<String>,
+    temperature: Option<f32>,
+    body: Option<BodyArg>,
+    bodies: &Bodies,
+    critic: &Path,
+    out: &Path,
+) -> anyhow::Result<()> {
+    use fallgen::score::preset::{Limits, Preset};
+    let w = args::weights(weights)?;
+    let o = &w.meta.ontology;
+    let (preset, notices) = Preset::parse_over(&Preset::default_for(o), o, &Limits::default(), labels);
+    if !notices.is_empty() {
+        anyhow::bail!("'{labels}': {}", notices.join("; "));
+    }
+    let seeds: Vec<u64> = match seed {
+        Some(s) => dotted("seed", &s)?,
+        None => preset.seeds.clone(),
+    };
+    let lengths: Vec<Option<usize>> = match frames {
+        Some(f) => dotted::<usize>("frames", &f)?.into_iter().map(Some).collect(),
+        None => preset.frames(w.meta.fps),
+    };
+    let temperature = temperature.unwrap_or(preset.temperature);
+    let max = w.meta.settings.model.max_frames;
+    if let Some(bad) = lengths.iter().flatten().find(|&&n| n == 0 || n > max) {
+        anyhow::bail!("frames: {bad} is not a phase length this model makes (1 to {max})");
+    }
+    if !(0.0..=10.0).contains(&temperature) {
+        anyhow::bail!("temperature {temperature}: use 0 (the mean fall) to about 2");
+    }
+    let device = burn::prelude::Device::flex();
+    let critic = if preset.pick > 1 {
+        Some(fallgen::vae::critic::CriticWeights::read(critic, &device)?)
+    } else {
+        None
+    };
+    let raw = fallgen::vae::inference::generate_fall_picked(
+        &w,
+        critic.as_ref().map(|c| &c.model),
+        &preset.labels,
+        &seeds,
+        &lengths,
+        temperature,
+        preset.pick,
+        &device,
+    );
+    let kind = body.map_or(preset.body, Into::into);
+    let b = bodies.load(kind)?;
+    let clip = fallgen::vae::inference::settle(&raw, &b);
+    let out_name = out.display().to_string();
+    let bytes = fallgen::motion::formats::save_motion(&out_name, &clip, kind, &b.rest)?;
+    args::write(out, bytes)?;
+    say!("{}: {} frames at {} fps -> {out_name}", clip.name, clip.frame_count(), clip.fps);
+    Ok(())
+}

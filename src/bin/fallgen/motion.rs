@@ -1,0 +1,137 @@
+//! Commands on bodies and motion files: inspect, convert, render.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context as _;
+use clap::Subcommand;
+use fallgen::figures::render;
+use fallgen::motion::clip::Clip;
+use fallgen::motion::kinematics::{RestSkeleton, forward};
+use fallgen::motion::skeleton::JOINT_NAMES;
+
+use crate::args::{self, Bodies, BodyChoice};
+use crate::say;
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// Print what a body file holds.
+    BodyInfo { file: PathBuf },
+    /// Convert motion between AMASS-style npz and BVH (by file extension).
+    Convert {
+        input: PathBuf,
+        output: PathBuf,
+        /// Joint-name map (JSON) for BVH skeletons that do not use SMPL's joint names.
+        #[arg(long)]
+        map: Option<PathBuf>,
+        /// The body whose skeleton a written BVH carries.
+        #[command(flatten)]
+        body: BodyChoice,
+    },
+    /// Render a motion file (npz or bvh) as a film strip.
+    Strip {
+        input: PathBuf,
+        #[command(flatten)]
+        body: BodyChoice,
+        #[arg(long, default_value = "strip.png")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 10)]
+        frames: usize,
+    },
+    /// Print the world positions of the 24 joints in one frame of a motion file (JSON, metres).
+    Positions {
+        input: PathBuf,
+        #[arg(long, default_value_t = 0)]
+        frame: usize,
+        #[arg(long)]
+        map: Option<PathBuf>,
+        #[command(flatten)]
+        body: BodyChoice,
+    },
+    /// Render both shipped bodies, at rest and in a strong pose, from the front and the side.
+    RenderBodies {
+        #[command(flatten)]
+        bodies: Bodies,
+        #[arg(long, default_value = "docs/bodies.png")]
+        out: PathBuf,
+    },
+}
+
+/// Reads a motion file (npz or bvh) into a clip; `map` names a BVH's joints.
+pub fn read_motion(path: &Path, map: Option<&Path>) -> anyhow::Result<Clip> {
+    let name = path.display().to_string();
+    let bytes = fallgen::error::read(path)?;
+    let map = match map {
+        Some(m) => {
+            let text = fallgen::error::read_to_string(m)?;
+            Some(fallgen::motion::formats::bvh::JointMap::from_json(&m.display().to_string(), &text)?)
+        }
+        None => None,
+    };
+    Ok(fallgen::motion::formats::open_motion(&name, &bytes, map.as_ref())?)
+}
+
+/// A film strip of `frames` frames spread over the whole clip.
+pub fn strip(body: &fallgen::motion::body::Body, clip: &Clip, frames: usize, yaw: f32) -> render::Image {
+    render::film_strip(body, clip, &render::spread(0, clip.frame_count(), frames), yaw, (200, 280))
+}
+
+pub fn run(command: Command) -> anyhow::Result<()> {
+    match command {
+        Command::BodyInfo { file } => {
+            let b = fallgen::dataset::load_body(&file)?;
+            say!(
+                "{}: {} vertices, {} triangles, height {:.3} m, pelvis {:.3} m",
+                b.name,
+                b.positions.len(),
+                b.indices.len() / 3,
+                b.height(),
+                b.rest.pelvis_height()
+            );
+            for (j, p) in b.rest.joints.iter().enumerate() {
+                say!("  {:>2} {:<15} {:7.3} {:7.3} {:7.3}", j, JOINT_NAMES[j], p.x, p.y, p.z);
+            }
+        }
+        Command::Convert { input, output, map, body } => {
+            let clip = read_motion(&input, map.as_deref())?;
+            let out_name = output.display().to_string();
+            let rest = body.load()?.rest;
+            let bytes = fallgen::motion::formats::save_motion(&out_name, &clip, body.kind(), &rest)?;
+            args::write(&output, bytes)?;
+            say!("{}: {} frames at {} fps -> {out_name}", input.display(), clip.frame_count(), clip.fps);
+        }
+        Command::Strip { input, body, out, frames } => {
+            let clip = read_motion(&input, None)?;
+            let b = body.load()?;
+            render::write_png(&strip(&b, &clip, frames, 1.1), &out)?;
+            say!("{}: {} frames, wrote {}", input.display(), clip.frame_count(), out.display());
+        }
+        Command::Positions { input, frame, map, body } => {
+            let clip = read_motion(&input, map.as_deref())?;
+            if frame >= clip.frame_count() {
+                anyhow::bail!(
+                    "{}: frame {frame} is past the last frame ({})",
+                    input.display(),
+                    clip.frame_count() - 1
+                );
+            }
+            let b = body.load()?;
+            // The clip on the body it was made for: scaled to its own pelvis height.
+            let k = clip.pelvis_height / b.rest.pelvis_height();
+            let rest = RestSkeleton { joints: b.rest.joints.map(|j| j * k) };
+            let fk = forward(&rest, &clip.frame(frame));
+            let joints: serde_json::Map<String, serde_json::Value> = fk
+                .positions
+                .iter()
+                .enumerate()
+                .map(|(j, p)| (JOINT_NAMES[j].to_string(), serde_json::json!([p.x, p.y, p.z])))
+                .collect();
+            say!("{}", serde_json::Value::Object(joints));
+        }
+        Command::RenderBodies { bodies, out } => {
+            let all: Vec<_> = bodies.load_all()?.into_values().collect();
+            render::write_png(&render::bodies_figure(&all), &out).context("the bodies' picture")?;
+            say!("wrote {}", out.display());
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,81 @@
+//! `fallgen generate-check`: every label combination generated with a few seeds and each fall
+//! checked (finite, above the floor, continuous across phases), with how often each label's
+//! signature shows.
+
+use std::collections::BTreeMap;
+
+use crate::motion::body::{Body, BodyKind};
+use crate::vae::weights::Weights;
+
+/// What the check found.
+pub struct GeneratedCheck {
+    pub checked: usize,
+    /// "labels seed n (body): problems", one a failing fall.
+    pub failed: Vec<String>,
+    /// Falls that went more than 2 cm below the floor before settling, and the deepest.
+    pub raw_below: usize,
+    pub raw_worst: f32,
+    /// Per label signature: (falls that pass, falls asked for the value).
+    pub signatures: BTreeMap<String, (usize, usize)>,
+}
+
+/// Generates every `every`-th combination of labels with latent seeds 1..=`seeds`,
+/// alternating the bodies.
+pub fn check(
+    w: &Weights,
+    bodies: &BTreeMap<BodyKind, Body>,
+    seeds: u64,
+    every: usize,
+    temperature: f32,
+) -> GeneratedCheck {
+    let o = &w.meta.ontology;
+    let device = burn::prelude::Device::flex();
+    let every = every.max(1);
+    // Every combination, in order: an odometer over the groups.
+    let groups: Vec<(usize, usize, usize)> = o.groups().map(|(p, g, gr)| (p, g, gr.values.len())).collect();
+    let total: usize = groups.iter().map(|g| g.2).product();
+    let mut c = GeneratedCheck {
+        checked: 0,
+        failed: Vec::new(),
+        raw_below: 0,
+        raw_worst: 0.0,
+        signatures: BTreeMap::new(),
+    };
+    let bodies: Vec<(&BodyKind, &Body)> = bodies.iter().collect();
+    for n in (0..total).step_by(every) {
+        let mut l = o.default_labels();
+        let mut k = n;
+        for &(p, g, count) in &groups {
+            l.choices[p][g] = k % count;
+            k /= count;
+        }
+        for seed in 1..=seeds {
+            let seeds: Vec<u64> = (0..o.phases.len() as u64).map(|p| seed * 1000 + p).collect();
+            let raw = crate::vae::inference::generate_fall(w, &l, &seeds, &[], temperature, &device);
+            // Alternate the bodies, so each sees half of the combinations.
+            let (kind, body) = bodies[(n / every + seed as usize) % bodies.len()];
+            let deepest = crate::vae::inference::floor_depths(&raw, body).into_iter().fold(0.0, f32::max);
+            if deepest > 0.02 {
+                c.raw_below += 1;
+            }
+            c.raw_worst = c.raw_worst.max(deepest);
+            let clip = crate::vae::inference::settle(&raw, body);
+            for (k, v) in super::signature_rates(std::iter::once((&clip, body))) {
+                let e = c.signatures.entry(k).or_default();
+                e.0 += usize::from(v >= 1.0);
+                e.1 += 1;
+            }
+            let problems = crate::vae::inference::problems(&clip, body);
+            c.checked += 1;
+            if !problems.is_empty() {
+                c.failed.push(format!(
+                    "{} seed {seed} ({}): {}",
+                    o.describe(&l),
+                    kind.name(),
+                    problems.join("; ")
+                ));
+            }
+        }
+    }
+    c
+}

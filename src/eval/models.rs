@@ -1,0 +1,81 @@
+//! The models the evaluation table compares, as shipped in a weights folder: each model's
+//! weights (`NAME`), any further training seeds (`seeds/NAME-SEED`), and the whole model where
+//! it was kept (`NAME.vae`, for the reconstruction row).
+
+use std::path::{Path, PathBuf};
+
+use burn::prelude::Device;
+
+use super::{EvalError, ModelRows, SeedModel};
+use crate::vae::model::FallVae;
+use crate::vae::weights::{Weights, read_checkpoint, with_ext};
+
+/// The table's models: its row name, the weights' name, and whether it gets the diagnostic
+/// rows (temperature 0 and 0.5, reconstruction, best of k).
+pub const TABLE: [(&str, &str, bool); 4] = [
+    ("ACTOR baseline", "baseline", false),
+    ("Ours (addition)", "add", false),
+    ("Ours (concatenation)", "concat", false),
+    ("Ours (concatenation), critic and spectrum terms", "concat-critic", true),
+];
+
+/// One model of the table with every seed found.
+pub struct Loaded {
+    pub name: String,
+    pub diagnostics: bool,
+    /// (training seed, weights, the whole model where kept).
+    pub seeds: Vec<(u64, Weights, Option<FallVae>)>,
+}
+
+impl Loaded {
+    /// Its rows; `best_of` (k, the critic) applies to the diagnosed model only.
+    pub fn rows<'a>(&'a self, best_of: Option<(usize, &'a crate::vae::critic::Critic)>) -> ModelRows<'a> {
+        ModelRows {
+            name: self.name.clone(),
+            seeds: self
+                .seeds
+                .iter()
+                .map(|(seed, w, vae)| SeedModel { seed: *seed, weights: w, vae: vae.as_ref() })
+                .collect(),
+            diagnostics: self.diagnostics,
+            best_of: best_of.filter(|_| self.diagnostics),
+        }
+    }
+}
+
+/// The further seeds of `name` in `weights/seeds`: `NAME-SEED` with a number after the name,
+/// so that concat-critic-8 is not taken for a seed of concat.
+pub fn seed_paths(weights: &Path, name: &str) -> Vec<PathBuf> {
+    let Ok(entries) = std::fs::read_dir(weights.join("seeds")) else { return Vec::new() };
+    let mut paths: Vec<PathBuf> = entries
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| {
+            p.extension().is_some_and(|x| x == "json")
+                && !p.to_string_lossy().ends_with(".vae.json")
+                && p.file_stem().is_some_and(|s| {
+                    s.to_string_lossy()
+                        .strip_prefix(&format!("{name}-"))
+                        .is_some_and(|seed| seed.parse::<u64>().is_ok())
+                })
+        })
+        .map(|p| p.with_extension(""))
+        .collect();
+    paths.sort();
+    paths
+}
+
+/// Every model of [`TABLE`] from `weights`.
+pub fn load(weights: &Path, device: &Device) -> Result<Vec<Loaded>, EvalError> {
+    let mut loaded = Vec::new();
+    for (name, file, diagnostics) in TABLE {
+        let mut seeds = Vec::new();
+        for path in std::iter::once(weights.join(file)).chain(seed_paths(weights, file)) {
+            let w = Weights::read(&path, device)?;
+            let vae = read_checkpoint(&with_ext(&path, "vae"), device).ok().map(|(_, m)| m);
+            seeds.push((w.meta.settings.train.seed, w, vae));
+        }
+        loaded.push(Loaded { name: name.to_string(), diagnostics, seeds });
+    }
+    Ok(loaded)
+}

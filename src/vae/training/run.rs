@@ -1,0 +1,311 @@
+//! One training run with its files: a config file in; the shipped pair (`OUT.bin`, `OUT.json`),
+//! the whole model (`OUT.vae.*`) and the loss log (`OUT.csv`) out; checkpoints on the way
+//! (`OUT.ckpt.*`) and resuming from them. What the run says while it goes is the caller's
+//! business, through a [`Sink`].
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use burn::prelude::*;
+
+use super::{Extras, Hooks, LogRow, TrainFile};
+use crate::error;
+use crate::motion::body::{Body, BodyKind};
+use crate::score::ontology::Ontology;
+use crate::vae::VaeError;
+use crate::vae::data::{self, Split};
+use crate::vae::weights::{self, Weights, WeightsMeta, with_ext};
+
+/// What a run tells whoever started it.
+pub trait Sink {
+    /// The run goes on from a checkpoint.
+    fn resumed(&mut self, _epoch: usize, _checkpoint: &Path) {}
+    /// An epoch is done.
+    fn epoch(&mut self, _row: &LogRow, _progress: &Progress) {}
+    /// A checkpoint was written, or could not be (the run goes on either way).
+    fn checkpoint(&mut self, _epoch: usize, _path: &Path, _written: Result<(), &VaeError>) {}
+}
+
+/// Where a run stands after an epoch.
+pub struct Progress {
+    pub epochs: usize,
+    /// Optimiser steps an epoch, over all phases.
+    pub steps_per_epoch: usize,
+    /// At the pace of the epochs so far.
+    pub seconds_left: f32,
+}
+
+/// A training run, set up: the config, the data split, the bodies and the model to train.
+pub struct Run<'a> {
+    pub config_name: String,
+    pub file: TrainFile,
+    pub out: PathBuf,
+    pub baseline: bool,
+    pub split: Split,
+    pub bodies: &'a BTreeMap<BodyKind, Body>,
+    pub device: Device,
+    meta: WeightsMeta,
+}
+
+/// What a finished run wrote.
+pub struct Trained {
+    pub meta: WeightsMeta,
+    /// `OUT` (the pair is `OUT.bin` and `OUT.json`).
+    pub out: PathBuf,
+}
+
+/// The loss log's columns, in the order `LogRow` serialises them.
+fn csv_row(w: &mut csv::Writer<Vec<u8>>, row: &LogRow) {
+    w.serialize(row).expect("a log row is plain numbers");
+}
+
+impl<'a> Run<'a> {
+    /// Reads the config (`epochs` overrides its count) and the dataset in `dir`; `device` is
+    /// the autodiff device it trains on.
+    pub fn new(
+        config: &Path,
+        out: &Path,
+        baseline: bool,
+        dir: &Path,
+        bodies: &'a BTreeMap<BodyKind, Body>,
+        epochs: Option<usize>,
+        device: Device,
+    ) -> Result<Run<'a>, VaeError> {
+        let config_name = config.display().to_string();
+        let mut file = TrainFile::from_toml(&config_name, &error::read_to_string(config)?)?;
+        if let Some(e) = epochs {
+            file.train.epochs = e;
+        }
+        if file.train.critic_weight > 0.0 && file.train.critic.is_none() {
+            return Err(VaeError::Settings {
+                file: config_name,
+                what: "critic_weight > 0 needs a critic".into(),
+            });
+        }
+        let o = Ontology::falls();
+        let split = Split::load(&o, dir, baseline, file.model.fps)?;
+        let groups = crate::vae::model::VaeConfig::groups_for(&o, baseline);
+        let variant = if baseline {
+            "baseline".to_string()
+        } else {
+            format!("{:?}", file.model.combine).to_lowercase()
+        };
+        let manifest = error::read(&dir.join("manifest.json"))?;
+        let meta = WeightsMeta {
+            format: weights::FORMAT,
+            variant,
+            ontology: o.clone(),
+            baseline,
+            groups,
+            settings: file.clone(),
+            fps: file.model.fps,
+            durations: data::DurationStats::from_samples(&o, &split.train_phases),
+            start_frame: split.start_frame(),
+            data_hash: weights::fnv(&manifest),
+            final_losses: None,
+            held_out_joint_error_mm: None,
+            training_seconds: 0.0,
+        };
+        Ok(Run { config_name, file, out: out.to_path_buf(), baseline, split, bodies, device, meta })
+    }
+
+    /// The critic the label loss reads, when the config asks for one.
+    fn critic(&self) -> Result<Option<crate::vae::critic::Critic>, VaeError> {
+        match (&self.file.train.critic, self.file.train.critic_weight > 0.0) {
+            (Some(path), true) => {
+                let c = crate::vae::critic::CriticWeights::read(Path::new(path), &self.device)?;
+                if c.meta.groups != self.meta.groups {
+                    return Err(VaeError::Groups {
+                        file: format!("{path}.json (the critic)"),
+                        found: c.meta.groups,
+                        expected: self.meta.groups.clone(),
+                    });
+                }
+                Ok(Some(c.model.no_grad()))
+            }
+            _ => Ok(None),
+        }
+    }
+
+    fn augmenter(&self) -> data::Augmenter<'_> {
+        data::Augmenter::new(
+            data::AugmentConfig::default(),
+            self.bodies,
+            &self.split.bodies,
+            self.split.train.iter().flatten(),
+        )
+    }
+
+    /// The skin losses look at a sample of the male body's vertices (the reference's size).
+    fn skin(&self) -> crate::vae::kinematics::SkinSample {
+        crate::vae::kinematics::SkinSample::new(
+            &self.bodies[&BodyKind::Male],
+            self.file.train.vertex_stride,
+            &self.device,
+        )
+    }
+
+    /// Trains, from scratch or (`resume`) from `OUT.ckpt`, and writes the run's files.
+    pub fn train(self, resume: bool, sink: &mut dyn Sink) -> Result<Trained, VaeError> {
+        self.device.seed(self.file.train.seed);
+        let mut model = self.file.vae_config(self.meta.groups.clone()).init(&self.device);
+        let ckpt = with_ext(&self.out, "ckpt");
+        let mut log = csv::WriterBuilder::new().has_headers(true).from_writer(Vec::new());
+        let mut first_epoch = 0;
+        let mut seconds_before = 0.0;
+        let mut last_row = None;
+        if resume {
+            let (m, full) = weights::read_checkpoint(&ckpt, &self.device)?;
+            if m.settings.model != self.file.model
+                || m.data_hash != self.meta.data_hash
+                || m.baseline != self.baseline
+            {
+                return Err(VaeError::Settings {
+                    file: ckpt.display().to_string(),
+                    what: "made with another model config or dataset: cannot resume from it".into(),
+                });
+            }
+            first_epoch = m.final_losses.as_ref().map_or(0, |r| r.epoch);
+            seconds_before = m.training_seconds;
+            model = full;
+            // The log so far, each row again (the header comes with the first).
+            let text = error::read_to_string(&with_ext(&ckpt, "csv"))?;
+            for row in csv::Reader::from_reader(text.as_bytes()).deserialize::<LogRow>() {
+                let row = row.map_err(|e| VaeError::Settings {
+                    file: with_ext(&ckpt, "csv").display().to_string(),
+                    what: format!("not a loss log ({e})"),
+                })?;
+                csv_row(&mut log, &row);
+                last_row = Some(row);
+            }
+            sink.resumed(first_epoch, &ckpt);
+        }
+        let augmenter = self.augmenter();
+        let augment = |s: &data::PhaseSample, r: &mut crate::rng::Rng| augmenter.augment(s, r);
+        let skin = self.skin();
+        let critic = self.critic()?;
+        let steps_per_epoch: usize =
+            self.split.train.iter().map(|p| p.len().div_ceil(self.file.train.batch.max(1))).sum();
+        let epochs = self.file.train.epochs;
+        let started = std::time::Instant::now();
+        let last_row = std::cell::RefCell::new(last_row);
+        let log = std::cell::RefCell::new(log);
+        let sink = std::cell::RefCell::new(sink);
+        let (model, _) = super::train(
+            model,
+            &self.split.train,
+            &self.file.train,
+            !self.baseline,
+            &self.device,
+            &augment,
+            Extras { skin: Some(&skin), critic: critic.as_ref() },
+            Hooks {
+                first_epoch,
+                progress: &mut |row| {
+                    let done = (row.epoch - first_epoch).max(1) as f32;
+                    let seconds_left = started.elapsed().as_secs_f32() / done * (epochs - row.epoch) as f32;
+                    csv_row(&mut log.borrow_mut(), row);
+                    *last_row.borrow_mut() = Some(row.clone());
+                    sink.borrow_mut().epoch(row, &Progress { epochs, steps_per_epoch, seconds_left });
+                },
+                checkpoint: &mut |m, epoch| {
+                    let mut meta = self.meta.clone();
+                    meta.final_losses = last_row.borrow().clone();
+                    meta.training_seconds = seconds_before + started.elapsed().as_secs_f32();
+                    let written = weights::write_checkpoint(&meta, m, &ckpt).and_then(|()| {
+                        let bytes = log.borrow_mut().get_ref().clone();
+                        Ok(error::write(&with_ext(&ckpt, "csv"), bytes)?)
+                    });
+                    sink.borrow_mut().checkpoint(epoch, &ckpt, written.as_ref().map(|_| ()));
+                },
+            },
+        );
+        let model = model.valid().to_device(&Device::flex());
+        let mut meta = self.meta;
+        meta.held_out_joint_error_mm =
+            Some(super::reconstruction_error_mm(&model, &self.split.test, !self.baseline));
+        meta.final_losses = last_row.into_inner();
+        meta.training_seconds = seconds_before + started.elapsed().as_secs_f32();
+        Weights::write(&meta, &model.decoders(), &self.out)?;
+        // The whole model too (encoders and decoders, outside what the page downloads): the
+        // evaluation's reconstruction row needs the encoders.
+        weights::write_checkpoint(&meta, &model, &with_ext(&self.out, "vae"))?;
+        let log = log.into_inner().into_inner().expect("writing to memory cannot fail");
+        error::write(&with_ext(&self.out, "csv"), log)?;
+        for ext in ["ckpt.bin", "ckpt.json", "ckpt.csv"] {
+            let _ = std::fs::remove_file(with_ext(&self.out, ext));
+        }
+        Ok(Trained { meta, out: self.out })
+    }
+
+    /// Instead of training: times `steps` steps of one phase (the glitch phase, or the
+    /// baseline's only pair) part by part.
+    pub fn profile(self, steps: usize) -> Result<Profile, VaeError> {
+        self.device.seed(self.file.train.seed);
+        let model = self.file.vae_config(self.meta.groups.clone()).init(&self.device);
+        let augmenter = self.augmenter();
+        let augment = |s: &data::PhaseSample, r: &mut crate::rng::Rng| augmenter.augment(s, r);
+        let skin = self.skin();
+        let critic = self.critic()?;
+        let phase = self.split.train.len().min(2) - 1;
+        let started = std::time::Instant::now();
+        let steps = steps.max(2);
+        let parts = super::profile(
+            model,
+            &self.split.train[phase],
+            phase,
+            &self.file.train,
+            !self.baseline,
+            &self.device,
+            &augment,
+            Extras { skin: Some(&skin), critic: critic.as_ref() },
+            steps,
+        );
+        Ok(Profile {
+            config: self.config_name,
+            phase,
+            batch: self.file.train.batch,
+            steps,
+            parts,
+            seconds: started.elapsed().as_secs_f32(),
+        })
+    }
+}
+
+/// Where one training step's time goes (see [`super::profile`]).
+pub struct Profile {
+    pub config: String,
+    pub phase: usize,
+    pub batch: usize,
+    pub steps: usize,
+    /// The five parts of a step, then the two forward passes to compare with.
+    pub parts: Vec<(&'static str, f64)>,
+    pub seconds: f32,
+}
+
+impl Profile {
+    /// As the table in docs/train-profile.md.
+    pub fn markdown(&self) -> String {
+        use std::fmt::Write as _;
+        let step: f64 = self.parts[..5].iter().map(|x| x.1).sum();
+        let mut s = format!(
+            "One training step of `{}`, phase {}, batch {}, mean of {} steps after the first (ms; one thread):\n\n",
+            self.config,
+            self.phase,
+            self.batch,
+            self.steps - 1
+        );
+        s += "| part | ms | share of the step |\n|---|---|---|\n";
+        for (i, (name, ms)) in self.parts.iter().enumerate() {
+            let share = if i < 5 {
+                format!("{:.0}%", 100.0 * ms / step)
+            } else {
+                "(compare with the forward pass)".into()
+            };
+            let _ = writeln!(s, "| {name} | {ms:.1} | {share} |");
+        }
+        let _ = writeln!(s, "| **the step** | **{step:.1}** | |");
+        let _ = write!(s, "\n(profiled in {:.0} s)", self.seconds);
+        s
+    }
+}
