@@ -82,7 +82,7 @@ fn edges(indices: &[u32]) -> HashSet<(u32, u32)> {
 
 fn components(n: usize, edges: &HashSet<(u32, u32)>) -> usize {
     let mut parent: Vec<usize> = (0..n).collect();
-    fn find(p: &mut Vec<usize>, x: usize) -> usize {
+    fn find(p: &mut [usize], x: usize) -> usize {
         let mut r = x;
         while p[r] != r {
             r = p[r];

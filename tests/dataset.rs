@@ -131,7 +131,7 @@ fn the_shipped_joint_maps_name_only_smpl_joints() {
             &std::fs::read_to_string(&path).unwrap(),
         )
         .unwrap();
-        let targets: std::collections::HashSet<&str> = m.joints.values().map(|s| s.as_str()).collect();
+        let targets: std::collections::HashSet<&str> = m.joints.values().map(String::as_str).collect();
         assert_eq!(targets.len(), 24, "{map} maps onto every SMPL joint");
     }
 }

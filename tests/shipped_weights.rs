@@ -29,7 +29,7 @@ fn every_variant_generates_a_spread_of_combinations_cleanly() {
     {
         let w = read(name);
         assert_eq!(w.meta.baseline, baseline);
-        assert!(w.meta.held_out_joint_error_mm.is_some_and(|e| e.is_finite()));
+        assert!(w.meta.held_out_joint_error_mm.is_some_and(f32::is_finite));
         // A stride through the odometer of combinations that is prime to every group's size,
         // so each value of each group comes up.
         for (i, n) in (0..total).step_by(397).take(if baseline { 8 } else { 16 }).enumerate() {

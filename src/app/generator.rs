@@ -341,12 +341,12 @@ impl Generator {
             }
         }
         let mut job = self.job.take()?;
-        if let Some(critic) = &self.critic {
-            if job.readings.len() < job.phases.len() {
-                // The critic arrived while this run was under way.
-                let labels: Vec<Vec<usize>> = job.requests.iter().map(|r| r.labels.clone()).collect();
-                job.readings = self.read_all(critic, &job.phases, &labels);
-            }
+        if let Some(critic) = &self.critic
+            && job.readings.len() < job.phases.len()
+        {
+            // The critic arrived while this run was under way.
+            let labels: Vec<Vec<usize>> = job.requests.iter().map(|r| r.labels.clone()).collect();
+            job.readings = self.read_all(critic, &job.phases, &labels);
         }
         let clip = inference::assemble(&self.weights.meta, &job.preset.labels, &job.phases, &job.lengths);
         self.phases = job.phases;

@@ -192,7 +192,7 @@ pub fn install(ctx: &egui::Context) {
     command(&obj, "setLock", |v| {
         let phase = number(&v, "phase")?;
         let locked = js_sys::Reflect::get(&v, &"locked".into()).ok()?.as_bool()?;
-        (phase >= 0.0).then(|| Command::SetLock(phase as usize, locked))
+        (phase >= 0.0).then_some(Command::SetLock(phase as usize, locked))
     });
     let get_preset = Closure::<dyn Fn() -> JsValue>::new(|| {
         STATE.with(|s| {

@@ -8,21 +8,47 @@ use wasm_bindgen::JsCast;
 use wasm_bindgen::prelude::*;
 use wasm_bindgen_futures::JsFuture;
 
-use crate::dataset::{Manifest, TrialEntry};
+use crate::dataset::{DatasetError, Manifest, TrialEntry};
 use crate::motion::body::{Body, BodyKind};
 use crate::motion::clip::Clip;
 
+/// What can go wrong loading: the request, or what came back. The page shows it with its
+/// causes (`crate::error::report`).
+#[derive(Debug, thiserror::Error)]
+pub enum LoadError {
+    #[error("{url}: {what}")]
+    Fetch { url: String, what: String },
+    #[error("{name}: could not be read ({what})")]
+    Read { name: String, what: String },
+    #[error("{url}: not text")]
+    NotText { url: String },
+    #[error("{url}: not a dataset manifest")]
+    Manifest {
+        url: String,
+        #[source]
+        source: serde_json::Error,
+    },
+    #[error(transparent)]
+    Body(#[from] crate::motion::body::BodyError),
+    #[error(transparent)]
+    Format(#[from] crate::motion::formats::FormatError),
+    #[error(transparent)]
+    Dataset(#[from] DatasetError),
+    #[error(transparent)]
+    Vae(#[from] crate::vae::VaeError),
+}
+
 /// Something that finished loading.
 pub enum Arrival {
-    Body(BodyKind, Result<Body, String>),
-    Manifest(Result<Manifest, String>),
+    Body(BodyKind, Box<Result<Body, LoadError>>),
+    Manifest(Result<Manifest, LoadError>),
     /// A clip to play (a dataset trial or a file the user opened).
-    Clip(Result<Clip, String>),
+    Clip(Result<Clip, LoadError>),
     /// The model's weights, loaded and checked.
-    Weights(Box<Result<crate::vae::weights::Weights, String>>),
+    Weights(Box<Result<crate::vae::weights::Weights, LoadError>>),
     /// The critic that reads each generated phase (after the weights: the first fall does not
     /// wait for it).
-    Critic(Box<Result<crate::vae::critic::CriticWeights, String>>),
+    Critic(Box<Result<crate::vae::critic::CriticWeights, LoadError>>),
 }
 
 pub type Inbox = Rc<RefCell<Vec<Arrival>>>;
@@ -34,18 +60,19 @@ pub fn body_url(kind: BodyKind) -> String {
 
 pub const DATASET: &str = "dataset";
 
-async fn fetch_bytes(url: &str) -> Result<Vec<u8>, String> {
-    let window = web_sys::window().ok_or("no window")?;
+async fn fetch_bytes(url: &str) -> Result<Vec<u8>, LoadError> {
+    let fail = |what: String| LoadError::Fetch { url: url.to_string(), what };
+    let window = web_sys::window().ok_or_else(|| fail("no window".into()))?;
     let resp = JsFuture::from(window.fetch_with_str(url))
         .await
-        .map_err(|e| format!("{url}: could not be fetched ({})", describe(&e)))?;
-    let resp: web_sys::Response = resp.dyn_into().map_err(|_| format!("{url}: fetch gave no response"))?;
+        .map_err(|e| fail(format!("could not be fetched ({})", describe(&e))))?;
+    let resp: web_sys::Response = resp.dyn_into().map_err(|_| fail("fetch gave no response".into()))?;
     if !resp.ok() {
-        return Err(format!("{url}: the server answered HTTP {} {}", resp.status(), resp.status_text()));
+        return Err(fail(format!("the server answered HTTP {} {}", resp.status(), resp.status_text())));
     }
-    let buf = JsFuture::from(resp.array_buffer().map_err(|e| format!("{url}: {}", describe(&e)))?)
+    let buf = JsFuture::from(resp.array_buffer().map_err(|e| fail(describe(&e)))?)
         .await
-        .map_err(|e| format!("{url}: {}", describe(&e)))?;
+        .map_err(|e| fail(describe(&e)))?;
     Ok(js_sys::Uint8Array::new(&buf).to_vec())
 }
 
@@ -64,28 +91,29 @@ pub fn load_body(kind: BodyKind, inbox: Inbox, ctx: egui::Context) {
     wasm_bindgen_futures::spawn_local(async move {
         let url = body_url(kind);
         let result = match fetch_bytes(&url).await {
-            Ok(bytes) => Body::from_glb(&url, &bytes).map_err(|e| e.to_string()),
+            Ok(bytes) => Body::from_glb(&url, &bytes).map_err(LoadError::from),
             Err(e) => Err(e),
         };
-        deliver(&inbox, &ctx, Arrival::Body(kind, result));
+        deliver(&inbox, &ctx, Arrival::Body(kind, Box::new(result)));
     });
 }
 
 pub fn load_manifest(inbox: Inbox, ctx: egui::Context) {
     wasm_bindgen_futures::spawn_local(async move {
         let url = format!("{DATASET}/manifest.json");
-        let result = fetch_bytes(&url)
-            .await
-            .and_then(|b| serde_json::from_slice::<Manifest>(&b).map_err(|e| format!("{url}: {e}")));
+        let result = fetch_bytes(&url).await.and_then(|b| {
+            serde_json::from_slice::<Manifest>(&b)
+                .map_err(|source| LoadError::Manifest { url: url.clone(), source })
+        });
         deliver(&inbox, &ctx, Arrival::Manifest(result));
     });
 }
 
 /// A weights pair (`NAME.json` and `NAME.bin`) from the page's origin.
-async fn fetch_pair(name: &str) -> Result<crate::vae::weights::Pair, String> {
+async fn fetch_pair(name: &str) -> Result<crate::vae::weights::Pair, LoadError> {
     let (json_name, bin_name) = (format!("{name}.json"), format!("{name}.bin"));
     let json = fetch_bytes(&json_name).await?;
-    let json = String::from_utf8(json).map_err(|_| format!("{json_name}: not text"))?;
+    let json = String::from_utf8(json).map_err(|_| LoadError::NotText { url: json_name.clone() })?;
     let bin = fetch_bytes(&bin_name).await?;
     Ok(crate::vae::weights::Pair { json_name, json, bin_name, bin })
 }
@@ -102,7 +130,8 @@ pub fn load_weights(inbox: Inbox, ctx: egui::Context) {
                 &f.bin_name,
                 f.bin,
                 &burn::prelude::Device::flex(),
-            ),
+            )
+            .map_err(LoadError::from),
             Err(e) => Err(e),
         };
         let ok = result.is_ok();
@@ -117,7 +146,8 @@ pub fn load_weights(inbox: Inbox, ctx: egui::Context) {
                 &f.bin_name,
                 f.bin,
                 &burn::prelude::Device::flex(),
-            ),
+            )
+            .map_err(LoadError::from),
             Err(e) => Err(e),
         };
         deliver(&inbox, &ctx, Arrival::Critic(Box::new(critic)));
@@ -131,14 +161,17 @@ pub fn load_trial(entry: TrialEntry, inbox: Inbox, ctx: egui::Context) {
     wasm_bindgen_futures::spawn_local(async move {
         let url = format!("{DATASET}/{}", entry.file);
         let o = crate::score::ontology::Ontology::falls();
-        let result = fetch_bytes(&url).await.and_then(|b| crate::dataset::trial_clip(&o, &entry, &url, &b));
+        let result = match fetch_bytes(&url).await {
+            Ok(b) => crate::dataset::trial_clip(&o, &entry, &url, &b).map_err(LoadError::from),
+            Err(e) => Err(e),
+        };
         deliver(&inbox, &ctx, Arrival::Clip(result));
     });
 }
 
 /// Reads a file the user gave (picker or drop) as motion.
-pub fn open_bytes(name: &str, bytes: &[u8]) -> Result<Clip, String> {
-    crate::motion::formats::open_motion(name, bytes, None).map_err(|e| e.to_string())
+pub fn open_bytes(name: &str, bytes: &[u8]) -> Result<Clip, LoadError> {
+    Ok(crate::motion::formats::open_motion(name, bytes, None)?)
 }
 
 /// Reads a file dropped on the page.
@@ -147,7 +180,7 @@ pub fn open_dropped(file: egui::DroppedFileHandle, inbox: Inbox, ctx: egui::Cont
         let name = file.path().display().to_string();
         let result = match file.bytes_async().await {
             Ok(bytes) => open_bytes(&name, &bytes),
-            Err(e) => Err(format!("{name}: could not be read ({e})")),
+            Err(e) => Err(LoadError::Read { name: name.clone(), what: e.to_string() }),
         };
         deliver(&inbox, &ctx, Arrival::Clip(result));
     });
@@ -170,7 +203,7 @@ pub fn install_file_input(inbox: Inbox, ctx: egui::Context) {
                 let name = file.name();
                 let result = match JsFuture::from(file.array_buffer()).await {
                     Ok(buf) => open_bytes(&name, &js_sys::Uint8Array::new(&buf).to_vec()),
-                    Err(e) => Err(format!("{name}: could not be read ({})", describe(&e))),
+                    Err(e) => Err(LoadError::Read { name: name.clone(), what: describe(&e) }),
                 };
                 deliver(&inbox, &ctx, Arrival::Clip(result));
             });

@@ -15,6 +15,7 @@ use egui::{Color32, RichText};
 use wasm_bindgen::JsCast;
 use wasm_bindgen::JsValue;
 
+use crate::error::report;
 use crate::figures::camera::OrbitCamera;
 use crate::motion::body::{Body, BodyKind};
 use crate::motion::clip::Clip;
@@ -124,7 +125,7 @@ struct WebGpu {
 
 impl WebGpu {
     /// Burn's device on the view's handles `r` (registered on first use).
-    fn device(&mut self, r: &egui_wgpu::RenderState) -> Result<burn::prelude::Device, String> {
+    fn device(&mut self, r: &egui_wgpu::RenderState) -> Result<burn::prelude::Device, AppError> {
         if let Some(d) = &self.burn {
             return Ok(d.clone());
         }
@@ -135,18 +136,27 @@ impl WebGpu {
             queue: r.queue.clone(),
             backend: wgpu::Backend::BrowserWebGpu,
         };
-        let d = burn::prelude::Device::wgpu_options().setup(setup).init().map_err(|e| format!("{e}"))?;
+        let d = burn::prelude::Device::wgpu_options()
+            .setup(setup)
+            .init()
+            .map_err(|e| AppError::Compute { what: e.to_string() })?;
         self.burn = Some(d.clone());
         Ok(d)
     }
 }
 
+/// Why the app cannot start, or cannot use a device.
+#[derive(Debug, thiserror::Error)]
+pub enum AppError {
+    #[error("this browser offers neither WebGPU nor WebGL2, so the 3D view cannot start")]
+    NoGraphics,
+    #[error("{what}")]
+    Compute { what: String },
+}
+
 impl FallgenApp {
-    pub fn new(cc: &eframe::CreationContext<'_>) -> Result<Self, String> {
-        let render_state = cc
-            .wgpu_render_state
-            .clone()
-            .ok_or("this browser offers neither WebGPU nor WebGL2, so the 3D view cannot start")?;
+    pub fn new(cc: &eframe::CreationContext<'_>) -> Result<Self, AppError> {
+        let render_state = cc.wgpu_render_state.clone().ok_or(AppError::NoGraphics)?;
         viewport::install(&render_state);
         let info = render_state.adapter.get_info();
         let backend = match info.backend {
@@ -239,10 +249,10 @@ impl FallgenApp {
         let arrived: Vec<_> = self.inbox.borrow_mut().drain(..).collect();
         for a in arrived {
             match a {
-                loader::Arrival::Body(kind, result) => self.receive_body(kind, result),
+                loader::Arrival::Body(kind, result) => self.receive_body(kind, *result),
                 loader::Arrival::Manifest(Ok(m)) => self.manifest = Some(m),
                 loader::Arrival::Manifest(Err(e)) => {
-                    self.notices.push(format!("The dataset could not be loaded: {e}."))
+                    self.notices.push(format!("The dataset could not be loaded: {}.", report(&e)));
                 }
                 loader::Arrival::Clip(result) => {
                     self.fetching = None;
@@ -259,6 +269,7 @@ impl FallgenApp {
                     }
                     (Ok(_), None) => {}
                     (Err(e), _) => {
+                        let e = report(&e);
                         log::warn!("{e}");
                         self.notices.push(format!(
                             "The critic could not be loaded, so the page cannot say how each phase reads: {e}."
@@ -275,6 +286,7 @@ impl FallgenApp {
                         self.publish_backend();
                     }
                     Err(e) => {
+                        let e = report(&e);
                         log::warn!("{e}");
                         self.notices.push(format!(
                             "The model could not be loaded, so no fall can be generated: {e}. The viewer, \
@@ -289,7 +301,7 @@ impl FallgenApp {
     }
 
     /// Plays a new clip from its start, or says why it cannot and keeps the current one.
-    fn show_clip(&mut self, result: Result<Clip, String>) {
+    fn show_clip(&mut self, result: Result<Clip, loader::LoadError>) {
         match result {
             Ok(clip) => {
                 self.clip = clip;
@@ -298,7 +310,9 @@ impl FallgenApp {
                 self.chosen_clip = true;
                 self.raw_fall = None;
             }
-            Err(e) => self.notices.push(format!("Could not open it: {e}. The clip on screen stays.")),
+            Err(e) => {
+                self.notices.push(format!("Could not open it: {}. The clip on screen stays.", report(&e)));
+            }
         }
     }
 
@@ -313,7 +327,7 @@ impl FallgenApp {
         }
     }
 
-    fn receive_body(&mut self, kind: BodyKind, result: Result<Body, String>) {
+    fn receive_body(&mut self, kind: BodyKind, result: Result<Body, loader::LoadError>) {
         self.loading.retain(|k| *k != kind);
         match result {
             Ok(body) => {
@@ -325,6 +339,7 @@ impl FallgenApp {
                 }
             }
             Err(e) => {
+                let e = report(&e);
                 log::warn!("{e}");
                 let keep = if self.bodies.contains_key(&self.body) {
                     format!(" The {} body stays on screen.", self.body.name())
@@ -368,7 +383,12 @@ impl FallgenApp {
                 match command {
                     Reroll => score::reroll(&mut self.preset, &self.locks, &mut self.seed_counter),
                     Surprise => {
-                        score::surprise(&self.ontology, &mut self.preset, &self.locks, &mut self.seed_counter)
+                        score::surprise(
+                            &self.ontology,
+                            &mut self.preset,
+                            &self.locks,
+                            &mut self.seed_counter,
+                        );
                     }
                     SetLock(p, l) => {
                         if let Some(x) = self.locks.get_mut(p) {
@@ -385,7 +405,7 @@ impl FallgenApp {
             SetInference(name) => match Inference::parse(&name) {
                 Some(c) => self.set_inference(c),
                 None => {
-                    self.notices.push(format!("setInference: no backend named '{name}' (auto, cpu, webgpu)"))
+                    self.notices.push(format!("setInference: no backend named '{name}' (auto, cpu, webgpu)"));
                 }
             },
             SetPreset(text) => {
@@ -451,7 +471,7 @@ impl FallgenApp {
             pitch: round(self.camera.pitch.to_degrees()),
             distance: round(self.camera.distance),
         };
-        let default = crate::figures::camera::OrbitCamera::default();
+        let default = OrbitCamera::default();
         let is_default = (c.yaw - round(default.yaw.to_degrees())).abs() < 0.05
             && (c.pitch - round(default.pitch.to_degrees())).abs() < 0.05
             && (c.distance - round(default.distance)).abs() < 0.05;
@@ -649,7 +669,7 @@ impl FallgenApp {
                 (None, Some(_)) => "failed",
                 (None, None) => "loading",
             },
-            "generating": self.generator.as_ref().is_some_and(|g| g.busy()) || self.stale,
+            "generating": self.generator.as_ref().is_some_and(generator::Generator::busy) || self.stale,
             "lastGenerationMs": self.last_timing.as_ref().map(|t| t.0),
             "pick": self.preset.pick,
             "reading": self.reading_json(),
@@ -835,7 +855,7 @@ impl FallgenApp {
                 .show_ui(ui, |ui| {
                     for t in &m.trials {
                         let words: Vec<&str> =
-                            t.labels.values().flat_map(|g| g.values().map(|v| v.as_str())).collect();
+                            t.labels.values().flat_map(|g| g.values().map(String::as_str)).collect();
                         if ui
                             .selectable_label(
                                 t.trial == current,
@@ -990,9 +1010,9 @@ impl eframe::App for FallgenApp {
             ctx.input(|i| {
                 if i.key_pressed(egui::Key::Space) {
                     if self.playback.playing {
-                        self.playback.playing = false
+                        self.playback.playing = false;
                     } else {
-                        self.playback.play(duration)
+                        self.playback.play(duration);
                     }
                 }
                 if i.key_pressed(egui::Key::ArrowLeft) {
@@ -1038,7 +1058,7 @@ impl eframe::App for FallgenApp {
 
         self.frames_drawn += 1;
         js_api::publish_state(self.state_json());
-        let generating = self.generator.as_ref().is_some_and(|g| g.busy()) || self.stale;
+        let generating = self.generator.as_ref().is_some_and(generator::Generator::busy) || self.stale;
         if self.playback.playing || !self.loading.is_empty() || self.fetching.is_some() || generating {
             ctx.request_repaint();
         }

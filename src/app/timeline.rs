@@ -99,12 +99,12 @@ pub fn show(ui: &mut Ui, clip: &Clip, playback: &mut Playback) {
     );
     painter.rect_stroke(rect, 3.0, Stroke::new(1.0, Color32::from_gray(90)), StrokeKind::Inside);
 
-    if let Some(pos) = response.interact_pointer_pos() {
-        if response.dragged() || response.clicked() {
-            let f = ((pos.x - rect.left()) / rect.width()).clamp(0.0, 1.0);
-            playback.playing = false;
-            playback.seek(f * duration, duration);
-        }
+    if let Some(pos) = response.interact_pointer_pos()
+        && (response.dragged() || response.clicked())
+    {
+        let f = ((pos.x - rect.left()) / rect.width()).clamp(0.0, 1.0);
+        playback.playing = false;
+        playback.seek(f * duration, duration);
     }
     response.on_hover_text("click or drag to scrub");
 }

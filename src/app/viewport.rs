@@ -64,7 +64,7 @@ pub fn install(render_state: &egui_wgpu::RenderState) {
             ty: wgpu::BindingType::Buffer {
                 ty: wgpu::BufferBindingType::Uniform,
                 has_dynamic_offset: false,
-                min_binding_size: wgpu::BufferSize::new(std::mem::size_of::<FrameUniforms>() as u64),
+                min_binding_size: wgpu::BufferSize::new(size_of::<FrameUniforms>() as u64),
             },
             count: None,
         }],
@@ -118,7 +118,7 @@ pub fn install(render_state: &egui_wgpu::RenderState) {
         "vs_body",
         "fs_body",
         &[Some(wgpu::VertexBufferLayout {
-            array_stride: std::mem::size_of::<BodyVertex>() as u64,
+            array_stride: size_of::<BodyVertex>() as u64,
             step_mode: wgpu::VertexStepMode::Vertex,
             attributes: &body_attrs,
         })],
@@ -136,7 +136,7 @@ pub fn install(render_state: &egui_wgpu::RenderState) {
     );
     let uniforms = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("fallgen frame"),
-        size: std::mem::size_of::<FrameUniforms>() as u64,
+        size: size_of::<FrameUniforms>() as u64,
         usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         mapped_at_creation: false,
     });

@@ -204,10 +204,10 @@ fn signatures(clip: &Clip, fks: &[JointTransforms], ph: f32, out: &mut Vec<Measu
                 out.push(m("let_go_drop_accel", acc, acc > 4.0, "> 4 m/s^2 downward"));
             }
             Some("suspend") => {
-                out.push(m("suspend_descent_s", descent, descent > 1.2, "> 1.2 s to half height"))
+                out.push(m("suspend_descent_s", descent, descent > 1.2, "> 1.2 s to half height"));
             }
             Some("release") => {
-                out.push(m("release_descent_s", descent, descent < 1.2, "< 1.2 s to half height"))
+                out.push(m("release_descent_s", descent, descent < 1.2, "< 1.2 s to half height"));
             }
             Some("hinge") => {
                 // Flat like a door: the thigh stays in line with the trunk as the body goes down.
@@ -249,10 +249,10 @@ fn signatures(clip: &Clip, fks: &[JointTransforms], ph: f32, out: &mut Vec<Measu
     let reach = (pos(last, HEAD) - (pos(last, LEFT_ANKLE) + pos(last, RIGHT_ANKLE)) * 0.5).length() / height;
     match label(clip, "end_shape") {
         Some("extended") => {
-            out.push(m("end_extended", reach, reach > 0.85, "> 0.85 of standing head-ankle span"))
+            out.push(m("end_extended", reach, reach > 0.85, "> 0.85 of standing head-ankle span"));
         }
         Some("crumpled") => {
-            out.push(m("end_crumpled", reach, reach < 0.85, "< 0.85 of standing head-ankle span"))
+            out.push(m("end_crumpled", reach, reach < 0.85, "< 0.85 of standing head-ankle span"));
         }
         _ => {}
     }

@@ -164,7 +164,7 @@ pub fn take_trial(
         if check::check_trial(&bodies[&p.body], &clip).iter().all(|m| m.pass) {
             return Ok((p, clip));
         }
-        p.seed = crate::rng::Rng::new(p.seed).fork("retake").next_u64();
+        p.seed = Rng::new(p.seed).fork("retake").next_u64();
     }
     Err(DatasetError::NoTake { labels: o.describe(&p.labels) })
 }

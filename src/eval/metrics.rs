@@ -55,7 +55,7 @@ pub fn symmetric_eigen(m: &[f64], n: usize) -> (Vec<f64>, Vec<f64>) {
 
 fn mean_cov(x: &[Vec<f32>]) -> (Vec<f64>, Vec<f64>) {
     let n = x.len().max(1);
-    let d = x.first().map_or(0, |r| r.len());
+    let d = x.first().map_or(0, Vec::len);
     let mut mu = vec![0.0f64; d];
     for r in x {
         for (m, v) in mu.iter_mut().zip(r) {
@@ -134,7 +134,7 @@ pub fn diversity(x: &[Vec<f32>], pairs: usize, r: &mut Rng) -> f32 {
 /// Mean distance between random pairs that share a value, `pairs` pairs per value, averaged
 /// over the values that have at least two motions (`values[i]`: motion i's value of each group).
 pub fn multimodality(x: &[Vec<f32>], values: &[Vec<usize>], pairs: usize, r: &mut Rng) -> f32 {
-    let groups = values.first().map_or(0, |v| v.len());
+    let groups = values.first().map_or(0, Vec::len);
     let (mut total, mut count) = (0.0, 0usize);
     for g in 0..groups {
         let mut by: std::collections::BTreeMap<usize, Vec<usize>> = Default::default();

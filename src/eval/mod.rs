@@ -122,7 +122,7 @@ pub fn predict(model: &Recognizer, falls: &[Fall]) -> Vec<Vec<usize>> {
 
 /// Per-head accuracy of predictions against labels.
 pub fn accuracy(pred: &[Vec<usize>], labels: &[Vec<usize>]) -> (Vec<f32>, f32) {
-    let heads = labels.first().map_or(0, |l| l.len());
+    let heads = labels.first().map_or(0, Vec::len);
     let n = labels.len().max(1) as f32;
     let per: Vec<f32> = (0..heads)
         .map(|h| pred.iter().zip(labels).filter(|(p, l)| p[h] == l[h]).count() as f32 / n)
@@ -216,7 +216,7 @@ pub fn train_recognizer(
     let mut model = config.init(&device);
     let mut optim = AdamConfig::new().init();
     let augmenter = data::Augmenter::new(data::AugmentConfig::default(), bodies, &split.bodies, train.iter());
-    let ce = burn::nn::loss::CrossEntropyLossConfig::new().init(&device);
+    let ce = nn::loss::CrossEntropyLossConfig::new().init(&device);
     for epoch in 0..t.epochs {
         let mut r = Rng::new(t.seed).fork(&format!("recognizer epoch {epoch}"));
         let order = r.permutation(train.len());
@@ -827,8 +827,7 @@ impl Table {
     /// The table as a picture: FID, all-heads accuracy and diversity per row, with intervals.
     pub fn svg(&self) -> String {
         let names: Vec<&str> = self.rows.iter().map(|r| r.name.as_str()).collect();
-        let col =
-            |f: &dyn Fn(&Row) -> Interval| self.rows.iter().map(|r| f(r)).map(|i| (i.mean, i.ci95)).collect();
+        let col = |f: &dyn Fn(&Row) -> Interval| self.rows.iter().map(f).map(|i| (i.mean, i.ci95)).collect();
         crate::figures::plot::bar_panels(
             &format!("fallgen evaluation ({} repetitions, recognizer features)", self.repetitions),
             &names,
@@ -854,7 +853,7 @@ impl Table {
         let span = |r: (f32, f32), d: usize| format!(" [{:.*}–{:.*}]", d, r.0, d, r.1);
         let name = |r: &Row| {
             let seeds = if r.seeds.len() > 1 {
-                format!(" (seeds {})", r.seeds.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", "))
+                format!(" (seeds {})", r.seeds.iter().map(ToString::to_string).collect::<Vec<_>>().join(", "))
             } else if r.seeds.len() == 1 {
                 format!(" (seed {})", r.seeds[0])
             } else {

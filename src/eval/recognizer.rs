@@ -57,7 +57,7 @@ pub struct Recognizer {
     head_phases: Vec<usize>,
     phases: usize,
     width: usize,
-    dropout: burn::nn::Dropout,
+    dropout: nn::Dropout,
 }
 
 /// One fall as the recognizer reads it: its feature rows and its phases' frame spans.
@@ -120,7 +120,7 @@ impl RecognizerConfig {
             phases: self.phases,
             width: cin,
             blocks,
-            dropout: burn::nn::DropoutConfig::new(self.dropout).init(),
+            dropout: nn::DropoutConfig::new(self.dropout).init(),
         }
     }
 }
@@ -242,9 +242,10 @@ mod tests {
         let a = partitions();
         let v = JOINT_COUNT;
         // Pelvis (0) and its child left hip (1): 1 looks to 0 as centripetal, 0 to 1 as centrifugal.
-        assert!(a[v * v + 1] > 0.0 && a[v * v + 0 * v + 1] > 0.0);
+        // a[k * v * v + row * v + column] for partition k.
+        assert!(a[v * v + 1] > 0.0);
         assert!(a[2 * v * v + v] > 0.0);
-        assert_eq!(a[v * v + 1 * v + 0], 0.0);
+        assert_eq!(a[v * v + v], 0.0);
         let device = Device::flex();
         let r = RecognizerConfig::new(vec![4, 5], vec![0, 1], 2).with_channels(vec![8, 16]).init(&device);
         let frames = crate::vae::data::encode(&crate::motion::demo::demo_clip());

@@ -109,10 +109,10 @@ pub fn csv_series(name: &str, text: &str, skip: &[&str]) -> Result<Vec<Series>, 
         header.iter().skip(1).map(|h| Series { name: h.to_string(), points: Vec::new() }).collect();
     for record in reader.records() {
         let record = record.map_err(|e| {
-            let line = e.position().map_or(0, |p| p.line());
+            let line = e.position().map_or(0, csv::Position::line);
             fail(line, e.to_string())
         })?;
-        let line = record.position().map_or(0, |p| p.line());
+        let line = record.position().map_or(0, csv::Position::line);
         let v: Vec<f32> = record
             .iter()
             .map(|x| x.trim().parse::<f32>())
@@ -124,24 +124,6 @@ pub fn csv_series(name: &str, text: &str, skip: &[&str]) -> Result<Vec<Series>, 
     }
     series.retain(|s| !skip.contains(&s.name.as_str()));
     Ok(series)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn charts_read_the_training_log() {
-        let csv = "epoch,params,kl,steps_per_s\n1,0.5,0.8,7\n2,0.1,0.7,7\n3,0.05,0.7,7\n";
-        let s = csv_series("log.csv", csv, &["steps_per_s"]).unwrap();
-        assert_eq!(s.len(), 2);
-        assert_eq!(s[0].points[2], (3.0, 0.05));
-        let svg = log_chart("losses", "epoch", &s);
-        assert!(svg.starts_with("<svg") && svg.contains("params") && svg.contains("polyline"));
-        assert_eq!(csv_series("bad.csv", "epoch,a\n1,x\n", &[]).unwrap_err().line, 2);
-        let short = csv_series("short.csv", "epoch,a\n1,0.5\n2\n", &[]).unwrap_err();
-        assert_eq!((short.line, short.file.as_str()), (3, "short.csv"), "{short}");
-    }
 }
 
 /// Grouped bar charts as SVG, one panel per metric (the evaluation table as a picture): each
@@ -219,5 +201,23 @@ fn short(v: f32) -> String {
         format!("{v:.1}")
     } else {
         format!("{v:.2}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn charts_read_the_training_log() {
+        let csv = "epoch,params,kl,steps_per_s\n1,0.5,0.8,7\n2,0.1,0.7,7\n3,0.05,0.7,7\n";
+        let s = csv_series("log.csv", csv, &["steps_per_s"]).unwrap();
+        assert_eq!(s.len(), 2);
+        assert_eq!(s[0].points[2], (3.0, 0.05));
+        let svg = log_chart("losses", "epoch", &s);
+        assert!(svg.starts_with("<svg") && svg.contains("params") && svg.contains("polyline"));
+        assert_eq!(csv_series("bad.csv", "epoch,a\n1,x\n", &[]).unwrap_err().line, 2);
+        let short = csv_series("short.csv", "epoch,a\n1,0.5\n2\n", &[]).unwrap_err();
+        assert_eq!((short.line, short.file.as_str()), (3, "short.csv"), "{short}");
     }
 }

@@ -137,7 +137,7 @@ impl Body {
                 ),
             ));
         }
-        if indices.len() % 3 != 0 || indices.iter().any(|&i| i as usize >= n) {
+        if !indices.len().is_multiple_of(3) || indices.iter().any(|&i| i as usize >= n) {
             return Err(content(file, "triangle indices are not a list of triangles over the vertices"));
         }
         let mut joints = Vec::with_capacity(n);

@@ -105,7 +105,7 @@ impl Capsules {
                     })
                     .map(|v| segment_distance(a, b, body.positions[v], body.positions[v]))
                     .collect();
-                d.sort_by(|x, y| x.total_cmp(y));
+                d.sort_by(f32::total_cmp);
                 let radius = d.get(d.len() / 5).copied().unwrap_or(0.03);
                 Capsule { name, from, to, radius }
             })

@@ -233,6 +233,26 @@ pub fn demo_clip() -> Clip {
     }
 }
 
+/// A strong pose for checking the skin: a deep lunge, arms thrown up and back, a twist.
+pub fn strong_pose() -> Pose {
+    let mut p = Pose::rest();
+    let set = |p: &mut Pose, j: usize, q: Quat| p.rotations[j] = q;
+    set(&mut p, LEFT_HIP, rx(-1.4) * rz(0.15));
+    set(&mut p, LEFT_KNEE, rx(1.5));
+    set(&mut p, LEFT_ANKLE, rx(0.2));
+    set(&mut p, RIGHT_HIP, rx(0.45));
+    set(&mut p, RIGHT_KNEE, rx(0.6));
+    set(&mut p, SPINE1, ry(0.25) * rx(0.1));
+    set(&mut p, SPINE2, ry(0.2));
+    set(&mut p, SPINE3, rx(-0.2));
+    set(&mut p, HEAD, rx(-0.3) * ry(-0.3));
+    set(&mut p, LEFT_SHOULDER, rz(1.1) * ry(0.4));
+    set(&mut p, LEFT_ELBOW, ry(-0.9));
+    set(&mut p, RIGHT_SHOULDER, rz(-0.6) * ry(-0.9));
+    set(&mut p, RIGHT_ELBOW, ry(1.6));
+    p
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -260,24 +280,4 @@ mod tests {
             }
         }
     }
-}
-
-/// A strong pose for checking the skin: a deep lunge, arms thrown up and back, a twist.
-pub fn strong_pose() -> Pose {
-    let mut p = Pose::rest();
-    let set = |p: &mut Pose, j: usize, q: Quat| p.rotations[j] = q;
-    set(&mut p, LEFT_HIP, rx(-1.4) * rz(0.15));
-    set(&mut p, LEFT_KNEE, rx(1.5));
-    set(&mut p, LEFT_ANKLE, rx(0.2));
-    set(&mut p, RIGHT_HIP, rx(0.45));
-    set(&mut p, RIGHT_KNEE, rx(0.6));
-    set(&mut p, SPINE1, ry(0.25) * rx(0.1));
-    set(&mut p, SPINE2, ry(0.2));
-    set(&mut p, SPINE3, rx(-0.2));
-    set(&mut p, HEAD, rx(-0.3) * ry(-0.3));
-    set(&mut p, LEFT_SHOULDER, rz(1.1) * ry(0.4));
-    set(&mut p, LEFT_ELBOW, ry(-0.9));
-    set(&mut p, RIGHT_SHOULDER, rz(-0.6) * ry(-0.9));
-    set(&mut p, RIGHT_ELBOW, ry(1.6));
-    p
 }

@@ -111,40 +111,6 @@ pub fn children(j: usize) -> impl Iterator<Item = usize> {
     (0..JOINT_COUNT).filter(move |&c| PARENTS[c] == Some(j))
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn parents_precede_children_and_root_is_unique() {
-        assert_eq!(PARENTS.iter().filter(|p| p.is_none()).count(), 1);
-        for (j, p) in PARENTS.iter().enumerate() {
-            if let Some(p) = p {
-                assert!(*p < j, "joint {j} has parent {p} after it");
-            }
-        }
-    }
-
-    #[test]
-    fn names_are_unique_and_mirrors_pair_up() {
-        for (j, n) in JOINT_NAMES.iter().enumerate() {
-            assert_eq!(joint_index(n), Some(j));
-            assert_eq!(mirror(mirror(j)), j);
-        }
-        assert_eq!(mirror(joint::LEFT_WRIST), joint::RIGHT_WRIST);
-        assert_eq!(mirror(joint::HEAD), joint::HEAD);
-        assert_eq!(children(joint::SPINE3).collect::<Vec<_>>(), vec![12, 13, 14]);
-    }
-
-    #[test]
-    fn mirrored_joints_have_mirrored_parents() {
-        for j in 0..JOINT_COUNT {
-            let m = mirror(j);
-            assert_eq!(PARENTS[m].map(mirror), PARENTS[j]);
-        }
-    }
-}
-
 /// Human range of each joint's local rotation from rest, as the largest angle (radians) a
 /// joint turns through; the root is free. Generous adult values, used to flag impossible poses.
 pub const JOINT_LIMIT: [f32; JOINT_COUNT] = [
@@ -191,5 +157,39 @@ pub fn within_limits(j: usize, q: glam::Quat) -> bool {
         LEFT_ELBOW => aa.y < HINGE_SLACK,
         RIGHT_ELBOW => aa.y > -HINGE_SLACK,
         _ => true,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parents_precede_children_and_root_is_unique() {
+        assert_eq!(PARENTS.iter().filter(|p| p.is_none()).count(), 1);
+        for (j, p) in PARENTS.iter().enumerate() {
+            if let Some(p) = p {
+                assert!(*p < j, "joint {j} has parent {p} after it");
+            }
+        }
+    }
+
+    #[test]
+    fn names_are_unique_and_mirrors_pair_up() {
+        for (j, n) in JOINT_NAMES.iter().enumerate() {
+            assert_eq!(joint_index(n), Some(j));
+            assert_eq!(mirror(mirror(j)), j);
+        }
+        assert_eq!(mirror(joint::LEFT_WRIST), joint::RIGHT_WRIST);
+        assert_eq!(mirror(joint::HEAD), joint::HEAD);
+        assert_eq!(children(joint::SPINE3).collect::<Vec<_>>(), vec![12, 13, 14]);
+    }
+
+    #[test]
+    fn mirrored_joints_have_mirrored_parents() {
+        for j in 0..JOINT_COUNT {
+            let m = mirror(j);
+            assert_eq!(PARENTS[m].map(mirror), PARENTS[j]);
+        }
     }
 }

@@ -280,7 +280,7 @@ pub fn realise(body: &Body, specs: &[Spec]) -> Vec<Pose> {
             apply(&mut again, &plants, &mut releases, false);
             pose = again;
         }
-        for r in releases.iter_mut() {
+        for r in &mut releases {
             if r.is_some_and(|r| r.frames >= RELEASE_FRAMES) {
                 *r = None;
             }

@@ -640,8 +640,12 @@ fn end_pose(score: &Score, from: &Spec, r: &mut Rng) -> Spec {
     e
 }
 
-/// Keys of the passage to the floor: (time from 0 to 1, pose).
-fn fall_keys(score: &Score, from: &Spec, end: &Spec, r: &mut Rng) -> (f32, Vec<(f32, Spec)>, fn(f32) -> f32) {
+/// An easing curve over 0..1.
+type Easing = fn(f32) -> f32;
+
+/// Keys of the passage to the floor: its duration, the keys (time from 0 to 1, pose) and the
+/// easing between them.
+fn fall_keys(score: &Score, from: &Spec, end: &Spec, r: &mut Rng) -> (f32, Vec<(f32, Spec)>, Easing) {
     let base = Spec { yaw: from.yaw, shift: from.shift, ..Spec::default() };
     let back = score.end_back;
     let jit = |r: &mut Rng, x: f32| x * r.range(0.85, 1.15);

@@ -54,12 +54,13 @@ fn percent_decode(s: &str) -> String {
     let mut out = Vec::with_capacity(b.len());
     let mut i = 0;
     while i < b.len() {
-        if b[i] == b'%' && i + 2 < b.len() {
-            if let (Some(h), Some(l)) = (hex(b[i + 1]), hex(b[i + 2])) {
-                out.push((h * 16 + l) as u8);
-                i += 3;
-                continue;
-            }
+        if b[i] == b'%'
+            && i + 2 < b.len()
+            && let (Some(h), Some(l)) = (hex(b[i + 1]), hex(b[i + 2]))
+        {
+            out.push((h * 16 + l) as u8);
+            i += 3;
+            continue;
         }
         out.push(b[i]);
         i += 1;
@@ -139,7 +140,7 @@ impl Preset {
                         }
                         match s.parse::<f32>() {
                             Ok(d) if d.is_finite() && d >= limits.duration.0 && d <= limits.duration.1 => {
-                                p.durations[i] = Some(d)
+                                p.durations[i] = Some(d);
                             }
                             _ => notices.push(format!(
                                 "dur '{s}' for the {} phase: a phase lasts {} to {} seconds",
@@ -150,7 +151,7 @@ impl Preset {
                 }
                 "temp" => match value.parse::<f32>() {
                     Ok(t) if t.is_finite() && t >= limits.temperature.0 && t <= limits.temperature.1 => {
-                        p.temperature = t
+                        p.temperature = t;
                     }
                     _ => notices.push(format!(
                         "temp '{value}': the temperature goes from {} to {}",
@@ -173,7 +174,7 @@ impl Preset {
                         value.split(',').map(|s| s.parse::<f32>().ok().filter(|x| x.is_finite())).collect();
                     match v.as_slice() {
                         [Some(yaw), Some(pitch), Some(distance)] if *distance > 0.0 => {
-                            p.camera = Some(CameraPreset { yaw: *yaw, pitch: *pitch, distance: *distance })
+                            p.camera = Some(CameraPreset { yaw: *yaw, pitch: *pitch, distance: *distance });
                         }
                         _ => notices
                             .push(format!("cam '{value}': yaw,pitch,distance (degrees, degrees, metres)")),
@@ -216,9 +217,11 @@ impl Preset {
         // The words as the ontology writes a label set; the rest after them.
         let mut parts = vec![o.describe(&self.labels)];
         parts.push(format!("body={}", self.body.name()));
-        parts
-            .push(format!("seed={}", self.seeds.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(".")));
-        if self.durations.iter().any(|d| d.is_some()) {
+        parts.push(format!(
+            "seed={}",
+            self.seeds.iter().map(ToString::to_string).collect::<Vec<_>>().join(".")
+        ));
+        if self.durations.iter().any(Option::is_some) {
             let d: Vec<String> =
                 self.durations.iter().map(|d| d.map_or("auto".into(), trim_number)).collect();
             parts.push(format!("dur={}", d.join(",")));

@@ -96,7 +96,7 @@ impl PhaseCritic {
         let logits = self.logits(frames, pad);
         let preds: Vec<Vec<i64>> =
             logits.into_iter().map(|l| l.argmax(1).into_data().iter::<i64>().collect()).collect();
-        let b = preds.first().map_or(0, |p| p.len());
+        let b = preds.first().map_or(0, Vec::len);
         (0..b).map(|i| preds.iter().map(|p| p[i] as usize).collect()).collect()
     }
 
@@ -229,7 +229,7 @@ pub mod training {
             &split.bodies,
             split.train.iter().flatten(),
         );
-        let ce = burn::nn::loss::CrossEntropyLossConfig::new().init(&device);
+        let ce = nn::loss::CrossEntropyLossConfig::new().init(&device);
         let batch_size = 16;
         for epoch in 0..epochs {
             let mut r = Rng::new(seed).fork(&format!("critic epoch {epoch}"));

@@ -194,7 +194,7 @@ impl Split {
                 }
             }
         }
-        if split.train.iter().any(|p| p.is_empty()) {
+        if split.train.iter().any(Vec::is_empty) {
             return Err(crate::dataset::DatasetError::NoTrials { dir: dir.display().to_string() });
         }
         Ok(split)

@@ -373,14 +373,12 @@ pub fn problems(clip: &crate::motion::clip::Clip, body: &crate::motion::body::Bo
         out.push(format!("the body goes {:.3} m below the floor", -low));
     }
     let step = |f: usize| -> f32 {
-        (0..crate::motion::skeleton::JOINT_COUNT)
-            .map(|j| (fks[f + 1].positions[j] - fks[f].positions[j]).length())
-            .fold(0.0, f32::max)
+        (0..JOINT_COUNT).map(|j| (fks[f + 1].positions[j] - fks[f].positions[j]).length()).fold(0.0, f32::max)
     };
     let boundaries: Vec<usize> = clip.phases.iter().skip(1).map(|p| p.start).collect();
     let mut steps: Vec<f32> =
         (0..fks.len().saturating_sub(1)).filter(|f| !boundaries.contains(&(f + 1))).map(step).collect();
-    steps.sort_by(|a, b| a.total_cmp(b));
+    steps.sort_by(f32::total_cmp);
     let typical = steps.get(steps.len() * 95 / 100).copied().unwrap_or(0.0).max(0.005);
     for &b in &boundaries {
         if b > 0 && b < fks.len() {

@@ -67,7 +67,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
             }
             let total = t.epochs;
             let w = eval::train_recognizer(&o, &data.dir, &bodies, &t, &mut |epoch, loss, acc| {
-                eprintln!("epoch {epoch:>3}/{total}  loss {loss:.4}  training accuracy {acc:.3}")
+                eprintln!("epoch {epoch:>3}/{total}  loss {loss:.4}  training accuracy {acc:.3}");
             })?;
             w.write(&out)?;
             for (h, a) in w.meta.heads.iter().zip(&w.meta.held_out_accuracy) {
@@ -123,7 +123,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 seed: 2024,
             }
             .run(&models, &mut |what| {
-                eprintln!("evaluating {what} ({:.0} s)", started.elapsed().as_secs_f32())
+                eprintln!("evaluating {what} ({:.0} s)", started.elapsed().as_secs_f32());
             })?;
             let md = table.markdown();
             args::write(&with_ext(&out, "md"), &md)?;

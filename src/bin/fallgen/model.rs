@@ -211,7 +211,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
             );
         }
         Command::Generate { weights, labels, seed, frames, temperature, body, bodies, critic, out } => {
-            generate(&weights, &labels, seed, frames, temperature, body, &bodies, &critic, &out)?
+            generate(&weights, &labels, seed, frames, temperature, body, &bodies, &critic, &out)?;
         }
         Command::GenerateCheck { weights, seeds, every, temperature, data } => {
             let w = args::weights(&weights)?;

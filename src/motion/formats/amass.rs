@@ -93,7 +93,7 @@ pub fn read(file: &str, bytes: &[u8]) -> Result<Clip, FormatError> {
         .ok_or_else(|| FormatError::new(file, "field 'mocap_framerate'", "is not a positive number"))?;
     let pelvis_height = arrays
         .get("fallgen_pelvis_height")
-        .and_then(|a| a.to_f64())
+        .and_then(Array::to_f64)
         .and_then(|v| v.first().copied())
         .map(|h| h as f32)
         .unwrap_or(DEFAULT_PELVIS_HEIGHT);

@@ -51,7 +51,7 @@ impl Array {
 
     pub fn as_str(&self) -> Option<&str> {
         match &self.data {
-            Data::Str(v) => v.first().map(|s| s.as_str()),
+            Data::Str(v) => v.first().map(String::as_str),
             _ => None,
         }
     }
@@ -80,7 +80,7 @@ pub fn write_npy(a: &Array) -> Vec<u8> {
     let shape = match a.shape.len() {
         0 => "()".to_string(),
         1 => format!("({},)", a.shape[0]),
-        _ => format!("({})", a.shape.iter().map(|d| d.to_string()).collect::<Vec<_>>().join(", ")),
+        _ => format!("({})", a.shape.iter().map(ToString::to_string).collect::<Vec<_>>().join(", ")),
     };
     let mut header = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': {shape}, }}");
     // Magic (6) + version (2) + length (2) + header + '\n' is padded to a multiple of 64.

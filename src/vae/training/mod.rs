@@ -205,7 +205,7 @@ pub fn batch_loss(
         let eps: Vec<f32> = (0..bb * d).map(|_| rng.gauss()).collect();
         let z = Tensor::<2>::from_data(TensorData::new(eps, [bb, d]), &b.frames.device());
         let sampled = phase.decoder.decode(z, &b.labels, initial, b.pad.clone());
-        let ce = burn::nn::loss::CrossEntropyLossConfig::new().init(&b.frames.device());
+        let ce = nn::loss::CrossEntropyLossConfig::new().init(&b.frames.device());
         let mut acc: Option<Tensor<1>> = None;
         for (g, l) in critic.logits(sampled, b.pad.clone()).into_iter().enumerate() {
             let target = b.labels.clone().slice(s![.., g..g + 1]).reshape([bb]);
