@@ -49,17 +49,22 @@ impl Rng {
         (self.next_u64() % n as u64) as usize
     }
 
-    /// -1 or +1.
-    /// 0..n in a random order (Fisher-Yates, drawn from the end): the one shuffle that
-    /// training, the critic and the recognizer use.
+    /// Shuffles in place (Fisher-Yates, drawn from the end): the one shuffle of the project.
+    pub fn shuffle<T>(&mut self, v: &mut [T]) {
+        for i in (1..v.len()).rev() {
+            v.swap(i, self.below(i + 1));
+        }
+    }
+
+    /// 0..n in a random order: the order training, the critic and the recognizer take their
+    /// samples in.
     pub fn permutation(&mut self, n: usize) -> Vec<usize> {
         let mut order: Vec<usize> = (0..n).collect();
-        for i in (1..n).rev() {
-            order.swap(i, self.below(i + 1));
-        }
+        self.shuffle(&mut order);
         order
     }
 
+    /// -1 or +1.
     pub fn sign(&mut self) -> f32 {
         if self.next_u64() & 1 == 0 { -1.0 } else { 1.0 }
     }

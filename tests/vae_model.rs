@@ -27,13 +27,16 @@ fn samples(o: &Ontology, n: usize) -> Vec<Vec<PhaseSample>> {
     phases
 }
 
+/// A model of `width` (the feed-forward twice that), one layer, two heads.
+fn small(o: &Ontology, combine: Combine, width: usize) -> VaeConfig {
+    let mut c = VaeConfig::cyclic(o, combine);
+    (c.model.d_model, c.model.d_ff, c.model.heads, c.model.layers, c.model.dropout) =
+        (width, 2 * width, 2, 1, 0.0);
+    c
+}
+
 fn tiny(o: &Ontology, combine: Combine) -> VaeConfig {
-    VaeConfig::cyclic(o, combine)
-        .with_d_model(16)
-        .with_d_ff(32)
-        .with_heads(2)
-        .with_layers(1)
-        .with_dropout(0.0)
+    small(o, combine, 16)
 }
 
 #[test]
@@ -43,8 +46,8 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
     let device = Device::flex().autodiff();
     device.seed(1);
     // With the decoder's several memory tokens, conditioned queries and full-band time table.
-    let cfg =
-        tiny(&o, Combine::Concat).with_memory_tokens(true).with_query_condition(true).with_full_band(true);
+    let mut cfg = tiny(&o, Combine::Concat);
+    (cfg.model.memory_tokens, cfg.model.query_condition, cfg.model.full_band) = (true, true, true);
     let model = cfg.init(&device);
     let settings = TrainSettings {
         epochs: 12,
@@ -155,12 +158,7 @@ fn corrupt_weights_are_an_error_not_a_panic() {
     let cfg = tiny(&o, Combine::Add);
     assert!(ModuleRecord::from_bytes(Bytes::from_bytes_vec(b"not weights".to_vec())).is_err());
     // Weights of another shape do not load into this model.
-    let other = VaeConfig::cyclic(&o, Combine::Add)
-        .with_d_model(8)
-        .with_d_ff(16)
-        .with_heads(2)
-        .with_layers(1)
-        .init_decoders(&plain);
+    let other = small(&o, Combine::Add, 8).init_decoders(&plain);
     let bytes = other.into_record().into_bytes().unwrap().to_vec();
     let record = ModuleRecord::from_bytes(Bytes::from_bytes_vec(bytes)).unwrap();
     assert!(cfg.init_decoders(&plain).try_load_record(record).is_err());

@@ -103,9 +103,7 @@ pub fn plan(o: &Ontology, n: usize, seed: u64) -> Vec<Plan> {
     let mut rng = Rng::new(seed).fork("plan");
     let balanced = |k: usize, rng: &mut Rng| -> Vec<usize> {
         let mut v: Vec<usize> = (0..n).map(|i| i % k).collect();
-        for i in (1..n).rev() {
-            v.swap(i, rng.below(i + 1));
-        }
+        rng.shuffle(&mut v);
         v
     };
     let columns: Vec<Vec<Vec<usize>>> = o

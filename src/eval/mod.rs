@@ -246,8 +246,7 @@ pub fn train_recognizer(
             let loss = loss.expect("heads");
             loss_sum += loss.clone().into_scalar::<f32>();
             let grads = GradientsParams::from_grads(loss.backward(), &model);
-            let lr =
-                t.learning_rate * 0.5 * (1.0 + (std::f64::consts::PI * epoch as f64 / t.epochs as f64).cos());
+            let lr = crate::vae::training::cosine(t.learning_rate, 0.0, t.epochs, epoch);
             model = optim.step(lr, model, grads);
         }
         progress(

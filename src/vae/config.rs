@@ -35,8 +35,36 @@ pub struct ModelSettings {
     pub full_band: bool,
 }
 
+/// What a file from before the field was made at (not a setting's default: see `Default`).
 fn default_fps() -> f32 {
     30.0
+}
+
+impl Default for ModelSettings {
+    /// The shipped models' size (configs/*.toml): what a model built in code starts from.
+    fn default() -> ModelSettings {
+        ModelSettings {
+            combine: Combine::Concat,
+            d_model: 64,
+            d_ff: 128,
+            heads: 4,
+            layers: 2,
+            dropout: 0.1,
+            max_frames: 200,
+            residual: false,
+            fps: 15.0,
+            memory_tokens: false,
+            query_condition: false,
+            full_band: false,
+        }
+    }
+}
+
+impl ModelSettings {
+    /// The residual output applies only where there is an initial pose to add to.
+    pub fn uses_residual(&self) -> bool {
+        self.residual && self.combine != Combine::None
+    }
 }
 
 /// The `[train]` table.
@@ -111,18 +139,7 @@ impl TrainFile {
     }
 
     pub fn vae_config(&self, groups: Vec<Vec<usize>>) -> VaeConfig {
-        let m = &self.model;
-        VaeConfig::new(groups, m.combine)
-            .with_d_model(m.d_model)
-            .with_d_ff(m.d_ff)
-            .with_heads(m.heads)
-            .with_layers(m.layers)
-            .with_dropout(m.dropout)
-            .with_max_frames(m.max_frames)
-            .with_residual(m.residual && m.combine != Combine::None)
-            .with_memory_tokens(m.memory_tokens)
-            .with_query_condition(m.query_condition)
-            .with_full_band(m.full_band)
+        VaeConfig::new(groups, self.model.clone())
     }
 }
 

@@ -233,7 +233,7 @@ pub mod training {
         let batch_size = 16;
         for epoch in 0..epochs {
             let mut r = Rng::new(seed).fork(&format!("critic epoch {epoch}"));
-            let lr = 2e-3 * 0.5 * (1.0 + (std::f64::consts::PI * epoch as f64 / epochs as f64).cos());
+            let lr = crate::vae::training::cosine(2e-3, 0.0, epochs, epoch);
             let (mut sum, mut n) = (0.0f32, 0usize);
             for (p, samples) in split.train.iter().enumerate() {
                 let order = r.permutation(samples.len());

@@ -25,20 +25,12 @@ pub const REFERENCE_SEEDS: [u64; 3] = [100, 200, 300];
 pub fn decoder_npz(w: &Weights, temperature: f32, device: &Device) -> Result<Vec<u8>, super::VaeError> {
     let mut entries: Vec<(String, Array)> = Vec::new();
     let cfg = w.meta.settings.vae_config(w.meta.groups.clone());
-    let config = serde_json::json!({
-        "d_model": cfg.d_model,
-        "d_ff": cfg.d_ff,
-        "heads": cfg.heads,
-        "layers": cfg.layers,
-        "combine": cfg.combine,
-        "residual": cfg.residual,
-        "max_frames": cfg.max_frames,
-        "memory_tokens": cfg.memory_tokens,
-        "query_condition": cfg.query_condition,
-        "full_band": cfg.full_band,
-        "full_band_max": super::model::FULL_BAND_MAX,
-        "features": FEATURES,
-    });
+    // The settings as the config file and the weights' metadata hold them, with what the
+    // port needs besides.
+    let mut config = serde_json::to_value(&cfg.model).expect("settings are plain data");
+    config["residual"] = cfg.model.uses_residual().into();
+    config["full_band_max"] = super::model::FULL_BAND_MAX.into();
+    config["features"] = FEATURES.into();
     entries.push(("config".into(), Array::string(&config.to_string())));
     entries.push(("variant".into(), Array::string(&w.meta.variant)));
     for t in w.model.collect(None, None, true) {

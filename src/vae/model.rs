@@ -15,6 +15,7 @@ use burn::prelude::*;
 use burn::tensor::Distribution;
 use serde::{Deserialize, Serialize};
 
+use super::config::ModelSettings;
 use super::data::ROWS;
 use crate::score::ontology::Ontology;
 
@@ -33,40 +34,15 @@ pub enum Combine {
     None,
 }
 
+/// The model's config as Burn builds it: the attribute groups (from the ontology) and the
+/// settings, which are defined once in `ModelSettings` (the `[model]` table of a config file,
+/// saved in the weights' metadata and in the PyTorch export).
 #[derive(Config, Debug)]
 pub struct VaeConfig {
     /// Value counts of each attribute group, per phase (from the ontology). The baseline has
     /// one "phase" holding every group.
     pub groups: Vec<Vec<usize>>,
-    pub combine: Combine,
-    #[config(default = 64)]
-    pub d_model: usize,
-    #[config(default = 128)]
-    pub d_ff: usize,
-    #[config(default = 4)]
-    pub heads: usize,
-    #[config(default = 2)]
-    pub layers: usize,
-    #[config(default = 0.1)]
-    pub dropout: f64,
-    /// Longest phase the model handles, frames.
-    #[config(default = 400)]
-    pub max_frames: usize,
-    /// The decoder's output is a change from the initial pose (see `ModelSettings::residual`).
-    #[config(default = false)]
-    pub residual: bool,
-    /// The decoder's memory is several tokens (the joined condition, the latent, each label,
-    /// the pose) instead of one (see `ModelSettings::memory_tokens`).
-    #[config(default = false)]
-    pub memory_tokens: bool,
-    /// The joined condition is added to every time query, so the first self-attention layer
-    /// already sees the sample and not only the positions.
-    #[config(default = false)]
-    pub query_condition: bool,
-    /// The decoder's time queries span the frequencies up to `FULL_BAND_MAX` rad a frame
-    /// rather than Burn's table (which tops out at 1 rad a frame).
-    #[config(default = false)]
-    pub full_band: bool,
+    pub model: ModelSettings,
 }
 
 /// The fastest sinusoid of the full-band time table, rad a frame: a 7 Hz shake at 15 fps is
@@ -105,12 +81,15 @@ impl VaeConfig {
 
     /// The cyclic model for an ontology: one pair per phase.
     pub fn cyclic(o: &Ontology, combine: Combine) -> VaeConfig {
-        VaeConfig::new(VaeConfig::groups_for(o, false), combine)
+        VaeConfig::new(VaeConfig::groups_for(o, false), ModelSettings { combine, ..ModelSettings::default() })
     }
 
     /// The ACTOR baseline: one pair over the whole fall, conditioned on all labels.
     pub fn baseline(o: &Ontology) -> VaeConfig {
-        VaeConfig::new(VaeConfig::groups_for(o, true), Combine::None)
+        VaeConfig::new(
+            VaeConfig::groups_for(o, true),
+            ModelSettings { combine: Combine::None, ..ModelSettings::default() },
+        )
     }
 
     pub fn init(&self, device: &Device) -> FallVae {
@@ -123,15 +102,17 @@ impl VaeConfig {
     }
 
     fn embeddings(&self, groups: &[usize], device: &Device) -> Vec<Embedding> {
-        groups.iter().map(|&n| EmbeddingConfig::new(n, self.d_model).init(device)).collect()
+        groups.iter().map(|&n| EmbeddingConfig::new(n, self.model.d_model).init(device)).collect()
     }
 
     fn positions(&self, device: &Device) -> PositionalEncoding {
-        PositionalEncodingConfig::new(self.d_model).with_max_sequence_size(self.max_frames + 2).init(device)
+        PositionalEncodingConfig::new(self.model.d_model)
+            .with_max_sequence_size(self.model.max_frames + 2)
+            .init(device)
     }
 
     fn init_phase(&self, groups: &[usize], device: &Device) -> PhaseVae {
-        let d = self.d_model;
+        let d = self.model.d_model;
         // The encoder first, then the decoder: Burn initialises parameters lazily in creation
         // order, so this order is part of what a seed reproduces.
         let encoder = PhaseEncoder {
@@ -139,29 +120,30 @@ impl VaeConfig {
             mu_tokens: self.embeddings(groups, device),
             sigma_tokens: self.embeddings(groups, device),
             positions: self.positions(device),
-            encoder: TransformerEncoderConfig::new(d, self.d_ff, self.heads, self.layers)
-                .with_dropout(self.dropout)
+            encoder: TransformerEncoderConfig::new(d, self.model.d_ff, self.model.heads, self.model.layers)
+                .with_dropout(self.model.dropout)
                 .init(device),
         };
         PhaseVae { encoder, decoder: self.init_decoder(groups, device) }
     }
 
     fn init_decoder(&self, groups: &[usize], device: &Device) -> PhaseDecoder {
-        let d = self.d_model;
+        let d = self.model.d_model;
         PhaseDecoder {
             bias: self.embeddings(groups, device),
-            initial: (self.combine != Combine::None).then(|| LinearConfig::new(FEATURES, d).init(device)),
-            join: (self.combine == Combine::Concat).then(|| LinearConfig::new(2 * d, d).init(device)),
+            initial: (self.model.combine != Combine::None)
+                .then(|| LinearConfig::new(FEATURES, d).init(device)),
+            join: (self.model.combine == Combine::Concat).then(|| LinearConfig::new(2 * d, d).init(device)),
             positions: self.positions(device),
-            decoder: TransformerDecoderConfig::new(d, self.d_ff, self.heads, self.layers)
-                .with_dropout(self.dropout)
+            decoder: TransformerDecoderConfig::new(d, self.model.d_ff, self.model.heads, self.model.layers)
+                .with_dropout(self.model.dropout)
                 .init(device),
             out: LinearConfig::new(d, FEATURES).init(device),
             d_model: d,
-            residual: self.residual,
-            memory_tokens: self.memory_tokens,
-            query_condition: self.query_condition,
-            full_band: self.full_band,
+            residual: self.model.uses_residual(),
+            memory_tokens: self.model.memory_tokens,
+            query_condition: self.model.query_condition,
+            full_band: self.model.full_band,
         }
     }
 }

@@ -491,12 +491,20 @@ pub fn profile(
 /// The learning rate of an epoch: a half cosine from the start rate to the final one.
 pub fn learning_rate(cfg: &TrainSettings, epoch: usize) -> f64 {
     match cfg.final_learning_rate {
-        Some(end) if cfg.epochs > 1 => {
-            let t = epoch as f64 / (cfg.epochs - 1) as f64;
-            end + 0.5 * (cfg.learning_rate - end) * (1.0 + (std::f64::consts::PI * t).cos())
-        }
+        Some(end) if cfg.epochs > 1 => cosine(cfg.learning_rate, end, cfg.epochs - 1, epoch),
         _ => cfg.learning_rate,
     }
+}
+
+/// Step `k` of Burn's cosine annealing from `start` to `end` over `steps` steps: the one
+/// schedule that the model, the critic and the recognizer train with.
+pub fn cosine(start: f64, end: f64, steps: usize, k: usize) -> f64 {
+    use burn::lr_scheduler::cosine::CosineAnnealingLrSchedulerConfig;
+    let mut s = CosineAnnealingLrSchedulerConfig::new(start, steps.max(1))
+        .with_min_lr(end)
+        .init()
+        .unwrap_or_else(|e| panic!("a cosine from {start} to {end} over {steps} steps: {e}"));
+    (0..=k).map(|_| s.step().base()).last().unwrap_or(start)
 }
 
 /// Held-out reconstruction: each sample through the encoder's mean and the decoder (with its
@@ -532,6 +540,19 @@ pub fn reconstruction_error_mm(model: &FallVae, phases: &[Vec<PhaseSample>], use
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Burn's schedule gives the shipped models' half cosine to the last bit, so the weights
+    /// trained before it reproduce.
+    #[test]
+    fn the_schedule_is_the_half_cosine_the_models_trained_with() {
+        let (start, end, epochs) = (0.003f64, 0.0001f64, 300usize);
+        for epoch in [0, 1, 37, 150, 298, 299] {
+            let t = epoch as f64 / (epochs - 1) as f64;
+            let closed = end + 0.5 * (start - end) * (1.0 + (std::f64::consts::PI * t).cos());
+            assert_eq!(cosine(start, end, epochs - 1, epoch), closed, "epoch {epoch}");
+        }
+        assert_eq!(cosine(start, end, epochs - 1, epochs - 1), end);
+    }
 
     /// The spectrum term ignores when a tremor happens but not whether it happens: a joint
     /// swinging at a bin's frequency reads the same whatever its phase, and nothing like

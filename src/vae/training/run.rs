@@ -76,6 +76,13 @@ impl<'a> Run<'a> {
         if let Some(e) = epochs {
             file.train.epochs = e;
         }
+        let (lr, end) = (file.train.learning_rate, file.train.final_learning_rate.unwrap_or(0.0));
+        if !(lr > 0.0 && lr <= 1.0 && (0.0..=lr).contains(&end)) {
+            return Err(VaeError::Settings {
+                file: config_name,
+                what: format!("learning rates {lr} to {end}: need 0 < final <= start <= 1"),
+            });
+        }
         if file.train.critic_weight > 0.0 && file.train.critic.is_none() {
             return Err(VaeError::Settings {
                 file: config_name,
