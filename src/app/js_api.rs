@@ -1,5 +1,7 @@
-//! `window.fallgen`: a small JavaScript API for automation and embedding. Calls queue commands
-//! that the app applies at its next frame; `state()` reads what the app last drew.
+//! `window.fallgen`: a small JavaScript API for automation and embedding, exported by
+//! wasm-bindgen as a class whose one instance the page holds. Calls queue commands that the app
+//! applies at its next frame; `state()` reads what the app last drew (typed values in
+//! `state`, handed over by serde-wasm-bindgen).
 //!
 //! ```js
 //! fallgen.state()        // {ready, body, frame, frames, time, duration, playing, ..., error}
@@ -26,8 +28,11 @@
 
 use std::cell::RefCell;
 
+use serde::{Deserialize, Serialize};
 use wasm_bindgen::JsCast;
 use wasm_bindgen::prelude::*;
+
+use super::state::{Answer, Backend, State};
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum Command {
@@ -65,40 +70,69 @@ pub enum Command {
     SetInference(String),
 }
 
+/// What the page's API reads, as the app last published it.
+struct Published {
+    state: Option<State>,
+    backend: Backend,
+    /// The clip on screen, as `Clip::frames_json` gives it.
+    frames: serde_json::Value,
+    /// The last link "copy link" made.
+    link: String,
+}
+
 thread_local! {
     static COMMANDS: RefCell<Vec<Command>> = const { RefCell::new(Vec::new()) };
-    static STATE: RefCell<String> = RefCell::new("{\"ready\":false}".to_string());
+    static PUBLISHED: RefCell<Published> = RefCell::new(Published {
+        state: None,
+        backend: Backend::default(),
+        frames: serde_json::Value::Null,
+        link: String::new(),
+    });
     static CONTEXT: RefCell<Option<egui::Context>> = const { RefCell::new(None) };
     /// `generate()` promises waiting for their fall: ticket -> resolve.
     static WAITING: RefCell<Vec<(u32, js_sys::Function)>> = const { RefCell::new(Vec::new()) };
     static NEXT_TICKET: RefCell<u32> = const { RefCell::new(1) };
-    static BACKEND: RefCell<String> = RefCell::new("{}".to_string());
-    static FRAMES: RefCell<String> = RefCell::new("null".to_string());
-    static LINK: RefCell<String> = const { RefCell::new(String::new()) };
 }
 
-/// Resolves the `generate()` promise holding `ticket` with a JSON answer.
-pub fn answer(ticket: u32, json: &str) {
+/// A value for JavaScript: plain objects and numbers, `null` for what is missing (as JSON).
+fn to_js(value: &impl Serialize) -> JsValue {
+    value.serialize(&serde_wasm_bindgen::Serializer::json_compatible()).unwrap_or(JsValue::NULL)
+}
+
+/// Resolves the `generate()` promise holding `ticket`.
+pub fn answer(ticket: u32, answer: &Answer) {
     let resolve = WAITING.with(|w| {
         let mut w = w.borrow_mut();
         w.iter().position(|(t, _)| *t == ticket).map(|i| w.remove(i).1)
     });
     if let Some(f) = resolve {
-        let _ = f.call1(&JsValue::NULL, &js_sys::JSON::parse(json).unwrap_or(JsValue::NULL));
+        let _ = f.call1(&JsValue::NULL, &to_js(answer));
     }
 }
 
-/// What `backend()` returns (a JSON object).
-pub fn publish_backend(json: String) {
-    BACKEND.with(|b| *b.borrow_mut() = json);
+/// What `backend()` returns.
+pub fn publish_backend(backend: Backend) {
+    PUBLISHED.with(|p| p.borrow_mut().backend = backend);
 }
 
-/// What `frames()` returns: the clip on screen (a JSON object).
-pub fn publish_frames(json: String) {
-    FRAMES.with(|b| *b.borrow_mut() = json);
+/// What `frames()` returns: the clip on screen.
+pub fn publish_frames(frames: serde_json::Value) {
+    PUBLISHED.with(|p| p.borrow_mut().frames = frames);
 }
 
-fn push(c: Command) {
+/// The last link "copy link" made (readable by `lastLink()`, for when the clipboard is not
+/// available).
+pub fn publish_link(link: String) {
+    PUBLISHED.with(|p| p.borrow_mut().link = link);
+}
+
+/// What `state()` returns.
+pub fn publish_state(state: State) {
+    PUBLISHED.with(|p| p.borrow_mut().state = Some(state));
+}
+
+/// Queues a command for the app's next frame (from the API or an event listener).
+pub fn queue(c: Command) {
     COMMANDS.with(|q| q.borrow_mut().push(c));
     CONTEXT.with(|ctx| {
         if let Some(ctx) = ctx.borrow().as_ref() {
@@ -107,115 +141,174 @@ fn push(c: Command) {
     });
 }
 
-/// Queues a command from elsewhere in the page (an event listener).
-pub fn queue(c: Command) {
-    push(c);
-}
-
-/// The last link "copy link" made (readable by `lastLink()`, for when the clipboard is not
-/// available).
-pub fn publish_link(link: String) {
-    LINK.with(|l| *l.borrow_mut() = link);
-}
-
 /// Commands queued since the last frame.
 pub fn take_commands() -> Vec<Command> {
     COMMANDS.with(|q| std::mem::take(&mut *q.borrow_mut()))
 }
 
-/// Publishes the state `state()` returns (a JSON object).
-pub fn publish_state(json: String) {
-    STATE.with(|s| *s.borrow_mut() = json);
+/// Queues `c` when there is one; says whether there was.
+fn queued(c: Option<Command>) -> bool {
+    c.map(queue).is_some()
 }
 
-fn number(v: &JsValue, field: &str) -> Option<f32> {
-    js_sys::Reflect::get(v, &field.into()).ok().and_then(|x| x.as_f64()).map(|x| x as f32)
+fn finite(v: &JsValue) -> Option<f64> {
+    v.as_f64().filter(|x| x.is_finite())
 }
 
-fn set(obj: &js_sys::Object, name: &str, f: JsValue) {
-    let _ = js_sys::Reflect::set(obj, &name.into(), &f);
+/// `setCamera`'s argument: any of the three.
+#[derive(Deserialize)]
+struct CameraArgs {
+    yaw: Option<f32>,
+    pitch: Option<f32>,
+    distance: Option<f32>,
 }
 
-fn command(obj: &js_sys::Object, name: &str, make: impl Fn(JsValue) -> Option<Command> + 'static) {
-    let f = Closure::<dyn Fn(JsValue) -> bool>::new(move |arg: JsValue| match make(arg) {
-        Some(c) => {
-            push(c);
-            true
-        }
-        None => false,
-    });
-    set(obj, name, f.into_js_value());
+/// `setLock`'s argument.
+#[derive(Deserialize)]
+struct LockArgs {
+    phase: f64,
+    locked: bool,
 }
 
-/// Installs `window.fallgen`.
-pub fn install(ctx: &egui::Context) {
-    CONTEXT.with(|c| *c.borrow_mut() = Some(ctx.clone()));
-    let obj = js_sys::Object::new();
-    let state = Closure::<dyn Fn() -> JsValue>::new(|| {
-        STATE.with(|s| js_sys::JSON::parse(&s.borrow()).unwrap_or(JsValue::NULL))
-    });
-    set(&obj, "state", state.into_js_value());
-    command(&obj, "play", |_| Some(Command::Play));
-    command(&obj, "pause", |_| Some(Command::Pause));
-    command(&obj, "seek", |v| v.as_f64().filter(|x| x.is_finite()).map(|t| Command::Seek(t as f32)));
-    command(&obj, "seekFrame", |v| {
-        v.as_f64().filter(|x| x.is_finite() && *x >= 0.0).map(|f| Command::SeekFrame(f.round() as usize))
-    });
-    command(&obj, "setBody", |v| v.as_string().map(Command::SetBody));
-    command(&obj, "setCamera", |v| {
-        v.is_object().then(|| Command::SetCamera {
-            yaw: number(&v, "yaw"),
-            pitch: number(&v, "pitch"),
-            distance: number(&v, "distance"),
+/// `openFile`'s argument: a name and the bytes.
+#[derive(Deserialize)]
+struct FileArgs {
+    name: String,
+    #[serde(with = "serde_wasm_bindgen::preserve")]
+    bytes: js_sys::Uint8Array,
+}
+
+/// `window.fallgen`. Each command returns whether it was taken (a value of the wrong kind is
+/// refused with `false`, never thrown).
+#[wasm_bindgen]
+pub struct FallgenApi {
+    _private: (),
+}
+
+#[wasm_bindgen]
+impl FallgenApi {
+    pub fn state(&self) -> JsValue {
+        PUBLISHED.with(|p| match &p.borrow().state {
+            Some(s) => to_js(s),
+            None => to_js(&serde_json::json!({ "ready": false })),
         })
-    });
-    command(&obj, "setSpeed", |v| {
-        v.as_f64().filter(|x| *x > 0.0 && x.is_finite()).map(|s| Command::SetSpeed(s as f32))
-    });
-    command(&obj, "setLoop", |v| v.as_bool().map(Command::SetLoop));
-    command(&obj, "redraw", |_| Some(Command::Redraw));
-    command(&obj, "loadTrial", |v| v.as_string().map(Command::LoadTrial));
-    command(&obj, "showDemo", |_| Some(Command::ShowDemo));
-    // openFile({name: "fall.bvh", bytes: Uint8Array})
-    command(&obj, "openFile", |v| {
-        let name = js_sys::Reflect::get(&v, &"name".into()).ok()?.as_string()?;
-        let bytes = js_sys::Reflect::get(&v, &"bytes".into()).ok()?;
-        let bytes = bytes.dyn_into::<js_sys::Uint8Array>().ok()?.to_vec();
-        Some(Command::OpenBytes(name, bytes))
-    });
-    command(&obj, "setPreset", |v| v.as_string().map(Command::SetPreset));
-    command(&obj, "reroll", |_| Some(Command::Reroll));
-    command(&obj, "surprise", |_| Some(Command::Surprise));
-    command(&obj, "copyLink", |_| Some(Command::CopyLink));
-    command(&obj, "setInference", |v| v.as_string().map(Command::SetInference));
-    // setLock({phase: 0, locked: true})
-    command(&obj, "setLock", |v| {
-        let phase = number(&v, "phase")?;
-        let locked = js_sys::Reflect::get(&v, &"locked".into()).ok()?.as_bool()?;
-        (phase >= 0.0).then_some(Command::SetLock(phase as usize, locked))
-    });
-    let get_preset = Closure::<dyn Fn() -> JsValue>::new(|| {
-        STATE.with(|s| {
-            js_sys::JSON::parse(&s.borrow())
-                .ok()
-                .and_then(|st| js_sys::Reflect::get(&st, &"preset".into()).ok())
-                .unwrap_or(JsValue::NULL)
-        })
-    });
-    set(&obj, "getPreset", get_preset.into_js_value());
-    let backend = Closure::<dyn Fn() -> JsValue>::new(|| {
-        BACKEND.with(|b| js_sys::JSON::parse(&b.borrow()).unwrap_or(JsValue::NULL))
-    });
-    set(&obj, "backend", backend.into_js_value());
-    let frames = Closure::<dyn Fn() -> JsValue>::new(|| {
-        FRAMES.with(|b| js_sys::JSON::parse(&b.borrow()).unwrap_or(JsValue::NULL))
-    });
-    set(&obj, "frames", frames.into_js_value());
-    let link = Closure::<dyn Fn() -> JsValue>::new(|| LINK.with(|l| JsValue::from_str(&l.borrow())));
-    set(&obj, "lastLink", link.into_js_value());
-    // generate(preset) -> Promise of the timings, resolved when the fall is on screen.
-    let generate = Closure::<dyn Fn(JsValue) -> js_sys::Promise>::new(|v: JsValue| {
-        let fragment = v.as_string().unwrap_or_default();
+    }
+
+    pub fn play(&self) -> bool {
+        queued(Some(Command::Play))
+    }
+
+    pub fn pause(&self) -> bool {
+        queued(Some(Command::Pause))
+    }
+
+    /// Seconds.
+    pub fn seek(&self, t: JsValue) -> bool {
+        queued(finite(&t).map(|t| Command::Seek(t as f32)))
+    }
+
+    #[wasm_bindgen(js_name = seekFrame)]
+    pub fn seek_frame(&self, f: JsValue) -> bool {
+        queued(finite(&f).filter(|f| *f >= 0.0).map(|f| Command::SeekFrame(f.round() as usize)))
+    }
+
+    #[wasm_bindgen(js_name = setBody)]
+    pub fn set_body(&self, name: JsValue) -> bool {
+        queued(name.as_string().map(Command::SetBody))
+    }
+
+    /// `{yaw, pitch, distance}`, any of them.
+    #[wasm_bindgen(js_name = setCamera)]
+    pub fn set_camera(&self, v: JsValue) -> bool {
+        let c = v.is_object().then(|| serde_wasm_bindgen::from_value::<CameraArgs>(v).ok()).flatten();
+        queued(c.map(|c| Command::SetCamera { yaw: c.yaw, pitch: c.pitch, distance: c.distance }))
+    }
+
+    #[wasm_bindgen(js_name = setSpeed)]
+    pub fn set_speed(&self, s: JsValue) -> bool {
+        queued(finite(&s).filter(|s| *s > 0.0).map(|s| Command::SetSpeed(s as f32)))
+    }
+
+    #[wasm_bindgen(js_name = setLoop)]
+    pub fn set_loop(&self, l: JsValue) -> bool {
+        queued(l.as_bool().map(Command::SetLoop))
+    }
+
+    /// Draws two more frames (`state().framesDrawn` counts them).
+    pub fn redraw(&self) -> bool {
+        queued(Some(Command::Redraw))
+    }
+
+    #[wasm_bindgen(js_name = loadTrial)]
+    pub fn load_trial(&self, name: JsValue) -> bool {
+        queued(name.as_string().map(Command::LoadTrial))
+    }
+
+    #[wasm_bindgen(js_name = showDemo)]
+    pub fn show_demo(&self) -> bool {
+        queued(Some(Command::ShowDemo))
+    }
+
+    /// `{name: "fall.bvh", bytes: Uint8Array}`.
+    #[wasm_bindgen(js_name = openFile)]
+    pub fn open_file(&self, v: JsValue) -> bool {
+        let f = serde_wasm_bindgen::from_value::<FileArgs>(v).ok();
+        queued(f.map(|f| Command::OpenBytes(f.name, f.bytes.to_vec())))
+    }
+
+    #[wasm_bindgen(js_name = setPreset)]
+    pub fn set_preset(&self, fragment: JsValue) -> bool {
+        queued(fragment.as_string().map(Command::SetPreset))
+    }
+
+    pub fn reroll(&self) -> bool {
+        queued(Some(Command::Reroll))
+    }
+
+    pub fn surprise(&self) -> bool {
+        queued(Some(Command::Surprise))
+    }
+
+    #[wasm_bindgen(js_name = copyLink)]
+    pub fn copy_link(&self) -> bool {
+        queued(Some(Command::CopyLink))
+    }
+
+    /// "auto", "cpu" or "webgpu".
+    #[wasm_bindgen(js_name = setInference)]
+    pub fn set_inference(&self, name: JsValue) -> bool {
+        queued(name.as_string().map(Command::SetInference))
+    }
+
+    /// `{phase: 0, locked: true}`.
+    #[wasm_bindgen(js_name = setLock)]
+    pub fn set_lock(&self, v: JsValue) -> bool {
+        let l = serde_wasm_bindgen::from_value::<LockArgs>(v).ok().filter(|l| l.phase >= 0.0);
+        queued(l.map(|l| Command::SetLock(l.phase as usize, l.locked)))
+    }
+
+    /// The current preset, as the URL fragment holds it.
+    #[wasm_bindgen(js_name = getPreset)]
+    pub fn get_preset(&self) -> JsValue {
+        PUBLISHED.with(|p| p.borrow().state.as_ref().map_or(JsValue::NULL, |s| JsValue::from_str(&s.preset)))
+    }
+
+    pub fn backend(&self) -> JsValue {
+        PUBLISHED.with(|p| to_js(&p.borrow().backend))
+    }
+
+    pub fn frames(&self) -> JsValue {
+        PUBLISHED.with(|p| to_js(&p.borrow().frames))
+    }
+
+    #[wasm_bindgen(js_name = lastLink)]
+    pub fn last_link(&self) -> String {
+        PUBLISHED.with(|p| p.borrow().link.clone())
+    }
+
+    /// A promise of the fall's timings, resolved when the fall is on screen.
+    pub fn generate(&self, preset: JsValue) -> js_sys::Promise {
+        let fragment = preset.as_string().unwrap_or_default();
         js_sys::Promise::new(&mut |resolve, _reject| {
             let ticket = NEXT_TICKET.with(|n| {
                 let t = *n.borrow();
@@ -223,11 +316,16 @@ pub fn install(ctx: &egui::Context) {
                 t
             });
             WAITING.with(|w| w.borrow_mut().push((ticket, resolve)));
-            push(Command::Generate(fragment.clone(), ticket));
+            queue(Command::Generate(fragment.clone(), ticket));
         })
-    });
-    set(&obj, "generate", generate.into_js_value());
+    }
+}
+
+/// Installs `window.fallgen`.
+pub fn install(ctx: &egui::Context) {
+    CONTEXT.with(|c| *c.borrow_mut() = Some(ctx.clone()));
     if let Some(w) = web_sys::window() {
-        let _ = js_sys::Reflect::set(w.unchecked_ref(), &"fallgen".into(), &obj);
+        let _ =
+            js_sys::Reflect::set(w.unchecked_ref(), &"fallgen".into(), &FallgenApi { _private: () }.into());
     }
 }

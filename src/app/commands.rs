@@ -1,0 +1,438 @@
+//! What the app does when something happens: a command from the page's API or a panel, an
+//! asset that finished loading, a step of generation, a preset that changed.
+
+use wasm_bindgen::JsValue;
+
+use super::js_api::{self, Command};
+use super::state::{Answer, Made};
+use super::{FallgenApp, Inference, generator, loader, score, viewport};
+use crate::error::report;
+use crate::figures::camera::OrbitCamera;
+use crate::motion::body::{Body, BodyKind};
+use crate::motion::clip::Clip;
+use crate::score::preset::{CameraPreset, Preset};
+
+impl FallgenApp {
+    pub(super) fn request_body(&mut self, kind: BodyKind, ctx: &egui::Context) {
+        if self.bodies.contains_key(&kind) {
+            self.body = kind;
+            self.wanted = None;
+            return;
+        }
+        self.wanted = Some(kind);
+        if !self.loading.contains(&kind) {
+            self.loading.push(kind);
+            loader::load_body(kind, self.inbox.clone(), ctx.clone());
+        }
+    }
+
+    pub(super) fn receive(&mut self) {
+        let arrived: Vec<_> = self.inbox.borrow_mut().drain(..).collect();
+        for a in arrived {
+            match a {
+                loader::Arrival::Body(kind, result) => self.receive_body(kind, *result),
+                loader::Arrival::Manifest(Ok(m)) => self.manifest = Some(m),
+                loader::Arrival::Manifest(Err(e)) => {
+                    self.notices.push(format!("The dataset could not be loaded: {}.", report(&e)));
+                }
+                loader::Arrival::Clip(result) => {
+                    self.fetching = None;
+                    self.show_clip(result);
+                }
+                loader::Arrival::Critic(result) => match (*result, self.generator.as_mut()) {
+                    (Ok(c), Some(g)) => {
+                        let picks = self.preset.pick > 1;
+                        g.set_critic(c.model);
+                        self.readings = g.readings().to_vec();
+                        if picks {
+                            self.restart_generation();
+                        }
+                    }
+                    (Ok(_), None) => {}
+                    (Err(e), _) => {
+                        let e = report(&e);
+                        log::warn!("{e}");
+                        self.notices.push(format!(
+                            "The critic could not be loaded, so the page cannot say how each phase reads: {e}."
+                        ));
+                    }
+                },
+                loader::Arrival::Weights(result) => match *result {
+                    Ok(w) => {
+                        self.generator = Some(generator::Generator::new(w));
+                        self.place_model();
+                        if let Some(g) = self.generator.as_mut() {
+                            g.start(&self.preset, None);
+                        }
+                        self.publish_backend();
+                    }
+                    Err(e) => {
+                        let e = report(&e);
+                        log::warn!("{e}");
+                        self.notices.push(format!(
+                            "The model could not be loaded, so no fall can be generated: {e}. The viewer, \
+                             the dataset and opened files still work."
+                        ));
+                        self.model_error = Some(e);
+                        self.publish_backend();
+                    }
+                },
+            }
+        }
+    }
+
+    /// Plays a new clip from its start, or says why it cannot and keeps the current one.
+    pub(super) fn show_clip(&mut self, result: Result<Clip, loader::LoadError>) {
+        match result {
+            Ok(clip) => {
+                self.clip = clip;
+                self.playback.time = 0.0;
+                self.playback.playing = true;
+                self.chosen_clip = true;
+                self.raw_fall = None;
+            }
+            Err(e) => {
+                self.notices.push(format!("Could not open it: {}. The clip on screen stays.", report(&e)));
+            }
+        }
+    }
+
+    pub(super) fn request_trial(&mut self, name: &str, ctx: &egui::Context) {
+        let entry = self.manifest.as_ref().and_then(|m| m.trials.iter().find(|t| t.trial == name)).cloned();
+        match entry {
+            Some(t) => {
+                self.fetching = Some(t.trial.clone());
+                loader::load_trial(t, self.inbox.clone(), ctx.clone());
+            }
+            None => self.notices.push(format!("No trial named '{name}' in the dataset.")),
+        }
+    }
+
+    pub(super) fn receive_body(&mut self, kind: BodyKind, result: Result<Body, loader::LoadError>) {
+        self.loading.retain(|k| *k != kind);
+        match result {
+            Ok(body) => {
+                viewport::upload_body(&self.render_state, kind, &body);
+                self.bodies.insert(kind, body);
+                if self.wanted == Some(kind) {
+                    self.body = kind;
+                    self.wanted = None;
+                }
+            }
+            Err(e) => {
+                let e = report(&e);
+                log::warn!("{e}");
+                let keep = if self.bodies.contains_key(&self.body) {
+                    format!(" The {} body stays on screen.", self.body.name())
+                } else {
+                    String::new()
+                };
+                self.notices.push(format!("The {} body could not be loaded: {e}.{keep}", kind.name()));
+                if self.wanted == Some(kind) {
+                    self.wanted = None;
+                }
+            }
+        }
+    }
+
+    pub(super) fn apply(&mut self, command: Command, ctx: &egui::Context) {
+        use Command::*;
+        let d = self.clip.duration();
+        match command {
+            Play => self.playback.play(d),
+            Pause => self.playback.playing = false,
+            Seek(t) => self.playback.seek(t, d),
+            SeekFrame(f) => self.playback.seek_frame(f, self.clip.fps, d),
+            SetBody(name) => match BodyKind::from_name(&name) {
+                Some(k) => self.request_body(k, ctx),
+                None => self.notices.push(format!("setBody: no body named '{name}' (male, female)")),
+            },
+            SetCamera { yaw, pitch, distance } => {
+                self.camera.set_angles(yaw.unwrap_or(self.camera.yaw), pitch.unwrap_or(self.camera.pitch));
+                if let Some(d) = distance {
+                    self.camera.distance = d.clamp(0.8, 25.0);
+                }
+            }
+            SetSpeed(s) => self.playback.speed = s,
+            SetLoop(l) => self.playback.looping = l,
+            LoadTrial(name) => self.request_trial(&name, ctx),
+            ShowDemo => self.show_clip(Ok(crate::motion::demo::demo_clip())),
+            OpenBytes(name, bytes) => self.show_clip(loader::open_bytes(&name, &bytes)),
+            Redraw => {}
+            Reroll | Surprise | SetLock(..) => {
+                let old = self.preset.clone();
+                match command {
+                    Reroll => score::reroll(&mut self.preset, &self.locks, &mut self.seed_counter),
+                    Surprise => {
+                        score::surprise(
+                            &self.ontology,
+                            &mut self.preset,
+                            &self.locks,
+                            &mut self.seed_counter,
+                        );
+                    }
+                    SetLock(p, l) => {
+                        if let Some(x) = self.locks.get_mut(p) {
+                            *x = l;
+                        }
+                    }
+                    _ => {}
+                }
+                if old.first_changed_phase(&self.preset).is_some() {
+                    self.restart_generation();
+                }
+            }
+            CopyLink => self.copy_link(),
+            SetInference(name) => match Inference::parse(&name) {
+                Some(c) => self.set_inference(c),
+                None => {
+                    self.notices.push(format!("setInference: no backend named '{name}' (auto, cpu, webgpu)"));
+                }
+            },
+            SetPreset(text) => {
+                let old = self.preset.clone();
+                let notices = self.take_preset(&text, ctx);
+                if old.first_changed_phase(&self.preset).is_some() {
+                    self.restart_generation();
+                }
+                if !notices.is_empty() {
+                    self.notices.push(format!("Parts of the preset were left out: {}.", notices.join("; ")));
+                }
+            }
+            Generate(text, ticket) => {
+                let notices = self.take_preset(&text, ctx);
+                match self.generator.as_mut() {
+                    Some(g) => {
+                        self.auto_run = false;
+                        g.start(&self.preset, Some(ticket));
+                        self.stale = false;
+                        self.ticket_notices.push((ticket, notices));
+                    }
+                    None => {
+                        let why =
+                            self.model_error.clone().unwrap_or_else(|| "the model is still loading".into());
+                        js_api::answer(ticket, &Answer::Failed { error: why, notices });
+                    }
+                }
+            }
+        }
+    }
+
+    /// Applies a preset fragment over the current preset; gives the notices for the parts
+    /// left out.
+    pub(super) fn take_preset(&mut self, text: &str, ctx: &egui::Context) -> Vec<String> {
+        let (p, notices) = Preset::parse_over(&self.preset, &self.ontology, &self.limits, text);
+        self.apply_view(&p);
+        if p.body != self.wanted.unwrap_or(self.body) {
+            self.request_body(p.body, ctx);
+        }
+        self.preset = p;
+        notices
+    }
+
+    /// The preset's camera and speed, on screen.
+    pub(super) fn apply_view(&mut self, p: &Preset) {
+        if let Some(c) = p.camera {
+            self.camera.set_angles(c.yaw.to_radians(), c.pitch.to_radians());
+            self.camera.distance = c.distance.clamp(0.8, 25.0);
+        }
+        self.playback.speed = p.speed;
+    }
+
+    /// The view as the preset records it (so a shared link opens from the same angle).
+    pub(super) fn capture_view(&mut self) {
+        self.preset.body = self.wanted.unwrap_or(self.body);
+        self.preset.speed = self.playback.speed;
+        let round = |x: f32| (x * 10.0).round() / 10.0;
+        let c = CameraPreset {
+            yaw: round(self.camera.yaw.to_degrees()),
+            pitch: round(self.camera.pitch.to_degrees()),
+            distance: round(self.camera.distance),
+        };
+        let default = OrbitCamera::default();
+        let is_default = (c.yaw - round(default.yaw.to_degrees())).abs() < 0.05
+            && (c.pitch - round(default.pitch.to_degrees())).abs() < 0.05
+            && (c.distance - round(default.distance)).abs() < 0.05;
+        self.preset.camera = if is_default && self.preset.camera.is_none() { None } else { Some(c) };
+    }
+
+    /// Where the model runs now, for people.
+    pub(super) fn inference_name(&self) -> String {
+        match (&self.generator, &self.model_error) {
+            (Some(g), _) => g.inference(),
+            (None, Some(_)) => "none (the model did not load)".to_string(),
+            (None, None) => "loading".to_string(),
+        }
+    }
+
+    pub(super) fn publish_backend(&self) {
+        js_api::publish_backend(self.backend_state());
+    }
+
+    /// Puts the model where the user's choice says (WebGPU only on the page's WebGPU device);
+    /// says whether it moved (the generator then makes its next run from the start).
+    pub(super) fn place_model(&mut self) -> bool {
+        let Some(g) = self.generator.as_mut() else { return false };
+        let want = match (self.inference, &self.webgpu) {
+            (Inference::Cpu, _) | (_, None) => false,
+            (Inference::WebGpu, Some(_)) => true,
+            (Inference::Auto, Some(w)) => !w.software,
+        };
+        if g.on_gpu() == want {
+            return false;
+        }
+        if !want {
+            g.set_gpu(None);
+        } else if let Some(w) = self.webgpu.as_mut() {
+            match w.device(&self.render_state) {
+                Ok(device) => {
+                    use burn::module::Module as _;
+                    let model = g.weights.model.clone().to_device(&device);
+                    g.set_gpu(Some(generator::Gpu { device, model, adapter: w.adapter.clone() }));
+                }
+                Err(e) => {
+                    self.notices.push(format!("WebGPU could not run the model ({e}); it runs on the CPU."));
+                    return false;
+                }
+            }
+        }
+        true
+    }
+
+    pub(super) fn set_inference(&mut self, choice: Inference) {
+        if choice == self.inference {
+            return;
+        }
+        self.inference = choice;
+        if choice == Inference::WebGpu && self.webgpu.is_none() {
+            self.notices.push(
+                "This page has no WebGPU (the view runs on WebGL2), so the model stays on the CPU."
+                    .to_string(),
+            );
+        }
+        if self.place_model() {
+            self.restart_generation();
+        }
+        self.publish_backend();
+    }
+
+    /// Runs a step of generation; shows the fall when it is done, the playhead kept where it
+    /// was in proportion.
+    pub(super) fn generation_step(&mut self) {
+        let Some(g) = self.generator.as_mut() else { return };
+        if !g.busy() {
+            if self.stale {
+                self.stale = false;
+                g.start(&self.preset, None);
+            }
+            return;
+        }
+        // As many phases as fit a few milliseconds: a whole fall usually fits one frame, a
+        // long one spreads over several instead of stalling the view.
+        let budget_start = generator::now_ms();
+        let made = loop {
+            if let Some(made) = g.step() {
+                break made;
+            }
+            if !g.failures.is_empty() {
+                self.notices.append(&mut g.failures);
+                self.publish_backend();
+                return;
+            }
+            if g.waiting() || generator::now_ms() - budget_start > 8.0 {
+                return;
+            }
+        };
+        let inference = g.inference();
+        let auto = std::mem::replace(&mut self.auto_run, false);
+        self.last_timing = Some((made.total_ms, made.phase_ms.clone()));
+        if auto && self.chosen_clip {
+            // The fall made at start arrived after the user opened something else: keep that.
+            return;
+        }
+        let ratio = if self.clip.duration() > 0.0 { self.playback.time / self.clip.duration() } else { 0.0 };
+        let first = self.first_fall_ms.is_none();
+        self.settled_for = None;
+        self.readings = made.readings;
+        self.raw_fall = Some(made.clip);
+        self.settle();
+        if self.settled_for.is_none() {
+            // The body is still loading: the fall plays as the model made it until it is in.
+            self.clip = self.raw_fall.clone().expect("just set");
+            js_api::publish_frames(self.clip.frames_json());
+        }
+        self.playback.time =
+            if first { 0.0 } else { (ratio * self.clip.duration()).clamp(0.0, self.clip.duration()) };
+        if first {
+            self.playback.playing = true;
+            self.first_fall_ms = Some(generator::now_ms());
+        }
+        if let Some(ticket) = made.ticket {
+            let notices = self
+                .ticket_notices
+                .iter()
+                .position(|(t, _)| *t == ticket)
+                .map(|i| self.ticket_notices.remove(i).1)
+                .unwrap_or_default();
+            let answer = Answer::Made(Made {
+                ms: made.total_ms,
+                compute_ms: made.phase_ms.iter().sum::<f64>(),
+                phase_ms: made.phase_ms,
+                phases: made.generated,
+                frames: self.clip.frame_count(),
+                fps: self.clip.fps,
+                preset: self.preset.fragment(&self.ontology),
+                notices,
+                inference,
+                reading: self.readings_shown(),
+            });
+            js_api::answer(ticket, &answer);
+        }
+    }
+
+    /// Writes the preset into the address bar when it changed (replacing the entry: the back
+    /// button leaves the app rather than stepping through every tweak).
+    pub(super) fn write_fragment(&mut self) {
+        let f = self.preset.fragment(&self.ontology);
+        if f != self.written_fragment {
+            if let Some(h) = web_sys::window().and_then(|w| w.history().ok()) {
+                let _ = h.replace_state_with_url(&JsValue::NULL, "", Some(&format!("#{f}")));
+            }
+            self.written_fragment = f;
+        }
+    }
+
+    pub(super) fn copy_link(&mut self) {
+        let Some(w) = web_sys::window() else { return };
+        let href = w.location().href().unwrap_or_default();
+        let base = href.split('#').next().unwrap_or("").to_string();
+        let link = format!("{base}#{}", self.preset.fragment(&self.ontology));
+        let _ = w.navigator().clipboard().write_text(&link);
+        js_api::publish_link(link);
+    }
+
+    /// The generated fall, settled on the floor for the body on screen (again when the body
+    /// changes: the two bodies are shaped differently).
+    pub(super) fn settle(&mut self) {
+        let (Some(raw), Some(body)) = (&self.raw_fall, self.bodies.get(&self.body)) else { return };
+        if self.settled_for == Some(self.body) {
+            return;
+        }
+        self.clip = crate::vae::inference::settle(raw, body);
+        self.settled_for = Some(self.body);
+        js_api::publish_frames(self.clip.frames_json());
+    }
+
+    /// The preset's motion changed: make it again (only from the phase that changed).
+    pub(super) fn restart_generation(&mut self) {
+        self.auto_run = false;
+        if let Some(g) = self.generator.as_mut() {
+            if g.busy() {
+                // Let the run under way finish its phase; the next frame starts the new one.
+                self.stale = true;
+            } else {
+                g.start(&self.preset, None);
+            }
+        }
+    }
+}

@@ -1,0 +1,257 @@
+//! The panels around the viewport: the body, the score, the motion on screen, the camera and
+//! where the model runs; the viewport's input and paint callback; the notices.
+
+use eframe::egui_wgpu;
+use egui::{Color32, RichText};
+
+use super::{BACKGROUND, FallgenApp, Inference, loader, score, timeline, viewport};
+use crate::figures::camera::OrbitCamera;
+use crate::motion::body::BodyKind;
+use crate::motion::kinematics::forward;
+
+impl FallgenApp {
+    pub(super) fn side_panel(&mut self, ui: &mut egui::Ui) {
+        ui.heading("fallgen");
+        ui.label("Design a fall, watch it from every side.");
+        ui.separator();
+        ui.strong("Body");
+        let mut choice = self.wanted.unwrap_or(self.body);
+        ui.horizontal(|ui| {
+            for k in BodyKind::ALL {
+                ui.radio_value(&mut choice, k, k.name());
+            }
+            if !self.loading.is_empty() {
+                ui.spinner();
+            }
+        });
+        if choice != self.wanted.unwrap_or(self.body) {
+            self.request_body(choice, ui.ctx());
+        }
+        ui.separator();
+        self.score_section(ui);
+        ui.separator();
+        egui::CollapsingHeader::new(RichText::new("Motion on screen").strong())
+            .default_open(false)
+            .show(ui, |ui| self.motion_section(ui));
+        ui.separator();
+        ui.strong("Camera");
+        ui.horizontal(|ui| {
+            if ui.button("reset").clicked() {
+                self.camera = OrbitCamera::default();
+            }
+            ui.checkbox(&mut self.camera.follow, "follow the body");
+        });
+        ui.label(
+            RichText::new("drag: orbit · right- or shift-drag: pan · scroll: zoom · double-click: reset")
+                .small()
+                .weak(),
+        );
+        ui.separator();
+        ui.label(format!("Renderer: {}", self.backend));
+        ui.label(format!("Model: {}", self.inference_name()));
+        let mut choice = self.inference;
+        ui.horizontal(|ui| {
+            ui.label("run it on");
+            ui.radio_value(&mut choice, Inference::Auto, "auto")
+                .on_hover_text("WebGPU on a hardware GPU, the CPU otherwise");
+            ui.radio_value(&mut choice, Inference::Cpu, "CPU");
+            let why = match &self.webgpu {
+                None => "no WebGPU in this browser (the view runs on WebGL2)".to_string(),
+                Some(w) if w.software => {
+                    format!("{} is a software adapter: slower than the CPU here", w.adapter)
+                }
+                Some(w) => w.adapter.clone(),
+            };
+            ui.add_enabled_ui(self.webgpu.is_some(), |ui| {
+                ui.radio_value(&mut choice, Inference::WebGpu, "WebGPU")
+                    .on_hover_text(&why)
+                    .on_disabled_hover_text(&why);
+            });
+        });
+        if choice != self.inference {
+            self.set_inference(choice);
+        }
+        if let Some((_, phases)) = &self.last_timing {
+            let ms: f64 = phases.iter().sum();
+            ui.label(RichText::new(format!("last fall: {ms:.1} ms of generating")).small().weak());
+        }
+    }
+
+    pub(super) fn score_section(&mut self, ui: &mut egui::Ui) {
+        let Some(g) = self.generator.as_ref() else {
+            ui.strong("Score");
+            match &self.model_error {
+                Some(e) => {
+                    ui.label(RichText::new(format!("No model: {e}")).color(Color32::from_rgb(255, 190, 120)))
+                }
+                None => {
+                    ui.horizontal(|ui| {
+                        ui.spinner();
+                        ui.label("loading the model…")
+                    })
+                    .inner
+                }
+            };
+            return;
+        };
+        let typical = g.default_seconds(&self.preset);
+        let busy = g.busy();
+        let has_critic = g.has_critic();
+        let readings = if self.clip.source == crate::motion::clip::ClipSource::Generated {
+            self.readings.as_slice()
+        } else {
+            &[]
+        };
+        let asked = score::show(
+            ui,
+            &self.ontology,
+            &mut self.preset,
+            &mut self.locks,
+            &typical,
+            &self.limits,
+            busy,
+            &mut self.seed_counter,
+            readings,
+            has_critic,
+        );
+        if asked.copy_link {
+            self.copy_link();
+        }
+        ui.label(
+            RichText::new("generated live in this browser by the model trained on synthetic falls")
+                .small()
+                .weak(),
+        );
+    }
+
+    pub(super) fn motion_section(&mut self, ui: &mut egui::Ui) {
+        ui.strong("Motion");
+        ui.label(&self.clip.name);
+        ui.label(RichText::new(self.clip.source.describe()).italics());
+        ui.label(format!("{} frames at {} fps", self.clip.frame_count(), self.clip.fps));
+        for (i, p) in self.clip.phases.iter().enumerate() {
+            let labels: Vec<&str> = p.labels.iter().map(|l| l.value.as_str()).collect();
+            ui.label(
+                RichText::new(format!("■ {}: {}", p.phase, labels.join(", ")))
+                    .color(timeline::phase_color(i)),
+            );
+        }
+        ui.add_space(4.0);
+        let mut pick: Option<String> = None;
+        if let Some(m) = &self.manifest {
+            let current = self.fetching.clone().unwrap_or_else(|| self.clip.name.clone());
+            egui::ComboBox::from_id_salt("trial")
+                .width(220.0)
+                .selected_text(if m.trials.iter().any(|t| t.trial == current) {
+                    current.clone()
+                } else {
+                    "dataset trial…".into()
+                })
+                .show_ui(ui, |ui| {
+                    for t in &m.trials {
+                        let words: Vec<&str> =
+                            t.labels.values().flat_map(|g| g.values().map(String::as_str)).collect();
+                        if ui
+                            .selectable_label(
+                                t.trial == current,
+                                format!("{} · {}", t.trial, words.join(" ")),
+                            )
+                            .clicked()
+                        {
+                            pick = Some(t.trial.clone());
+                        }
+                    }
+                });
+            ui.label(
+                RichText::new(format!(
+                    "{} synthetic trials (the virtual performer, not capture)",
+                    m.trials.len()
+                ))
+                .small()
+                .weak(),
+            );
+        }
+        if let Some(name) = pick {
+            self.request_trial(&name, ui.ctx());
+        }
+        ui.horizontal(|ui| {
+            if ui.button("Open BVH / npz…").clicked() {
+                loader::pick_file();
+            }
+            if ui.button("demo").clicked() {
+                self.show_clip(Ok(crate::motion::demo::demo_clip()));
+            }
+            if self.fetching.is_some() {
+                ui.spinner();
+            }
+        });
+        ui.label(RichText::new("or drop a .bvh or .npz file on the view").small().weak());
+    }
+
+    pub(super) fn viewport(&mut self, ui: &mut egui::Ui) {
+        let rect = ui.available_rect_before_wrap();
+        let response = ui.allocate_rect(rect, egui::Sense::click_and_drag());
+        let size = rect.size().max(egui::vec2(1.0, 1.0));
+        if response.dragged() {
+            let d = response.drag_delta();
+            let pan = ui.input(|i| i.modifiers.shift) || response.dragged_by(egui::PointerButton::Secondary);
+            if pan {
+                self.camera.pan(d.x / size.x, d.y / size.y);
+            } else {
+                self.camera.orbit(d.x / size.x, d.y / size.y);
+            }
+        }
+        if response.hovered() {
+            let scroll = ui.input(|i| i.smooth_scroll_delta.y);
+            if scroll != 0.0 {
+                self.camera.zoom(scroll / 50.0);
+            }
+        }
+        if response.double_clicked() {
+            self.camera = OrbitCamera::default();
+        }
+
+        let shown = self.bodies.get(&self.body);
+        let rest = shown.map_or_else(crate::motion::kinematics::RestSkeleton::reference, |b| b.rest.clone());
+        let pose = self.clip.sample_for_body(self.playback.time, rest.pelvis_height());
+        let fk = forward(&rest, &pose);
+        self.camera.track(fk.positions[0]);
+        let skin = fk.skinning_matrices(&rest);
+        let callback = viewport::SceneCallback::new(
+            self.camera.view_proj(size.x / size.y),
+            self.camera.eye(),
+            &skin,
+            &fk.positions,
+            self.output_exponent,
+            BACKGROUND,
+            shown.map(|_| self.body),
+        );
+        ui.painter().add(egui_wgpu::Callback::new_paint_callback(rect, callback));
+        if shown.is_none() && !self.loading.is_empty() {
+            ui.put(
+                egui::Rect::from_center_size(rect.center(), egui::vec2(160.0, 30.0)),
+                egui::Label::new("loading body…"),
+            );
+        }
+    }
+
+    pub(super) fn notices(&mut self, ctx: &egui::Context) {
+        if self.notices.is_empty() {
+            return;
+        }
+        let mut dismiss = false;
+        egui::Window::new("Notice")
+            .anchor(egui::Align2::CENTER_TOP, egui::vec2(0.0, 12.0))
+            .collapsible(false)
+            .resizable(false)
+            .show(ctx, |ui| {
+                for n in &self.notices {
+                    ui.label(RichText::new(n).color(Color32::from_rgb(255, 190, 120)));
+                }
+                dismiss = ui.button("dismiss").clicked();
+            });
+        if dismiss {
+            self.notices.clear();
+        }
+    }
+}

@@ -1,0 +1,228 @@
+//! What the page's API reads, as typed values: `state()` (what the app last drew), `backend()`
+//! (where things run), a `generate()` call's answer, and the critic's reading of the fall on
+//! screen. Serialised with serde and handed to JavaScript by serde-wasm-bindgen.
+
+use serde::Serialize;
+
+use super::{FallgenApp, generator};
+use crate::motion::clip::{ClipSource, PhaseSpan};
+
+/// `fallgen.state()`.
+#[derive(Clone, Debug, Serialize)]
+#[serde(rename_all = "camelCase")]
+pub struct State {
+    /// The body on screen has loaded.
+    pub ready: bool,
+    pub body: &'static str,
+    /// Bodies still loading.
+    pub loading: Vec<&'static str>,
+    pub frame: usize,
+    pub frames: usize,
+    pub fps: f32,
+    pub time: f32,
+    pub duration: f32,
+    pub playing: bool,
+    pub looping: bool,
+    pub speed: f32,
+    /// The phase the playhead is in.
+    pub phase: Option<String>,
+    pub clip: ClipState,
+    /// Trials in the dataset's manifest (0 until it loads).
+    pub trials: usize,
+    /// The trial being fetched.
+    pub fetching: Option<String>,
+    /// The renderer: "WebGPU" or "WebGL2".
+    pub backend: String,
+    pub camera: CameraState,
+    pub frames_drawn: u64,
+    pub notices: Vec<String>,
+    /// The preset as the link's fragment holds it.
+    pub preset: String,
+    /// "loading", "ready" or "failed".
+    pub model: &'static str,
+    pub generating: bool,
+    pub last_generation_ms: Option<f64>,
+    pub pick: usize,
+    pub reading: Vec<Reading>,
+    pub first_fall_ms: Option<f64>,
+    pub locks: Vec<bool>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct ClipState {
+    pub name: String,
+    pub source: ClipSource,
+    pub phases: Vec<PhaseState>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct PhaseState {
+    pub phase: String,
+    pub start: usize,
+    pub end: usize,
+    /// "group=value".
+    pub labels: Vec<String>,
+}
+
+impl From<&PhaseSpan> for PhaseState {
+    fn from(p: &PhaseSpan) -> PhaseState {
+        PhaseState {
+            phase: p.phase.clone(),
+            start: p.start,
+            end: p.end,
+            labels: p.labels.iter().map(|l| format!("{}={}", l.group, l.value)).collect(),
+        }
+    }
+}
+
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct CameraState {
+    pub yaw: f32,
+    pub pitch: f32,
+    pub distance: f32,
+}
+
+/// The critic's reading of one generated phase: each group's asked and read value by name.
+#[derive(Clone, Debug, Serialize)]
+#[serde(rename_all = "camelCase")]
+pub struct Reading {
+    pub phase: String,
+    pub asked: Vec<Option<String>>,
+    pub read: Vec<Option<String>>,
+    pub confidence: Vec<f32>,
+    pub as_asked: bool,
+}
+
+/// `fallgen.backend()`.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Backend {
+    /// Where the model runs, for people.
+    pub inference: String,
+    /// The renderer.
+    pub renderer: String,
+    /// What the visitor chose: "auto", "cpu" or "webgpu".
+    pub choice: &'static str,
+    pub webgpu: Option<WebGpuState>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct WebGpuState {
+    pub adapter: String,
+    pub software: bool,
+}
+
+/// What a `generate()` call's promise resolves with.
+#[derive(Clone, Debug, Serialize)]
+#[serde(untagged)]
+pub enum Answer {
+    Made(Made),
+    /// No model to generate with.
+    Failed {
+        error: String,
+        notices: Vec<String>,
+    },
+}
+
+#[derive(Clone, Debug, Serialize)]
+#[serde(rename_all = "camelCase")]
+pub struct Made {
+    /// From the call to the fall on screen.
+    pub ms: f64,
+    /// Of which generating.
+    pub compute_ms: f64,
+    pub phase_ms: Vec<f64>,
+    /// The phases made afresh.
+    pub phases: Vec<usize>,
+    pub frames: usize,
+    pub fps: f32,
+    pub preset: String,
+    pub notices: Vec<String>,
+    pub inference: String,
+    pub reading: Vec<Reading>,
+}
+
+impl FallgenApp {
+    /// What `state()` returns after this frame.
+    pub(super) fn state(&self) -> State {
+        let frame = self.playback.frame(self.clip.fps).min(self.clip.frame_count() - 1);
+        State {
+            ready: self.bodies.contains_key(&self.body),
+            body: self.body.name(),
+            loading: self.loading.iter().map(|k| k.name()).collect(),
+            frame,
+            frames: self.clip.frame_count(),
+            fps: self.clip.fps,
+            time: self.playback.time,
+            duration: self.clip.duration(),
+            playing: self.playback.playing,
+            looping: self.playback.looping,
+            speed: self.playback.speed,
+            phase: self.clip.phase_at(frame).map(|p| p.phase.clone()),
+            clip: ClipState {
+                name: self.clip.name.clone(),
+                source: self.clip.source.clone(),
+                phases: self.clip.phases.iter().map(PhaseState::from).collect(),
+            },
+            trials: self.manifest.as_ref().map_or(0, |m| m.trials.len()),
+            fetching: self.fetching.clone(),
+            backend: self.backend.clone(),
+            camera: CameraState {
+                yaw: self.camera.yaw,
+                pitch: self.camera.pitch,
+                distance: self.camera.distance,
+            },
+            frames_drawn: self.frames_drawn,
+            notices: self.notices.clone(),
+            preset: self.preset.fragment(&self.ontology),
+            model: match (&self.generator, &self.model_error) {
+                (Some(_), _) => "ready",
+                (None, Some(_)) => "failed",
+                (None, None) => "loading",
+            },
+            generating: self.generator.as_ref().is_some_and(generator::Generator::busy) || self.stale,
+            last_generation_ms: self.last_timing.as_ref().map(|t| t.0),
+            pick: self.preset.pick,
+            reading: self.readings_shown(),
+            first_fall_ms: self.first_fall_ms,
+            locks: self.locks.clone(),
+        }
+    }
+
+    /// The critic's reading of the generated fall on screen, per phase (none when the screen
+    /// shows something else).
+    pub(super) fn readings_shown(&self) -> Vec<Reading> {
+        if self.clip.source != ClipSource::Generated {
+            return Vec::new();
+        }
+        let o = &self.ontology;
+        self.readings
+            .iter()
+            .filter_map(|r| {
+                let phase = o.phases.get(r.phase)?;
+                let name = |g: usize, v: usize| {
+                    phase.groups.get(g).and_then(|gr| gr.values.get(v)).map(|x| x.name.clone())
+                };
+                Some(Reading {
+                    phase: phase.name.clone(),
+                    asked: r.asked.iter().enumerate().map(|(g, &v)| name(g, v)).collect(),
+                    read: r.read.iter().enumerate().map(|(g, &v)| name(g, v)).collect(),
+                    confidence: r.confidence.clone(),
+                    as_asked: r.as_asked(),
+                })
+            })
+            .collect()
+    }
+
+    /// What `backend()` returns now.
+    pub(super) fn backend_state(&self) -> Backend {
+        Backend {
+            inference: self.inference_name(),
+            renderer: self.backend.clone(),
+            choice: self.inference.name(),
+            webgpu: self
+                .webgpu
+                .as_ref()
+                .map(|w| WebGpuState { adapter: w.adapter.clone(), software: w.software }),
+        }
+    }
+}
