@@ -1,19 +1,29 @@
-//! The evaluation (issue 6): the recognizer (training, its weights file, its held-out
-//! accuracy), and the comparison table of real data and the trained models on recognizer
-//! metrics and plausibility.
+//! The evaluation: real data and the trained models compared on the recognizer's metrics,
+//! plausibility and the label signatures (this file draws and scores the falls); the
+//! recognizer (`recognizer`, `recognition`), the metrics, the table (`table`), the models it
+//! reads (`models`) and the check of generated falls (`generated`).
 
 pub mod generated;
 pub mod metrics;
 pub mod models;
 pub mod plausibility;
+pub mod recognition;
 pub mod recognizer;
+pub mod table;
+
+pub use recognition::{
+    HeldOut, Misread, RecognizerMeta, RecognizerTraining, RecognizerWeights, accuracy, features, held_out,
+    predict, train_recognizer,
+};
+pub use table::{Row, SeedRange, Table};
+
+use recognition::head_names;
+use table::combine_seeds;
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use burn::optim::{AdamConfig, GradientsParams};
 use burn::prelude::*;
-use serde::{Deserialize, Serialize};
 
 use crate::motion::body::{Body, BodyKind};
 use crate::motion::contact::Capsules;
@@ -21,43 +31,7 @@ use crate::rng::Rng;
 use crate::score::ontology::Ontology;
 use crate::vae::data::{self, Frame, PhaseSample, Split};
 use metrics::Interval;
-use plausibility::PlausibilitySummary;
-use recognizer::{Fall, Recognizer, RecognizerConfig};
-
-/// How the recognizer is trained.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RecognizerTraining {
-    pub epochs: usize,
-    pub batch: usize,
-    pub learning_rate: f64,
-    pub seed: u64,
-    /// Frames a second the falls are seen at (the models' rate).
-    pub fps: f32,
-}
-
-impl Default for RecognizerTraining {
-    fn default() -> Self {
-        RecognizerTraining { epochs: 80, batch: 16, learning_rate: 2e-3, seed: 11, fps: 15.0 }
-    }
-}
-
-/// What `weights/recognizer.json` holds beside the weights.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct RecognizerMeta {
-    pub config: RecognizerConfig,
-    pub training: RecognizerTraining,
-    /// "phase.group" of each head, in order.
-    pub heads: Vec<String>,
-    /// Per-head accuracy on the held-out real trials.
-    pub held_out_accuracy: Vec<f32>,
-    pub data_hash: String,
-    pub training_seconds: f32,
-}
-
-pub struct RecognizerWeights {
-    pub meta: RecognizerMeta,
-    pub model: Recognizer,
-}
+use recognizer::Fall;
 
 /// What can go wrong evaluating: reading the dataset or a model.
 #[derive(Debug, thiserror::Error)]
@@ -68,10 +42,6 @@ pub enum EvalError {
     Dataset(#[from] crate::dataset::DatasetError),
     #[error(transparent)]
     Vae(#[from] crate::vae::VaeError),
-}
-
-fn head_names(o: &Ontology) -> Vec<String> {
-    o.groups().map(|(p, _, g)| format!("{}.{}", o.phases[p].name, g.name)).collect()
 }
 
 /// Each trial's phase spans at `fps`.
@@ -88,251 +58,6 @@ pub fn trial_spans(
             Ok((t.trial.clone(), clip.phases.iter().map(|p| (p.start, p.end)).collect()))
         })
         .collect()
-}
-
-/// Recognizer features of falls, [N][C].
-pub fn features(model: &Recognizer, falls: &[Fall]) -> Vec<Vec<f32>> {
-    let device = Device::flex();
-    let mut out = Vec::with_capacity(falls.len());
-    for chunk in falls.chunks(16) {
-        let (x, m) = recognizer::batch(chunk, model.phases(), &device);
-        let f = model.features(x, m);
-        let [b, c] = f.dims();
-        let v: Vec<f32> = f.into_data().try_to_vec::<f32>().unwrap_or_default();
-        out.extend((0..b).map(|i| v[i * c..(i + 1) * c].to_vec()));
-    }
-    out
-}
-
-/// Each head's predicted value for falls, [N][heads].
-pub fn predict(model: &Recognizer, falls: &[Fall]) -> Vec<Vec<usize>> {
-    let device = Device::flex();
-    let mut out = Vec::with_capacity(falls.len());
-    for chunk in falls.chunks(16) {
-        let (x, m) = recognizer::batch(chunk, model.phases(), &device);
-        let heads = model.heads(model.features(x, m));
-        let preds: Vec<Vec<i64>> =
-            heads.into_iter().map(|h| h.argmax(1).into_data().iter::<i64>().collect()).collect();
-        for i in 0..chunk.len() {
-            out.push(preds.iter().map(|p| p[i] as usize).collect());
-        }
-    }
-    out
-}
-
-/// Per-head accuracy of predictions against labels.
-pub fn accuracy(pred: &[Vec<usize>], labels: &[Vec<usize>]) -> (Vec<f32>, f32) {
-    let heads = labels.first().map_or(0, Vec::len);
-    let n = labels.len().max(1) as f32;
-    let per: Vec<f32> = (0..heads)
-        .map(|h| pred.iter().zip(labels).filter(|(p, l)| p[h] == l[h]).count() as f32 / n)
-        .collect();
-    let all = pred.iter().zip(labels).filter(|(p, l)| p == l).count() as f32 / n;
-    (per, all)
-}
-
-/// The recognizer read on the held-out real trials: per-head accuracy and, per head, a
-/// confusion matrix (row: the true value, column: the predicted one).
-pub struct HeldOut {
-    pub accuracy: Vec<f32>,
-    pub confusion: Vec<Vec<Vec<usize>>>,
-    /// Each misread: the trial, its labels, the head, the true and the predicted value.
-    pub misreads: Vec<Misread>,
-}
-
-pub struct Misread {
-    pub trial: String,
-    pub labels: String,
-    pub head: usize,
-    pub truth: String,
-    pub predicted: String,
-}
-
-/// Measures a recognizer on the dataset's held-out trials.
-pub fn held_out(o: &Ontology, dir: &Path, model: &Recognizer, fps: f32) -> Result<HeldOut, EvalError> {
-    let split = Split::load(o, dir, true, fps)?;
-    Ok(read_trials(o, model, &split.test[0], &trial_spans(o, dir, fps)?))
-}
-
-/// The recognizer's reading of whole-fall samples (`spans`: each trial's phases).
-fn read_trials(
-    o: &Ontology,
-    model: &Recognizer,
-    test: &[PhaseSample],
-    spans: &BTreeMap<String, Vec<(usize, usize)>>,
-) -> HeldOut {
-    let falls: Vec<Fall> =
-        test.iter().map(|s| Fall { frames: &s.frames, phases: &spans[&s.trial] }).collect();
-    let labels: Vec<Vec<usize>> = test.iter().map(|s| s.labels.clone()).collect();
-    let pred = predict(model, &falls);
-    let (accuracy, _) = accuracy(&pred, &labels);
-    let groups: Vec<_> = o.groups().map(|(_, _, g)| g).collect();
-    let confusion = groups
-        .iter()
-        .enumerate()
-        .map(|(h, g)| {
-            let mut m = vec![vec![0; g.values.len()]; g.values.len()];
-            for (p, l) in pred.iter().zip(&labels) {
-                m[l[h]][p[h]] += 1;
-            }
-            m
-        })
-        .collect();
-    let mut misreads = Vec::new();
-    for ((s, p), l) in test.iter().zip(&pred).zip(&labels) {
-        for (h, g) in groups.iter().enumerate() {
-            if p[h] != l[h] {
-                misreads.push(Misread {
-                    trial: s.trial.clone(),
-                    labels: o.describe(&o.unflatten(&s.labels)),
-                    head: h,
-                    truth: g.values[l[h]].name.clone(),
-                    predicted: g.values[p[h]].name.clone(),
-                });
-            }
-        }
-    }
-    HeldOut { accuracy, confusion, misreads }
-}
-
-/// Trains the recognizer on the training split (with the models' augmentation) and measures
-/// it on the held-out trials.
-pub fn train_recognizer(
-    o: &Ontology,
-    dir: &Path,
-    bodies: &BTreeMap<BodyKind, Body>,
-    t: &RecognizerTraining,
-    progress: &mut dyn FnMut(usize, f32, f32),
-) -> Result<RecognizerWeights, EvalError> {
-    let started = std::time::Instant::now();
-    let split = Split::load(o, dir, true, t.fps)?;
-    let (train, test) = (&split.train[0], &split.test[0]);
-    let heads: Vec<usize> = o.groups().map(|(_, _, g)| g.values.len()).collect();
-    let head_phases: Vec<usize> = o.groups().map(|(p, _, _)| p).collect();
-    let config = RecognizerConfig::new(heads.clone(), head_phases, o.phases.len());
-    let spans = trial_spans(o, dir, t.fps)?;
-    let device = Device::flex().autodiff();
-    device.seed(t.seed);
-    let mut model = config.init(&device);
-    let mut optim = AdamConfig::new().init();
-    let augmenter = data::Augmenter::new(data::AugmentConfig::default(), bodies, &split.bodies, train.iter());
-    let ce = nn::loss::CrossEntropyLossConfig::new().init(&device);
-    for epoch in 0..t.epochs {
-        let mut r = Rng::new(t.seed).fork(&format!("recognizer epoch {epoch}"));
-        let order = r.permutation(train.len());
-        let (mut loss_sum, mut correct, mut seen) = (0.0, 0usize, 0usize);
-        for chunk in order.chunks(t.batch) {
-            let samples: Vec<PhaseSample> = chunk
-                .iter()
-                .map(|&i| augmenter.augment(&train[i], &mut r).unwrap_or_else(|| train[i].clone()))
-                .collect();
-            let falls: Vec<Fall> =
-                samples.iter().map(|s| Fall { frames: &s.frames, phases: &spans[&s.trial] }).collect();
-            let (x, m) = recognizer::batch(&falls, o.phases.len(), &device);
-            let logits = model.heads(model.features(x, m));
-            let mut loss: Option<Tensor<1>> = None;
-            for (h, l) in logits.iter().enumerate() {
-                let target: Vec<i64> = samples.iter().map(|s| s.labels[h] as i64).collect();
-                let target = Tensor::<1, Int>::from_data(TensorData::new(target, [samples.len()]), &device);
-                let pred: Vec<i64> = l.clone().argmax(1).into_data().iter::<i64>().collect();
-                correct += pred.iter().zip(&samples).filter(|(p, s)| **p as usize == s.labels[h]).count();
-                seen += samples.len();
-                let term = ce.forward(l.clone(), target);
-                loss = Some(match loss {
-                    Some(x) => x + term,
-                    None => term,
-                });
-            }
-            let loss = loss.expect("heads");
-            loss_sum += loss.clone().into_scalar::<f32>();
-            let grads = GradientsParams::from_grads(loss.backward(), &model);
-            let lr = crate::vae::training::cosine(t.learning_rate, 0.0, t.epochs, epoch);
-            model = optim.step(lr, model, grads);
-        }
-        progress(
-            epoch + 1,
-            loss_sum / order.len().div_ceil(t.batch) as f32,
-            correct as f32 / seen.max(1) as f32,
-        );
-    }
-    let model = model.valid();
-    let per = read_trials(o, &model, test, &spans).accuracy;
-    let manifest = crate::error::read(&dir.join("manifest.json"))?;
-    Ok(RecognizerWeights {
-        meta: RecognizerMeta {
-            config,
-            training: t.clone(),
-            heads: head_names(o),
-            held_out_accuracy: per,
-            data_hash: crate::vae::weights::fnv(&manifest),
-            training_seconds: started.elapsed().as_secs_f32(),
-        },
-        model,
-    })
-}
-
-impl RecognizerWeights {
-    pub fn write(&self, path: &Path) -> Result<(), EvalError> {
-        Ok(crate::vae::weights::Pair::write(path, &self.meta, &self.model)?)
-    }
-
-    pub fn read(path: &Path) -> Result<RecognizerWeights, EvalError> {
-        let f = crate::vae::weights::Pair::read(path)?;
-        let meta: RecognizerMeta = crate::vae::weights::parse_meta(&f.json_name, "recognizer", &f.json)?;
-        let model = crate::vae::weights::load_into(
-            meta.config.init(&Device::flex()),
-            &f.bin_name,
-            &f.json_name,
-            f.bin,
-        )?;
-        Ok(RecognizerWeights { meta, model })
-    }
-}
-
-/// One row of the table. For a model trained with several seeds, each interval's mean is the
-/// mean over seeds, its ± the mean of the seeds' sampling intervals, and `range` the lowest
-/// and highest seed's mean.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct Row {
-    pub name: String,
-    pub fid: Interval,
-    /// All heads right at once.
-    pub accuracy: Interval,
-    pub head_accuracy: Vec<Interval>,
-    pub diversity: Interval,
-    pub multimodality: Interval,
-    pub plausibility: PlausibilitySummary,
-    /// Share of falls whose label signature passes (`dataset::check`), per signature
-    /// (the first repetition's falls).
-    #[serde(default)]
-    pub signatures: BTreeMap<String, f32>,
-    /// Share of falls whose skin went more than 2 cm below the floor before settling.
-    #[serde(default)]
-    pub below_floor_before_settling: f32,
-    /// Training seeds behind the row (empty for real data).
-    #[serde(default)]
-    pub seeds: Vec<u64>,
-    /// Lowest and highest seed mean of FID, all-heads accuracy and diversity.
-    #[serde(default)]
-    pub range: Option<SeedRange>,
-    /// A diagnostic row (not one of the compared models' plain sampling).
-    #[serde(default)]
-    pub diagnostic: bool,
-}
-
-#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
-pub struct SeedRange {
-    pub fid: (f32, f32),
-    pub accuracy: (f32, f32),
-    pub diversity: (f32, f32),
-}
-
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct Table {
-    pub heads: Vec<String>,
-    pub repetitions: usize,
-    pub generated_per_repetition: usize,
-    pub rows: Vec<Row>,
 }
 
 /// One training seed of a model: its decoders and, where kept, the whole model (encoders too)
@@ -776,158 +501,5 @@ impl Evaluation<'_> {
             range: None,
             diagnostic: false,
         }
-    }
-}
-
-/// A model's rows over its training seeds: means over seeds, the seeds' mean sampling
-/// interval, and the range of the seed means.
-fn combine_seeds(name: &str, rows: Vec<Row>) -> Row {
-    if rows.len() == 1 {
-        let mut r = rows.into_iter().next().expect("one row");
-        r.name = name.to_string();
-        return r;
-    }
-    let n = rows.len().max(1) as f32;
-    let avg = |f: &dyn Fn(&Row) -> Interval| Interval {
-        mean: rows.iter().map(|r| f(r).mean).sum::<f32>() / n,
-        ci95: rows.iter().map(|r| f(r).ci95).sum::<f32>() / n,
-    };
-    let span = |f: &dyn Fn(&Row) -> f32| {
-        rows.iter().map(f).fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), x| (lo.min(x), hi.max(x)))
-    };
-    let heads = rows.first().map_or(0, |r| r.head_accuracy.len());
-    let mut signatures: BTreeMap<String, f32> = BTreeMap::new();
-    for r in &rows {
-        for (k, v) in &r.signatures {
-            *signatures.entry(k.clone()).or_default() += v / n;
-        }
-    }
-    Row {
-        name: name.to_string(),
-        fid: avg(&|r| r.fid),
-        accuracy: avg(&|r| r.accuracy),
-        head_accuracy: (0..heads).map(|h| avg(&|r| r.head_accuracy[h])).collect(),
-        diversity: avg(&|r| r.diversity),
-        multimodality: avg(&|r| r.multimodality),
-        plausibility: plausibility::mean_of(&rows.iter().map(|r| r.plausibility.clone()).collect::<Vec<_>>()),
-        signatures,
-        below_floor_before_settling: rows.iter().map(|r| r.below_floor_before_settling).sum::<f32>() / n,
-        seeds: rows.iter().flat_map(|r| r.seeds.clone()).collect(),
-        range: Some(SeedRange {
-            fid: span(&|r| r.fid.mean),
-            accuracy: span(&|r| r.accuracy.mean),
-            diversity: span(&|r| r.diversity.mean),
-        }),
-        diagnostic: false,
-    }
-}
-
-impl Table {
-    /// The table as a picture: FID, all-heads accuracy and diversity per row, with intervals.
-    pub fn svg(&self) -> String {
-        let names: Vec<&str> = self.rows.iter().map(|r| r.name.as_str()).collect();
-        let col = |f: &dyn Fn(&Row) -> Interval| self.rows.iter().map(f).map(|i| (i.mean, i.ci95)).collect();
-        crate::figures::plot::bar_panels(
-            &format!("fallgen evaluation ({} repetitions, recognizer features)", self.repetitions),
-            &names,
-            &[
-                ("FID (lower is better)", col(&|r| r.fid)),
-                ("accuracy, all heads (higher)", col(&|r| r.accuracy)),
-                ("diversity (near real)", col(&|r| r.diversity)),
-                ("multimodality (near real)", col(&|r| r.multimodality)),
-            ],
-        )
-    }
-
-    /// The table as Markdown: the recognizer metrics, per-head accuracy, plausibility, the
-    /// label signatures. Diagnostic rows are in italics.
-    pub fn markdown(&self) -> String {
-        let iv = |i: &Interval, d: usize| {
-            if i.ci95 > 0.0 {
-                format!("{:.*} ± {:.*}", d, i.mean, d, i.ci95)
-            } else {
-                format!("{:.*}", d, i.mean)
-            }
-        };
-        let span = |r: (f32, f32), d: usize| format!(" [{:.*}–{:.*}]", d, r.0, d, r.1);
-        let name = |r: &Row| {
-            let seeds = if r.seeds.len() > 1 {
-                format!(" (seeds {})", r.seeds.iter().map(ToString::to_string).collect::<Vec<_>>().join(", "))
-            } else if r.seeds.len() == 1 {
-                format!(" (seed {})", r.seeds[0])
-            } else {
-                String::new()
-            };
-            if r.diagnostic { format!("*{}{seeds}*", r.name) } else { format!("{}{seeds}", r.name) }
-        };
-        let mut s = String::new();
-        s += "| | FID ↓ | Accuracy, all heads ↑ | Diversity → | Multimodality → |\n|---|---|---|---|---|\n";
-        for r in &self.rows {
-            let (fr, ar, dr) = r.range.map_or((String::new(), String::new(), String::new()), |x| {
-                (span(x.fid, 1), span(x.accuracy, 3), span(x.diversity, 2))
-            });
-            s += &format!(
-                "| {} | {}{fr} | {}{ar} | {}{dr} | {} |\n",
-                name(r),
-                iv(&r.fid, 2),
-                iv(&r.accuracy, 3),
-                iv(&r.diversity, 2),
-                iv(&r.multimodality, 2)
-            );
-        }
-        s += "\nPer-head accuracy ↑\n\n| |";
-        for h in &self.heads {
-            s += &format!(" {h} |");
-        }
-        s += "\n|---|";
-        s += &"---|".repeat(self.heads.len());
-        s += "\n";
-        for r in &self.rows {
-            s += &format!("| {} |", name(r));
-            for a in &r.head_accuracy {
-                s += &format!(" {} |", iv(a, 2));
-            }
-            s += "\n";
-        }
-        s += "\nPlausibility (means over clips; for the models, the first repetition's falls)\n\n";
-        s += "| | floor depth (m) ↓ | self-penetration (m) ↓ | foot slide (m/s) ↓ | frames beyond joint limits ↓ | jerk (m/s³) | boundary jump (× typical step) ↓ | ends lying still ↑ | > 2 cm below the floor before settling ↓ |\n|---|---|---|---|---|---|---|---|---|\n";
-        for r in &self.rows {
-            let p = &r.plausibility;
-            s += &format!(
-                "| {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.1} | {:.2} | {:.2} | {:.2} |\n",
-                name(r),
-                p.floor_depth,
-                p.self_depth,
-                p.foot_slide,
-                p.limit_frames,
-                p.jerk,
-                p.boundary_jump,
-                p.ends_lying_still,
-                r.below_floor_before_settling
-            );
-        }
-        let keys: Vec<&String> = {
-            let mut k: Vec<&String> = self.rows.iter().flat_map(|r| r.signatures.keys()).collect();
-            k.sort();
-            k.dedup();
-            k
-        };
-        if !keys.is_empty() {
-            s += "\nLabel signatures (`dataset check`'s measures, read at the models' 15 fps): share of falls asked for that value whose signature passes ↑\n\n| |";
-            for k in &keys {
-                s += &format!(" {k} |");
-            }
-            s += "\n|---|";
-            s += &"---|".repeat(keys.len());
-            s += "\n";
-            for r in &self.rows {
-                s += &format!("| {} |", name(r));
-                for k in &keys {
-                    s += &r.signatures.get(*k).map_or(" – |".to_string(), |v| format!(" {v:.2} |"));
-                }
-                s += "\n";
-            }
-        }
-        s
     }
 }
