@@ -121,35 +121,25 @@ async fn fetch_pair(name: &str) -> Result<crate::vae::weights::Pair, LoadError> 
 /// The weights the app generates with (the concatenation variant: the paper's better one).
 pub const WEIGHTS: &str = "weights/concat";
 
+/// How a model is read from its pair: the metadata's name and text, the record's name and
+/// bytes, the device (`Weights::from_bytes`, `CriticWeights::from_bytes`).
+type ReadPair<T> = fn(&str, &str, &str, Vec<u8>, &burn::prelude::Device) -> Result<T, crate::vae::VaeError>;
+
+/// A weights pair from the page's origin, read by `read`.
+async fn fetch_model<T>(name: &str, read: ReadPair<T>) -> Result<T, LoadError> {
+    let f = fetch_pair(name).await?;
+    Ok(read(&f.json_name, &f.json, &f.bin_name, f.bin, &burn::prelude::Device::flex())?)
+}
+
 pub fn load_weights(inbox: Inbox, ctx: egui::Context) {
     wasm_bindgen_futures::spawn_local(async move {
-        let result = match fetch_pair(WEIGHTS).await {
-            Ok(f) => crate::vae::weights::Weights::from_bytes(
-                &f.json_name,
-                &f.json,
-                &f.bin_name,
-                f.bin,
-                &burn::prelude::Device::flex(),
-            )
-            .map_err(LoadError::from),
-            Err(e) => Err(e),
-        };
+        let result = fetch_model(WEIGHTS, crate::vae::weights::Weights::from_bytes).await;
         let ok = result.is_ok();
         deliver(&inbox, &ctx, Arrival::Weights(Box::new(result)));
         if !ok {
             return;
         }
-        let critic = match fetch_pair(CRITIC).await {
-            Ok(f) => crate::vae::critic::CriticWeights::from_bytes(
-                &f.json_name,
-                &f.json,
-                &f.bin_name,
-                f.bin,
-                &burn::prelude::Device::flex(),
-            )
-            .map_err(LoadError::from),
-            Err(e) => Err(e),
-        };
+        let critic = fetch_model(CRITIC, crate::vae::critic::CriticWeights::from_bytes).await;
         deliver(&inbox, &ctx, Arrival::Critic(Box::new(critic)));
     });
 }

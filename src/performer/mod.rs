@@ -1,6 +1,11 @@
 //! The virtual performer: performs one fall from a label set, a body and a seed. Kinematic:
 //! each word of the score is a way of moving written over a pose description (`spec`), then
 //! put on the floor with planted feet (`ground`).
+//!
+//! Why this file is long: it is the score's vocabulary as motion, one function a phase
+//! (`impact`, `glitch`, `fall`) with one arm a word, each a few lines of keyed poses. Split by
+//! word it would scatter what a reader compares (how a push differs from a shot), and every
+//! arm shares the phase's timing and random draws.
 
 pub mod ground;
 pub mod spec;
