@@ -11,6 +11,7 @@ use wasm_bindgen_futures::JsFuture;
 use crate::dataset::{DatasetError, Manifest, TrialEntry};
 use crate::motion::body::{Body, BodyKind};
 use crate::motion::clip::Clip;
+use crate::vae::weights::{APP_MODEL, CRITIC};
 
 /// What can go wrong loading: the request, or what came back. The page shows it with its
 /// causes (`crate::error::report`).
@@ -118,9 +119,6 @@ async fn fetch_pair(name: &str) -> Result<crate::vae::weights::Pair, LoadError> 
     Ok(crate::vae::weights::Pair { json_name, json, bin_name, bin })
 }
 
-/// The weights the app generates with (the concatenation variant: the paper's better one).
-pub const WEIGHTS: &str = "weights/concat";
-
 /// How a model is read from its pair: the metadata's name and text, the record's name and
 /// bytes, the device (`Weights::from_bytes`, `CriticWeights::from_bytes`).
 type ReadPair<T> = fn(&str, &str, &str, Vec<u8>, &burn::prelude::Device) -> Result<T, crate::vae::VaeError>;
@@ -133,7 +131,7 @@ async fn fetch_model<T>(name: &str, read: ReadPair<T>) -> Result<T, LoadError> {
 
 pub fn load_weights(inbox: Inbox, ctx: egui::Context) {
     wasm_bindgen_futures::spawn_local(async move {
-        let result = fetch_model(WEIGHTS, crate::vae::weights::Weights::from_bytes).await;
+        let result = fetch_model(APP_MODEL, crate::vae::weights::Weights::from_bytes).await;
         let ok = result.is_ok();
         deliver(&inbox, &ctx, Arrival::Weights(Box::new(result)));
         if !ok {
@@ -143,9 +141,6 @@ pub fn load_weights(inbox: Inbox, ctx: egui::Context) {
         deliver(&inbox, &ctx, Arrival::Critic(Box::new(critic)));
     });
 }
-
-/// The critic's weights.
-pub const CRITIC: &str = "weights/critic";
 
 pub fn load_trial(entry: TrialEntry, inbox: Inbox, ctx: egui::Context) {
     wasm_bindgen_futures::spawn_local(async move {

@@ -105,7 +105,8 @@ impl EulerOrder {
     }
 
     /// An extrinsic rotation about a,b,c equals the intrinsic one about c,b,a with the angles
-    /// reversed; glam implements the intrinsic orders.
+    /// reversed. glam has both kinds (`EulerRot::XYZ` and `EulerRot::XYZEx`); mapping every
+    /// order onto the intrinsic ones keeps a single table of twelve.
     fn as_intrinsic(self) -> ([Axis; 3], bool) {
         if self.intrinsic { (self.axes, false) } else { ([self.axes[2], self.axes[1], self.axes[0]], true) }
     }

@@ -1,4 +1,4 @@
-//! The cyclic attribute-conditioned VAE (issue 4), split as Burn's examples are: `data`
+//! The cyclic attribute-conditioned VAE of the paper, split as Burn's examples are: `data`
 //! (features, samples, augmentation, duration statistics), `model`, `training`, `inference`,
 //! and `weights` (the shipped files). Training and the tensor kinematics its losses use are
 //! native only; the browser loads weights and generates.

@@ -14,6 +14,16 @@ use super::model::{FallDecoder, FallVae};
 use crate::error;
 use crate::score::ontology::Ontology;
 
+/// The model the page generates with (the concatenation variant: the paper's better one), as
+/// a path from the repository's root and from the page's origin alike.
+pub const APP_MODEL: &str = "weights/concat";
+
+/// The critic that reads each generated phase, likewise.
+pub const CRITIC: &str = "weights/critic";
+
+/// The evaluation's recognizer.
+pub const RECOGNIZER: &str = "weights/recognizer";
+
 /// Format version of the metadata; a file with another version is refused by name.
 pub const FORMAT: u32 = 1;
 

@@ -23,14 +23,46 @@ impl Bodies {
     }
 }
 
+/// The committed dataset.
+pub const DATASET: &str = "data/dataset";
+
+/// Where the dataset is.
+#[derive(Args)]
+pub struct Dataset {
+    /// The dataset folder (manifest.json and one npz a trial).
+    #[arg(long, default_value = DATASET)]
+    pub dir: PathBuf,
+}
+
 /// Where the dataset and the bodies are.
 #[derive(Args)]
 pub struct Data {
-    /// The dataset folder (manifest.json and one npz a trial).
-    #[arg(long, default_value = "data/dataset")]
-    pub dir: PathBuf,
+    #[command(flatten)]
+    pub dataset: Dataset,
     #[command(flatten)]
     pub bodies: Bodies,
+}
+
+impl Data {
+    pub fn dir(&self) -> &std::path::Path {
+        &self.dataset.dir
+    }
+}
+
+/// A model's weights pair.
+#[derive(Args)]
+pub struct Model {
+    /// The weights' path without extension (as given to `train --out`).
+    #[arg(long, default_value = fallgen::vae::weights::APP_MODEL)]
+    pub weights: PathBuf,
+}
+
+/// The critic's weights pair.
+#[derive(Args)]
+pub struct Critic {
+    /// The critic (`train-critic`): it reads each phase, and picks the best of candidates.
+    #[arg(long, default_value = fallgen::vae::weights::CRITIC)]
+    pub critic: PathBuf,
 }
 
 /// One of the shipped bodies.

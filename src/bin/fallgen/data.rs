@@ -36,7 +36,7 @@ pub enum Command {
 pub enum DatasetCommand {
     /// Perform every trial and write the npz files and manifests (byte for byte reproducible).
     Generate {
-        #[arg(long, default_value = "data/dataset")]
+        #[arg(long, default_value = args::DATASET)]
         out: PathBuf,
         #[arg(long, default_value_t = fallgen::dataset::DEFAULT_TRIALS)]
         trials: usize,
@@ -110,7 +110,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
             let out = out.unwrap_or_else(|| PathBuf::from(default));
             let sheets = fallgen::figures::sheets::Sheets {
                 o: &o,
-                dir: &data.dir,
+                dir: data.dir(),
                 bodies: &bodies,
                 trials,
                 frames,
@@ -121,7 +121,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         }
         Command::Dataset { command: DatasetCommand::Check { data, out } } => {
             let bodies = data.bodies.load_all()?;
-            let reports = fallgen::dataset::check::check_dataset(&o, &data.dir, &bodies)?;
+            let reports = fallgen::dataset::check::check_dataset(&o, data.dir(), &bodies)?;
             say!("{}", fallgen::dataset::check::markdown(&reports));
             if let Some(out) = out {
                 args::write(&out, fallgen::dataset::check::document(&reports, &out))?;

@@ -7,7 +7,7 @@ use fallgen::eval::{self, RecognizerWeights};
 use fallgen::score::ontology::Ontology;
 use fallgen::vae::weights::with_ext;
 
-use crate::args::{self, Data};
+use crate::args::{self, Critic, Data, Dataset};
 use crate::say;
 
 #[derive(Subcommand)]
@@ -15,7 +15,7 @@ pub enum Command {
     /// Train the evaluation's recognizer (ST-GCN, one head per attribute group) on the
     /// training split; prints its held-out accuracy per head.
     TrainRecognizer {
-        #[arg(long, default_value = "weights/recognizer")]
+        #[arg(long, default_value = fallgen::vae::weights::RECOGNIZER)]
         out: PathBuf,
         #[arg(long)]
         epochs: Option<usize>,
@@ -25,10 +25,10 @@ pub enum Command {
     /// The shipped recognizer on the held-out real trials: each head's accuracy and confusion
     /// matrix (which values it takes for which).
     Recognize {
-        #[arg(long, default_value = "weights/recognizer")]
+        #[arg(long, default_value = fallgen::vae::weights::RECOGNIZER)]
         weights: PathBuf,
-        #[arg(long, default_value = "data/dataset")]
-        dir: PathBuf,
+        #[command(flatten)]
+        dataset: Dataset,
     },
     /// The evaluation table (Real, ACTOR baseline, ours by addition and by concatenation) from
     /// the shipped weights: writes OUT.md, OUT.svg and OUT.json.
@@ -43,8 +43,8 @@ pub enum Command {
         /// keeping the one the critic reads best (1: no such row).
         #[arg(long, default_value_t = 4)]
         best_of: usize,
-        #[arg(long, default_value = "weights/critic")]
-        critic: PathBuf,
+        #[command(flatten)]
+        critic: Critic,
         #[command(flatten)]
         data: Data,
     },
@@ -66,7 +66,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 t.epochs = e;
             }
             let total = t.epochs;
-            let w = eval::train_recognizer(&o, &data.dir, &bodies, &t, &mut |epoch, loss, acc| {
+            let w = eval::train_recognizer(&o, data.dir(), &bodies, &t, &mut |epoch, loss, acc| {
                 eprintln!("epoch {epoch:>3}/{total}  loss {loss:.4}  training accuracy {acc:.3}");
             })?;
             w.write(&out)?;
@@ -75,7 +75,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
             }
             say!("trained in {:.0} s: {}.bin", w.meta.training_seconds, out.display());
         }
-        Command::Recognize { weights, dir } => {
+        Command::Recognize { weights, dataset: Dataset { dir } } => {
             let rec = RecognizerWeights::read(&weights)?;
             let h = eval::held_out(&o, &dir, &rec.model, rec.meta.training.fps)?;
             for (((name, a), m), (_, _, g)) in
@@ -107,7 +107,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
             let device = burn::prelude::Device::flex();
             let loaded = eval::models::load(&weights, &device)?;
             let critic = if best_of > 1 {
-                Some(fallgen::vae::critic::CriticWeights::read(&critic, &device)?)
+                Some(fallgen::vae::critic::CriticWeights::read(&critic.critic, &device)?)
             } else {
                 None
             };
@@ -116,7 +116,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
             let started = std::time::Instant::now();
             let table = eval::Evaluation {
                 o: &o,
-                dir: &data.dir,
+                dir: data.dir(),
                 bodies: &bodies,
                 recognizer: &rec,
                 repetitions,

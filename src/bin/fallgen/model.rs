@@ -6,7 +6,7 @@ use clap::Subcommand;
 use fallgen::score::ontology::Ontology;
 use fallgen::vae::training::run::{Progress, Run, Sink};
 
-use crate::args::{self, Backend, Bodies, BodyArg, Data};
+use crate::args::{self, Backend, Bodies, BodyArg, Critic, Data, Model};
 use crate::say;
 
 #[derive(Subcommand)]
@@ -41,7 +41,7 @@ pub enum Command {
     /// Train the critic (a per-phase temporal CNN that reads labels, for the label loss on
     /// prior samples; not the evaluation's recognizer).
     TrainCritic {
-        #[arg(long, default_value = "weights/critic")]
+        #[arg(long, default_value = fallgen::vae::weights::CRITIC)]
         out: PathBuf,
         #[arg(long, default_value_t = 40)]
         epochs: usize,
@@ -54,9 +54,8 @@ pub enum Command {
     },
     /// Generate a fall with trained weights, phase by phase; writes npz, bvh or json.
     Generate {
-        /// The weights' path without extension (as given to `train --out`).
-        #[arg(long, default_value = "weights/concat")]
-        weights: PathBuf,
+        #[command(flatten)]
+        model: Model,
         /// A preset as the app's links hold it: impact=head.shot&glitch=stumble&fall=release
         /// (words not given keep their defaults; seed=7.3.12, dur=0.8,auto,2 and temp=0.5 too).
         labels: String,
@@ -76,9 +75,8 @@ pub enum Command {
         body: Option<BodyArg>,
         #[command(flatten)]
         bodies: Bodies,
-        /// The critic that picks the best of `pick=` candidates.
-        #[arg(long, default_value = "weights/critic")]
-        critic: PathBuf,
+        #[command(flatten)]
+        critic: Critic,
         #[arg(long)]
         out: PathBuf,
     },
@@ -101,8 +99,8 @@ pub enum Command {
     /// Time generating whole falls natively (burn-flex): the median of `runs` after warm-up,
     /// printed as JSON (scripts/bench puts it beside the browser's numbers).
     BenchGenerate {
-        #[arg(long, default_value = "weights/concat")]
-        weights: PathBuf,
+        #[command(flatten)]
+        model: Model,
         #[arg(long, default_value_t = 30)]
         runs: usize,
         #[command(flatten)]
@@ -112,8 +110,8 @@ pub enum Command {
     /// output) as .npz, for running the same decoder in another framework
     /// (benches/torch_decoder.py does, in PyTorch).
     ExportDecoder {
-        #[arg(long, default_value = "weights/concat")]
-        weights: PathBuf,
+        #[command(flatten)]
+        model: Model,
         #[arg(long)]
         out: PathBuf,
     },
@@ -170,7 +168,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
         Command::Train { config, out, baseline, data, epochs, resume, backend, profile } => {
             let bodies = data.bodies.load_all()?;
             let device = backend.device()?.autodiff();
-            let run = Run::new(&config, &out, baseline, &data.dir, &bodies, epochs, device)?;
+            let run = Run::new(&config, &out, baseline, data.dir(), &bodies, epochs, device)?;
             if let Some(steps) = profile {
                 say!("{}", run.profile(steps)?.markdown());
                 return Ok(());
@@ -188,7 +186,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
             let bodies = data.bodies.load_all()?;
             let w = fallgen::vae::critic::training::train(
                 &o,
-                &data.dir,
+                data.dir(),
                 &bodies,
                 fps,
                 epochs,
@@ -210,8 +208,18 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 heads.join(", ")
             );
         }
-        Command::Generate { weights, labels, seed, frames, temperature, body, bodies, critic, out } => {
-            generate(&weights, &labels, seed, frames, temperature, body, &bodies, &critic, &out)?;
+        Command::Generate { model, labels, seed, frames, temperature, body, bodies, critic, out } => {
+            generate(
+                &model.weights,
+                &labels,
+                seed,
+                frames,
+                temperature,
+                body,
+                &bodies,
+                &critic.critic,
+                &out,
+            )?;
         }
         Command::GenerateCheck { weights, seeds, every, temperature, data } => {
             let w = args::weights(&weights)?;
@@ -225,7 +233,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 c.raw_worst
             );
             // Beside the real data's rates (the held-out and training trials at the model's rate).
-            let real = fallgen::eval::real_signature_rates(&w.meta.ontology, &data.dir, &bodies, w.meta.fps)
+            let real = fallgen::eval::real_signature_rates(&w.meta.ontology, data.dir(), &bodies, w.meta.fps)
                 .unwrap_or_default();
             say!(
                 "label signatures (share of falls asked for the value that pass; real trials at {} fps beside):",
@@ -242,20 +250,20 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 anyhow::bail!("{}", c.failed.into_iter().take(20).collect::<Vec<_>>().join("\n"));
             }
         }
-        Command::BenchGenerate { weights, runs, bodies } => {
-            let w = args::weights(&weights)?;
+        Command::BenchGenerate { model, runs, bodies } => {
+            let w = args::weights(&model.weights)?;
             let body = bodies.load(fallgen::motion::body::BodyKind::Male)?;
             say!("{}", serde_json::to_string(&fallgen::vae::bench::run(&w, &body, runs))?);
         }
-        Command::ExportDecoder { weights, out } => {
-            let w = args::weights(&weights)?;
+        Command::ExportDecoder { model, out } => {
+            let w = args::weights(&model.weights)?;
             let bytes = fallgen::vae::export::decoder_npz(&w, 1.0, &burn::prelude::Device::flex())?;
             args::write(&out, bytes)?;
             say!(
                 "{}: {} decoders of {} and a reference fall",
                 out.display(),
                 w.model.phases.len(),
-                weights.display()
+                model.weights.display()
             );
         }
     }
