@@ -3,7 +3,7 @@
 import http from 'node:http';
 import { readFile, stat } from 'node:fs/promises';
 import path from 'node:path';
-import zlib from 'node:zlib';
+import { PNG } from 'pngjs';
 import { chromium } from 'playwright-core';
 
 const TYPES = {
@@ -60,42 +60,17 @@ export async function launch(mode) {
   });
 }
 
-/** Decodes an 8-bit, non-interlaced RGB or RGBA PNG (what Chromium's screenshots are). */
+/** Decodes a PNG (Chromium's screenshots) into RGB rows, with pngjs. */
 export function decodePng(buf) {
-  let pos = 8, width = 0, height = 0, channels = 0;
-  const idat = [];
-  while (pos < buf.length) {
-    const len = buf.readUInt32BE(pos);
-    const type = buf.toString('ascii', pos + 4, pos + 8);
-    const data = buf.subarray(pos + 8, pos + 8 + len);
-    if (type === 'IHDR') {
-      width = data.readUInt32BE(0); height = data.readUInt32BE(4);
-      if (data[8] !== 8 || data[12] !== 0) throw new Error('only 8-bit non-interlaced PNG');
-      channels = { 2: 3, 6: 4 }[data[9]];
-      if (!channels) throw new Error(`PNG colour type ${data[9]} not handled`);
-    } else if (type === 'IDAT') idat.push(data);
-    pos += 12 + len;
+  const png = PNG.sync.read(buf);
+  const { width, height, data } = png;
+  const rgb = Buffer.alloc(width * height * 3);
+  for (let i = 0, j = 0; i < width * height; i++, j += 4) {
+    rgb[i * 3] = data[j];
+    rgb[i * 3 + 1] = data[j + 1];
+    rgb[i * 3 + 2] = data[j + 2];
   }
-  const raw = zlib.inflateSync(Buffer.concat(idat));
-  const stride = width * channels;
-  const out = Buffer.alloc(width * height * 3);
-  const prev = Buffer.alloc(stride), cur = Buffer.alloc(stride);
-  for (let y = 0; y < height; y++) {
-    const f = raw[y * (stride + 1)];
-    const line = raw.subarray(y * (stride + 1) + 1, (y + 1) * (stride + 1));
-    for (let i = 0; i < stride; i++) {
-      const a = i >= channels ? cur[i - channels] : 0, b = prev[i], c = i >= channels ? prev[i - channels] : 0;
-      let v = line[i];
-      if (f === 1) v += a;
-      else if (f === 2) v += b;
-      else if (f === 3) v += (a + b) >> 1;
-      else if (f === 4) { const p = a + b - c, pa = Math.abs(p - a), pb = Math.abs(p - b), pc = Math.abs(p - c); v += pa <= pb && pa <= pc ? a : pb <= pc ? b : c; }
-      cur[i] = v & 255;
-    }
-    for (let x = 0; x < width; x++) for (let k = 0; k < 3; k++) out[(y * width + x) * 3 + k] = cur[x * channels + k];
-    cur.copy(prev);
-  }
-  return { width, height, rgb: out };
+  return { width, height, rgb };
 }
 
 /** Pixels of the body's skin colour (warm: red well above blue) inside `rect`. */
