@@ -2,89 +2,28 @@
 //! random pairs), multimodality (mean distance of random pairs that share a label value), and
 //! a mean with its 95% interval over repetitions.
 
+use nalgebra::{DMatrix, DVector, SymmetricEigen};
 use serde::{Deserialize, Serialize};
 
 use crate::rng::Rng;
 
-/// Eigenvalues and eigenvectors (columns) of a symmetric matrix, by Jacobi rotations.
-pub fn symmetric_eigen(m: &[f64], n: usize) -> (Vec<f64>, Vec<f64>) {
-    let mut a = m.to_vec();
-    let mut v = vec![0.0; n * n];
-    for i in 0..n {
-        v[i * n + i] = 1.0;
-    }
-    for _sweep in 0..100 {
-        let off: f64 = (0..n)
-            .flat_map(|i| (0..n).filter(move |&j| j != i).map(move |j| (i, j)))
-            .map(|(i, j)| a[i * n + j].powi(2))
-            .sum();
-        if off < 1e-20 {
-            break;
-        }
-        for p in 0..n {
-            for q in p + 1..n {
-                let apq = a[p * n + q];
-                if apq.abs() < 1e-300 {
-                    continue;
-                }
-                let theta = (a[q * n + q] - a[p * n + p]) / (2.0 * apq);
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let t = if theta == 0.0 { 1.0 } else { t };
-                let c = 1.0 / (t * t + 1.0).sqrt();
-                let s = t * c;
-                for k in 0..n {
-                    let (akp, akq) = (a[k * n + p], a[k * n + q]);
-                    a[k * n + p] = c * akp - s * akq;
-                    a[k * n + q] = s * akp + c * akq;
-                }
-                for k in 0..n {
-                    let (apk, aqk) = (a[p * n + k], a[q * n + k]);
-                    a[p * n + k] = c * apk - s * aqk;
-                    a[q * n + k] = s * apk + c * aqk;
-                }
-                for k in 0..n {
-                    let (vkp, vkq) = (v[k * n + p], v[k * n + q]);
-                    v[k * n + p] = c * vkp - s * vkq;
-                    v[k * n + q] = s * vkp + c * vkq;
-                }
-            }
-        }
-    }
-    ((0..n).map(|i| a[i * n + i]).collect(), v)
-}
-
-fn mean_cov(x: &[Vec<f32>]) -> (Vec<f64>, Vec<f64>) {
+/// Mean and covariance (unbiased) of feature rows, in f64.
+fn mean_cov(x: &[Vec<f32>]) -> (DVector<f64>, DMatrix<f64>) {
     let n = x.len().max(1);
     let d = x.first().map_or(0, Vec::len);
-    let mut mu = vec![0.0f64; d];
-    for r in x {
-        for (m, v) in mu.iter_mut().zip(r) {
-            *m += *v as f64 / n as f64;
-        }
-    }
-    let mut cov = vec![0.0f64; d * d];
-    for r in x {
-        for i in 0..d {
-            let di = r[i] as f64 - mu[i];
-            for j in 0..d {
-                cov[i * d + j] += di * (r[j] as f64 - mu[j]) / (n.max(2) - 1) as f64;
-            }
-        }
-    }
+    let rows = DMatrix::<f64>::from_fn(x.len(), d, |i, j| x[i][j] as f64);
+    let mu = rows.row_mean().transpose();
+    let centred = DMatrix::<f64>::from_fn(x.len(), d, |i, j| rows[(i, j)] - mu[j]);
+    let cov = centred.transpose() * &centred / (n.max(2) - 1) as f64;
     (mu, cov)
 }
 
-fn matmul(a: &[f64], b: &[f64], n: usize) -> Vec<f64> {
-    let mut c = vec![0.0; n * n];
-    for i in 0..n {
-        for k in 0..n {
-            let aik = a[i * n + k];
-            for j in 0..n {
-                c[i * n + j] += aik * b[k * n + j];
-            }
-        }
-    }
-    c
+/// The square root of a symmetric positive semi-definite matrix (negative eigenvalues from
+/// rounding count as 0).
+fn sqrt_psd(m: DMatrix<f64>) -> DMatrix<f64> {
+    let e = SymmetricEigen::new(m);
+    let root = e.eigenvalues.map(|w| w.max(0.0).sqrt());
+    &e.eigenvectors * DMatrix::from_diagonal(&root) * e.eigenvectors.transpose()
 }
 
 /// Fréchet distance between Gaussians fitted to two feature sets:
@@ -92,22 +31,13 @@ fn matmul(a: &[f64], b: &[f64], n: usize) -> Vec<f64> {
 pub fn fid(a: &[Vec<f32>], b: &[Vec<f32>]) -> f32 {
     let (m1, s1) = mean_cov(a);
     let (m2, s2) = mean_cov(b);
-    let d = m1.len();
-    let diff: f64 = m1.iter().zip(&m2).map(|(x, y)| (x - y).powi(2)).sum();
-    let (w, v) = symmetric_eigen(&s1, d);
-    // S1^1/2 = V diag(sqrt w) V^T
-    let mut root = vec![0.0; d * d];
-    for i in 0..d {
-        for j in 0..d {
-            root[i * d + j] = (0..d).map(|k| v[i * d + k] * w[k].max(0.0).sqrt() * v[j * d + k]).sum();
-        }
-    }
-    let inner = matmul(&matmul(&root, &s2, d), &root, d);
-    let sym: Vec<f64> = (0..d * d).map(|k| 0.5 * (inner[k] + inner[(k % d) * d + k / d])).collect();
-    let (w2, _) = symmetric_eigen(&sym, d);
-    let tr_sqrt: f64 = w2.iter().map(|x| x.max(0.0).sqrt()).sum();
-    let tr: f64 = (0..d).map(|i| s1[i * d + i] + s2[i * d + i]).sum();
-    (diff + tr - 2.0 * tr_sqrt).max(0.0) as f32
+    let diff = (&m1 - &m2).norm_squared();
+    let root = sqrt_psd(s1.clone());
+    let inner = &root * &s2 * &root;
+    // Symmetric in exact arithmetic; rounding is folded out before the eigen-solver.
+    let sym = (&inner + inner.transpose()) * 0.5;
+    let tr_sqrt: f64 = SymmetricEigen::new(sym).eigenvalues.iter().map(|w| w.max(0.0).sqrt()).sum();
+    (diff + s1.trace() + s2.trace() - 2.0 * tr_sqrt).max(0.0) as f32
 }
 
 fn dist(a: &[f32], b: &[f32]) -> f32 {
@@ -169,15 +99,10 @@ mod tests {
     use super::*;
 
     #[test]
-    fn eigen_decomposition_rebuilds_the_matrix() {
-        let m = [4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 1.0];
-        let (w, v) = symmetric_eigen(&m, 3);
-        for i in 0..3 {
-            for j in 0..3 {
-                let x: f64 = (0..3).map(|k| v[i * 3 + k] * w[k] * v[j * 3 + k]).sum();
-                assert!((x - m[i * 3 + j]).abs() < 1e-9);
-            }
-        }
+    fn the_square_root_squares_back() {
+        let m = DMatrix::from_row_slice(3, 3, &[4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 1.0]);
+        let r = sqrt_psd(m.clone());
+        assert!((&r * &r - m).abs().max() < 1e-9);
     }
 
     #[test]
