@@ -61,9 +61,15 @@ impl FallgenApp {
                     Ok(w) => {
                         self.generator = Some(generator::Generator::new(w));
                         self.place_model();
-                        if let Some(g) = self.generator.as_mut() {
-                            g.start(&self.preset, None);
+                        // Calls made while the model loaded: the last one is made, with the
+                        // preset it left; the ones before it are answered as replaced.
+                        let waiting = std::mem::take(&mut self.waiting_tickets);
+                        let last = waiting.last().copied();
+                        for &t in &waiting[..waiting.len().saturating_sub(1)] {
+                            self.answer_superseded(t, last.unwrap_or(t));
                         }
+                        self.auto_run = last.is_none();
+                        self.start_run(last);
                         self.publish_backend();
                     }
                     Err(e) => {
@@ -73,6 +79,10 @@ impl FallgenApp {
                             "The model could not be loaded, so no fall can be generated: {e}. The viewer, \
                              the dataset and opened files still work."
                         ));
+                        for t in std::mem::take(&mut self.waiting_tickets) {
+                            let notices = self.take_ticket_notices(t);
+                            js_api::answer(t, &Answer::Failed { error: e.clone(), notices });
+                        }
                         self.model_error = Some(e);
                         self.publish_backend();
                     }
@@ -201,17 +211,20 @@ impl FallgenApp {
             }
             Generate(text, ticket) => {
                 let notices = self.take_preset(&text, ctx);
-                match self.generator.as_mut() {
-                    Some(g) => {
+                match (&self.generator, &self.model_error) {
+                    (Some(_), _) => {
                         self.auto_run = false;
-                        g.start(&self.preset, Some(ticket));
-                        self.stale = false;
                         self.ticket_notices.push((ticket, notices));
+                        self.start_run(Some(ticket));
+                        self.stale = false;
                     }
-                    None => {
-                        let why =
-                            self.model_error.clone().unwrap_or_else(|| "the model is still loading".into());
-                        js_api::answer(ticket, &Answer::Failed { error: why, notices });
+                    (None, Some(why)) => {
+                        js_api::answer(ticket, &Answer::Failed { error: why.clone(), notices });
+                    }
+                    // The model is still loading: the call waits for it.
+                    (None, None) => {
+                        self.ticket_notices.push((ticket, notices));
+                        self.waiting_tickets.push(ticket);
                     }
                 }
             }
@@ -323,7 +336,7 @@ impl FallgenApp {
         if !g.busy() {
             if self.stale {
                 self.stale = false;
-                g.start(&self.preset, None);
+                self.start_run(None);
             }
             return;
         }
@@ -368,12 +381,7 @@ impl FallgenApp {
             self.first_fall_ms = Some(generator::now_ms());
         }
         if let Some(ticket) = made.ticket {
-            let notices = self
-                .ticket_notices
-                .iter()
-                .position(|(t, _)| *t == ticket)
-                .map(|i| self.ticket_notices.remove(i).1)
-                .unwrap_or_default();
+            let notices = self.take_ticket_notices(ticket);
             let answer = Answer::Made(Made {
                 ms: made.total_ms,
                 compute_ms: made.phase_ms.iter().sum::<f64>(),
@@ -431,8 +439,31 @@ impl FallgenApp {
                 // Let the run under way finish its phase; the next frame starts the new one.
                 self.stale = true;
             } else {
-                g.start(&self.preset, None);
+                self.start_run(None);
             }
         }
+    }
+
+    /// Starts a run for the preset (for `ticket`, a `generate()` call, if any); the call whose
+    /// run it replaces is answered as replaced.
+    pub(super) fn start_run(&mut self, ticket: Option<u32>) {
+        let Some(g) = self.generator.as_mut() else { return };
+        if let Some(replaced) = g.start(&self.preset, ticket) {
+            self.answer_superseded(replaced, ticket.unwrap_or(replaced));
+        }
+    }
+
+    /// The notices a `generate()` call's preset gave, for its answer.
+    pub(super) fn take_ticket_notices(&mut self, ticket: u32) -> Vec<String> {
+        self.ticket_notices
+            .iter()
+            .position(|(t, _)| *t == ticket)
+            .map(|i| self.ticket_notices.remove(i).1)
+            .unwrap_or_default()
+    }
+
+    pub(super) fn answer_superseded(&mut self, ticket: u32, by: u32) {
+        self.take_ticket_notices(ticket);
+        js_api::answer(ticket, &Answer::superseded(by));
     }
 }

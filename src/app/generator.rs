@@ -201,8 +201,11 @@ impl Generator {
         self.job.is_some()
     }
 
-    /// Starts making the fall for `preset` (replacing a run under way).
-    pub fn start(&mut self, preset: &Preset, ticket: Option<u32>) {
+    /// Starts making the fall for `preset`, replacing a run under way; gives the ticket of the
+    /// run it replaced, which its caller must answer.
+    #[must_use]
+    pub fn start(&mut self, preset: &Preset, ticket: Option<u32>) -> Option<u32> {
+        let replaced = self.job.take().and_then(|j| j.ticket);
         let frames = self.frames_for(preset);
         let (requests, lengths) =
             inference::requests(&self.weights.meta, &preset.labels, &preset.seeds, &frames);
@@ -238,6 +241,7 @@ impl Generator {
             generated: Vec::new(),
             ticket,
         });
+        replaced
     }
 
     /// Generates one phase of the run under way (on the GPU: starts it, or takes it when it

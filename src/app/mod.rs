@@ -75,6 +75,8 @@ pub struct FallgenApp {
     stale: bool,
     /// Notices from a `generate()` call, for its answer.
     ticket_notices: Vec<(u32, Vec<String>)>,
+    /// `generate()` calls made while the model loads, in order.
+    waiting_tickets: Vec<u32>,
     /// Time from navigation to the first generated fall on screen, ms.
     first_fall_ms: Option<f64>,
     /// The run under way is the one made at start, not one the user asked for.
@@ -215,6 +217,7 @@ impl FallgenApp {
             written_fragment: String::new(),
             stale: false,
             ticket_notices: Vec::new(),
+            waiting_tickets: Vec::new(),
             first_fall_ms: None,
             auto_run: true,
             chosen_clip: false,

@@ -121,6 +121,19 @@ pub enum Answer {
         error: String,
         notices: Vec<String>,
     },
+    /// A later call replaced this one before its fall was made: the later call's fall is the
+    /// one on screen.
+    Superseded {
+        error: String,
+        superseded: bool,
+        by: u32,
+    },
+}
+
+impl Answer {
+    pub fn superseded(by: u32) -> Answer {
+        Answer::Superseded { error: "a later generate() call replaced this one".into(), superseded: true, by }
+    }
 }
 
 #[derive(Clone, Debug, Serialize)]

@@ -95,12 +95,23 @@ impl Preset {
         let mut p = base.clone();
         let mut notices = Vec::new();
         let text = fragment.strip_prefix('#').unwrap_or(fragment);
+        // Each key's value as given, to name a key given twice (the last one counts).
+        let mut given: Vec<(String, String)> = Vec::new();
         for part in text.split('&').map(percent_decode).filter(|s| !s.trim().is_empty()) {
             let Some((key, value)) = part.split_once('=') else {
                 notices.push(format!("'{part}' is not key=value"));
                 continue;
             };
             let (key, value) = (key.trim(), value.trim());
+            match given.iter_mut().find(|(k, _)| k == key) {
+                Some((_, before)) => {
+                    notices.push(format!(
+                        "{key} is given twice ('{before}', then '{value}'): the second applies over the first"
+                    ));
+                    *before = value.to_string();
+                }
+                None => given.push((key.to_string(), value.to_string())),
+            }
             if let Some(ph) = o.phase_index(key) {
                 p.apply_phase(o, ph, value, &mut notices);
                 continue;
@@ -283,6 +294,29 @@ mod tests {
         assert_eq!(o.describe(&p.labels), "impact=legs.shot&glitch=spin.fast&fall=hinge.front.crumpled");
         let again = Preset::parse_over(&base, &o, &Limits::default(), &p.fragment(&o));
         assert_eq!(again, (p, vec![]));
+    }
+
+    /// A key given twice is named with both values; the second applies over the first.
+    #[test]
+    fn a_word_given_twice_is_named() {
+        let o = Ontology::falls();
+        let base = Preset::default_for(&o);
+        let (p, notices) = Preset::parse_over(
+            &base,
+            &o,
+            &Limits::default(),
+            "#impact=head.shot&impact=torso.push&seed=1.2.3&seed=4",
+        );
+        assert_eq!(notices.len(), 2, "{notices:?}");
+        assert!(
+            notices[0].contains("impact")
+                && notices[0].contains("'head.shot'")
+                && notices[0].contains("'torso.push'")
+        );
+        assert!(notices[1].contains("seed") && notices[1].contains("'1.2.3'") && notices[1].contains("'4'"));
+        assert_eq!(o.value(&p.labels, "impact", "location"), Some("torso"));
+        assert_eq!(o.value(&p.labels, "impact", "quality"), Some("push"));
+        assert_eq!(p.seeds, [4, 2, 3]);
     }
 
     #[test]

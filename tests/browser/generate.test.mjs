@@ -1,7 +1,8 @@
 // Live generation in the browser: a fall generated at once from the shipped weights, the same
 // frames the native decoder makes for the same preset, re-roll and lock, regenerating only
 // what changed, presets by URL (broken ones too), offline reload through the service worker,
-// a corrupt weights file, no console errors and no request to another origin.
+// a corrupt weights file, generate() calls that overlap (every one answers), no console errors
+// and no request to another origin.
 import { describe, it, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { execFileSync } from 'node:child_process';
@@ -262,11 +263,14 @@ describe('presets and files that are broken', () => {
     const page = await (await browser.newContext()).newPage();
     const errors = [];
     page.on('pageerror', (e) => errors.push(String(e)));
-    await page.goto(`${host.origin}/#impact=head.wobble&body=robot&glitch=spin&seed=5.x.9&dur=99,auto,auto&zoom`);
+    await page.goto(`${host.origin}/#impact=head.wobble&body=robot&glitch=spin&seed=5.x.9&dur=99,auto,auto&zoom&speed=0.5&speed=2`);
     await until(page, () => fallgen.state().clip.source === 'generated', null, 'a fall despite the link', 120000);
     const s = await page.evaluate(() => fallgen.state());
     const notice = s.notices.join(' ');
-    for (const word of ['wobble', 'robot', "'x'", '99', 'zoom']) assert.ok(notice.includes(word), `the notice names ${word}: ${notice}`);
+    for (const word of ['wobble', 'robot', "'x'", '99', 'zoom', "speed is given twice ('0.5', then '2')"]) {
+      assert.ok(notice.includes(word), `the notice names ${word}: ${notice}`);
+    }
+    assert.equal(s.speed, 2);
     assert.ok(s.preset.includes('glitch=spin'), s.preset);
     assert.ok(s.preset.includes('seed=5.2.9'), s.preset);
     assert.equal(s.body, 'male');
@@ -285,6 +289,56 @@ describe('presets and files that are broken', () => {
     assert.equal((await page.evaluate(() => fallgen.backend())).inference, 'none (the model did not load)');
     const answer = await page.evaluate(() => fallgen.generate('impact=head.shot'));
     assert.ok(answer.error.includes('concat.bin'), JSON.stringify(answer));
+  });
+});
+
+describe('generate() calls that overlap', () => {
+  let host, browser;
+  before(async () => {
+    host = await serve(dist);
+    browser = await launch('webgl');
+  });
+  after(async () => {
+    await browser?.close();
+    host?.server.close();
+  });
+
+  /** Settles every promise or gives up after `ms`: a call that never answers is a failure. */
+  async function settleAll(page, presets, ms) {
+    return page.evaluate(async ([list, ms]) => {
+      const timeout = new Promise((r) => setTimeout(() => r('never answered'), ms));
+      return Promise.all(list.map((p) => Promise.race([fallgen.generate(p), timeout])));
+    }, [presets, ms]);
+  }
+
+  it('three calls fired together all answer: the last with its fall, the others with theirs or as replaced', async () => {
+    const page = await (await browser.newContext()).newPage();
+    await page.goto(`${host.origin}/`);
+    await until(page, () => fallgen.state().model === 'ready' && !fallgen.state().generating, null, 'the model', 120000);
+    const presets = ['glitch=spin&seed=1.1.1', 'glitch=flail&seed=2.2.2', 'glitch=shake&seed=3.3.3'];
+    const answers = await settleAll(page, presets, 30000);
+    for (const a of answers) assert.notEqual(a, 'never answered', JSON.stringify(answers));
+    const last = answers[2];
+    assert.ok(last.frames > 0 && last.preset.includes('glitch=shake') && last.preset.includes('seed=3.3.3'), JSON.stringify(last));
+    for (const a of answers.slice(0, 2)) {
+      assert.ok(a.frames > 0 || (a.superseded === true && a.by > 0 && typeof a.error === 'string'), JSON.stringify(a));
+    }
+    assert.ok(answers.slice(0, 2).some((a) => a.superseded), 'a call fired at once is replaced by the next');
+    await until(page, () => !fallgen.state().generating, null, 'the last fall');
+    assert.ok((await page.evaluate(() => fallgen.state())).preset.includes('glitch=shake'));
+  });
+
+  it('calls made while the page is still loading wait for the model', async () => {
+    const page = await (await browser.newContext()).newPage();
+    await page.goto(`${host.origin}/#seed=4.4.4`);
+    // As soon as the API exists: the model has not arrived yet.
+    await page.waitForFunction(() => typeof window.fallgen?.generate === 'function', null, { polling: 10 });
+    const answers = await settleAll(page, ['glitch=stutter&seed=5.5.5', 'glitch=freeze&seed=6.6.6'], 120000);
+    for (const a of answers) assert.notEqual(a, 'never answered', JSON.stringify(answers));
+    assert.ok(answers[1].frames > 0 && answers[1].preset.includes('glitch=freeze'), JSON.stringify(answers[1]));
+    assert.ok(answers[0].frames > 0 || answers[0].superseded === true, JSON.stringify(answers[0]));
+    const s = await page.evaluate(() => fallgen.state());
+    assert.equal(s.clip.source, 'generated');
   });
 });
 
