@@ -5,6 +5,13 @@
 //! native only), `figures` (pictures for the docs and the orbit camera) and `app` (the page,
 //! wasm only).
 
+/// Items only the native build has (training, evaluation, the dataset's making, files on disk,
+/// the CPU renderer, benchmarks): the one place the native/wasm boundary is written. The page
+/// (`app`) is the wasm side.
+macro_rules! native {
+    ($($item:item)*) => { $( #[cfg(not(target_arch = "wasm32"))] $item )* };
+}
+
 pub mod dataset;
 pub mod error;
 pub mod figures;
@@ -14,8 +21,9 @@ pub mod rng;
 pub mod score;
 pub mod vae;
 
-#[cfg(not(target_arch = "wasm32"))]
-pub mod eval;
+native! {
+    pub mod eval;
+}
 
 #[cfg(target_arch = "wasm32")]
 pub mod app;

@@ -7,7 +7,8 @@ use fallgen::dataset;
 use fallgen::motion::contact::Capsules;
 use fallgen::rng::Rng;
 use fallgen::score::ontology::Ontology;
-use fallgen::vae::data::{self, AugmentConfig, DurationStats};
+use fallgen::vae::augment::{self, AugmentConfig};
+use fallgen::vae::data::{self, DurationStats};
 
 #[test]
 fn every_trial_gives_one_sample_a_phase_and_the_stats_cover_every_value() {
@@ -63,8 +64,8 @@ fn augmentation_keeps_most_samples_and_rejects_bodies_through_the_floor() {
         let caps = Capsules::fit(body);
         for s in data::phase_samples(&o, &t.trial, &clip, &labels) {
             tried += 1;
-            let depth = data::contact(body, &caps, &s.frames, 1).1;
-            if let Some(a) = data::augment(&s, &AugmentConfig::default(), body, &caps, depth, &mut r) {
+            let depth = augment::contact(body, &caps, &s.frames, 1).1;
+            if let Some(a) = augment::augment(&s, &AugmentConfig::default(), body, &caps, depth, &mut r) {
                 kept += 1;
                 assert_eq!(a.frames.len(), s.frames.len());
                 assert_ne!(a.frames, s.frames);
@@ -73,14 +74,14 @@ fn augmentation_keeps_most_samples_and_rejects_bodies_through_the_floor() {
             for f in &mut sunk.frames {
                 f[fallgen::motion::skeleton::JOINT_COUNT][1] -= 0.2;
             }
-            assert!(data::plausible(body, &caps, &s.frames, depth));
-            assert!(!data::plausible(body, &caps, &sunk.frames, depth));
+            assert!(augment::plausible(body, &caps, &s.frames, depth));
+            assert!(!augment::plausible(body, &caps, &sunk.frames, depth));
             // The left leg swung through the right one.
             let mut crossed = s.clone();
             for f in &mut crossed.frames {
                 f[1] = fallgen::motion::rotation::quat_to_6d(glam::Quat::from_rotation_z(-1.0));
             }
-            assert!(!data::plausible(body, &caps, &crossed.frames, depth), "{}", t.trial);
+            assert!(!augment::plausible(body, &caps, &crossed.frames, depth), "{}", t.trial);
         }
     }
     eprintln!("{kept} of {tried} augmented samples kept");

@@ -14,7 +14,7 @@ use super::{EvalError, trial_spans};
 use crate::motion::body::{Body, BodyKind};
 use crate::rng::Rng;
 use crate::score::ontology::Ontology;
-use crate::vae::data::{self, PhaseSample, Split};
+use crate::vae::data::{PhaseSample, Split};
 
 /// How the recognizer is trained.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -180,7 +180,7 @@ pub fn train_recognizer(
     device.seed(t.seed);
     let mut model = config.init(&device);
     let mut optim = AdamConfig::new().init();
-    let augmenter = data::Augmenter::new(data::AugmentConfig::default(), bodies, &split.bodies, train.iter());
+    let augmenter = crate::vae::augment::Augmenter::new(crate::vae::augment::AugmentConfig::default(), bodies, &split.bodies, train.iter());
     let ce = nn::loss::CrossEntropyLossConfig::new().init(&device);
     for epoch in 0..t.epochs {
         let mut r = Rng::new(t.seed).fork(&format!("recognizer epoch {epoch}"));

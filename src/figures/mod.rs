@@ -3,7 +3,7 @@
 
 pub mod camera;
 pub mod plot;
-#[cfg(not(target_arch = "wasm32"))]
-pub mod render;
-#[cfg(not(target_arch = "wasm32"))]
-pub mod sheets;
+native! {
+    pub mod render;
+    pub mod sheets;
+}

@@ -133,7 +133,6 @@ pub struct TrainFile {
 }
 
 impl TrainFile {
-    #[cfg(not(target_arch = "wasm32"))]
     pub fn from_toml(file: &str, text: &str) -> Result<TrainFile, super::VaeError> {
         toml::from_str(text).map_err(|source| super::VaeError::Config { file: file.into(), source })
     }

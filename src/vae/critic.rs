@@ -165,126 +165,127 @@ impl CriticWeights {
     }
 }
 
-/// Training the critic (native only: it needs autodiff).
-#[cfg(not(target_arch = "wasm32"))]
-pub mod training {
-    use std::collections::BTreeMap;
+native! {
+    /// Training the critic (native only: it needs autodiff).
+    pub mod training {
+        use std::collections::BTreeMap;
 
-    use burn::optim::{AdamConfig, GradientsParams};
-    use burn::prelude::*;
+        use burn::optim::{AdamConfig, GradientsParams};
+        use burn::prelude::*;
 
-    use super::*;
-    use crate::motion::body::{Body, BodyKind};
-    use crate::rng::Rng;
-    use crate::score::ontology::Ontology;
-    use crate::vae::data::{self, PhaseSample, Split};
-    use crate::vae::training::batch;
+        use super::*;
+        use crate::motion::body::{Body, BodyKind};
+        use crate::rng::Rng;
+        use crate::score::ontology::Ontology;
+        use crate::vae::data::{PhaseSample, Split};
+        use crate::vae::training::batch;
 
-    /// Per-group accuracy of a critic on phase samples, phase by phase.
-    pub fn accuracy(model: &Critic, phases: &[Vec<PhaseSample>]) -> Vec<f32> {
-        let device = Device::flex();
-        let mut out = Vec::new();
-        for (p, samples) in phases.iter().enumerate() {
-            let groups = samples.first().map_or(0, |s| s.labels.len());
-            let mut right = vec![0usize; groups];
-            for chunk in samples.chunks(32) {
-                let refs: Vec<&PhaseSample> = chunk.iter().collect();
-                let b = batch(&refs, &device);
-                let pred = model.phases[p].predict(b.frames, b.pad);
-                for (s, pr) in chunk.iter().zip(&pred) {
-                    for g in 0..groups {
-                        right[g] += usize::from(s.labels[g] == pr[g]);
-                    }
-                }
-            }
-            out.extend(right.iter().map(|&r| r as f32 / samples.len().max(1) as f32));
-        }
-        out
-    }
-
-    /// Trains a critic on the training split's phases (with the models' augmentation) and
-    /// measures it on the held-out ones. `progress` hears (epoch, mean loss).
-    pub fn train(
-        o: &Ontology,
-        dir: &std::path::Path,
-        bodies: &BTreeMap<BodyKind, Body>,
-        fps: f32,
-        epochs: usize,
-        seed: u64,
-        progress: &mut dyn FnMut(usize, f32),
-    ) -> Result<CriticWeights, crate::vae::VaeError> {
-        let started = std::time::Instant::now();
-        let split = Split::load(o, dir, false, fps)?;
-        let groups = crate::vae::model::VaeConfig::groups_for(o, false);
-        let config = CriticConfig::new(groups.clone());
-        let device = Device::flex().autodiff();
-        device.seed(seed);
-        let mut model = config.init(&device);
-        let mut optim = AdamConfig::new()
-            .with_weight_decay(Some(burn::optim::decay::WeightDecayConfig::new(1e-4)))
-            .init();
-        let augmenter = data::Augmenter::new(
-            data::AugmentConfig::default(),
-            bodies,
-            &split.bodies,
-            split.train.iter().flatten(),
-        );
-        let ce = nn::loss::CrossEntropyLossConfig::new().init(&device);
-        let batch_size = 16;
-        for epoch in 0..epochs {
-            let mut r = Rng::new(seed).fork(&format!("critic epoch {epoch}"));
-            let lr = crate::vae::training::cosine(2e-3, 0.0, epochs, epoch);
-            let (mut sum, mut n) = (0.0f32, 0usize);
-            for (p, samples) in split.train.iter().enumerate() {
-                let order = r.permutation(samples.len());
-                for chunk in order.chunks(batch_size) {
-                    let owned: Vec<PhaseSample> = chunk
-                        .iter()
-                        .map(|&i| {
-                            augmenter.augment(&samples[i], &mut r).unwrap_or_else(|| samples[i].clone())
-                        })
-                        .collect();
-                    let refs: Vec<&PhaseSample> = owned.iter().collect();
+        /// Per-group accuracy of a critic on phase samples, phase by phase.
+        pub fn accuracy(model: &Critic, phases: &[Vec<PhaseSample>]) -> Vec<f32> {
+            let device = Device::flex();
+            let mut out = Vec::new();
+            for (p, samples) in phases.iter().enumerate() {
+                let groups = samples.first().map_or(0, |s| s.labels.len());
+                let mut right = vec![0usize; groups];
+                for chunk in samples.chunks(32) {
+                    let refs: Vec<&PhaseSample> = chunk.iter().collect();
                     let b = batch(&refs, &device);
-                    let logits = model.phases[p].logits(b.frames, b.pad);
-                    let mut loss: Option<Tensor<1>> = None;
-                    for (g, l) in logits.into_iter().enumerate() {
-                        let target: Vec<i64> = owned.iter().map(|s| s.labels[g] as i64).collect();
-                        let target =
-                            Tensor::<1, Int>::from_data(TensorData::new(target, [owned.len()]), &device);
-                        let term = ce.forward(l, target);
-                        loss = Some(match loss {
-                            Some(x) => x + term,
-                            None => term,
-                        });
+                    let pred = model.phases[p].predict(b.frames, b.pad);
+                    for (s, pr) in chunk.iter().zip(&pred) {
+                        for g in 0..groups {
+                            right[g] += usize::from(s.labels[g] == pr[g]);
+                        }
                     }
-                    let loss = loss.expect("a phase has groups");
-                    sum += loss.clone().into_scalar::<f32>();
-                    n += 1;
-                    let grads = GradientsParams::from_grads(loss.backward(), &model);
-                    model = optim.step(lr, model, grads);
                 }
+                out.extend(right.iter().map(|&r| r as f32 / samples.len().max(1) as f32));
             }
-            progress(epoch + 1, sum / n.max(1) as f32);
+            out
         }
-        let model = model.valid();
-        let held_out_accuracy = accuracy(&model, &split.test);
-        let manifest = crate::error::read(&dir.join("manifest.json"))?;
-        let heads = o.groups().map(|(p, _, g)| format!("{}.{}", o.phases[p].name, g.name)).collect();
-        Ok(CriticWeights {
-            meta: CriticMeta {
-                groups,
-                channels: config.channels,
-                kernel: config.kernel,
-                fps,
-                epochs,
-                seed,
-                heads,
-                held_out_accuracy,
-                data_hash: crate::vae::weights::fnv(&manifest),
-                training_seconds: started.elapsed().as_secs_f32(),
-            },
-            model,
-        })
+
+        /// Trains a critic on the training split's phases (with the models' augmentation) and
+        /// measures it on the held-out ones. `progress` hears (epoch, mean loss).
+        pub fn train(
+            o: &Ontology,
+            dir: &std::path::Path,
+            bodies: &BTreeMap<BodyKind, Body>,
+            fps: f32,
+            epochs: usize,
+            seed: u64,
+            progress: &mut dyn FnMut(usize, f32),
+        ) -> Result<CriticWeights, crate::vae::VaeError> {
+            let started = std::time::Instant::now();
+            let split = Split::load(o, dir, false, fps)?;
+            let groups = crate::vae::model::VaeConfig::groups_for(o, false);
+            let config = CriticConfig::new(groups.clone());
+            let device = Device::flex().autodiff();
+            device.seed(seed);
+            let mut model = config.init(&device);
+            let mut optim = AdamConfig::new()
+                .with_weight_decay(Some(burn::optim::decay::WeightDecayConfig::new(1e-4)))
+                .init();
+            let augmenter = crate::vae::augment::Augmenter::new(
+                crate::vae::augment::AugmentConfig::default(),
+                bodies,
+                &split.bodies,
+                split.train.iter().flatten(),
+            );
+            let ce = nn::loss::CrossEntropyLossConfig::new().init(&device);
+            let batch_size = 16;
+            for epoch in 0..epochs {
+                let mut r = Rng::new(seed).fork(&format!("critic epoch {epoch}"));
+                let lr = crate::vae::training::cosine(2e-3, 0.0, epochs, epoch);
+                let (mut sum, mut n) = (0.0f32, 0usize);
+                for (p, samples) in split.train.iter().enumerate() {
+                    let order = r.permutation(samples.len());
+                    for chunk in order.chunks(batch_size) {
+                        let owned: Vec<PhaseSample> = chunk
+                            .iter()
+                            .map(|&i| {
+                                augmenter.augment(&samples[i], &mut r).unwrap_or_else(|| samples[i].clone())
+                            })
+                            .collect();
+                        let refs: Vec<&PhaseSample> = owned.iter().collect();
+                        let b = batch(&refs, &device);
+                        let logits = model.phases[p].logits(b.frames, b.pad);
+                        let mut loss: Option<Tensor<1>> = None;
+                        for (g, l) in logits.into_iter().enumerate() {
+                            let target: Vec<i64> = owned.iter().map(|s| s.labels[g] as i64).collect();
+                            let target =
+                                Tensor::<1, Int>::from_data(TensorData::new(target, [owned.len()]), &device);
+                            let term = ce.forward(l, target);
+                            loss = Some(match loss {
+                                Some(x) => x + term,
+                                None => term,
+                            });
+                        }
+                        let loss = loss.expect("a phase has groups");
+                        sum += loss.clone().into_scalar::<f32>();
+                        n += 1;
+                        let grads = GradientsParams::from_grads(loss.backward(), &model);
+                        model = optim.step(lr, model, grads);
+                    }
+                }
+                progress(epoch + 1, sum / n.max(1) as f32);
+            }
+            let model = model.valid();
+            let held_out_accuracy = accuracy(&model, &split.test);
+            let manifest = crate::error::read(&dir.join("manifest.json"))?;
+            let heads = o.groups().map(|(p, _, g)| format!("{}.{}", o.phases[p].name, g.name)).collect();
+            Ok(CriticWeights {
+                meta: CriticMeta {
+                    groups,
+                    channels: config.channels,
+                    kernel: config.kernel,
+                    fps,
+                    epochs,
+                    seed,
+                    heads,
+                    held_out_accuracy,
+                    data_hash: crate::vae::weights::fnv(&manifest),
+                    training_seconds: started.elapsed().as_secs_f32(),
+                },
+                model,
+            })
+        }
     }
 }

@@ -3,19 +3,19 @@
 //! and `weights` (the shipped files). Training and the tensor kinematics its losses use are
 //! native only; the browser loads weights and generates.
 
-#[cfg(not(target_arch = "wasm32"))]
-pub mod bench;
+native! {
+    pub mod augment;
+    pub mod bench;
+    pub mod export;
+    pub mod kinematics;
+    pub mod training;
+}
+
 pub mod config;
 pub mod critic;
 pub mod data;
-#[cfg(not(target_arch = "wasm32"))]
-pub mod export;
 pub mod inference;
-#[cfg(not(target_arch = "wasm32"))]
-pub mod kinematics;
 pub mod model;
-#[cfg(not(target_arch = "wasm32"))]
-pub mod training;
 pub mod weights;
 
 use crate::error::IoError;
@@ -28,7 +28,6 @@ pub enum VaeError {
     Io(#[from] IoError),
     #[error(transparent)]
     Dataset(#[from] crate::dataset::DatasetError),
-    #[cfg(not(target_arch = "wasm32"))]
     #[error("{file}: not a training config")]
     Config {
         file: String,

@@ -134,9 +134,9 @@ impl<'a> Run<'a> {
         }
     }
 
-    fn augmenter(&self) -> data::Augmenter<'_> {
-        data::Augmenter::new(
-            data::AugmentConfig::default(),
+    fn augmenter(&self) -> crate::vae::augment::Augmenter<'_> {
+        crate::vae::augment::Augmenter::new(
+            crate::vae::augment::AugmentConfig::default(),
             self.bodies,
             &self.split.bodies,
             self.split.train.iter().flatten(),
