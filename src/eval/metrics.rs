@@ -7,14 +7,27 @@ use serde::{Deserialize, Serialize};
 
 use crate::rng::Rng;
 
-/// Mean and covariance (unbiased) of feature rows, in f64.
+/// Mean and covariance (unbiased) of feature rows, in f64. Summed row by row in this order
+/// (each term already divided), as the shipped table was computed, so it reproduces to the bit.
 fn mean_cov(x: &[Vec<f32>]) -> (DVector<f64>, DMatrix<f64>) {
     let n = x.len().max(1);
     let d = x.first().map_or(0, Vec::len);
-    let rows = DMatrix::<f64>::from_fn(x.len(), d, |i, j| x[i][j] as f64);
-    let mu = rows.row_mean().transpose();
-    let centred = DMatrix::<f64>::from_fn(x.len(), d, |i, j| rows[(i, j)] - mu[j]);
-    let cov = centred.transpose() * &centred / (n.max(2) - 1) as f64;
+    let mut mu = DVector::<f64>::zeros(d);
+    for r in x {
+        for (m, v) in mu.iter_mut().zip(r) {
+            *m += *v as f64 / n as f64;
+        }
+    }
+    let mut cov = DMatrix::<f64>::zeros(d, d);
+    let k = (n.max(2) - 1) as f64;
+    for r in x {
+        for i in 0..d {
+            let di = r[i] as f64 - mu[i];
+            for j in 0..d {
+                cov[(i, j)] += di * (r[j] as f64 - mu[j]) / k;
+            }
+        }
+    }
     (mu, cov)
 }
 
@@ -31,13 +44,14 @@ fn sqrt_psd(m: DMatrix<f64>) -> DMatrix<f64> {
 pub fn fid(a: &[Vec<f32>], b: &[Vec<f32>]) -> f32 {
     let (m1, s1) = mean_cov(a);
     let (m2, s2) = mean_cov(b);
-    let diff = (&m1 - &m2).norm_squared();
+    let diff: f64 = m1.iter().zip(m2.iter()).map(|(x, y)| (x - y).powi(2)).sum();
     let root = sqrt_psd(s1.clone());
     let inner = &root * &s2 * &root;
     // Symmetric in exact arithmetic; rounding is folded out before the eigen-solver.
     let sym = (&inner + inner.transpose()) * 0.5;
     let tr_sqrt: f64 = SymmetricEigen::new(sym).eigenvalues.iter().map(|w| w.max(0.0).sqrt()).sum();
-    (diff + s1.trace() + s2.trace() - 2.0 * tr_sqrt).max(0.0) as f32
+    let tr: f64 = (0..m1.len()).map(|i| s1[(i, i)] + s2[(i, i)]).sum();
+    (diff + tr - 2.0 * tr_sqrt).max(0.0) as f32
 }
 
 fn dist(a: &[f32], b: &[f32]) -> f32 {
