@@ -247,6 +247,11 @@ fn u32_at(b: &[u8], i: usize) -> Option<u32> {
     Some(u32::from_le_bytes(b.get(i..i + 4)?.try_into().ok()?))
 }
 
+/// The most an `.npz` entry may hold uncompressed: a motion of 24 joints at 120 fps for an
+/// hour is about 120 MB as float64. An entry that says it holds more is refused before anything
+/// is inflated.
+pub const MAX_ENTRY_BYTES: usize = 256 << 20;
+
 /// Reads every array of an `.npz` (names without `.npy`).
 pub fn read_npz(file: &str, b: &[u8]) -> Result<BTreeMap<String, Array>, FormatError> {
     let zip_err = |what: &str| FormatError::new(file, "zip structure", what.to_string());
@@ -274,15 +279,23 @@ pub fn read_npz(file: &str, b: &[u8]) -> Result<BTreeMap<String, Array>, FormatE
         let name = String::from_utf8_lossy(b.get(at + 46..at + 46 + nlen).ok_or_else(bad)?).to_string();
         at += 46 + nlen + elen + clen;
         let entry_err = |what: String| FormatError::new(file, format!("entry '{name}'"), what);
+        if usize_ > MAX_ENTRY_BYTES || (method == 0 && csize > MAX_ENTRY_BYTES) {
+            return Err(entry_err(format!(
+                "it says it holds {} bytes, more than the {} MiB an entry may hold",
+                usize_.max(csize),
+                MAX_ENTRY_BYTES >> 20
+            )));
+        }
         if u32_at(b, local) != Some(0x0403_4b50) {
             return Err(entry_err("local header is missing".into()));
         }
-        let start = local
-            + 30
-            + u16_at(b, local + 26).unwrap_or(0) as usize
-            + u16_at(b, local + 28).unwrap_or(0) as usize;
-        let raw = b
-            .get(start..start + csize)
+        // Offsets from the file are added with a check: on wasm32 a usize is 32 bits.
+        let start = local.checked_add(
+            30 + u16_at(b, local + 26).unwrap_or(0) as usize + u16_at(b, local + 28).unwrap_or(0) as usize,
+        );
+        let raw = start
+            .and_then(|s| Some(s..s.checked_add(csize)?))
+            .and_then(|r| b.get(r))
             .ok_or_else(|| entry_err("data runs past the end of the file".into()))?;
         let data = match method {
             0 => raw.to_vec(),
@@ -351,6 +364,19 @@ mod tests {
         out.extend(cd);
         let back = read_npz("d.npz", &out).unwrap();
         assert_eq!(back["x"].to_f64().unwrap(), vec![0.5; 4]);
+    }
+
+    /// An entry that says it inflates to more than the limit is refused before inflating (one
+    /// that inflates to more than it says stops at what it says: the inflater's limit).
+    #[test]
+    fn a_zip_bomb_is_refused_by_its_declared_size() {
+        let mut z = write_npz(&[("x", Array::f32(vec![4], vec![0.5; 4]))]);
+        let eocd = z.len() - 22;
+        let cd = u32_at(&z, eocd + 16).unwrap() as usize;
+        z[cd + 24..cd + 28].copy_from_slice(&u32::MAX.to_le_bytes());
+        z[cd + 10] = 8;
+        let e = read_npz("bomb.npz", &z).unwrap_err().to_string();
+        assert!(e.contains("bomb.npz") && e.contains("256 MiB"), "{e}");
     }
 
     #[test]
