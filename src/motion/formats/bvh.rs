@@ -132,12 +132,25 @@ fn channel(word: &str) -> Option<Channel> {
     }
 }
 
+/// The most joints a BVH may have, and how deep they may nest: a full-body capture with
+/// fingers has about 70, nested about 10 deep. The hierarchy is read recursively, so the depth
+/// limit is what keeps a hostile file from running the stack out.
+pub const MAX_JOINTS: usize = 1024;
+pub const MAX_DEPTH: usize = 64;
+
 fn parse_joint(
     l: &mut Lines,
     parent: Option<usize>,
     joints: &mut Vec<Joint>,
     ends: &mut Vec<(usize, Vec3)>,
+    depth: usize,
 ) -> Result<(), FormatError> {
+    if depth >= MAX_DEPTH {
+        return Err(l.err(format!("joints nest more than {MAX_DEPTH} deep, the most fallgen reads")));
+    }
+    if joints.len() >= MAX_JOINTS {
+        return Err(l.err(format!("more than {MAX_JOINTS} joints, the most fallgen reads")));
+    }
     let name = l.next("a joint name")?.to_string();
     l.expect("{")?;
     l.expect("OFFSET")?;
@@ -160,7 +173,7 @@ fn parse_joint(
     loop {
         let word = l.next("JOINT, End Site or '}'")?;
         match word.to_ascii_uppercase().as_str() {
-            "JOINT" => parse_joint(l, Some(me), joints, ends)?,
+            "JOINT" => parse_joint(l, Some(me), joints, ends, depth + 1)?,
             "END" => {
                 l.expect("Site")?;
                 l.expect("{")?;
@@ -186,7 +199,7 @@ impl Bvh {
         l.expect("HIERARCHY")?;
         l.expect("ROOT")?;
         let (mut joints, mut ends) = (Vec::new(), Vec::new());
-        parse_joint(&mut l, None, &mut joints, &mut ends)?;
+        parse_joint(&mut l, None, &mut joints, &mut ends, 0)?;
         l.expect("MOTION")?;
         l.expect("Frames:")?;
         let n = l.number("the frame count")?;
@@ -520,6 +533,24 @@ mod tests {
                 .abs()
                 < 1e-3
         );
+    }
+
+    /// A hierarchy nested past the limit (here 100,000 deep, which would run the stack out) or
+    /// wider than it is refused with the limit named.
+    #[test]
+    fn a_hierarchy_past_the_limits_is_refused() {
+        let deep = format!(
+            "HIERARCHY\nROOT a\n{{ OFFSET 0 0 0 CHANNELS 0\n{}",
+            "JOINT b { OFFSET 0 0 0 CHANNELS 0\n".repeat(100_000)
+        );
+        let e = Bvh::parse("deep.bvh", &deep).unwrap_err().to_string();
+        assert!(e.contains("deep.bvh") && e.contains(&format!("{MAX_DEPTH} deep")), "{e}");
+        let wide = format!(
+            "HIERARCHY\nROOT a\n{{ OFFSET 0 0 0 CHANNELS 0\n{}}}\nMOTION\nFrames: 0\nFrame Time: 0.1\n",
+            "JOINT b { OFFSET 0 0 0 CHANNELS 0 }\n".repeat(MAX_JOINTS + 1)
+        );
+        let e = Bvh::parse("wide.bvh", &wide).unwrap_err().to_string();
+        assert!(e.contains(&format!("{MAX_JOINTS} joints")), "{e}");
     }
 
     #[test]
