@@ -102,18 +102,18 @@ impl FallgenApp {
         } else {
             &[]
         };
-        let asked = score::show(
-            ui,
-            &self.ontology,
-            &mut self.preset,
-            &mut self.locks,
-            &typical,
-            &self.limits,
-            busy,
-            &mut self.seed_counter,
+        let asked = score::ScorePanel {
+            ontology: &self.ontology,
+            preset: &mut self.preset,
+            locks: &mut self.locks,
+            seed_counter: &mut self.seed_counter,
+            limits: &self.limits,
+            typical_seconds: &typical,
             readings,
+            busy,
             has_critic,
-        );
+        }
+        .show(ui);
         if asked.copy_link {
             self.copy_link();
         }

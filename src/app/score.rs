@@ -44,18 +44,41 @@ pub fn surprise(o: &Ontology, preset: &mut Preset, locks: &[bool], counter: &mut
 }
 
 #[allow(clippy::too_many_arguments)]
-pub fn show(
-    ui: &mut Ui,
-    o: &Ontology,
-    preset: &mut Preset,
-    locks: &mut Vec<bool>,
-    typical_seconds: &[f32],
-    limits: &Limits,
-    busy: bool,
-    counter: &mut u64,
-    readings: &[crate::vae::inference::PhaseReading],
-    has_critic: bool,
-) -> Asked {
+/// What the score panel edits (the preset, the phases' locks, the seed counter) and what it
+/// shows beside (the typical lengths, the critic's readings, whether a run is under way).
+pub struct ScorePanel<'a> {
+    pub ontology: &'a Ontology,
+    pub preset: &'a mut Preset,
+    pub locks: &'a mut Vec<bool>,
+    pub seed_counter: &'a mut u64,
+    pub limits: &'a Limits,
+    /// Each phase's typical length for its words, seconds.
+    pub typical_seconds: &'a [f32],
+    /// What the critic read in the fall on screen (empty when it shows something else).
+    pub readings: &'a [crate::vae::inference::PhaseReading],
+    pub busy: bool,
+    pub has_critic: bool,
+}
+
+impl ScorePanel<'_> {
+    /// Draws the panel; says what the user asked for beyond the preset's edits.
+    pub fn show(self, ui: &mut Ui) -> Asked {
+        show(ui, self)
+    }
+}
+
+fn show(ui: &mut Ui, panel: ScorePanel<'_>) -> Asked {
+    let ScorePanel {
+        ontology: o,
+        preset,
+        locks,
+        seed_counter: counter,
+        limits,
+        typical_seconds,
+        readings,
+        busy,
+        has_critic,
+    } = panel;
     let mut asked = Asked::default();
     locks.resize(o.phases.len(), false);
     ui.spacing_mut().slider_width = 92.0;
