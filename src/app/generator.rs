@@ -41,8 +41,14 @@ pub struct Made {
     pub readings: Vec<PhaseReading>,
 }
 
+/// Burn could not read a phase back from the GPU (its errors are not `std::error::Error`,
+/// so their text is kept).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct ReadbackError(String);
+
 /// A phase on the GPU: its values arrive when the browser has read them back.
-type Pending = Rc<RefCell<Option<Result<Vec<f32>, String>>>>;
+type Pending = Rc<RefCell<Option<Result<Vec<f32>, ReadbackError>>>>;
 
 struct Job {
     preset: Preset,
@@ -298,8 +304,8 @@ impl Generator {
                         let values = recon
                             .into_data_async()
                             .await
-                            .map_err(|e| format!("{e:?}"))
-                            .and_then(|d| d.try_to_vec::<f32>().map_err(|e| format!("{e:?}")));
+                            .map_err(|e| ReadbackError(format!("{e:?}")))
+                            .and_then(|d| d.try_to_vec::<f32>().map_err(|e| ReadbackError(format!("{e:?}"))));
                         *out.borrow_mut() = Some(values);
                     });
                     job.pending = Some((cell, now_ms()));
