@@ -279,20 +279,24 @@ impl Preset {
 mod tests {
     use super::*;
 
+    /// A fragment over the default preset, with the default limits.
+    fn over_default(o: &Ontology, text: &str) -> (Preset, Vec<String>) {
+        Preset::parse_over(&Preset::default_for(o), o, &Limits::default(), text)
+    }
+
     #[test]
     fn a_full_preset_round_trips_through_its_fragment() {
         let o = Ontology::falls();
-        let base = Preset::default_for(&o);
         let text = "impact=legs.shot&glitch=spin.fast&fall=hinge.front.crumpled&body=female&seed=7.3.12\
                     &dur=0.8,auto,2.5&temp=0.7&cam=30,15,4.5&speed=0.5";
-        let (p, notices) = Preset::parse_over(&base, &o, &Limits::default(), text);
+        let (p, notices) = over_default(&o, text);
         assert!(notices.is_empty(), "{notices:?}");
         assert_eq!(p.body, BodyKind::Female);
         assert_eq!(p.seeds, [7, 3, 12]);
         assert_eq!(p.durations, [Some(0.8), None, Some(2.5)]);
         assert_eq!(p.camera, Some(CameraPreset { yaw: 30.0, pitch: 15.0, distance: 4.5 }));
         assert_eq!(o.describe(&p.labels), "impact=legs.shot&glitch=spin.fast&fall=hinge.front.crumpled");
-        let again = Preset::parse_over(&base, &o, &Limits::default(), &p.fragment(&o));
+        let again = over_default(&o, &p.fragment(&o));
         assert_eq!(again, (p, vec![]));
     }
 
@@ -300,13 +304,7 @@ mod tests {
     #[test]
     fn a_word_given_twice_is_named() {
         let o = Ontology::falls();
-        let base = Preset::default_for(&o);
-        let (p, notices) = Preset::parse_over(
-            &base,
-            &o,
-            &Limits::default(),
-            "#impact=head.shot&impact=torso.push&seed=1.2.3&seed=4",
-        );
+        let (p, notices) = over_default(&o, "#impact=head.shot&impact=torso.push&seed=1.2.3&seed=4");
         assert_eq!(notices.len(), 2, "{notices:?}");
         assert!(
             notices[0].contains("impact")
@@ -323,12 +321,7 @@ mod tests {
     fn short_forms_fill_what_they_name_and_keep_the_rest() {
         let o = Ontology::falls();
         let base = Preset::default_for(&o);
-        let (p, notices) = Preset::parse_over(
-            &base,
-            &o,
-            &Limits::default(),
-            "#impact=head.shot&glitch=stumble&fall=release",
-        );
+        let (p, notices) = over_default(&o, "#impact=head.shot&glitch=stumble&fall=release");
         assert!(notices.is_empty(), "{notices:?}");
         assert_eq!(o.value(&p.labels, "glitch", "glitch"), Some("stumble"));
         assert_eq!(
@@ -336,7 +329,7 @@ mod tests {
             o.value(&base.labels, "glitch", "glitch_speed")
         );
         // Any order.
-        let (q, _) = Preset::parse_over(&base, &o, &Limits::default(), "glitch=fast.spin");
+        let (q, _) = over_default(&o, "glitch=fast.spin");
         assert_eq!(o.value(&q.labels, "glitch", "glitch"), Some("spin"));
         assert_eq!(o.value(&q.labels, "glitch", "glitch_speed"), Some("fast"));
     }
@@ -347,7 +340,7 @@ mod tests {
         let base = Preset::default_for(&o);
         let text =
             "impact=head.wobble&body=robot&seed=7.x&dur=99,1&temp=hot&zoom=3&garbage&fall=hinge&speed=2";
-        let (p, notices) = Preset::parse_over(&base, &o, &Limits::default(), text);
+        let (p, notices) = over_default(&o, text);
         let all = notices.join("\n");
         for bad in ["wobble", "robot", "'x'", "99", "hot", "zoom", "garbage"] {
             assert!(all.contains(bad), "no notice names {bad}: {all}");
@@ -366,7 +359,7 @@ mod tests {
     fn escapes_are_decoded_and_the_changed_phase_is_found() {
         let o = Ontology::falls();
         let base = Preset::default_for(&o);
-        let (p, n) = Preset::parse_over(&base, &o, &Limits::default(), "glitch%3Dspin&body=%66emale");
+        let (p, n) = over_default(&o, "glitch%3Dspin&body=%66emale");
         assert!(n.is_empty(), "{n:?}");
         assert_eq!(p.body, BodyKind::Female);
         assert_eq!(base.first_changed_phase(&p), Some(1));
