@@ -162,7 +162,14 @@ impl<'a> Run<'a> {
         let mut seconds_before = 0.0;
         let mut last_row = None;
         if resume {
-            let (m, full) = weights::read_checkpoint(&ckpt, &self.device)?;
+            let (m, full) = weights::read_checkpoint(&ckpt, &self.device).map_err(|e| match e {
+                // The one failure worth its own words: there is nothing to go on from.
+                VaeError::Io(io) if io.source.kind() == std::io::ErrorKind::NotFound => VaeError::Settings {
+                    file: io.path.display().to_string(),
+                    what: "no checkpoint to resume from (one is written every `checkpoint_every` epochs)".into(),
+                },
+                e => e,
+            })?;
             if m.settings.model != self.file.model
                 || m.data_hash != self.meta.data_hash
                 || m.baseline != self.baseline
