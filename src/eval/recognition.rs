@@ -184,6 +184,8 @@ pub fn train_recognizer(
     let ce = nn::loss::CrossEntropyLossConfig::new().init(&device);
     for epoch in 0..t.epochs {
         let mut r = Rng::new(t.seed).fork(&format!("recognizer epoch {epoch}"));
+        // Burn's schedule is stepped from its start: once an epoch, not once a batch.
+        let lr = crate::vae::training::cosine(t.learning_rate, 0.0, t.epochs, epoch);
         let order = r.permutation(train.len());
         let (mut loss_sum, mut correct, mut seen) = (0.0, 0usize, 0usize);
         for chunk in order.chunks(t.batch) {
@@ -211,7 +213,6 @@ pub fn train_recognizer(
             let loss = loss.expect("heads");
             loss_sum += loss.clone().into_scalar::<f32>();
             let grads = GradientsParams::from_grads(loss.backward(), &model);
-            let lr = crate::vae::training::cosine(t.learning_rate, 0.0, t.epochs, epoch);
             model = optim.step(lr, model, grads);
         }
         progress(

@@ -336,6 +336,7 @@ pub fn train(
                     for epoch in epochs {
                         let mut rng = Rng::new(cfg.seed).fork(&format!("epoch {epoch} phase {p}"));
                         let mut sums = Sums::default();
+                        let lr = learning_rate(cfg, epoch);
                         for chunk in rng.permutation(samples.len()).chunks(cfg.batch.max(1)) {
                             let owned: Vec<PhaseSample> = chunk
                                 .iter()
@@ -351,7 +352,7 @@ pub fn train(
                             let b = batch(&refs, device);
                             let losses = batch_loss(&pair, critic, &b, cfg, uses_initial, skin, &mut rng);
                             let grads = GradientsParams::from_grads(losses.total.backward(), &pair);
-                            pair = optim.step(learning_rate(cfg, epoch), pair, grads);
+                            pair = optim.step(lr, pair, grads);
                             sums.add(&losses);
                         }
                         let due = cfg.checkpoint_every > 0
