@@ -151,3 +151,20 @@ fn the_critic_reads_held_out_phases_as_its_file_says() {
     let rec = fallgen::eval::RecognizerWeights::read(&root().join("weights/recognizer")).unwrap();
     assert_ne!(rec.meta.training.seed, c.meta.seed, "the critic and the recognizer share a seed");
 }
+
+/// A length the model cannot make is named with what is used; what it can make says nothing.
+#[test]
+fn lengths_past_the_model_are_named() {
+    use fallgen::vae::inference::limit_notices;
+    let (baseline, concat) = (read("baseline"), read("concat"));
+    let l = baseline.meta.ontology.default_labels();
+    let seeds = [1, 2, 3];
+    let six = vec![Some(90); 3];
+    assert_eq!(limit_notices(&concat.meta, &l, &seeds, &six), Vec::<String>::new());
+    let whole = limit_notices(&baseline.meta, &l, &seeds, &six);
+    assert_eq!(whole.len(), 1, "{whole:?}");
+    assert!(whole[0].contains("18.00 s") && whole[0].contains("13.33 s"), "{whole:?}");
+    let long = limit_notices(&concat.meta, &l, &seeds, &[None, Some(400), None]);
+    assert_eq!(long.len(), 1, "{long:?}");
+    assert!(long[0].contains("glitch") && long[0].contains("26.67 s") && long[0].contains("13.33 s is used"));
+}

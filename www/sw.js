@@ -31,7 +31,8 @@ self.addEventListener('fetch', (event) => {
     const cache = await caches.open(CACHE);
     // The page itself is cached as './'; fragments never reach the server.
     const key = req.mode === 'navigate' ? './' : req;
-    const hit = await cache.match(key, { ignoreSearch: req.mode === 'navigate' });
+    // The page glue imports the app's script again with `?restart=N` after a panic.
+    const hit = await cache.match(key, { ignoreSearch: req.mode === 'navigate' || url.searchParams.has('restart') });
     if (hit) return hit;
     const res = await fetch(req);
     // Trials of the dataset are fetched one at a time; keep those that were seen.

@@ -5,9 +5,9 @@ use wasm_bindgen::JsValue;
 
 use super::js_api::{self, Command};
 use super::state::{Answer, Made};
-use super::{FallgenApp, Inference, generator, loader, score, viewport};
+use super::{FallgenApp, Inference, generator, loader, page, score, viewport};
 use crate::error::report;
-use crate::figures::camera::OrbitCamera;
+use crate::figures::camera::{DISTANCE_RANGE, OrbitCamera};
 use crate::motion::body::{Body, BodyKind};
 use crate::motion::clip::Clip;
 use crate::score::preset::{CameraPreset, Preset};
@@ -95,6 +95,12 @@ impl FallgenApp {
     pub(super) fn show_clip(&mut self, result: Result<Clip, loader::LoadError>) {
         match result {
             Ok(clip) => {
+                match clip.source {
+                    crate::motion::clip::ClipSource::Synthetic => page::keep(page::Kept::Trial(&clip.name)),
+                    crate::motion::clip::ClipSource::Keyframed => page::keep(page::Kept::Demo),
+                    // A file: kept by the loader, which has its bytes.
+                    _ => {}
+                }
                 self.clip = clip;
                 self.playback.time = 0.0;
                 self.playback.playing = true;
@@ -160,10 +166,19 @@ impl FallgenApp {
             SetCamera { yaw, pitch, distance } => {
                 self.camera.set_angles(yaw.unwrap_or(self.camera.yaw), pitch.unwrap_or(self.camera.pitch));
                 if let Some(d) = distance {
-                    self.camera.distance = d.clamp(0.8, 25.0);
+                    self.camera.distance = d.clamp(DISTANCE_RANGE.0, DISTANCE_RANGE.1);
                 }
             }
-            SetSpeed(s) => self.playback.speed = s,
+            SetSpeed(s) => {
+                let (lo, hi) = self.limits.speed;
+                self.playback.speed = s.clamp(lo, hi);
+                if self.playback.speed != s {
+                    self.notices.push(format!(
+                        "setSpeed {s}: playback speed goes from {lo} to {hi}x, so {}x is used",
+                        self.playback.speed
+                    ));
+                }
+            }
             SetLoop(l) => self.playback.looping = l,
             LoadTrial(name) => self.request_trial(&name, ctx),
             ShowDemo => self.show_clip(Ok(crate::motion::demo::demo_clip())),
@@ -206,7 +221,7 @@ impl FallgenApp {
                     self.restart_generation();
                 }
                 if !notices.is_empty() {
-                    self.notices.push(format!("Parts of the preset were left out: {}.", notices.join("; ")));
+                    self.notices.push(format!("From the preset: {}.", notices.join("; ")));
                 }
             }
             Generate(text, ticket) => {
@@ -231,8 +246,8 @@ impl FallgenApp {
         }
     }
 
-    /// Applies a preset fragment over the current preset; gives the notices for the parts
-    /// left out.
+    /// Applies a preset fragment over the current preset; gives the notices for what it left
+    /// out or brought to a limit.
     pub(super) fn take_preset(&mut self, text: &str, ctx: &egui::Context) -> Vec<String> {
         let (p, notices) = Preset::parse_over(&self.preset, &self.ontology, &self.limits, text);
         self.apply_view(&p);
@@ -247,7 +262,7 @@ impl FallgenApp {
     pub(super) fn apply_view(&mut self, p: &Preset) {
         if let Some(c) = p.camera {
             self.camera.set_angles(c.yaw.to_radians(), c.pitch.to_radians());
-            self.camera.distance = c.distance.clamp(0.8, 25.0);
+            self.camera.distance = c.distance.clamp(DISTANCE_RANGE.0, DISTANCE_RANGE.1);
         }
         self.playback.speed = p.speed;
     }
@@ -259,8 +274,8 @@ impl FallgenApp {
         let round = |x: f32| (x * 10.0).round() / 10.0;
         let c = CameraPreset {
             yaw: round(self.camera.yaw.to_degrees()),
-            pitch: round(self.camera.pitch.to_degrees()),
-            distance: round(self.camera.distance),
+            pitch: round(self.camera.pitch.to_degrees()).clamp(self.limits.pitch.0, self.limits.pitch.1),
+            distance: round(self.camera.distance).clamp(self.limits.distance.0, self.limits.distance.1),
         };
         let default = OrbitCamera::default();
         let is_default = (c.yaw - round(default.yaw.to_degrees())).abs() < 0.05
@@ -368,6 +383,7 @@ impl FallgenApp {
         self.settled_for = None;
         self.readings = made.readings;
         self.raw_fall = Some(made.clip);
+        page::keep(page::Kept::Generated);
         self.settle();
         if self.settled_for.is_none() {
             // The body is still loading: the fall plays as the model made it until it is in.
@@ -447,6 +463,13 @@ impl FallgenApp {
     /// Starts a run for the preset (for `ticket`, a `generate()` call, if any); the call whose
     /// run it replaces is answered as replaced.
     pub(super) fn start_run(&mut self, ticket: Option<u32>) {
+        let limited = self.generator.as_ref().map(|g| g.limit_notices(&self.preset)).unwrap_or_default();
+        if !limited.is_empty() {
+            if let Some((_, n)) = ticket.and_then(|t| self.ticket_notices.iter_mut().find(|(x, _)| *x == t)) {
+                n.extend(limited.iter().cloned());
+            }
+            self.notices.push(format!("{}.", limited.join("; ")));
+        }
         let Some(g) = self.generator.as_mut() else { return };
         if let Some(replaced) = g.start(&self.preset, ticket) {
             self.answer_superseded(replaced, ticket.unwrap_or(replaced));

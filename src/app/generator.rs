@@ -193,6 +193,11 @@ impl Generator {
         preset.frames(self.fps())
     }
 
+    /// What this model cannot make as the preset asks, named (what was asked, what is used).
+    pub fn limit_notices(&self, preset: &Preset) -> Vec<String> {
+        inference::limit_notices(&self.weights.meta, &preset.labels, &preset.seeds, &self.frames_for(preset))
+    }
+
     /// The typical length of each phase for the preset's labels, seconds.
     pub fn default_seconds(&self, preset: &Preset) -> Vec<f32> {
         let meta = &self.weights.meta;

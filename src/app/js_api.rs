@@ -29,7 +29,6 @@
 use std::cell::RefCell;
 
 use serde::{Deserialize, Serialize};
-use wasm_bindgen::JsCast;
 use wasm_bindgen::prelude::*;
 
 use super::state::{Answer, Backend, State};
@@ -321,11 +320,8 @@ impl FallgenApi {
     }
 }
 
-/// Installs `window.fallgen`.
+/// Installs `window.fallgen` (through the page glue, which keeps it across restarts).
 pub fn install(ctx: &egui::Context) {
     CONTEXT.with(|c| *c.borrow_mut() = Some(ctx.clone()));
-    if let Some(w) = web_sys::window() {
-        let _ =
-            js_sys::Reflect::set(w.unchecked_ref(), &"fallgen".into(), &FallgenApi { _private: () }.into());
-    }
+    super::page::attach(FallgenApi { _private: () }.into());
 }

@@ -156,7 +156,14 @@ pub fn load_trial(entry: TrialEntry, inbox: Inbox, ctx: egui::Context) {
 
 /// Reads a file the user gave (picker or drop) as motion.
 pub fn open_bytes(name: &str, bytes: &[u8]) -> Result<Clip, LoadError> {
-    Ok(crate::motion::formats::open_motion(name, bytes, None)?)
+    // The test build's deliberately failing input: proves the page outlives a panic.
+    #[cfg(feature = "test-hooks")]
+    if name.ends_with(".panic") {
+        panic!("a deliberate panic of the test build, opening {name}");
+    }
+    let clip = crate::motion::formats::open_motion(name, bytes, None)?;
+    super::page::keep(super::page::Kept::File(name, bytes));
+    Ok(clip)
 }
 
 /// Reads a file dropped on the page.

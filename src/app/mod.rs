@@ -227,8 +227,13 @@ impl FallgenApp {
             webgpu,
         };
         app.notices.extend(inference_notice);
+        if let Some(why) = page::restart_reason() {
+            app.notices.push(format!(
+                "fallgen stopped on an internal error and started again; the fall and the link are kept. The error: {why}"
+            ));
+        }
         if !link_notices.is_empty() {
-            app.notices.push(format!("Parts of the link were left out: {}.", link_notices.join("; ")));
+            app.notices.push(format!("From the link: {}.", link_notices.join("; ")));
         }
         app.apply_view(&preset);
         app.request_body(preset.body, &cc.egui_ctx);

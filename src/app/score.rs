@@ -159,7 +159,9 @@ fn show(ui: &mut Ui, panel: ScorePanel<'_>) -> Asked {
         ui.add_sized([86.0, 18.0], egui::Label::new("temperature"))
             .on_hover_text("0: the typical fall for these words; 1: as varied as the data; above: wilder");
         ui.add(
+            // Steps of 0.01: the precision a link writes, so the link gives back this fall.
             egui::Slider::new(&mut preset.temperature, limits.temperature.0..=limits.temperature.1)
+                .step_by(0.01)
                 .max_decimals(2),
         );
     });

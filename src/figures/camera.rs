@@ -17,6 +17,10 @@ pub struct OrbitCamera {
 pub const FOV_Y: f32 = 0.75;
 const MIN_PITCH: f32 = -0.2;
 const MAX_PITCH: f32 = 1.45;
+/// The pitch the orbit allows, radians (below the floor a little, to nearly overhead).
+pub const PITCH_RANGE: (f32, f32) = (MIN_PITCH, MAX_PITCH);
+/// The orbit's nearest and farthest distance, metres.
+pub const DISTANCE_RANGE: (f32, f32) = (0.8, 25.0);
 
 impl Default for OrbitCamera {
     fn default() -> Self {
@@ -55,7 +59,7 @@ impl OrbitCamera {
 
     /// `steps` > 0 zooms in.
     pub fn zoom(&mut self, steps: f32) {
-        self.distance = (self.distance * (-steps * 0.1).exp()).clamp(0.8, 25.0);
+        self.distance = (self.distance * (-steps * 0.1).exp()).clamp(DISTANCE_RANGE.0, DISTANCE_RANGE.1);
     }
 
     pub fn set_angles(&mut self, yaw: f32, pitch: f32) {

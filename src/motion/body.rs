@@ -68,9 +68,10 @@ impl Body {
             .map_err(|e| BodyError::Format { file: file.to_string(), reason: e.to_string() })?;
         let blob = gltf.blob.as_deref();
         let doc = &gltf.document;
+        check_accessors(file, doc, blob.map_or(0, <[u8]>::len))?;
 
         let skin = doc.skins().next().ok_or_else(|| content(file, "no skin: the body has no skeleton"))?;
-        let node_world = node_world_transforms(doc);
+        let node_world = node_world_transforms(file, doc)?;
         let mut slot_to_smpl = Vec::new();
         let mut rest = [None::<Vec3>; JOINT_COUNT];
         for node in skin.joints() {
@@ -126,6 +127,12 @@ impl Body {
         let indices: Vec<u32> = reader.read_indices().ok_or_else(|| need("indices"))?.into_u32().collect();
 
         let n = positions.len();
+        if n > MAX_VERTICES {
+            return Err(content(
+                file,
+                format!("{n} vertices, more than {MAX_VERTICES}, the most fallgen reads"),
+            ));
+        }
         if n == 0 || normals.len() != n || slots.len() != n || weights.len() != n {
             return Err(content(
                 file,
@@ -213,25 +220,84 @@ impl Body {
     }
 }
 
-fn node_world_transforms(doc: &gltf::Document) -> Vec<Mat4> {
-    let mut world = vec![Mat4::IDENTITY; doc.nodes().count()];
-    fn visit(node: gltf::Node, parent: Mat4, world: &mut Vec<Mat4>) {
-        let m = parent * Mat4::from_cols_array_2d(&node.transform().matrix());
-        world[node.index()] = m;
-        for c in node.children() {
-            visit(c, m, world);
-        }
-    }
-    let mut has_parent = vec![false; world.len()];
-    for n in doc.nodes() {
+/// World transforms of the nodes. The hierarchy comes from the file, so it is walked without
+/// recursion and each node once: a cycle, a node with two parents or a chain thousands deep
+/// is refused (glTF's nodes form trees) instead of running the stack or the time out.
+fn node_world_transforms(file: &str, doc: &gltf::Document) -> Result<Vec<Mat4>, BodyError> {
+    let nodes: Vec<gltf::Node> = doc.nodes().collect();
+    let mut parent = vec![None; nodes.len()];
+    for n in &nodes {
         for c in n.children() {
-            has_parent[c.index()] = true;
+            if parent[c.index()].replace(n.index()).is_some() {
+                return Err(content(
+                    file,
+                    format!("node {} has two parents: glTF's nodes form trees", c.index()),
+                ));
+            }
         }
     }
-    for n in doc.nodes() {
-        if !has_parent[n.index()] {
-            visit(n, Mat4::IDENTITY, &mut world);
-        }
+    let mut world = vec![None::<Mat4>; nodes.len()];
+    let mut todo: Vec<(usize, Mat4)> =
+        (0..nodes.len()).filter(|&i| parent[i].is_none()).map(|i| (i, Mat4::IDENTITY)).collect();
+    while let Some((i, above)) = todo.pop() {
+        let m = above * Mat4::from_cols_array_2d(&nodes[i].transform().matrix());
+        world[i] = Some(m);
+        todo.extend(nodes[i].children().map(|c| (c.index(), m)));
     }
     world
+        .into_iter()
+        .enumerate()
+        .map(|(i, w)| {
+            w.ok_or_else(|| content(file, format!("node {i} is in a cycle: glTF's nodes form trees")))
+        })
+        .collect()
+}
+
+/// The most vertices and triangle corners a body may have (the shipped ones: 13,348 and
+/// 80,076).
+pub const MAX_VERTICES: usize = 1_000_000;
+pub const MAX_INDICES: usize = 6_000_000;
+
+/// Every accessor's bytes lie inside its buffer view, every view inside its buffer, and every
+/// buffer inside the file's binary chunk, checked before any is read (the glTF reader takes
+/// the counts and offsets as the file gives them).
+fn check_accessors(file: &str, doc: &gltf::Document, blob: usize) -> Result<(), BodyError> {
+    for a in doc.accessors() {
+        let what = |w: String| content(file, format!("accessor {}: {w}", a.index()));
+        if a.sparse().is_some() {
+            return Err(what("sparse accessors are not read".into()));
+        }
+        let Some(view) = a.view() else { return Err(what("it has no buffer view".into())) };
+        if a.count() > MAX_INDICES {
+            return Err(what(format!(
+                "{} items, more than {MAX_INDICES}, the most fallgen reads",
+                a.count()
+            )));
+        }
+        let size = a.size();
+        let stride = view.stride().unwrap_or(size);
+        let end = a.count().checked_sub(1).map_or(Some(0), |last| {
+            stride.checked_mul(last).and_then(|s| s.checked_add(size)).and_then(|s| s.checked_add(a.offset()))
+        });
+        if end.is_none_or(|end| end > view.length()) || stride < size {
+            return Err(what(format!(
+                "{} items of {size} bytes every {stride} from byte {} do not fit its view of {} bytes",
+                a.count(),
+                a.offset(),
+                view.length()
+            )));
+        }
+        let buffer = view.buffer();
+        if view.offset().checked_add(view.length()).is_none_or(|e| e > buffer.length()) {
+            return Err(what(format!("its view ends past buffer {}", buffer.index())));
+        }
+        if matches!(buffer.source(), gltf::buffer::Source::Bin) && buffer.length() > blob {
+            return Err(what(format!(
+                "buffer {} claims {} bytes; the file's binary chunk has {blob}",
+                buffer.index(),
+                buffer.length()
+            )));
+        }
+    }
+    Ok(())
 }

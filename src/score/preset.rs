@@ -32,18 +32,57 @@ pub struct Preset {
 /// Most candidates a phase may draw (each costs one more decoder run).
 pub const MAX_PICK: usize = 8;
 
-/// What a preset may ask for (the model's limits).
+/// What a preset may ask for (the model's limits and the view's). A link's number past a
+/// limit is brought to it, and the notice says what was asked and what is used.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Limits {
     /// Shortest and longest phase, seconds.
     pub duration: (f32, f32),
     pub temperature: (f32, f32),
     pub speed: (f32, f32),
+    /// The camera's pitch, degrees, and its distance, metres.
+    pub pitch: (f32, f32),
+    pub distance: (f32, f32),
 }
 
 impl Default for Limits {
     fn default() -> Self {
-        Limits { duration: (0.2, 6.0), temperature: (0.0, 2.0), speed: (0.1, 4.0) }
+        let (lo, hi) = crate::figures::camera::PITCH_RANGE;
+        Limits {
+            duration: (0.2, 6.0),
+            temperature: (0.0, 2.0),
+            speed: (0.1, 4.0),
+            // Whole degrees inside the orbit's range, so a link's pitch reads back as written.
+            pitch: (lo.to_degrees().ceil(), hi.to_degrees().floor()),
+            distance: crate::figures::camera::DISTANCE_RANGE,
+        }
+    }
+}
+
+/// A number as a link writes it: two decimals, so that the preset holds what its link says.
+fn link_number(x: f32) -> f32 {
+    (x * 100.0).round() / 100.0
+}
+
+/// A number of a link: refused (`None`, named) when it is not a finite number, brought into
+/// `range` when it is past it (named: what was asked, what is used), to two decimals.
+fn ranged(what: &str, value: &str, range: (f32, f32), unit: &str, notices: &mut Vec<String>) -> Option<f32> {
+    let (lo, hi) = (trim_number(range.0), trim_number(range.1));
+    match value.parse::<f32>() {
+        Ok(x) if x.is_finite() => {
+            let used = link_number(x).clamp(range.0, range.1);
+            if used != link_number(x) {
+                notices.push(format!(
+                    "{what} '{value}' is past the limit ({lo} to {hi}{unit}): {}{unit} is used",
+                    trim_number(used)
+                ));
+            }
+            Some(used)
+        }
+        _ => {
+            notices.push(format!("{what} '{value}' is not a number ({lo} to {hi}{unit}): it is left out"));
+            None
+        }
     }
 }
 
@@ -149,46 +188,57 @@ impl Preset {
                             p.durations[i] = None;
                             continue;
                         }
-                        match s.parse::<f32>() {
-                            Ok(d) if d.is_finite() && d >= limits.duration.0 && d <= limits.duration.1 => {
-                                p.durations[i] = Some(d);
-                            }
-                            _ => notices.push(format!(
-                                "dur '{s}' for the {} phase: a phase lasts {} to {} seconds",
-                                o.phases[i].name, limits.duration.0, limits.duration.1
-                            )),
+                        let what = format!("dur for the {} phase", o.phases[i].name);
+                        if let Some(d) = ranged(&what, s, limits.duration, " s", &mut notices) {
+                            p.durations[i] = Some(d);
                         }
                     }
                 }
-                "temp" => match value.parse::<f32>() {
-                    Ok(t) if t.is_finite() && t >= limits.temperature.0 && t <= limits.temperature.1 => {
+                "temp" => {
+                    if let Some(t) = ranged("temp", value, limits.temperature, "", &mut notices) {
                         p.temperature = t;
                     }
-                    _ => notices.push(format!(
-                        "temp '{value}': the temperature goes from {} to {}",
-                        limits.temperature.0, limits.temperature.1
-                    )),
-                },
-                "pick" => match value.parse::<usize>() {
-                    Ok(k) if (1..=MAX_PICK).contains(&k) => p.pick = k,
-                    _ => notices.push(format!("pick '{value}': 1 to {MAX_PICK} candidates a phase")),
-                },
-                "speed" => match value.parse::<f32>() {
-                    Ok(s) if s.is_finite() && s >= limits.speed.0 && s <= limits.speed.1 => p.speed = s,
-                    _ => notices.push(format!(
-                        "speed '{value}': playback speed goes from {} to {}",
-                        limits.speed.0, limits.speed.1
-                    )),
-                },
-                "cam" => {
-                    let v: Vec<Option<f32>> =
-                        value.split(',').map(|s| s.parse::<f32>().ok().filter(|x| x.is_finite())).collect();
-                    match v.as_slice() {
-                        [Some(yaw), Some(pitch), Some(distance)] if *distance > 0.0 => {
-                            p.camera = Some(CameraPreset { yaw: *yaw, pitch: *pitch, distance: *distance });
+                }
+                "pick" => match value.parse::<u64>() {
+                    Ok(k) => {
+                        p.pick = (k as usize).clamp(1, MAX_PICK);
+                        if p.pick as u64 != k {
+                            notices.push(format!(
+                                "pick '{value}' is past the limit (1 to {MAX_PICK} candidates a phase): {} is used",
+                                p.pick
+                            ));
                         }
-                        _ => notices
-                            .push(format!("cam '{value}': yaw,pitch,distance (degrees, degrees, metres)")),
+                    }
+                    Err(_) => notices.push(format!(
+                        "pick '{value}' is not a whole number (1 to {MAX_PICK} candidates a phase): it is left out"
+                    )),
+                },
+                "speed" => {
+                    if let Some(s) = ranged("speed", value, limits.speed, "x", &mut notices) {
+                        p.speed = s;
+                    }
+                }
+                "cam" => {
+                    let v: Vec<&str> = value.split(',').collect();
+                    let yaw = v.first().and_then(|s| s.parse::<f32>().ok()).filter(|x| x.is_finite());
+                    match (v.len(), yaw) {
+                        (3, Some(yaw)) => {
+                            let mut cam = Vec::new();
+                            for (what, s, range, unit) in [
+                                ("cam pitch", v[1], limits.pitch, " degrees"),
+                                ("cam distance", v[2], limits.distance, " m"),
+                            ] {
+                                cam.extend(ranged(what, s, range, unit, &mut notices));
+                            }
+                            if let [pitch, distance] = cam[..] {
+                                // Yaw goes round: any angle is one.
+                                let yaw = link_number(yaw).rem_euclid(360.0);
+                                p.camera = Some(CameraPreset { yaw, pitch, distance });
+                            }
+                        }
+                        _ => notices.push(format!(
+                            "cam '{value}': yaw,pitch,distance (degrees, degrees, metres): it is left out"
+                        )),
                     }
                 }
                 _ => notices.push(format!("'{key}' is not part of a preset")),
@@ -339,10 +389,10 @@ mod tests {
         let o = Ontology::falls();
         let base = Preset::default_for(&o);
         let text =
-            "impact=head.wobble&body=robot&seed=7.x&dur=99,1&temp=hot&zoom=3&garbage&fall=hinge&speed=2";
+            "impact=head.wobble&body=robot&seed=7.x&dur=abc,1&temp=hot&zoom=3&garbage&fall=hinge&speed=2";
         let (p, notices) = over_default(&o, text);
         let all = notices.join("\n");
-        for bad in ["wobble", "robot", "'x'", "99", "hot", "zoom", "garbage"] {
+        for bad in ["wobble", "robot", "'x'", "abc", "hot", "zoom", "garbage"] {
             assert!(all.contains(bad), "no notice names {bad}: {all}");
         }
         assert_eq!(o.value(&p.labels, "fall", "fall"), Some("hinge"));
@@ -353,6 +403,33 @@ mod tests {
         assert_eq!(p.speed, 2.0);
         assert_eq!(p.body, base.body);
         assert_eq!(p.temperature, base.temperature);
+    }
+
+    /// A number past its limit is brought to it, and the notice says what was asked and what
+    /// is used.
+    #[test]
+    fn numbers_past_a_limit_are_brought_to_it_and_named() {
+        let o = Ontology::falls();
+        let l = Limits::default();
+        let (p, notices) = over_default(&o, "dur=99,0.01,2&temp=7&speed=0&pick=40&cam=400,170,1000");
+        assert_eq!(p.durations, [Some(l.duration.1), Some(l.duration.0), Some(2.0)]);
+        assert_eq!((p.temperature, p.speed, p.pick), (l.temperature.1, l.speed.0, MAX_PICK));
+        assert_eq!(p.camera, Some(CameraPreset { yaw: 40.0, pitch: l.pitch.1, distance: l.distance.1 }));
+        let asked_used = [
+            ("'99'", "6 s is used"),
+            ("'0.01'", "0.2 s is used"),
+            ("'7'", "2 is used"),
+            ("'0'", "0.1x is used"),
+            ("'40'", "8 is used"),
+            ("'170'", "degrees is used"),
+            ("'1000'", "25 m is used"),
+        ];
+        assert_eq!(notices.len(), asked_used.len(), "{notices:?}");
+        for ((asked, used), n) in asked_used.iter().zip(&notices) {
+            assert!(n.contains(asked) && n.contains(used), "{n}: wants {asked} and {used}");
+        }
+        // What was used writes a link that reads back without a notice.
+        assert_eq!(over_default(&o, &p.fragment(&o)), (p, vec![]));
     }
 
     #[test]

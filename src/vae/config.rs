@@ -35,6 +35,47 @@ pub struct ModelSettings {
     pub full_band: bool,
 }
 
+/// The largest model a weights file may describe: its sizes decide what is allocated before
+/// a single weight is read, so they are checked first (the shipped models are far inside).
+pub const MAX_D_MODEL: usize = 1024;
+pub const MAX_D_FF: usize = 8192;
+pub const MAX_HEADS: usize = 64;
+pub const MAX_LAYERS: usize = 32;
+pub const MAX_FRAMES: usize = 10_000;
+
+impl ModelSettings {
+    /// Refuses sizes past the stated limits, or that Burn's layers cannot be built with,
+    /// naming the setting, its value and the limit.
+    pub fn check(&self) -> Result<(), String> {
+        let ranged = |name: &str, v: usize, max: usize| {
+            if (1..=max).contains(&v) { Ok(()) } else { Err(format!("{name} = {v}: it must be 1 to {max}")) }
+        };
+        ranged("d_model", self.d_model, MAX_D_MODEL)?;
+        ranged("d_ff", self.d_ff, MAX_D_FF)?;
+        ranged("heads", self.heads, MAX_HEADS)?;
+        ranged("layers", self.layers, MAX_LAYERS)?;
+        ranged("max_frames", self.max_frames, MAX_FRAMES)?;
+        if !self.d_model.is_multiple_of(self.heads) {
+            return Err(format!("d_model = {} is not a multiple of heads = {}", self.d_model, self.heads));
+        }
+        if !(self.fps.is_finite() && (1.0..=240.0).contains(&self.fps)) {
+            return Err(format!("fps = {}: it must be 1 to 240", self.fps));
+        }
+        if !(0.0..1.0).contains(&self.dropout) {
+            return Err(format!("dropout = {}: it must be at least 0 and below 1", self.dropout));
+        }
+        Ok(())
+    }
+
+    /// Fewer weights than the decoders of `phases` phases hold (their attention and
+    /// feed-forward matrices alone): a file smaller than this many 16-bit numbers cannot be
+    /// them, whatever else it says.
+    pub fn decoder_weights_at_least(&self, phases: usize) -> u64 {
+        let (d, ff) = (self.d_model as u64, self.d_ff as u64);
+        phases as u64 * self.layers as u64 * (8 * d * d + 2 * d * ff)
+    }
+}
+
 /// What a file from before the field was made at (not a setting's default: see `Default`).
 fn default_fps() -> f32 {
     30.0

@@ -14,6 +14,10 @@ use serde::{Deserialize, Serialize};
 
 use super::model::FEATURES;
 
+/// The largest critic a file may describe (the shipped one has 32 channels, kernel 5).
+pub const MAX_CHANNELS: usize = 1024;
+pub const MAX_KERNEL: usize = 31;
+
 #[derive(Config, Debug)]
 pub struct CriticConfig {
     /// Value counts of each attribute group, per phase.
@@ -151,6 +155,22 @@ impl CriticWeights {
         device: &Device,
     ) -> Result<CriticWeights, super::VaeError> {
         let meta: CriticMeta = super::weights::parse_meta(meta_name, "critic", meta_text)?;
+        let expected = super::model::VaeConfig::groups_for(&crate::score::ontology::Ontology::falls(), false);
+        if meta.groups != expected {
+            return Err(super::VaeError::Groups { file: meta_name.into(), found: meta.groups, expected });
+        }
+        if !(1..=MAX_CHANNELS).contains(&meta.channels) || !(1..=MAX_KERNEL).contains(&meta.kernel) {
+            return Err(super::VaeError::Settings {
+                file: meta_name.into(),
+                what: format!(
+                    "channels = {}, kernel = {}: they must be 1 to {MAX_CHANNELS} and 1 to {MAX_KERNEL}",
+                    meta.channels, meta.kernel
+                ),
+            });
+        }
+        let (c, k) = (meta.channels as u64, meta.kernel as u64);
+        let at_least = meta.groups.len() as u64 * (2 * FEATURES as u64 * c * k + 2 * c * c * k);
+        super::weights::check_holds(bin_name, at_least, bin.len())?;
         let model = super::weights::load_into(Self::config(&meta).init(device), bin_name, meta_name, bin)?;
         Ok(CriticWeights { meta, model })
     }

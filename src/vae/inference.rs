@@ -98,6 +98,42 @@ pub fn generate(
     out
 }
 
+/// What these weights cannot make as asked, named (what was asked, what is used): a phase,
+/// or for the baseline the whole fall, longer than the longest sequence the model makes
+/// ([`requests`] cuts it to that).
+pub fn limit_notices(
+    meta: &super::weights::WeightsMeta,
+    l: &crate::score::ontology::LabelSet,
+    seeds: &[u64],
+    frames: &[Option<usize>],
+) -> Vec<String> {
+    let (max, fps) = (meta.settings.model.max_frames, meta.fps);
+    let seconds = |f: usize| format!("{:.2} s", f as f32 / fps);
+    let mut out: Vec<String> = frames
+        .iter()
+        .enumerate()
+        .filter_map(|(p, f)| f.filter(|&f| f > max).map(|f| (p, f)))
+        .map(|(p, f)| {
+            format!(
+                "dur for the {} phase: {} is longer than this model makes, so {} is used",
+                meta.ontology.phases.get(p).map_or("?", |ph| ph.name.as_str()),
+                seconds(f),
+                seconds(max)
+            )
+        })
+        .collect();
+    let (_, lengths) = requests(meta, l, seeds, frames);
+    let total: usize = lengths.iter().sum();
+    if meta.baseline && total > max {
+        out.push(format!(
+            "the whole fall, {}, is longer than this model makes in one sequence, so it ends at {}",
+            seconds(total),
+            seconds(max)
+        ));
+    }
+    out
+}
+
 /// The requests a label set makes with these weights: per phase (one for the baseline,
 /// over the whole fall), lengths from `frames` or the data's defaults.
 pub fn requests(

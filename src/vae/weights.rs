@@ -82,6 +82,9 @@ impl Weights {
         if meta.groups != groups {
             return Err(VaeError::Groups { file: meta_name.into(), found: meta.groups, expected: groups });
         }
+        let settings = &meta.settings.model;
+        settings.check().map_err(|what| VaeError::Settings { file: meta_name.into(), what })?;
+        check_holds(bin_name, settings.decoder_weights_at_least(groups.len()), bin.len())?;
         let cfg = meta.settings.vae_config(meta.groups.clone());
         let model = load_into(cfg.init_decoders(device), bin_name, meta_name, bin)?;
         Ok(Weights { meta, model })
@@ -109,6 +112,7 @@ pub fn write_checkpoint(meta: &WeightsMeta, model: &FallVae, path: &std::path::P
 pub fn read_checkpoint(path: &std::path::Path, device: &Device) -> Result<(WeightsMeta, FallVae), VaeError> {
     let f = Pair::read(path)?;
     let meta: WeightsMeta = parse_meta(&f.json_name, "checkpoint", &f.json)?;
+    meta.settings.model.check().map_err(|what| VaeError::Settings { file: f.json_name.clone(), what })?;
     let model = meta.settings.vae_config(meta.groups.clone()).init(device);
     let model = load_into(model, &f.bin_name, &f.json_name, f.bin)?;
     Ok((meta, model))
@@ -149,6 +153,18 @@ impl Pair {
         let json = serde_json::to_string_pretty(meta).expect("metadata is plain data");
         Ok(error::write(&with_ext(path, "json"), json)?)
     }
+}
+
+/// Refuses a record of `len` bytes that cannot hold `weights` numbers of 16 bits, before any
+/// model of that size is allocated.
+pub fn check_holds(bin_name: &str, weights: u64, len: usize) -> Result<(), VaeError> {
+    if weights.saturating_mul(2) > len as u64 {
+        return Err(VaeError::Record {
+            file: bin_name.into(),
+            reason: format!("{len} bytes cannot hold the {weights} or more weights its metadata describes"),
+        });
+    }
+    Ok(())
 }
 
 /// Reads metadata of type `T` from `text`; `what` says what `file` was expected to be.

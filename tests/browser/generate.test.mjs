@@ -259,18 +259,22 @@ describe('presets and files that are broken', () => {
     host?.server.close();
   });
 
-  it('a malformed link names what it ignored and applies the rest', async () => {
+  it('a malformed link names what it ignored or brought to a limit, and applies the rest', async () => {
     const page = await (await browser.newContext()).newPage();
     const errors = [];
     page.on('pageerror', (e) => errors.push(String(e)));
-    await page.goto(`${host.origin}/#impact=head.wobble&body=robot&glitch=spin&seed=5.x.9&dur=99,auto,auto&zoom&speed=0.5&speed=2`);
+    await page.goto(`${host.origin}/#impact=head.wobble&body=robot&glitch=spin&seed=5.x.9&dur=99,auto,auto&zoom&speed=0.5&speed=2&cam=30,170,4`);
     await until(page, () => fallgen.state().clip.source === 'generated', null, 'a fall despite the link', 120000);
     const s = await page.evaluate(() => fallgen.state());
     const notice = s.notices.join(' ');
-    for (const word of ['wobble', 'robot', "'x'", '99', 'zoom', "speed is given twice ('0.5', then '2')"]) {
+    for (const word of ['wobble', 'robot', "'x'", 'zoom', "speed is given twice ('0.5', then '2')",
+      "dur for the impact phase '99' is past the limit (0.2 to 6 s): 6 s is used",
+      "cam pitch '170' is past the limit (-11 to 83 degrees): 83 degrees is used"]) {
       assert.ok(notice.includes(word), `the notice names ${word}: ${notice}`);
     }
     assert.equal(s.speed, 2);
+    assert.ok(s.preset.includes('dur=6,auto,auto'), s.preset);
+    assert.ok(s.preset.includes('cam=30,83,4'), s.preset);
     assert.ok(s.preset.includes('glitch=spin'), s.preset);
     assert.ok(s.preset.includes('seed=5.2.9'), s.preset);
     assert.equal(s.body, 'male');

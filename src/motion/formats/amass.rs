@@ -91,6 +91,13 @@ pub fn read(file: &str, bytes: &[u8]) -> Result<Clip, FormatError> {
         .and_then(|v| v.first().copied())
         .filter(|r| r.is_finite() && *r > 0.0)
         .ok_or_else(|| FormatError::new(file, "field 'mocap_framerate'", "is not a positive number"))?;
+    if !(super::MIN_FPS..=super::MAX_FPS).contains(&(rate as f32)) {
+        return Err(FormatError::new(
+            file,
+            "field 'mocap_framerate'",
+            format!("{rate} frames a second: fallgen reads {} to {}", super::MIN_FPS, super::MAX_FPS),
+        ));
+    }
     let pelvis_height = arrays
         .get("fallgen_pelvis_height")
         .and_then(Array::to_f64)

@@ -209,8 +209,14 @@ impl Bvh {
         l.expect("Frame")?;
         l.expect("Time:")?;
         let frame_time = l.number("the frame time")?;
-        if frame_time <= 0.0 {
-            return Err(l.err(format!("frame time {frame_time} s: expected a positive number")));
+        if !(1.0 / super::MAX_FPS..=1.0 / super::MIN_FPS).contains(&frame_time) {
+            return Err(l.err(format!(
+                "frame time {frame_time} s: fallgen reads {} to {} frames a second ({} to {} s a frame)",
+                super::MIN_FPS,
+                super::MAX_FPS,
+                1.0 / super::MAX_FPS,
+                1.0 / super::MIN_FPS
+            )));
         }
         let width: usize = joints.iter().map(|j| j.channels.len()).sum();
         if width == 0 {

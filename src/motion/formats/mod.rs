@@ -5,6 +5,11 @@ pub mod amass;
 pub mod bvh;
 pub mod npz;
 
+/// The frame rates a motion file may have: anything slower than a frame every 10 s or faster
+/// than 2000 a second is a broken header, not capture.
+pub const MIN_FPS: f32 = 0.1;
+pub const MAX_FPS: f32 = 2000.0;
+
 /// A problem with a file: which file, where in it, and what was expected.
 #[derive(Debug, thiserror::Error, PartialEq)]
 #[error("{file}: {place}: {what}")]

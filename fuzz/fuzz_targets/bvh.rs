@@ -1,0 +1,8 @@
+//! A BVH file as the page and `fallgen convert` open it (bytes, by extension).
+#![no_main]
+
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| {
+    let _ = fallgen::motion::formats::open_motion("fuzz.bvh", data, None);
+});
