@@ -173,3 +173,68 @@ fn a_glb_header_followed_by_garbage_is_an_error_not_a_panic() {
     let err = Body::from_glb("male.glb", &bytes).unwrap_err().to_string();
     assert!(err.contains("male.glb"), "{err}");
 }
+
+/// The JSON and binary chunks of a glb, and a glb made of them again.
+fn split_glb(glb: &[u8]) -> (serde_json::Value, Vec<u8>) {
+    let json_len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
+    let json = serde_json::from_slice(&glb[20..20 + json_len]).unwrap();
+    let bin_at = 20 + json_len;
+    let bin_len = u32::from_le_bytes(glb[bin_at..bin_at + 4].try_into().unwrap()) as usize;
+    (json, glb[bin_at + 8..bin_at + 8 + bin_len].to_vec())
+}
+
+fn join_glb(json: &serde_json::Value, bin: &[u8]) -> Vec<u8> {
+    let mut j = serde_json::to_vec(json).unwrap();
+    while !j.len().is_multiple_of(4) {
+        j.push(b' ');
+    }
+    let total = 12 + 8 + j.len() + 8 + bin.len();
+    let mut out = Vec::with_capacity(total);
+    out.extend_from_slice(b"glTF");
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&(total as u32).to_le_bytes());
+    out.extend_from_slice(&(j.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"JSON");
+    out.extend_from_slice(&j);
+    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"BIN\0");
+    out.extend_from_slice(bin);
+    out
+}
+
+/// Counts, offsets and links a glb's JSON gives are checked before anything is read or
+/// walked: an accessor past its view, a buffer past the binary chunk, a node cycle.
+#[test]
+fn hostile_counts_offsets_and_node_trees_are_refused_by_name() {
+    let good = std::fs::read(format!("{}/data/bodies/male.glb", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let (json, bin) = split_glb(&good);
+    assert!(Body::from_glb("again.glb", &join_glb(&json, &bin)).is_ok(), "the split and join keep the body");
+    let skin_root = json["skins"][0]["joints"][0].as_u64().unwrap() as usize;
+    let last_joint = json["skins"][0]["joints"].as_array().unwrap().last().unwrap().as_u64().unwrap();
+    type Change = Box<dyn Fn(&mut serde_json::Value)>;
+    let cases: Vec<(&str, Change, &str)> = vec![
+        ("count.glb", Box::new(|j| j["accessors"][0]["count"] = 400_000_000u64.into()), "the most fallgen reads"),
+        ("past-view.glb", Box::new(|j| j["accessors"][0]["count"] = 20_000u64.into()), "do not fit its view"),
+        ("buffer.glb", Box::new(|j| j["buffers"][0]["byteLength"] = 900_000_000u64.into()), "binary chunk"),
+        (
+            "cycle.glb",
+            Box::new(move |j| {
+                let n = last_joint as usize;
+                let kids = j["nodes"][n]["children"].as_array().cloned().unwrap_or_default();
+                let mut kids = kids;
+                kids.push(skin_root.into());
+                j["nodes"][n]["children"] = kids.into();
+            }),
+            "glTF's nodes form trees",
+        ),
+    ];
+    for (name, change, want) in cases {
+        let mut j = json.clone();
+        change(&mut j);
+        let err = match Body::from_glb(name, &join_glb(&j, &bin)) {
+            Ok(_) => panic!("{name}: read without complaint (wanted '{want}')"),
+            Err(e) => e.to_string(),
+        };
+        assert!(err.contains(name) && err.contains(want), "{name}: {err}");
+    }
+}

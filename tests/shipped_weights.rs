@@ -114,11 +114,34 @@ fn broken_and_mismatched_weights_say_what_is_wrong() {
     assert!(matches!(e, VaeError::Fit { .. }), "{e:?}");
     says(&e, "concat.bin", "do not fit the model");
 
-    // The baseline's weights with the cyclic model's metadata.
+    // The baseline's weights with the cyclic model's metadata: too few bytes for its weights,
+    // refused before the model is built.
     let baseline = std::fs::read(with_ext(&root().join("weights/baseline"), "bin")).unwrap();
     let e = load(&meta, baseline);
-    assert!(matches!(e, VaeError::Fit { .. }), "{e:?}");
-    says(&e, "concat.bin", "do not fit");
+    assert!(matches!(e, VaeError::Record { .. }), "{e:?}");
+    says(&e, "concat.bin", "455000 bytes cannot hold the 294912 or more weights");
+
+    // Sizes past the stated limits, or that the layers cannot be built with, are refused by
+    // name before anything is allocated.
+    for (field, value, want) in [
+        ("d_model", serde_json::json!(1_000_000_000u64), "d_model = 1000000000: it must be 1 to 1024"),
+        ("layers", serde_json::json!(0), "layers = 0: it must be 1 to 32"),
+        ("heads", serde_json::json!(3), "d_model = 64 is not a multiple of heads = 3"),
+        ("max_frames", serde_json::json!(4_000_000_000u64), "max_frames = 4000000000"),
+    ] {
+        let mut v: serde_json::Value = serde_json::from_str(&meta).unwrap();
+        v["settings"]["model"][field] = value;
+        let e = load(&v.to_string(), bin.clone());
+        assert!(matches!(e, VaeError::Settings { .. }), "{field}: {e:?}");
+        says(&e, "concat.json", want);
+    }
+    // A model far larger than the record: refused before it is built.
+    let mut v: serde_json::Value = serde_json::from_str(&meta).unwrap();
+    v["settings"]["model"]["d_model"] = serde_json::json!(1024);
+    v["settings"]["model"]["d_ff"] = serde_json::json!(8192);
+    v["settings"]["model"]["layers"] = serde_json::json!(32);
+    let e = load(&v.to_string(), bin.clone());
+    says(&e, "concat.bin", "cannot hold");
 
     // A missing file keeps its path and the system's error as the cause.
     let e = Weights::read(&root().join("weights/no-such-model"), &device).err().unwrap();

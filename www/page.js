@@ -16,18 +16,23 @@
   window.fallgenGeneration = 0;
 
   window.fallgenAttach = (instanceApi) => {
-    api = instanceApi;
-    const calls = waiting;
-    waiting = [];
-    for (const call of calls) call();
-    // After a restart, what was on screen comes back (a generated fall comes back by itself:
-    // the address makes it again).
-    const show = kept;
-    if (restarts > 0 && show) {
-      if (show.kind === 'file') api.openFile({ name: show.name, bytes: show.bytes });
-      else if (show.kind === 'trial') api.loadTrial(show.name);
-      else if (show.kind === 'demo') api.showDemo();
-    }
+    const generation = window.fallgenGeneration;
+    // Called from inside the instance as it starts: the calls wait for it to return.
+    setTimeout(() => {
+      if (generation !== window.fallgenGeneration) return;
+      api = instanceApi;
+      const calls = waiting;
+      waiting = [];
+      for (const call of calls) call();
+      // After a restart, what was on screen comes back (a generated fall comes back by itself:
+      // the address makes it again).
+      const show = kept;
+      if (restarts > 0 && show) {
+        if (show.kind === 'file') api.openFile({ name: show.name, bytes: show.bytes });
+        else if (show.kind === 'trial') api.loadTrial(show.name);
+        else if (show.kind === 'demo') api.showDemo();
+      }
+    }, 0);
   };
   window.fallgenKeep = (what) => { kept = what; };
 

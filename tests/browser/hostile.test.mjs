@@ -74,10 +74,14 @@ describe('hostile input', () => {
     const fragment = 'impact=head.shot&glitch=stumble&fall=release&body=male&seed=7.3.12';
     const { page } = await fresh(fragment);
     const before = await page.evaluate(() => ({ frames: fallgen.frames(), hash: location.hash, preset: fallgen.state().preset }));
-    // A call in flight when the instance stops, then the deliberately failing input.
-    const answer = page.evaluate(() => fallgen.generate('glitch=flail&seed=1.1.1'));
-    assert.equal(await open(page, 'boom.panic', [1, 2, 3]), true, 'the test build takes the file');
-    const a = await answer;
+    // A call in flight when the instance stops: both are queued for the same frame, so the
+    // instance stops after taking the call and before writing its preset into the address.
+    const a = await page.evaluate(() => {
+      const answer = fallgen.generate('glitch=flail&seed=1.1.1');
+      const taken = fallgen.openFile({ name: 'boom.panic', bytes: new Uint8Array([1, 2, 3]) });
+      return answer.then((x) => ({ ...x, taken }));
+    });
+    assert.equal(a.taken, true, 'the page takes the file');
     assert.equal(a.restarted, true, `the call in flight answers (dist built with --features test-hooks?): ${JSON.stringify(a)}`);
     assert.match(a.error, /internal error .*a deliberate panic of the test build, opening boom\.panic/);
     await until(page, () => fallgen.state().restarts === 1 && fallgen.state().ready && fallgen.state().clip.source === 'generated' && !fallgen.state().generating, null, 'the app started again');

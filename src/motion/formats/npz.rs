@@ -113,12 +113,15 @@ pub fn read_npy(file: &str, name: &str, b: &[u8]) -> Result<Array, FormatError> 
     if b.len() < 10 || &b[..6] != b"\x93NUMPY" {
         return Err(err("not a .npy array (no \\x93NUMPY magic)".into()));
     }
-    let (hlen, start) = match b[6] {
+    let (hlen, start): (usize, usize) = match b[6] {
         1 => (u16::from_le_bytes([b[8], b[9]]) as usize, 10),
         2 | 3 if b.len() >= 12 => (u32::from_le_bytes([b[8], b[9], b[10], b[11]]) as usize, 12),
         v => return Err(err(format!("npy format version {v} is not supported"))),
     };
-    let header = b.get(start..start + hlen).ok_or_else(|| err("header runs past the end".into()))?;
+    let header = start
+        .checked_add(hlen)
+        .and_then(|end| b.get(start..end))
+        .ok_or_else(|| err("header runs past the end".into()))?;
     let header = std::str::from_utf8(header).map_err(|_| err("header is not text".into()))?;
     let descr = header_field(header, "descr").ok_or_else(|| err("header has no 'descr'".into()))?;
     if header_field(header, "fortran_order") == Some("True") {
