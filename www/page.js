@@ -86,7 +86,8 @@
     }
   }
 
-  window.fallgenPanicked = (message, generation) => {
+  window.fallgenPanicked = (panic, generation) => {
+    const message = String(panic).replace(/\s+/g, ' ');
     // Only the running instance's panic counts (an older one's listeners may still fire).
     if (generation !== window.fallgenGeneration) return;
     api = null;

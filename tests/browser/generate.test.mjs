@@ -10,7 +10,7 @@ import { mkdir, mkdtemp, readFile, writeFile } from 'node:fs/promises';
 import os from 'node:os';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
-import { serve, launch, MODES } from './lib.mjs';
+import { serve, launch, MODES, until as waitUntil } from './lib.mjs';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 const root = path.resolve(here, '..', '..');
@@ -18,14 +18,7 @@ const dist = path.resolve(process.env.FALLGEN_DIST ?? path.join(root, 'dist'));
 const targetDir = process.env.CARGO_TARGET_DIR ?? path.join(os.homedir(), '.cache/fallgen/target');
 const fallgenBin = process.env.FALLGEN_BIN ?? path.join(targetDir, 'debug', 'fallgen');
 
-async function until(page, predicate, arg, what, timeout = 60000) {
-  try {
-    await page.waitForFunction(`(() => { try { return !!(${predicate.toString()})(${JSON.stringify(arg)}); } catch { return false; } })()`, null, { timeout, polling: 100 });
-  } catch {
-    const state = await page.evaluate(() => window.fallgen?.state?.() ?? null).catch(() => null);
-    throw new Error(`timed out waiting for ${what}; state: ${JSON.stringify(state)?.slice(0, 800)}`);
-  }
-}
+const until = (page, predicate, arg, what, timeout = 60000) => waitUntil(page, predicate, arg, what, timeout);
 
 /** Frames the native CLI generates for a preset (the same decoder, burn-flex natively). */
 async function nativeFrames(preset) {
@@ -336,7 +329,7 @@ describe('generate() calls that overlap', () => {
     const page = await (await browser.newContext()).newPage();
     await page.goto(`${host.origin}/#seed=4.4.4`);
     // As soon as the API exists: the model has not arrived yet.
-    await page.waitForFunction(() => typeof window.fallgen?.generate === 'function', null, { polling: 10 });
+    await until(page, () => typeof window.fallgen?.generate === 'function', null, 'the API');
     const answers = await settleAll(page, ['glitch=stutter&seed=5.5.5', 'glitch=freeze&seed=6.6.6'], 120000);
     for (const a of answers) assert.notEqual(a, 'never answered', JSON.stringify(answers));
     assert.ok(answers[1].frames > 0 && answers[1].preset.includes('glitch=freeze'), JSON.stringify(answers[1]));

@@ -7,21 +7,15 @@ import assert from 'node:assert/strict';
 import { readFile } from 'node:fs/promises';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
-import { serve, launch } from './lib.mjs';
+import { serve, launch, until as waitUntil } from './lib.mjs';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 const root = path.resolve(here, '..', '..');
 const dist = path.resolve(process.env.FALLGEN_DIST ?? path.join(root, 'dist'));
 const hostile = path.join(root, 'tests/fixtures/hostile');
 
-async function until(page, predicate, arg, what, timeout = 120000) {
-  try {
-    await page.waitForFunction(`(() => { try { return !!(${predicate.toString()})(${JSON.stringify(arg)}); } catch { return false; } })()`, null, { timeout, polling: 100 });
-  } catch {
-    const state = await page.evaluate(() => window.fallgen?.state?.() ?? null).catch(() => null);
-    throw new Error(`timed out waiting for ${what}; state: ${JSON.stringify(state)?.slice(0, 800)}`);
-  }
-}
+/** The model's first fall can take a while on a busy machine. */
+const until = (page, predicate, arg, what, timeout = 120000) => waitUntil(page, predicate, arg, what, timeout);
 
 /** Opens `bytes` as a file named `name`, as the page's file picker would. */
 async function open(page, name, bytes) {
@@ -39,9 +33,13 @@ describe('hostile input', () => {
     host?.server.close();
   });
 
-  /** A fresh page on `fragment` with its first fall on screen; CSP violations are collected. */
+  /** A fresh page on `fragment` with its first fall on screen; CSP violations are collected.
+   * The page before it is closed (SwiftShader draws every open page on the CPU). */
+  let last = null;
   async function fresh(fragment) {
-    const page = await (await browser.newContext()).newPage();
+    await last?.close();
+    last = await browser.newContext();
+    const page = await last.newPage();
     const errors = [];
     page.on('pageerror', (e) => errors.push(String(e)));
     await page.addInitScript(() => {
@@ -83,7 +81,7 @@ describe('hostile input', () => {
     });
     assert.equal(a.taken, true, 'the page takes the file');
     assert.equal(a.restarted, true, `the call in flight answers (dist built with --features test-hooks?): ${JSON.stringify(a)}`);
-    assert.match(a.error, /internal error .*a deliberate panic of the test build, opening boom\.panic/);
+    assert.match(a.error, /internal error \(panicked at .*: a deliberate panic of the test build, opening boom\.panic\)/);
     await until(page, () => fallgen.state().restarts === 1 && fallgen.state().ready && fallgen.state().clip.source === 'generated' && !fallgen.state().generating, null, 'the app started again');
     const s = await page.evaluate(() => fallgen.state());
     assert.ok(s.notices.some((n) => /stopped on an internal error and started again; the fall and the link are kept/.test(n) && n.includes('boom.panic')), s.notices.join(' | '));
@@ -102,10 +100,11 @@ describe('hostile input', () => {
     const bytes = await readFile(path.join(root, 'tests/fixtures/trial_003.bvh'));
     await open(page, 'trial_003.bvh', bytes);
     await until(page, () => fallgen.state().clip.name === 'trial_003.bvh', null, 'the file');
-    const before = await page.evaluate(() => fallgen.frames());
+    const clip = () => { const s = fallgen.state(); return { clip: s.clip, frames: s.frames, fps: s.fps, duration: s.duration }; };
+    const before = await page.evaluate(clip);
     await open(page, 'again.panic', [0]);
     await until(page, () => fallgen.state().restarts === 1 && fallgen.state().clip.name === 'trial_003.bvh', null, 'the file again');
-    assert.deepEqual(await page.evaluate(() => fallgen.frames()), before);
+    assert.deepEqual(await page.evaluate(clip), before);
   });
 
   it('the Content-Security-Policy stops an injected inline script, and nothing the person opens leaves the page', async () => {
@@ -114,7 +113,7 @@ describe('hostile input', () => {
     assert.ok(policy, 'the page has a policy');
     assert.match(policy, /default-src 'self'/);
     assert.match(policy, /connect-src 'self'/);
-    assert.doesNotMatch(policy, /unsafe-inline|unsafe-eval'|\*/);
+    assert.doesNotMatch(policy, /'unsafe-inline'|'unsafe-eval'|\*/);
     // The page's own start-up broke no rule.
     assert.deepEqual(await page.evaluate(() => window.cspViolations), []);
     const ran = await page.evaluate(async () => {

@@ -93,3 +93,19 @@ export function meanDiff(a, b, rect) {
   }
   return s / (rect.w * rect.h * 3);
 }
+
+/** Waits until `predicate(arg)` holds in the page (an error inside counts as not yet); on a
+ * timeout the error says what was awaited and what `fallgen.state()` was. It polls with
+ * `page.evaluate` (the DevTools protocol, which the page's Content-Security-Policy does not
+ * govern): Playwright's `waitForFunction` evaluates its predicate as a string in the page, which
+ * the policy (rightly) refuses. */
+export async function until(page, predicate, arg, what, timeout = 60000) {
+  const deadline = Date.now() + timeout;
+  for (;;) {
+    if (await page.evaluate(predicate, arg ?? null).catch(() => false)) return;
+    if (Date.now() > deadline) break;
+    await new Promise((r) => setTimeout(r, 100));
+  }
+  const state = await page.evaluate(() => window.fallgen?.state?.() ?? null).catch(() => null);
+  throw new Error(`timed out waiting for ${what}; state: ${JSON.stringify(state)?.slice(0, 800)}`);
+}

@@ -5,21 +5,14 @@ import assert from 'node:assert/strict';
 import { mkdir, readFile, writeFile } from 'node:fs/promises';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
-import { serve, launch, decodePng, skinPixels } from './lib.mjs';
+import { serve, launch, decodePng, skinPixels, until as waitUntil } from './lib.mjs';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 const root = path.resolve(here, '..', '..');
 const dist = path.resolve(process.env.FALLGEN_DIST ?? path.join(root, 'dist'));
 const VIEWPORT = { x: 340, y: 20, w: 920, h: 560 };
 
-async function until(page, predicate, arg, what, timeout = 30000) {
-  try {
-    await page.waitForFunction(`(() => { try { return !!(${predicate.toString()})(${JSON.stringify(arg)}); } catch { return false; } })()`, null, { timeout, polling: 100 });
-  } catch {
-    const state = await page.evaluate(() => window.fallgen?.state?.() ?? null).catch(() => null);
-    throw new Error(`timed out waiting for ${what}; state: ${JSON.stringify(state)?.slice(0, 600)}`);
-  }
-}
+const until = (page, predicate, arg, what, timeout = 30000) => waitUntil(page, predicate, arg, what, timeout);
 
 describe('motion in the browser', () => {
   let host, browser, page;

@@ -4,7 +4,7 @@ import assert from 'node:assert/strict';
 import { mkdir, writeFile } from 'node:fs/promises';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
-import { serve, launch, MODES, decodePng, skinPixels, meanDiff } from './lib.mjs';
+import { serve, launch, MODES, decodePng, skinPixels, meanDiff, until as waitUntil } from './lib.mjs';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 const dist = path.resolve(process.env.FALLGEN_DIST ?? path.join(here, '..', '..', 'dist'));
@@ -13,15 +13,7 @@ const VIEW = { width: 1280, height: 720 };
 // The 3D viewport: right of the 250 px side panel, above the timeline.
 const VIEWPORT = { x: 340, y: 20, w: 920, h: 560 };
 
-async function waitFor(page, predicate, arg, what, timeout = 30000) {
-  try {
-    // The app defines window.fallgen once it starts; until then the predicate is false.
-    await page.waitForFunction(`(() => { try { return !!(${predicate.toString()})(${JSON.stringify(arg)}); } catch { return false; } })()`, null, { timeout, polling: 100 });
-  } catch (e) {
-    const state = await page.evaluate(() => window.fallgen?.state?.() ?? null).catch(() => null);
-    throw new Error(`timed out waiting for ${what}; state: ${JSON.stringify(state)}`);
-  }
-}
+const waitFor = (page, predicate, arg, what, timeout = 30000) => waitUntil(page, predicate, arg, what, timeout);
 
 /** Waits until the app has drawn `n` more frames, so a command has reached the screen (the
  * app draws one frame more after each command). */
