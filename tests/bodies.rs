@@ -213,7 +213,11 @@ fn hostile_counts_offsets_and_node_trees_are_refused_by_name() {
     let last_joint = json["skins"][0]["joints"].as_array().unwrap().last().unwrap().as_u64().unwrap();
     type Change = Box<dyn Fn(&mut serde_json::Value)>;
     let cases: Vec<(&str, Change, &str)> = vec![
-        ("count.glb", Box::new(|j| j["accessors"][0]["count"] = 400_000_000u64.into()), "the most fallgen reads"),
+        (
+            "count.glb",
+            Box::new(|j| j["accessors"][0]["count"] = 400_000_000u64.into()),
+            "the most fallgen reads",
+        ),
         ("past-view.glb", Box::new(|j| j["accessors"][0]["count"] = 20_000u64.into()), "do not fit its view"),
         ("buffer.glb", Box::new(|j| j["buffers"][0]["byteLength"] = 900_000_000u64.into()), "binary chunk"),
         (

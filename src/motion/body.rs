@@ -64,10 +64,15 @@ impl Body {
     /// skinned triangle mesh whose skin has SMPL's 24 joint names, with identity rest
     /// orientations.
     pub fn from_glb(file: &str, bytes: &[u8]) -> Result<Body, BodyError> {
-        let gltf = gltf::Gltf::from_slice(bytes)
-            .map_err(|e| BodyError::Format { file: file.to_string(), reason: e.to_string() })?;
+        let format = |e: gltf::Error| BodyError::Format { file: file.to_string(), reason: e.to_string() };
+        let gltf = gltf::Gltf::from_slice_without_validation(bytes).map_err(format)?;
+        // gltf-json's own validation reads a primitive's POSITION accessor without checking that
+        // it exists (a panic, found by fuzz/fuzz_targets/body_glb.rs): the links it follows are
+        // checked first, then the crate validates the rest.
+        check_mesh_links(file, gltf.document.as_json())?;
         let blob = gltf.blob.as_deref();
-        let doc = &gltf.document;
+        let document = gltf::Document::from_json(gltf.document.clone().into_json()).map_err(format)?;
+        let doc = &document;
         check_accessors(file, doc, blob.map_or(0, <[u8]>::len))?;
 
         let skin = doc.skins().next().ok_or_else(|| content(file, "no skin: the body has no skeleton"))?;
@@ -251,6 +256,26 @@ fn node_world_transforms(file: &str, doc: &gltf::Document) -> Result<Vec<Mat4>, 
             w.ok_or_else(|| content(file, format!("node {i} is in a cycle: glTF's nodes form trees")))
         })
         .collect()
+}
+
+/// Every accessor a mesh primitive names (its attributes, indices and morph targets) exists.
+fn check_mesh_links(file: &str, root: &gltf::json::Root) -> Result<(), BodyError> {
+    let count = root.accessors.len();
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            let targets = prim.targets.iter().flatten().flat_map(|t| [&t.positions, &t.normals, &t.tangents]);
+            let links = prim.attributes.values().chain(prim.indices.as_ref()).chain(targets.flatten());
+            for a in links {
+                if a.value() >= count {
+                    return Err(content(
+                        file,
+                        format!("mesh {m} primitive {p} names accessor {}; the file has {count}", a.value()),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The most vertices and triangle corners a body may have (the shipped ones: 13,348 and
