@@ -65,13 +65,14 @@ impl Body {
     /// orientations.
     pub fn from_glb(file: &str, bytes: &[u8]) -> Result<Body, BodyError> {
         let format = |e: gltf::Error| BodyError::Format { file: file.to_string(), reason: e.to_string() };
-        let gltf = gltf::Gltf::from_slice_without_validation(bytes).map_err(format)?;
+        let gltf::Gltf { document, blob } =
+            gltf::Gltf::from_slice_without_validation(bytes).map_err(format)?;
         // gltf-json's own validation reads a primitive's POSITION accessor without checking that
         // it exists (a panic, found by fuzz/fuzz_targets/body_glb.rs): the links it follows are
         // checked first, then the crate validates the rest.
-        check_mesh_links(file, gltf.document.as_json())?;
-        let blob = gltf.blob.as_deref();
-        let document = gltf::Document::from_json(gltf.document.clone().into_json()).map_err(format)?;
+        check_mesh_links(file, document.as_json())?;
+        let blob = blob.as_deref();
+        let document = gltf::Document::from_json(document.into_json()).map_err(format)?;
         let doc = &document;
         check_accessors(file, doc, blob.map_or(0, <[u8]>::len))?;
 
