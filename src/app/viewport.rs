@@ -14,6 +14,9 @@ use crate::motion::skeleton::JOINT_COUNT;
 /// The depth buffer eframe is asked for (bits); the pipelines must match it.
 pub const DEPTH_BITS: u8 = 24;
 
+/// Most bodies drawn at once: the fall and its variations side by side.
+pub const MAX_FIGURES: usize = 4;
+
 #[repr(C)]
 #[derive(Clone, Copy, Pod, Zeroable)]
 pub struct FrameUniforms {
@@ -44,8 +47,8 @@ struct GpuMesh {
 pub struct SceneResources {
     body_pipeline: wgpu::RenderPipeline,
     ground_pipeline: wgpu::RenderPipeline,
-    uniforms: wgpu::Buffer,
-    bind_group: wgpu::BindGroup,
+    /// One uniform buffer and bind group per figure (the first also draws the floor).
+    figures: Vec<(wgpu::Buffer, wgpu::BindGroup)>,
     ground: wgpu::Buffer,
     meshes: HashMap<BodyKind, GpuMesh>,
 }
@@ -134,17 +137,22 @@ pub fn install(render_state: &egui_wgpu::RenderState) {
             attributes: &ground_attrs,
         })],
     );
-    let uniforms = device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("fallgen frame"),
-        size: size_of::<FrameUniforms>() as u64,
-        usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    });
-    let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some("fallgen frame"),
-        layout: &bind_layout,
-        entries: &[wgpu::BindGroupEntry { binding: 0, resource: uniforms.as_entire_binding() }],
-    });
+    let figures = (0..MAX_FIGURES)
+        .map(|_| {
+            let uniforms = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("fallgen frame"),
+                size: size_of::<FrameUniforms>() as u64,
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("fallgen frame"),
+                layout: &bind_layout,
+                entries: &[wgpu::BindGroupEntry { binding: 0, resource: uniforms.as_entire_binding() }],
+            });
+            (uniforms, bind_group)
+        })
+        .collect();
     let s = 30.0f32;
     let quad: [[f32; 3]; 6] =
         [[-s, 0.0, -s], [-s, 0.0, s], [s, 0.0, s], [-s, 0.0, -s], [s, 0.0, s], [s, 0.0, -s]];
@@ -156,8 +164,7 @@ pub fn install(render_state: &egui_wgpu::RenderState) {
     render_state.renderer.write().callback_resources.insert(SceneResources {
         body_pipeline,
         ground_pipeline,
-        uniforms,
-        bind_group,
+        figures,
         ground,
         meshes: HashMap::new(),
     });
@@ -200,7 +207,8 @@ pub fn output_exponent(render_state: &egui_wgpu::RenderState) -> f32 {
 
 /// One frame of the viewport: what to draw, already computed on the CPU.
 pub struct SceneCallback {
-    pub uniforms: FrameUniforms,
+    /// One per figure (at most `MAX_FIGURES`); the first's also lights the floor.
+    pub figures: Vec<FrameUniforms>,
     /// None draws the floor alone (no body loaded yet, or it failed to load).
     pub body: Option<BodyKind>,
 }
@@ -216,7 +224,7 @@ impl SceneCallback {
         body: Option<BodyKind>,
     ) -> Self {
         SceneCallback {
-            uniforms: FrameUniforms {
+            figures: vec![FrameUniforms {
                 view_proj: view_proj.to_cols_array_2d(),
                 eye: [eye.x, eye.y, eye.z, exponent],
                 body_color: [0.80, 0.62, 0.52, 1.0],
@@ -224,9 +232,21 @@ impl SceneCallback {
                 background: [background[0].powf(2.2), background[1].powf(2.2), background[2].powf(2.2), 1.0],
                 skin: std::array::from_fn(|j| skin[j].to_cols_array_2d()),
                 joints: std::array::from_fn(|j| joints[j].extend(1.0).to_array()),
-            },
+            }],
             body,
         }
+    }
+
+    /// Another figure beside the first, in the same view (a variation).
+    pub fn add_figure(&mut self, skin: &[Mat4; JOINT_COUNT], joints: &[Vec3; JOINT_COUNT], color: [f32; 4]) {
+        if self.figures.len() >= MAX_FIGURES {
+            return;
+        }
+        let mut u = self.figures[0];
+        u.body_color = color;
+        u.skin = std::array::from_fn(|j| skin[j].to_cols_array_2d());
+        u.joints = std::array::from_fn(|j| joints[j].extend(1.0).to_array());
+        self.figures.push(u);
     }
 }
 
@@ -240,7 +260,9 @@ impl CallbackTrait for SceneCallback {
         resources: &mut egui_wgpu::CallbackResources,
     ) -> Vec<wgpu::CommandBuffer> {
         if let Some(res) = resources.get::<SceneResources>() {
-            queue.write_buffer(&res.uniforms, 0, bytemuck::bytes_of(&self.uniforms));
+            for (u, (buffer, _)) in self.figures.iter().zip(&res.figures) {
+                queue.write_buffer(buffer, 0, bytemuck::bytes_of(u));
+            }
         }
         Vec::new()
     }
@@ -252,7 +274,7 @@ impl CallbackTrait for SceneCallback {
         resources: &egui_wgpu::CallbackResources,
     ) {
         let Some(res) = resources.get::<SceneResources>() else { return };
-        pass.set_bind_group(0, &res.bind_group, &[]);
+        pass.set_bind_group(0, &res.figures[0].1, &[]);
         pass.set_pipeline(&res.ground_pipeline);
         pass.set_vertex_buffer(0, res.ground.slice(..));
         pass.draw(0..6, 0..1);
@@ -260,7 +282,10 @@ impl CallbackTrait for SceneCallback {
             pass.set_pipeline(&res.body_pipeline);
             pass.set_vertex_buffer(0, mesh.vertices.slice(..));
             pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
-            pass.draw_indexed(0..mesh.index_count, 0, 0..1);
+            for (_, group) in res.figures.iter().take(self.figures.len()) {
+                pass.set_bind_group(0, group, &[]);
+                pass.draw_indexed(0..mesh.index_count, 0, 0..1);
+            }
         }
     }
 }

@@ -161,6 +161,32 @@ impl Clip {
         })
     }
 
+    /// The clip on a body with rest pelvis height `body_pelvis_height`: the root's path
+    /// scaled as the viewer scales it.
+    pub fn for_body(&self, body_pelvis_height: f32) -> Clip {
+        let k = body_pelvis_height / self.pelvis_height;
+        Clip {
+            trans: self.trans.iter().map(|t| *t * k).collect(),
+            pelvis_height: body_pelvis_height,
+            ..self.clone()
+        }
+    }
+
+    /// The clip seen in a mirror across the body's sagittal plane: left and right joints swap
+    /// and every rotation is reflected (x stays, y and z turn). Its own inverse, bit for bit.
+    pub fn mirrored(&self) -> Clip {
+        let reflect = |q: Quat| Quat::from_xyzw(q.x, -q.y, -q.z, q.w);
+        Clip {
+            trans: self.trans.iter().map(|t| Vec3::new(-t.x, t.y, t.z)).collect(),
+            rotations: self
+                .rotations
+                .iter()
+                .map(|r| std::array::from_fn(|j| reflect(r[crate::motion::skeleton::mirror(j)])))
+                .collect(),
+            ..self.clone()
+        }
+    }
+
     /// The phase that holds frame `i`.
     pub fn phase_at(&self, i: usize) -> Option<&PhaseSpan> {
         self.phases.iter().find(|p| (p.start..p.end).contains(&i))
@@ -265,5 +291,37 @@ mod tests {
         let mut c = two_frame_clip();
         c.phases[0].end = 3;
         assert!(matches!(c.validate(), Err(ClipError::Phase { .. })));
+    }
+
+    /// A mirrored fall is the fall's mirror image: its joints are the original's reflected
+    /// across x = 0, left for right; and mirroring twice gives the same frames back.
+    #[test]
+    fn mirroring_reflects_the_joints_and_is_its_own_inverse() {
+        use crate::motion::kinematics::{RestSkeleton, forward};
+        use crate::motion::skeleton::mirror;
+        let clip = crate::motion::demo::demo_clip();
+        let m = clip.mirrored();
+        assert_eq!(m.mirrored(), clip);
+        assert_ne!(m, clip);
+        // On a skeleton symmetric about x = 0.
+        let mut rest = RestSkeleton::reference();
+        for j in 0..JOINT_COUNT {
+            let k = mirror(j);
+            if k > j {
+                let avg = (rest.joints[j] + rest.joints[k] * Vec3::new(-1.0, 1.0, 1.0)) * 0.5;
+                rest.joints[j] = avg;
+                rest.joints[k] = avg * Vec3::new(-1.0, 1.0, 1.0);
+            } else if k == j {
+                rest.joints[j].x = 0.0;
+            }
+        }
+        for f in [0, clip.frame_count() / 2, clip.frame_count() - 1] {
+            let a = forward(&rest, &clip.frame(f)).positions;
+            let b = forward(&rest, &m.frame(f)).positions;
+            for j in 0..JOINT_COUNT {
+                let want = a[mirror(j)] * Vec3::new(-1.0, 1.0, 1.0);
+                assert!((b[j] - want).length() < 1e-5, "frame {f} joint {j}: {} vs {want}", b[j]);
+            }
+        }
     }
 }

@@ -27,6 +27,8 @@ pub struct Preset {
     pub speed: f32,
     /// Candidates drawn per phase, the one the critic reads best kept (1: plain sampling).
     pub pick: usize,
+    /// The fall seen in a mirror (left and right swapped): `mirror=1` in a link.
+    pub mirror: bool,
 }
 
 /// Most candidates a phase may draw (each costs one more decoder run).
@@ -125,6 +127,7 @@ impl Preset {
             camera: None,
             speed: 1.0,
             pick: 1,
+            mirror: false,
         }
     }
 
@@ -213,6 +216,11 @@ impl Preset {
                         "pick '{value}' is not a whole number (1 to {MAX_PICK} candidates a phase): it is left out"
                     )),
                 },
+                "mirror" => match value {
+                    "1" | "true" => p.mirror = true,
+                    "0" | "false" => p.mirror = false,
+                    _ => notices.push(format!("mirror '{value}': 1 mirrors the fall, 0 does not")),
+                },
                 "speed" => {
                     if let Some(s) = ranged("speed", value, limits.speed, "x", &mut notices) {
                         p.speed = s;
@@ -293,6 +301,9 @@ impl Preset {
         if self.pick != 1 {
             parts.push(format!("pick={}", self.pick));
         }
+        if self.mirror {
+            parts.push("mirror=1".into());
+        }
         if let Some(c) = self.camera {
             parts.push(format!(
                 "cam={},{},{}",
@@ -305,6 +316,44 @@ impl Preset {
             parts.push(format!("speed={}", trim_number(self.speed)));
         }
         parts.join("&")
+    }
+
+    /// A file name for the fall (without extension) that leads back to its link: the words of
+    /// each phase, the seeds, and what else changes the motion, e.g.
+    /// `fall_head-shot_stumble-fast_release-face_down-crumpled_seed-7.3.12`.
+    pub fn file_stem(&self, o: &Ontology) -> String {
+        let mut parts = vec!["fall".to_string()];
+        for (ph, phase) in o.phases.iter().enumerate() {
+            let words: Vec<&str> = phase
+                .groups
+                .iter()
+                .zip(&self.labels.choices[ph])
+                .filter_map(|(g, &v)| g.values.get(v).map(|x| x.name.as_str()))
+                .collect();
+            parts.push(words.join("-"));
+        }
+        parts.push(format!(
+            "seed-{}",
+            self.seeds.iter().map(ToString::to_string).collect::<Vec<_>>().join(".")
+        ));
+        if self.durations.iter().any(Option::is_some) {
+            let d: Vec<String> = self.durations.iter().map(|d| d.map_or("auto".into(), trim_number)).collect();
+            parts.push(format!("dur-{}", d.join(",")));
+        }
+        if self.temperature != 1.0 {
+            parts.push(format!("temp-{}", trim_number(self.temperature)));
+        }
+        if self.pick != 1 {
+            parts.push(format!("pick-{}", self.pick));
+        }
+        if self.mirror {
+            parts.push("mirrored".into());
+        }
+        let stem = parts.join("_");
+        // Only what every file system takes.
+        stem.chars()
+            .map(|c| if c.is_ascii_alphanumeric() || "._,-".contains(c) { c } else { '_' })
+            .collect()
     }
 
     /// Frames of each phase at `fps` (`None`: the data's typical length).
@@ -338,9 +387,14 @@ mod tests {
     fn a_full_preset_round_trips_through_its_fragment() {
         let o = Ontology::falls();
         let text = "impact=legs.shot&glitch=spin.fast&fall=hinge.front.crumpled&body=female&seed=7.3.12\
-                    &dur=0.8,auto,2.5&temp=0.7&cam=30,15,4.5&speed=0.5";
+                    &dur=0.8,auto,2.5&temp=0.7&cam=30,15,4.5&speed=0.5&mirror=1";
         let (p, notices) = over_default(&o, text);
         assert!(notices.is_empty(), "{notices:?}");
+        assert!(p.mirror);
+        assert_eq!(
+            p.file_stem(&o),
+            "fall_legs-shot_spin-fast_hinge-front-crumpled_seed-7.3.12_dur-0.8,auto,2.5_temp-0.7_mirrored"
+        );
         assert_eq!(p.body, BodyKind::Female);
         assert_eq!(p.seeds, [7, 3, 12]);
         assert_eq!(p.durations, [Some(0.8), None, Some(2.5)]);

@@ -52,7 +52,8 @@ pub enum Command {
         #[command(flatten)]
         data: Data,
     },
-    /// Generate a fall with trained weights, phase by phase; writes npz, bvh or json.
+    /// Generate a fall with trained weights, phase by phase; writes glb (the body and the fall
+    /// as its animation), npz, bvh or json (by the extension of --out).
     Generate {
         #[command(flatten)]
         model: Model,
@@ -77,6 +78,10 @@ pub enum Command {
         bodies: Bodies,
         #[command(flatten)]
         critic: Critic,
+        /// Frames a second of a glb, bvh or npz (default: a glb 30, the others the model's
+        /// own); json keeps the model's.
+        #[arg(long)]
+        fps: Option<f32>,
         #[arg(long)]
         out: PathBuf,
     },
@@ -208,7 +213,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 heads.join(", ")
             );
         }
-        Command::Generate { model, labels, seed, frames, temperature, body, bodies, critic, out } => {
+        Command::Generate { model, labels, seed, frames, temperature, body, bodies, critic, fps, out } => {
             generate(
                 &model.weights,
                 &labels,
@@ -218,6 +223,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 body,
                 &bodies,
                 &critic.critic,
+                fps,
                 &out,
             )?;
         }
@@ -280,6 +286,7 @@ fn generate(
     body: Option<BodyArg>,
     bodies: &Bodies,
     critic: &Path,
+    fps: Option<f32>,
     out: &Path,
 ) -> anyhow::Result<()> {
     use fallgen::score::preset::{Limits, Preset};
@@ -325,7 +332,12 @@ fn generate(
     let b = bodies.load(kind)?;
     let clip = fallgen::vae::inference::settle(&raw, &b);
     let out_name = out.display().to_string();
-    let bytes = fallgen::motion::formats::save_motion(&out_name, &clip, kind, &b.rest)?;
+    // The preset in a .glb, so the file leads back to its link.
+    let export = fallgen::motion::formats::Export {
+        fps,
+        extras: serde_json::json!({ "preset": preset.fragment(o) }),
+    };
+    let bytes = fallgen::motion::formats::save_motion(&out_name, &clip, &b, kind, &export)?;
     args::write(out, bytes)?;
     say!("{}: {} frames at {} fps -> {out_name}", clip.name, clip.frame_count(), clip.fps);
     Ok(())

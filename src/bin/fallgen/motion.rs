@@ -16,10 +16,14 @@ use crate::say;
 pub enum Command {
     /// Print what a body file holds.
     BodyInfo { file: PathBuf },
-    /// Convert motion between AMASS-style npz and BVH (by file extension).
+    /// Convert motion between formats by file extension: reads npz (AMASS-style) and BVH,
+    /// writes those, glTF binary (.glb: the body with the motion as its animation) and json.
     Convert {
         input: PathBuf,
         output: PathBuf,
+        /// Frames a second of what is written (default: the input's own; a .glb 30).
+        #[arg(long)]
+        fps: Option<f32>,
         /// Joint-name map (JSON) for BVH skeletons that do not use SMPL's joint names.
         #[arg(long)]
         map: Option<PathBuf>,
@@ -91,11 +95,12 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 say!("  {:>2} {:<15} {:7.3} {:7.3} {:7.3}", j, JOINT_NAMES[j], p.x, p.y, p.z);
             }
         }
-        Command::Convert { input, output, map, body } => {
+        Command::Convert { input, output, map, body, fps } => {
             let clip = read_motion(&input, map.as_deref())?;
             let out_name = output.display().to_string();
-            let rest = body.load()?.rest;
-            let bytes = fallgen::motion::formats::save_motion(&out_name, &clip, body.kind(), &rest)?;
+            let b = body.load()?;
+            let export = fallgen::motion::formats::Export { fps, ..Default::default() };
+            let bytes = fallgen::motion::formats::save_motion(&out_name, &clip, &b, body.kind(), &export)?;
             args::write(&output, bytes)?;
             say!("{}: {} frames at {} fps -> {out_name}", input.display(), clip.frame_count(), clip.fps);
         }

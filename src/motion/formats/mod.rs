@@ -3,6 +3,7 @@
 
 pub mod amass;
 pub mod bvh;
+pub mod glb;
 pub mod npz;
 
 /// The frame rates a motion file may have: anything slower than a frame every 10 s or faster
@@ -36,6 +37,7 @@ pub fn open_motion(
     let ext = name.rsplit('.').next().unwrap_or("").to_ascii_lowercase();
     match ext.as_str() {
         "npz" => amass::read(name, bytes),
+        "glb" => glb::read(name, bytes),
         "bvh" => {
             let text = std::str::from_utf8(bytes).map_err(|e| {
                 FormatError::new(
@@ -46,24 +48,50 @@ pub fn open_motion(
             })?;
             bvh::read(name, text, map)
         }
-        _ => Err(FormatError::new(name, "file name", "not a motion file: open a .bvh or an .npz")),
+        _ => Err(FormatError::new(name, "file name", "not a motion file: open a .bvh, an .npz or a .glb")),
     }
 }
 
-/// Writes a clip in the format its file name asks for: `.npz` (AMASS-style, `body` as its
-/// gender), `.bvh` (on `rest`, the body's skeleton) or `.json` (the frames as the page's API
-/// gives them).
+/// The frame rate a `.glb` is written at when none is asked for: what studios expect (the
+/// model's own rate is an internal detail).
+pub const GLB_FPS: f32 = 30.0;
+
+/// How a clip goes out: at what frame rate (`None`: the clip's own, and `GLB_FPS` for a
+/// `.glb`), and what a `.glb`'s animation carries in its extras beside the phases (the
+/// preset, so a file leads back to its link).
+#[derive(Clone, Debug, Default)]
+pub struct Export {
+    pub fps: Option<f32>,
+    pub extras: serde_json::Value,
+}
+
+/// The formats `save_motion` writes, by extension.
+pub const SAVED_FORMATS: [&str; 4] = ["glb", "bvh", "npz", "json"];
+
+/// Writes a clip in the format its file name asks for: `.glb` (the skinned body with the clip
+/// as its animation), `.npz` (AMASS-style, `kind` as its gender), `.bvh` (on `body`'s
+/// skeleton) or `.json` (the frames as the page's API gives them, at the clip's own rate).
 pub fn save_motion(
     name: &str,
     clip: &crate::motion::clip::Clip,
-    body: crate::motion::body::BodyKind,
-    rest: &crate::motion::kinematics::RestSkeleton,
+    body: &crate::motion::body::Body,
+    kind: crate::motion::body::BodyKind,
+    export: &Export,
 ) -> Result<Vec<u8>, FormatError> {
     let ext = name.rsplit('.').next().unwrap_or("").to_ascii_lowercase();
+    if let Some(fps) = export.fps.filter(|f| !(MIN_FPS..=MAX_FPS).contains(f)) {
+        return Err(FormatError::new(name, "frame rate", format!("{fps} fps is outside {MIN_FPS}-{MAX_FPS} fps")));
+    }
+    let at_rate = || match export.fps {
+        Some(fps) if fps != clip.fps => std::borrow::Cow::Owned(clip.resample(fps)),
+        _ => std::borrow::Cow::Borrowed(clip),
+    };
     match ext.as_str() {
-        "npz" => Ok(amass::write(clip, body.name())),
-        "bvh" => Ok(bvh::write(clip, rest).into_bytes()),
+        "glb" => glb::write(name, clip, body, export.fps.unwrap_or(GLB_FPS), export.extras.clone()),
+        "npz" => Ok(amass::write(&at_rate(), kind.name())),
+        // On the body's own offsets: the path scaled to the body, as the viewer scales it.
+        "bvh" => Ok(bvh::write(&at_rate().for_body(body.rest.pelvis_height()), &body.rest).into_bytes()),
         "json" => Ok(clip.frames_json().to_string().into_bytes()),
-        _ => Err(FormatError::new(name, "file name", "write .npz, .bvh or .json")),
+        _ => Err(FormatError::new(name, "file name", "write .glb, .npz, .bvh or .json")),
     }
 }
