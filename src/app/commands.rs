@@ -208,6 +208,24 @@ impl FallgenApp {
                 }
             }
             CopyLink => self.copy_link(),
+            Export { format, fps, delivery } => {
+                let fps = fps.unwrap_or(self.export_fps);
+                self.export(&format, fps, delivery);
+            }
+            Still(delivery) => self.still(delivery),
+            Record(delivery) => self.record(delivery),
+            JointsAt(t, ticket) => match self.bodies.get(&self.body) {
+                Some(b) => {
+                    let pose = self.clip.sample_for_body(t, b.rest.pelvis_height());
+                    let joints =
+                        crate::motion::kinematics::forward(&b.rest, &pose).positions.map(|p| p.to_array());
+                    js_api::resolve_with(ticket, &joints);
+                }
+                None => js_api::reject(ticket, &format!("the {} body has not loaded yet", self.body.name())),
+            },
+            SetMirror(on) => self.preset.mirror = on,
+            SetVariations(n) => self.set_variations(n),
+            KeepVariation(k) => self.keep_variation(k),
             SetInference(name) => match Inference::parse(&name) {
                 Some(c) => self.set_inference(c),
                 None => {
@@ -439,12 +457,29 @@ impl FallgenApp {
     /// changes: the two bodies are shaped differently).
     pub(super) fn settle(&mut self) {
         let (Some(raw), Some(body)) = (&self.raw_fall, self.bodies.get(&self.body)) else { return };
-        if self.settled_for == Some(self.body) {
+        let wanted = (self.body, self.preset.mirror);
+        if self.settled_for == Some(wanted) {
             return;
         }
-        self.clip = crate::vae::inference::settle(raw, body);
-        self.settled_for = Some(self.body);
+        let settled = crate::vae::inference::settle(raw, body);
+        // Settling looks at heights only, so mirroring after it is the same as before.
+        self.clip = if self.preset.mirror { settled.mirrored() } else { settled };
+        self.settled_for = Some(wanted);
         js_api::publish_frames(self.clip.frames_json());
+    }
+
+    /// How many falls the view shows side by side (the fall and its variations).
+    pub(super) fn set_variations(&mut self, n: usize) {
+        let max = viewport::MAX_FIGURES;
+        let used = n.clamp(1, max);
+        if used != n {
+            self.notices.push(format!("setVariations {n}: 1 to {max} falls side by side, so {used}"));
+        }
+        if used > 1 && self.variation_count == 1 {
+            // Far enough back to see the row.
+            self.camera.distance = self.camera.distance.max(2.0 + used as f32 * super::studio::SPACING);
+        }
+        self.variation_count = used;
     }
 
     /// The preset's motion changed: make it again (only from the phase that changed).

@@ -24,6 +24,12 @@
 //! fallgen.reroll(); fallgen.surprise(); fallgen.setLock({phase: 0, locked: true});
 //! fallgen.copyLink(); fallgen.lastLink();
 //! fallgen.frames();      // the fall on screen: {fps, trans: [[x,y,z]...], rotations: [[[x,y,z,w] x24]...]}
+//! await fallgen.jointsAt(1.2)      // the 24 joints' world positions on screen at 1.2 s
+//! await fallgen.export("glb", {fps: 30, download: false})   // the file's bytes (Uint8Array);
+//!                        // "bvh" and "npz" too; the name is state().fileName + extension
+//! await fallgen.still({download: false})    // a PNG of the view (Uint8Array)
+//! await fallgen.record({download: false})   // a WebM of the whole fall as the view shows it
+//! fallgen.setMirror(true); fallgen.setVariations(4); fallgen.keepVariation(2);
 //! ```
 
 use std::cell::RefCell;
@@ -67,6 +73,23 @@ pub enum Command {
     CopyLink,
     /// Where the model runs: "auto", "cpu" or "webgpu".
     SetInference(String),
+    /// The clip on screen as a file ("glb", "bvh", "npz") at a frame rate.
+    Export {
+        format: String,
+        fps: Option<f32>,
+        delivery: super::studio::Delivery,
+    },
+    /// A PNG of the view.
+    Still(super::studio::Delivery),
+    /// A WebM of the whole fall, as the view shows it.
+    Record(super::studio::Delivery),
+    /// World joint positions on screen at a time (seconds), for ticket `.1`.
+    JointsAt(f32, u32),
+    SetMirror(bool),
+    /// How many falls the view shows side by side (1: the fall alone).
+    SetVariations(usize),
+    /// Keep variation k (1 and on): its seeds become the fall's.
+    KeepVariation(usize),
 }
 
 /// What the page's API reads, as the app last published it.
@@ -91,6 +114,58 @@ thread_local! {
     /// `generate()` promises waiting for their fall: ticket -> resolve.
     static WAITING: RefCell<Vec<(u32, js_sys::Function)>> = const { RefCell::new(Vec::new()) };
     static NEXT_TICKET: RefCell<u32> = const { RefCell::new(1) };
+    /// Other promises waiting for the app: ticket -> (resolve, reject).
+    static PROMISED: RefCell<Vec<(u32, js_sys::Function, js_sys::Function)>> = const { RefCell::new(Vec::new()) };
+}
+
+fn next_ticket() -> u32 {
+    NEXT_TICKET.with(|n| {
+        let t = *n.borrow();
+        *n.borrow_mut() = t + 1;
+        t
+    })
+}
+
+/// A promise that the app settles (`resolve` / `reject` with its ticket) after it has applied
+/// the command `make` gives for the ticket.
+fn promise(make: impl FnOnce(u32) -> Command) -> js_sys::Promise {
+    let ticket = next_ticket();
+    let mut make = Some(make);
+    js_sys::Promise::new(&mut |resolve, reject| {
+        PROMISED.with(|w| w.borrow_mut().push((ticket, resolve, reject)));
+        if let Some(m) = make.take() {
+            queue(m(ticket));
+        }
+    })
+}
+
+fn take_promised(ticket: u32) -> Option<(js_sys::Function, js_sys::Function)> {
+    PROMISED.with(|w| {
+        let mut w = w.borrow_mut();
+        w.iter().position(|(t, _, _)| *t == ticket).map(|i| {
+            let (_, a, b) = w.remove(i);
+            (a, b)
+        })
+    })
+}
+
+/// Resolves the promise holding `ticket` with `value`.
+pub fn resolve(ticket: u32, value: JsValue) {
+    if let Some((ok, _)) = take_promised(ticket) {
+        let _ = ok.call1(&JsValue::NULL, &value);
+    }
+}
+
+/// Rejects the promise holding `ticket` with an `Error` saying `why`.
+pub fn reject(ticket: u32, why: &str) {
+    if let Some((_, fail)) = take_promised(ticket) {
+        let _ = fail.call1(&JsValue::NULL, &js_sys::Error::new(why).into());
+    }
+}
+
+/// Resolves the promise holding `ticket` with a serialised value.
+pub fn resolve_with(ticket: u32, value: &impl Serialize) {
+    resolve(ticket, to_js(value));
 }
 
 /// A value for JavaScript: plain objects and numbers, `null` for what is missing (as JSON).
@@ -160,6 +235,28 @@ struct CameraArgs {
     yaw: Option<f32>,
     pitch: Option<f32>,
     distance: Option<f32>,
+}
+
+/// The options of `export`, `still` and `record`.
+#[derive(Deserialize, Default)]
+struct OutArgs {
+    fps: Option<f32>,
+    #[serde(default)]
+    download: bool,
+}
+
+impl OutArgs {
+    fn of(v: JsValue) -> Option<OutArgs> {
+        if v.is_undefined() || v.is_null() {
+            return Some(OutArgs::default());
+        }
+        serde_wasm_bindgen::from_value::<OutArgs>(v).ok()
+    }
+}
+
+/// A promise rejected at once: a call whose arguments are of the wrong kind.
+fn refused(why: &str) -> js_sys::Promise {
+    js_sys::Promise::reject(&js_sys::Error::new(why).into())
 }
 
 /// `setLock`'s argument.
@@ -305,15 +402,71 @@ impl FallgenApi {
         PUBLISHED.with(|p| p.borrow().link.clone())
     }
 
+    /// The 24 joints' world positions (metres, Y up) of the body on screen at `t` seconds.
+    #[wasm_bindgen(js_name = jointsAt)]
+    pub fn joints_at(&self, t: JsValue) -> js_sys::Promise {
+        match finite(&t) {
+            Some(t) => promise(|ticket| Command::JointsAt(t as f32, ticket)),
+            None => refused("jointsAt(seconds): a number"),
+        }
+    }
+
+    /// The clip on screen as a file: `"glb"`, `"bvh"` or `"npz"`; `{fps, download}` (30 fps,
+    /// no download by default). Resolves with the bytes.
+    pub fn export(&self, format: JsValue, options: JsValue) -> js_sys::Promise {
+        match (format.as_string(), OutArgs::of(options)) {
+            (Some(format), Some(o)) => promise(|ticket| Command::Export {
+                format,
+                fps: o.fps,
+                delivery: super::studio::Delivery { ticket: Some(ticket), download: o.download },
+            }),
+            _ => refused("export(format, {fps, download}): format is \"glb\", \"bvh\" or \"npz\""),
+        }
+    }
+
+    /// A PNG of the view; `{download}`. Resolves with the bytes.
+    pub fn still(&self, options: JsValue) -> js_sys::Promise {
+        match OutArgs::of(options) {
+            Some(o) => promise(|ticket| {
+                Command::Still(super::studio::Delivery { ticket: Some(ticket), download: o.download })
+            }),
+            None => refused("still({download})"),
+        }
+    }
+
+    /// A WebM of the whole fall from its first frame, at the speed and camera on screen;
+    /// `{download}`. Resolves with the bytes when the fall has played.
+    pub fn record(&self, options: JsValue) -> js_sys::Promise {
+        match OutArgs::of(options) {
+            Some(o) => promise(|ticket| {
+                Command::Record(super::studio::Delivery { ticket: Some(ticket), download: o.download })
+            }),
+            None => refused("record({download})"),
+        }
+    }
+
+    #[wasm_bindgen(js_name = setMirror)]
+    pub fn set_mirror(&self, on: JsValue) -> bool {
+        queued(on.as_bool().map(Command::SetMirror))
+    }
+
+    /// How many falls side by side, 1 to 4.
+    #[wasm_bindgen(js_name = setVariations)]
+    pub fn set_variations(&self, n: JsValue) -> bool {
+        queued(finite(&n).filter(|n| *n >= 1.0).map(|n| Command::SetVariations(n.round() as usize)))
+    }
+
+    /// Keeps variation `k` (1 and on, left to right after the fall).
+    #[wasm_bindgen(js_name = keepVariation)]
+    pub fn keep_variation(&self, k: JsValue) -> bool {
+        queued(finite(&k).filter(|k| *k >= 1.0).map(|k| Command::KeepVariation(k.round() as usize)))
+    }
+
     /// A promise of the fall's timings, resolved when the fall is on screen.
     pub fn generate(&self, preset: JsValue) -> js_sys::Promise {
         let fragment = preset.as_string().unwrap_or_default();
         js_sys::Promise::new(&mut |resolve, _reject| {
-            let ticket = NEXT_TICKET.with(|n| {
-                let t = *n.borrow();
-                *n.borrow_mut() = t + 1;
-                t
-            });
+            let ticket = next_ticket();
             WAITING.with(|w| w.borrow_mut().push((ticket, resolve)));
             queue(Command::Generate(fragment.clone(), ticket));
         })

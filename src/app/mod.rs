@@ -12,6 +12,7 @@ mod page;
 mod panels;
 mod score;
 mod state;
+mod studio;
 mod timeline;
 mod viewport;
 
@@ -86,7 +87,16 @@ pub struct FallgenApp {
     /// The generated fall as the model made it, before settling on the floor, and the body
     /// the clip on screen is settled for.
     raw_fall: Option<Clip>,
-    settled_for: Option<BodyKind>,
+    settled_for: Option<(BodyKind, bool)>,
+    /// The frame rate files are exported at.
+    export_fps: f32,
+    /// A WebM recording under way.
+    recording: Option<studio::Recording>,
+    /// How many falls the view shows side by side (1: the fall alone), the variations drawn
+    /// beside the fall, and what they were drawn for.
+    variation_count: usize,
+    variations: Vec<studio::Variation>,
+    variations_key: String,
     /// Where the user wants the model to run.
     inference: Inference,
     /// The page's WebGPU device (eframe's), when the view runs on WebGPU.
@@ -223,6 +233,11 @@ impl FallgenApp {
             chosen_clip: false,
             raw_fall: None,
             settled_for: None,
+            export_fps: studio::DEFAULT_EXPORT_FPS,
+            recording: None,
+            variation_count: 1,
+            variations: Vec::new(),
+            variations_key: String::new(),
             inference,
             webgpu,
         };
@@ -285,9 +300,11 @@ impl eframe::App for FallgenApp {
         }
 
         self.generation_step();
-        if self.raw_fall.is_some() && self.settled_for != Some(self.body) {
+        if self.raw_fall.is_some() && self.settled_for != Some((self.body, self.preset.mirror)) {
             self.settle();
         }
+        self.recording_step();
+        self.refresh_variations();
         let before = self.preset.clone();
         egui::Panel::left("side")
             .resizable(false)
@@ -319,7 +336,12 @@ impl eframe::App for FallgenApp {
         self.frames_drawn += 1;
         js_api::publish_state(self.state());
         let generating = self.generator.as_ref().is_some_and(generator::Generator::busy) || self.stale;
-        if self.playback.playing || !self.loading.is_empty() || self.fetching.is_some() || generating {
+        if self.playback.playing
+            || !self.loading.is_empty()
+            || self.fetching.is_some()
+            || generating
+            || self.recording.is_some()
+        {
             ctx.request_repaint();
         }
     }

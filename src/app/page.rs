@@ -144,6 +144,9 @@ fn on_panic(info: &std::panic::PanicHookInfo) {
     }
 }
 
+/// The id of the page's canvas (www/index.html).
+pub(super) const CANVAS_ID: &str = "fallgen_canvas";
+
 /// Starts the app on the page's `#fallgen_canvas`.
 pub fn start() {
     let generation = web_sys::window()
@@ -157,7 +160,7 @@ pub fn start() {
     wasm_bindgen_futures::spawn_local(async {
         let canvas = web_sys::window()
             .and_then(|w| w.document())
-            .and_then(|d| d.get_element_by_id("fallgen_canvas"))
+            .and_then(|d| d.get_element_by_id(CANVAS_ID))
             .and_then(|e| e.dyn_into::<web_sys::HtmlCanvasElement>().ok());
         let Some(canvas) = canvas else {
             set_status("fallgen: the page has no canvas #fallgen_canvas");

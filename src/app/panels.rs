@@ -4,7 +4,7 @@
 use eframe::egui_wgpu;
 use egui::{Color32, RichText};
 
-use super::{BACKGROUND, FallgenApp, Inference, loader, score, timeline, viewport};
+use super::{BACKGROUND, FallgenApp, Inference, loader, score, studio, timeline, viewport};
 use crate::figures::camera::OrbitCamera;
 use crate::motion::body::BodyKind;
 use crate::motion::kinematics::forward;
@@ -29,6 +29,10 @@ impl FallgenApp {
         }
         ui.separator();
         self.score_section(ui);
+        ui.separator();
+        egui::CollapsingHeader::new(RichText::new("Studio").strong())
+            .default_open(true)
+            .show(ui, |ui| self.studio_section(ui));
         ui.separator();
         egui::CollapsingHeader::new(RichText::new("Motion on screen").strong())
             .default_open(false)
@@ -124,6 +128,68 @@ impl FallgenApp {
         );
     }
 
+    /// Variations, mirror, files and recordings.
+    pub(super) fn studio_section(&mut self, ui: &mut egui::Ui) {
+        let generated = self.clip.source == crate::motion::clip::ClipSource::Generated;
+        ui.horizontal(|ui| {
+            ui.label("side by side");
+            let mut n = self.variation_count;
+            for k in 1..=viewport::MAX_FIGURES {
+                ui.radio_value(&mut n, k, k.to_string());
+            }
+            if n != self.variation_count {
+                self.set_variations(n);
+            }
+        });
+        if !self.variations.is_empty() {
+            let mut keep = None;
+            ui.horizontal(|ui| {
+                ui.label("keep");
+                for k in 1..=self.variations.len() {
+                    if ui.button(format!("{}", k + 1)).on_hover_text("its seeds become the fall's").clicked()
+                    {
+                        keep = Some(k);
+                    }
+                }
+            });
+            if let Some(k) = keep {
+                self.keep_variation(k);
+            }
+            ui.label(RichText::new("or click a figure in the view").small().weak());
+        } else if self.variation_count > 1 && !generated {
+            ui.label(RichText::new("variations are drawn for a generated fall").small().weak());
+        }
+        let mut mirror = self.preset.mirror;
+        ui.checkbox(&mut mirror, "mirror (left and right swapped)");
+        self.preset.mirror = mirror;
+        ui.horizontal(|ui| {
+            ui.label("files at");
+            ui.add(egui::DragValue::new(&mut self.export_fps).range(1.0..=120.0).speed(1.0).suffix(" fps"));
+        });
+        let fps = self.export_fps;
+        ui.horizontal(|ui| {
+            for format in ["glb", "bvh", "npz"] {
+                if ui.button(format!(".{format}")).clicked() {
+                    self.export(format, fps, studio::Delivery::DOWNLOAD);
+                }
+            }
+            if ui.button("PNG").on_hover_text("the view as it is now").clicked() {
+                self.still(studio::Delivery::DOWNLOAD);
+            }
+            let recording = self.recording.is_some();
+            ui.add_enabled_ui(!recording, |ui| {
+                if ui
+                    .button(if recording { "recording…" } else { "WebM" })
+                    .on_hover_text("the whole fall, as the view shows it")
+                    .clicked()
+                {
+                    self.record(studio::Delivery::DOWNLOAD);
+                }
+            });
+        });
+        ui.label(RichText::new(format!("{}.glb", self.file_stem())).small().weak());
+    }
+
     pub(super) fn motion_section(&mut self, ui: &mut egui::Ui) {
         ui.strong("Motion");
         ui.label(&self.clip.name);
@@ -215,10 +281,36 @@ impl FallgenApp {
         let rest = shown.map_or_else(crate::motion::kinematics::RestSkeleton::reference, |b| b.rest.clone());
         let pose = self.clip.sample_for_body(self.playback.time, rest.pelvis_height());
         let fk = forward(&rest, &pose);
-        self.camera.track(fk.positions[0]);
+        let figures = self.variation_figures(&rest, self.playback.time);
+        // The middle of the row of figures.
+        let centre = figures.iter().fold(fk.positions[0], |a, f| a + f.1[0]) / (1 + figures.len()) as f32;
+        self.camera.track(centre);
+        let view_proj = self.camera.view_proj(size.x / size.y);
+        let mut keep = None;
+        if response.clicked()
+            && !figures.is_empty()
+            && let Some(at) = response.interact_pointer_pos()
+        {
+            // The figure whose pelvis is drawn nearest the click.
+            let on_screen = |p: glam::Vec3| {
+                let c = view_proj.project_point3(p);
+                egui::pos2(rect.left() + (c.x + 1.0) * 0.5 * size.x, rect.top() + (1.0 - c.y) * 0.5 * size.y)
+            };
+            let nearest = std::iter::once(fk.positions[0])
+                .chain(figures.iter().map(|f| f.1[0]))
+                .map(|p| on_screen(p).distance(at))
+                .enumerate()
+                .min_by(|a, b| a.1.total_cmp(&b.1));
+            if let Some((k, d)) = nearest
+                && k > 0
+                && d < size.y * 0.25
+            {
+                keep = Some(k);
+            }
+        }
         let skin = fk.skinning_matrices(&rest);
-        let callback = viewport::SceneCallback::new(
-            self.camera.view_proj(size.x / size.y),
+        let mut callback = viewport::SceneCallback::new(
+            view_proj,
             self.camera.eye(),
             &skin,
             &fk.positions,
@@ -226,12 +318,18 @@ impl FallgenApp {
             BACKGROUND,
             shown.map(|_| self.body),
         );
+        for (skin, joints, color) in &figures {
+            callback.add_figure(skin, joints, *color);
+        }
         ui.painter().add(egui_wgpu::Callback::new_paint_callback(rect, callback));
         if shown.is_none() && !self.loading.is_empty() {
             ui.put(
                 egui::Rect::from_center_size(rect.center(), egui::vec2(160.0, 30.0)),
                 egui::Label::new("loading body…"),
             );
+        }
+        if let Some(k) = keep {
+            self.keep_variation(k);
         }
     }
 

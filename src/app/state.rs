@@ -46,6 +46,19 @@ pub struct State {
     pub reading: Vec<Reading>,
     pub first_fall_ms: Option<f64>,
     pub locks: Vec<bool>,
+    /// What an export of the clip on screen is called (without extension).
+    pub file_name: String,
+    pub mirror: bool,
+    /// The variations beside the fall, left to right.
+    pub variations: Vec<VariationState>,
+    pub recording: bool,
+    pub export_fps: f32,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct VariationState {
+    pub seeds: Vec<u64>,
+    pub frames: usize,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -198,6 +211,15 @@ impl FallgenApp {
             reading: self.readings_shown(),
             first_fall_ms: self.first_fall_ms,
             locks: self.locks.clone(),
+            file_name: self.file_stem(),
+            mirror: self.preset.mirror,
+            variations: self
+                .variations
+                .iter()
+                .map(|v| VariationState { seeds: v.seeds.clone(), frames: v.clip.frame_count() })
+                .collect(),
+            recording: self.recording.is_some(),
+            export_fps: self.export_fps,
         }
     }
 

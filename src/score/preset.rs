@@ -337,7 +337,8 @@ impl Preset {
             self.seeds.iter().map(ToString::to_string).collect::<Vec<_>>().join(".")
         ));
         if self.durations.iter().any(Option::is_some) {
-            let d: Vec<String> = self.durations.iter().map(|d| d.map_or("auto".into(), trim_number)).collect();
+            let d: Vec<String> =
+                self.durations.iter().map(|d| d.map_or("auto".into(), trim_number)).collect();
             parts.push(format!("dur-{}", d.join(",")));
         }
         if self.temperature != 1.0 {
@@ -351,9 +352,7 @@ impl Preset {
         }
         let stem = parts.join("_");
         // Only what every file system takes.
-        stem.chars()
-            .map(|c| if c.is_ascii_alphanumeric() || "._,-".contains(c) { c } else { '_' })
-            .collect()
+        stem.chars().map(|c| if c.is_ascii_alphanumeric() || "._,-".contains(c) { c } else { '_' }).collect()
     }
 
     /// Frames of each phase at `fps` (`None`: the data's typical length).

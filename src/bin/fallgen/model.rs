@@ -333,10 +333,8 @@ fn generate(
     let clip = fallgen::vae::inference::settle(&raw, &b);
     let out_name = out.display().to_string();
     // The preset in a .glb, so the file leads back to its link.
-    let export = fallgen::motion::formats::Export {
-        fps,
-        extras: serde_json::json!({ "preset": preset.fragment(o) }),
-    };
+    let export =
+        fallgen::motion::formats::Export { fps, extras: serde_json::json!({ "preset": preset.fragment(o) }) };
     let bytes = fallgen::motion::formats::save_motion(&out_name, &clip, &b, kind, &export)?;
     args::write(out, bytes)?;
     say!("{}: {} frames at {} fps -> {out_name}", clip.name, clip.frame_count(), clip.fps);

@@ -43,13 +43,21 @@ impl Chunk {
         self.accessors.len() - 1
     }
 
-    fn floats(&mut self, values: &[f32], kind: &str, count: usize, target: Option<u32>, bounds: bool) -> usize {
+    fn floats(
+        &mut self,
+        values: &[f32],
+        kind: &str,
+        count: usize,
+        target: Option<u32>,
+        bounds: bool,
+    ) -> usize {
         let mut a = json!({ "componentType": FLOAT, "count": count, "type": kind });
         if bounds {
             // Per component, as the format asks for positions and animation times.
             let n = values.len() / count.max(1);
-            let lo: Vec<f32> =
-                (0..n).map(|c| values.iter().skip(c).step_by(n).copied().fold(f32::INFINITY, f32::min)).collect();
+            let lo: Vec<f32> = (0..n)
+                .map(|c| values.iter().skip(c).step_by(n).copied().fold(f32::INFINITY, f32::min))
+                .collect();
             let hi: Vec<f32> = (0..n)
                 .map(|c| values.iter().skip(c).step_by(n).copied().fold(f32::NEG_INFINITY, f32::max))
                 .collect();
@@ -88,7 +96,7 @@ pub fn write(
     let mut c = Chunk::default();
 
     // The body: rest-pose skin, SMPL's joint indices (the skin's joints are in SMPL order).
-    let positions: Vec<f32> = body.positions.iter().flat_map(|p| p.to_array()).collect();
+    let positions: Vec<f32> = body.positions.iter().flat_map(Vec3::to_array).collect();
     let normals: Vec<f32> = body.normals.iter().flat_map(|n| n.normalize_or(Vec3::Y).to_array()).collect();
     let joints: Vec<u8> = body.joints.iter().flatten().copied().collect();
     let weights: Vec<f32> = body.weights.iter().flatten().copied().collect();
@@ -108,9 +116,8 @@ pub fn write(
         json!({ "componentType": UNSIGNED_INT, "count": body.indices.len(), "type": "SCALAR" }),
     );
     // Rest frames are axis-aligned, so a joint's bind matrix is its rest position alone.
-    let bind: Vec<f32> = (0..JOINT_COUNT)
-        .flat_map(|j| Mat4::from_translation(-body.rest.joints[j]).to_cols_array())
-        .collect();
+    let bind: Vec<f32> =
+        (0..JOINT_COUNT).flat_map(|j| Mat4::from_translation(-body.rest.joints[j]).to_cols_array()).collect();
     let inverse_bind = c.floats(&bind, "MAT4", JOINT_COUNT, None, false);
 
     // The animation: one time line for every channel.
@@ -217,21 +224,22 @@ pub fn read(file: &str, bytes: &[u8]) -> Result<Clip, FormatError> {
     for n in document.nodes() {
         node_joint[n.index()] = n.name().and_then(crate::motion::skeleton::joint_index);
     }
-    let anim = document
-        .animations()
-        .next()
-        .ok_or_else(|| format("animations", "the file has a body but no animation: nothing to play".into()))?;
+    let anim = document.animations().next().ok_or_else(|| {
+        format("animations", "the file has a body but no animation: nothing to play".into())
+    })?;
     let mut rotations: [Option<(Vec<f32>, Vec<glam::Quat>)>; JOINT_COUNT] = Default::default();
     let mut pelvis: Option<(Vec<f32>, Vec<Vec3>)> = None;
     for (c, ch) in anim.channels().enumerate() {
         let Some(j) = node_joint[ch.target().node().index()] else { continue };
         let place = format!("animation channel {c}");
         let r = ch.reader(|_| blob.as_deref());
-        let times: Vec<f32> = r.read_inputs().ok_or_else(|| format(&place, "its times cannot be read".into()))?.collect();
+        let times: Vec<f32> =
+            r.read_inputs().ok_or_else(|| format(&place, "its times cannot be read".into()))?.collect();
         if times.len() > MAX_FRAMES {
             return Err(format(&place, format!("{} keys; at most {MAX_FRAMES} are read", times.len())));
         }
-        if times.is_empty() || times.windows(2).any(|w| !(w[1] > w[0])) || times.iter().any(|t| !t.is_finite()) {
+        if times.is_empty() || times.windows(2).any(|w| w[1] <= w[0]) || times.iter().any(|t| !t.is_finite())
+        {
             return Err(format(&place, "its times must be finite and strictly increasing".into()));
         }
         match r.read_outputs() {
@@ -245,7 +253,10 @@ pub fn read(file: &str, bytes: &[u8]) -> Result<Clip, FormatError> {
             Some(gltf::animation::util::ReadOutputs::Translations(t)) if j == 0 => {
                 let t: Vec<Vec3> = t.map(Vec3::from_array).collect();
                 if t.len() != times.len() {
-                    return Err(format(&place, format!("{} translations for {} times", t.len(), times.len())));
+                    return Err(format(
+                        &place,
+                        format!("{} translations for {} times", t.len(), times.len()),
+                    ));
                 }
                 pelvis = Some((times, t));
             }
@@ -253,14 +264,25 @@ pub fn read(file: &str, bytes: &[u8]) -> Result<Clip, FormatError> {
         }
     }
     // The key rate: the densest channel's, which `write` gives every channel.
-    let keys = rotations.iter().flatten().map(|(t, _)| t).chain(pelvis.iter().map(|(t, _)| t)).max_by_key(|t| t.len());
+    let keys = rotations
+        .iter()
+        .flatten()
+        .map(|(t, _)| t)
+        .chain(pelvis.iter().map(|(t, _)| t))
+        .max_by_key(|t| t.len());
     let Some(keys) = keys.filter(|t| t.len() >= 2) else {
-        return Err(format("animation", "no joint of SMPL's skeleton is animated over two keys or more".into()));
+        return Err(format(
+            "animation",
+            "no joint of SMPL's skeleton is animated over two keys or more".into(),
+        ));
     };
     let span = keys[keys.len() - 1] - keys[0];
     let fps = (keys.len() - 1) as f32 / span;
     if !(super::MIN_FPS..=super::MAX_FPS).contains(&fps) {
-        return Err(format("animation", format!("{fps} keys a second is outside {}-{} fps", super::MIN_FPS, super::MAX_FPS)));
+        return Err(format(
+            "animation",
+            format!("{fps} keys a second is outside {}-{} fps", super::MIN_FPS, super::MAX_FPS),
+        ));
     }
     let frames = keys.len();
     let start = keys[0];
@@ -286,11 +308,11 @@ pub fn read(file: &str, bytes: &[u8]) -> Result<Clip, FormatError> {
     for f in 0..frames {
         let t = start + f as f32 / fps;
         clip.rotations.push(std::array::from_fn(|j| match &rotations[j] {
-            Some((times, q)) => at(times, q, t, |a, b, s| a.slerp(b, s)).normalize(),
+            Some((times, q)) => at(times, q, t, glam::Quat::slerp).normalize(),
             None => glam::Quat::IDENTITY,
         }));
         clip.trans.push(match &pelvis {
-            Some((times, p)) => at(times, p, t, |a, b, s| a.lerp(b, s)) - rest_pelvis,
+            Some((times, p)) => at(times, p, t, Vec3::lerp) - rest_pelvis,
             None => Vec3::ZERO,
         });
     }
@@ -301,7 +323,12 @@ pub fn read(file: &str, bytes: &[u8]) -> Result<Clip, FormatError> {
 
 /// The phases `write` keeps in the animation's extras, back in frames; none when they are
 /// missing or do not fit the clip (a file's extras are a courtesy, not a contract).
-fn phases_from_extras(extras: Option<&str>, fps: f32, start: f32, frames: usize) -> Vec<crate::motion::clip::PhaseSpan> {
+fn phases_from_extras(
+    extras: Option<&str>,
+    fps: f32,
+    start: f32,
+    frames: usize,
+) -> Vec<crate::motion::clip::PhaseSpan> {
     #[derive(serde::Deserialize)]
     struct Extras {
         phases: Vec<Phase>,
@@ -401,7 +428,7 @@ mod tests {
         let body = body();
         let clip = crate::motion::demo::demo_clip();
         let bytes = write("demo.glb", &clip, &body, 30.0, json!({})).unwrap();
-        let back = super::read("demo.glb", &bytes).unwrap();
+        let back = read("demo.glb", &bytes).unwrap();
         let want = clip.resample(30.0).for_body(body.rest.pelvis_height());
         assert_eq!(back.frame_count(), want.frame_count());
         assert_eq!(back.fps, 30.0);
@@ -419,7 +446,7 @@ mod tests {
         }
         // The shipped body alone has no animation: said so.
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/data/bodies/male.glb");
-        let e = super::read("male.glb", &std::fs::read(path).unwrap()).unwrap_err();
+        let e = read("male.glb", &std::fs::read(path).unwrap()).unwrap_err();
         assert!(e.to_string().contains("no animation"), "{e}");
     }
 

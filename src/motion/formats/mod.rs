@@ -80,7 +80,11 @@ pub fn save_motion(
 ) -> Result<Vec<u8>, FormatError> {
     let ext = name.rsplit('.').next().unwrap_or("").to_ascii_lowercase();
     if let Some(fps) = export.fps.filter(|f| !(MIN_FPS..=MAX_FPS).contains(f)) {
-        return Err(FormatError::new(name, "frame rate", format!("{fps} fps is outside {MIN_FPS}-{MAX_FPS} fps")));
+        return Err(FormatError::new(
+            name,
+            "frame rate",
+            format!("{fps} fps is outside {MIN_FPS}-{MAX_FPS} fps"),
+        ));
     }
     let at_rate = || match export.fps {
         Some(fps) if fps != clip.fps => std::borrow::Cow::Owned(clip.resample(fps)),
