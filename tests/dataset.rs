@@ -138,24 +138,41 @@ fn the_shipped_joint_maps_name_only_smpl_joints() {
 
 #[test]
 fn corrupted_motion_files_give_errors_and_never_panic() {
-    // Thousands of random corruptions of a real BVH and a real npz: each either reads or fails
+    // Random corruptions of a real BVH, a real npz and an exported glb: each either reads or fails
     // with a message that names the file; none panics.
     let bvh = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/trial_003.bvh")).unwrap();
     let npz = std::fs::read(dir().join("trial_000.npz")).unwrap();
+    // A fall as the page exports it; corrupted within its JSON chunk, where the structure is.
+    let body = fallgen::dataset::load_body(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/data/bodies/male.glb"
+    )))
+    .unwrap();
+    let glb = fallgen::motion::formats::glb::write(
+        "x.glb",
+        &fallgen::motion::demo::demo_clip(),
+        &body,
+        15.0,
+        serde_json::json!({}),
+    )
+    .unwrap();
+    let json_end = 20 + u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
     let mut rng = fallgen::rng::Rng::new(99);
-    for (name, good) in [("x.bvh", &bvh), ("x.npz", &npz)] {
+    for (name, good, span) in
+        [("x.bvh", &bvh, bvh.len()), ("x.npz", &npz, npz.len()), ("x.glb", &glb, json_end)]
+    {
         for _ in 0..300 {
             let mut bytes = good.clone();
             match rng.below(3) {
                 0 => bytes.truncate(rng.below(bytes.len())),
                 1 => {
                     for _ in 0..1 + rng.below(8) {
-                        let i = rng.below(bytes.len());
+                        let i = rng.below(span);
                         bytes[i] = rng.below(256) as u8;
                     }
                 }
                 _ => {
-                    let i = rng.below(bytes.len());
+                    let i = rng.below(span);
                     let junk: Vec<u8> =
                         (0..rng.below(64)).map(|_| b" 0123456789.-e{}\nabc"[rng.below(20)]).collect();
                     bytes.splice(i..i, junk);

@@ -278,7 +278,9 @@ impl eframe::App for FallgenApp {
         for c in commands {
             self.apply(c, &ctx);
         }
-        let dt = ctx.input(|i| i.unstable_dt).min(0.1);
+        // A recording follows the clock (its video is in real time); otherwise a slow frame
+        // does not jump the fall ahead.
+        let dt = ctx.input(|i| i.unstable_dt).min(if self.recording.is_some() { 1.0 } else { 0.1 });
         self.playback.advance(dt, self.clip.duration());
         let duration = self.clip.duration();
         if !ctx.egui_wants_keyboard_input() {

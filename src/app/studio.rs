@@ -96,7 +96,6 @@ pub struct Recording {
     looping: bool,
     /// Frames drawn since the fall ended (a few, so the last pose is in the video).
     tail: u32,
-    _data: Closure<dyn FnMut(web_sys::BlobEvent)>,
 }
 
 /// A fall drawn beside the one on screen, with its seeds (the rest of its preset is the
@@ -236,7 +235,12 @@ impl FallgenApp {
         recorder.set_ondataavailable(Some(data.as_ref().unchecked_ref()));
         let name = format!("{}.webm", self.file_stem());
         let file = name.clone();
+        // The last data arrives after `stop()`, before the stop event: the data handler lives
+        // until then.
+        let handlers = recorder.clone();
         let stopped = Closure::once_into_js(move || {
+            handlers.set_ondataavailable(None);
+            drop(data);
             let sequence = js_sys::Array::new();
             for b in parts.borrow().iter() {
                 sequence.push(b);
@@ -254,7 +258,7 @@ impl FallgenApp {
         });
         recorder.set_onstop(Some(stopped.unchecked_ref()));
         recorder.start().map_err(|e| format!("the recording could not start ({e:?})"))?;
-        Ok(Recording { recorder, delivery, name, looping: self.playback.looping, tail: 0, _data: data })
+        Ok(Recording { recorder, delivery, name, looping: self.playback.looping, tail: 0 })
     }
 
     /// Ends the recording once the fall has played to its end (and a few frames more).
