@@ -143,11 +143,8 @@ fn corrupted_motion_files_give_errors_and_never_panic() {
     let bvh = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/trial_003.bvh")).unwrap();
     let npz = std::fs::read(dir().join("trial_000.npz")).unwrap();
     // A fall as the page exports it; corrupted within its JSON chunk, where the structure is.
-    let body = fallgen::dataset::load_body(std::path::Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/data/bodies/male.glb"
-    )))
-    .unwrap();
+    let body =
+        dataset::load_body(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/data/bodies/male.glb"))).unwrap();
     let glb = fallgen::motion::formats::glb::write(
         "x.glb",
         &fallgen::motion::demo::demo_clip(),

@@ -71,8 +71,58 @@ impl Ontology {
 
     pub fn from_json(text: &str) -> Result<Ontology, OntologyError> {
         let o: Ontology = serde_json::from_str(text).map_err(|e| OntologyError::Invalid(e.to_string()))?;
+        o.validate()?;
+        Ok(o)
+    }
+
+    /// Most phases, groups a phase and values a group an ontology may have: a score a person
+    /// reads, not a file's claim to be trusted.
+    pub const MAX_PHASES: usize = 8;
+    pub const MAX_GROUPS: usize = 8;
+    pub const MAX_VALUES: usize = 32;
+
+    /// Checks what an ontology from a file (the data's, or a weights file's) must hold: phases,
+    /// groups and values named once each, within the limits, in names a link can carry
+    /// (letters, digits, `_` and `-`).
+    pub fn validate(&self) -> Result<(), OntologyError> {
+        let o = self;
         if o.phases.is_empty() {
             return Err(OntologyError::Invalid("no phases".into()));
+        }
+        if o.phases.len() > Self::MAX_PHASES {
+            return Err(OntologyError::Invalid(format!(
+                "{} phases; at most {}",
+                o.phases.len(),
+                Self::MAX_PHASES
+            )));
+        }
+        let names = o.phases.iter().flat_map(|p| {
+            std::iter::once(&p.name).chain(
+                p.groups
+                    .iter()
+                    .flat_map(|g| std::iter::once(&g.name).chain(g.values.iter().map(|v| &v.name))),
+            )
+        });
+        for n in names {
+            if n.is_empty()
+                || n.len() > 40
+                || !n.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+            {
+                return Err(OntologyError::Invalid(format!(
+                    "the name '{n}' is not 1 to 40 letters, digits, '_' or '-' (a link carries it)"
+                )));
+            }
+        }
+        for p in &o.phases {
+            if p.groups.len() > Self::MAX_GROUPS || p.groups.iter().any(|g| g.values.len() > Self::MAX_VALUES)
+            {
+                return Err(OntologyError::Invalid(format!(
+                    "phase '{}' has more than {} groups or a group of more than {} values",
+                    p.name,
+                    Self::MAX_GROUPS,
+                    Self::MAX_VALUES
+                )));
+            }
         }
         let mut seen = std::collections::HashSet::new();
         for p in &o.phases {
@@ -96,7 +146,7 @@ impl Ontology {
                 }
             }
         }
-        Ok(o)
+        Ok(())
     }
 
     pub fn phase_index(&self, name: &str) -> Option<usize> {

@@ -70,15 +70,43 @@ impl Weights {
         bin: Vec<u8>,
         device: &Device,
     ) -> Result<Weights, VaeError> {
+        Weights::read_pair(meta_name, meta_text, bin_name, bin, device, Some(&Ontology::falls()))
+    }
+
+    /// As `from_bytes`, for a model a person trained on an ontology of their own (the page's
+    /// *open model*): the file's ontology is checked for what a score needs, not compared
+    /// with this build's.
+    pub fn from_bytes_any_ontology(
+        meta_name: &str,
+        meta_text: &str,
+        bin_name: &str,
+        bin: Vec<u8>,
+        device: &Device,
+    ) -> Result<Weights, VaeError> {
+        Weights::read_pair(meta_name, meta_text, bin_name, bin, device, None)
+    }
+
+    fn read_pair(
+        meta_name: &str,
+        meta_text: &str,
+        bin_name: &str,
+        bin: Vec<u8>,
+        device: &Device,
+        ours: Option<&Ontology>,
+    ) -> Result<Weights, VaeError> {
         let meta: WeightsMeta = parse_meta(meta_name, "fallgen weights", meta_text)?;
         if meta.format != FORMAT {
             return Err(VaeError::Version { file: meta_name.into(), found: meta.format, expected: FORMAT });
         }
-        let ours = Ontology::falls();
-        if meta.ontology != ours {
-            return Err(VaeError::Ontology { file: meta_name.into() });
+        match ours {
+            Some(o) if meta.ontology != *o => return Err(VaeError::Ontology { file: meta_name.into() }),
+            Some(_) => {}
+            None => meta.ontology.validate().map_err(|e| VaeError::Settings {
+                file: meta_name.into(),
+                what: format!("its ontology: {e}"),
+            })?,
         }
-        let groups = super::model::VaeConfig::groups_for(&ours, meta.baseline);
+        let groups = super::model::VaeConfig::groups_for(&meta.ontology, meta.baseline);
         if meta.groups != groups {
             return Err(VaeError::Groups { file: meta_name.into(), found: meta.groups, expected: groups });
         }
