@@ -136,6 +136,33 @@
     };
   }
 
+  /** The person's own models, kept in IndexedDB for offline use: id -> {name, json, bin}. */
+  const openModels = () => new Promise((ok, fail) => {
+    const r = indexedDB.open('fallgen-models', 1);
+    r.onupgradeneeded = () => r.result.createObjectStore('models');
+    r.onsuccess = () => ok(r.result);
+    r.onerror = () => fail(r.error);
+  });
+  const inStore = async (mode, act) => {
+    const db = await openModels();
+    try {
+      return await new Promise((ok, fail) => {
+        const t = db.transaction('models', mode);
+        const r = act(t.objectStore('models'));
+        t.oncomplete = () => ok(r.result);
+        t.onerror = () => fail(t.error);
+        t.onabort = () => fail(t.error ?? new Error('the store refused it (is the disk full?)'));
+      });
+    } finally {
+      db.close();
+    }
+  };
+  window.fallgenModels = {
+    put: (id, record) => inStore('readwrite', (s) => s.put(record, id)),
+    /** The record, or undefined when this browser does not keep the model. */
+    get: (id) => inStore('readonly', (s) => s.get(id)),
+  };
+
   window.fallgen = new Proxy({}, {
     get(_, name) {
       if (typeof name !== 'string' || name === 'then') return undefined;

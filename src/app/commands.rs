@@ -39,6 +39,11 @@ impl FallgenApp {
                     self.fetching = None;
                     self.show_clip(result);
                 }
+                loader::Arrival::OwnModel(result, ticket) => self.receive_own(*result, ticket),
+                loader::Arrival::KeptModel(id, result) => self.receive_kept(id, *result),
+                loader::Arrival::Notice(n) => self.notices.push(n),
+                // The shipped critic reads the shipped words only.
+                loader::Arrival::Critic(_) if self.ontology != crate::score::ontology::Ontology::falls() => {}
                 loader::Arrival::Critic(result) => match (*result, self.generator.as_mut()) {
                     (Ok(c), Some(g)) => {
                         let picks = self.preset.pick > 1;
@@ -59,18 +64,8 @@ impl FallgenApp {
                 },
                 loader::Arrival::Weights(result) => match *result {
                     Ok(w) => {
-                        self.generator = Some(generator::Generator::new(w));
-                        self.place_model();
-                        // Calls made while the model loaded: the last one is made, with the
-                        // preset it left; the ones before it are answered as replaced.
-                        let waiting = std::mem::take(&mut self.waiting_tickets);
-                        let last = waiting.last().copied();
-                        for &t in &waiting[..waiting.len().saturating_sub(1)] {
-                            self.answer_superseded(t, last.unwrap_or(t));
-                        }
-                        self.auto_run = last.is_none();
-                        self.start_run(last);
-                        self.publish_backend();
+                        self.install_model(w, None);
+                        self.after_model_arrived();
                     }
                     Err(e) => {
                         let e = report(&e);
@@ -89,6 +84,19 @@ impl FallgenApp {
                 },
             }
         }
+    }
+
+    /// The first model is here: the calls made while it loaded are answered (the last one is
+    /// made, with the preset it left; the ones before it are answered as replaced), or the
+    /// link's fall is made.
+    pub(super) fn after_model_arrived(&mut self) {
+        let waiting = std::mem::take(&mut self.waiting_tickets);
+        let last = waiting.last().copied();
+        for &t in &waiting[..waiting.len().saturating_sub(1)] {
+            self.answer_superseded(t, last.unwrap_or(t));
+        }
+        self.auto_run = last.is_none();
+        self.start_run(last);
     }
 
     /// Plays a new clip from its start, or says why it cannot and keeps the current one.
@@ -224,6 +232,8 @@ impl FallgenApp {
                 None => js_api::reject(ticket, &format!("the {} body has not loaded yet", self.body.name())),
             },
             SetMirror(on) => self.preset.mirror = on,
+            OpenModel(files, ticket) => super::models::open_files(files, &self.inbox, ctx, Some(ticket)),
+            UseShippedModel => self.use_shipped_model(),
             SetVariations(n) => self.set_variations(n),
             KeepVariation(k) => self.keep_variation(k),
             SetInference(name) => match Inference::parse(&name) {

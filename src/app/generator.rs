@@ -141,6 +141,11 @@ impl Generator {
             .collect()
     }
 
+    /// The critic, taken out (to go with a model that reads the same words).
+    pub fn take_critic(&mut self) -> Option<Critic> {
+        self.critic.take()
+    }
+
     /// What the critic read in the last finished run.
     pub fn readings(&self) -> &[PhaseReading] {
         &self.readings

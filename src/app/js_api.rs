@@ -30,6 +30,9 @@
 //! await fallgen.still({download: false})    // a PNG of the view (Uint8Array)
 //! await fallgen.record({download: false})   // a WebM of the whole fall as the view shows it
 //! fallgen.setMirror(true); fallgen.setVariations(4); fallgen.keepVariation(2);
+//! await fallgen.openModel({name: "mine", json: "{...}", bin: new Uint8Array(...)})
+//!                        // {model: "own-1a2b3c4d", name}; refused with the reason
+//! fallgen.useShippedModel();
 //! ```
 
 use std::cell::RefCell;
@@ -90,6 +93,10 @@ pub enum Command {
     SetVariations(usize),
     /// Keep variation k (1 and on): its seeds become the fall's.
     KeepVariation(usize),
+    /// Open files given together as a model's pair (name, bytes), for ticket `.1`.
+    OpenModel(Vec<(String, Vec<u8>)>, u32),
+    /// Back to the model the page ships with.
+    UseShippedModel,
 }
 
 /// What the page's API reads, as the app last published it.
@@ -252,6 +259,16 @@ impl OutArgs {
         }
         serde_wasm_bindgen::from_value::<OutArgs>(v).ok()
     }
+}
+
+/// `openModel`'s argument: a model's two files.
+#[derive(Deserialize)]
+struct ModelArgs {
+    #[serde(default)]
+    name: Option<String>,
+    json: String,
+    #[serde(with = "serde_wasm_bindgen::preserve")]
+    bin: js_sys::Uint8Array,
 }
 
 /// A promise rejected at once: a call whose arguments are of the wrong kind.
@@ -443,6 +460,29 @@ impl FallgenApi {
             }),
             None => refused("record({download})"),
         }
+    }
+
+    /// A model made by `fallgen train`: `{name, json (its .json's text), bin (its .bin's
+    /// bytes)}`. Resolves with `{model, name}` once it is the model; rejects with the reason
+    /// (the model in use stays).
+    #[wasm_bindgen(js_name = openModel)]
+    pub fn open_model(&self, v: JsValue) -> js_sys::Promise {
+        match serde_wasm_bindgen::from_value::<ModelArgs>(v) {
+            Ok(m) => {
+                let name = m.name.unwrap_or_else(|| "model".into());
+                let files = vec![
+                    (format!("{name}.json"), m.json.into_bytes()),
+                    (format!("{name}.bin"), m.bin.to_vec()),
+                ];
+                promise(|ticket| Command::OpenModel(files, ticket))
+            }
+            Err(_) => refused("openModel({name, json, bin}): json is the .json's text, bin the .bin's bytes"),
+        }
+    }
+
+    #[wasm_bindgen(js_name = useShippedModel)]
+    pub fn use_shipped_model(&self) -> bool {
+        queued(Some(Command::UseShippedModel))
     }
 
     #[wasm_bindgen(js_name = setMirror)]

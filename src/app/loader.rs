@@ -50,6 +50,12 @@ pub enum Arrival {
     /// The critic that reads each generated phase (after the weights: the first fall does not
     /// wait for it).
     Critic(Box<Result<crate::vae::critic::CriticWeights, LoadError>>),
+    /// A model the person opened (and the `openModel()` call that opened it, if any).
+    OwnModel(Box<Result<super::models::OwnModel, String>>, Option<u32>),
+    /// The model a link names, from this browser's store (`None`: not kept here).
+    KeptModel(String, Box<Result<Option<super::models::OwnModel>, String>>),
+    /// Something to tell the person.
+    Notice(String),
 }
 
 pub type Inbox = Rc<RefCell<Vec<Arrival>>>;
@@ -83,7 +89,7 @@ fn describe(e: &JsValue) -> String {
         .unwrap_or_else(|| format!("{e:?}"))
 }
 
-fn deliver(inbox: &Inbox, ctx: &egui::Context, a: Arrival) {
+pub(super) fn deliver(inbox: &Inbox, ctx: &egui::Context, a: Arrival) {
     inbox.borrow_mut().push(a);
     ctx.request_repaint();
 }
@@ -166,15 +172,20 @@ pub fn open_bytes(name: &str, bytes: &[u8]) -> Result<Clip, LoadError> {
     Ok(clip)
 }
 
-/// Reads a file dropped on the page.
-pub fn open_dropped(file: egui::DroppedFileHandle, inbox: Inbox, ctx: egui::Context) {
+/// Reads files dropped on the page together (a model's pair, or motion files).
+pub fn open_dropped(files: Vec<egui::DroppedFileHandle>, inbox: Inbox, ctx: egui::Context) {
     wasm_bindgen_futures::spawn_local(async move {
-        let name = file.path().display().to_string();
-        let result = match file.bytes_async().await {
-            Ok(bytes) => open_bytes(&name, &bytes),
-            Err(e) => Err(LoadError::Read { name: name.clone(), what: e.to_string() }),
-        };
-        deliver(&inbox, &ctx, Arrival::Clip(result));
+        let mut read = Vec::new();
+        for file in files {
+            let name = file.path().display().to_string();
+            match file.bytes_async().await {
+                Ok(bytes) => read.push((name, bytes.to_vec())),
+                Err(e) => {
+                    deliver(&inbox, &ctx, Arrival::Clip(Err(LoadError::Read { name, what: e.to_string() })));
+                }
+            }
+        }
+        super::models::open_files(read, &inbox, &ctx, None);
     });
 }
 
@@ -188,18 +199,26 @@ pub fn install_file_input(inbox: Inbox, ctx: egui::Context) {
     let target = input.clone();
     let on_change = Closure::<dyn Fn()>::new(move || {
         let Some(files) = target.files() else { return };
-        for i in 0..files.length() {
-            let Some(file) = files.get(i) else { continue };
-            let (inbox, ctx) = (inbox.clone(), ctx.clone());
-            wasm_bindgen_futures::spawn_local(async move {
+        let chosen: Vec<web_sys::File> = (0..files.length()).filter_map(|i| files.get(i)).collect();
+        let (inbox, ctx) = (inbox.clone(), ctx.clone());
+        // Read together: two files chosen at once may be a model's pair.
+        wasm_bindgen_futures::spawn_local(async move {
+            let mut read = Vec::new();
+            for file in chosen {
                 let name = file.name();
-                let result = match JsFuture::from(file.array_buffer()).await {
-                    Ok(buf) => open_bytes(&name, &js_sys::Uint8Array::new(&buf).to_vec()),
-                    Err(e) => Err(LoadError::Read { name: name.clone(), what: describe(&e) }),
-                };
-                deliver(&inbox, &ctx, Arrival::Clip(result));
-            });
-        }
+                match JsFuture::from(file.array_buffer()).await {
+                    Ok(buf) => read.push((name, js_sys::Uint8Array::new(&buf).to_vec())),
+                    Err(e) => {
+                        deliver(
+                            &inbox,
+                            &ctx,
+                            Arrival::Clip(Err(LoadError::Read { name, what: describe(&e) })),
+                        );
+                    }
+                }
+            }
+            super::models::open_files(read, &inbox, &ctx, None);
+        });
         // The same file chosen again is a change too.
         target.set_value("");
     });

@@ -8,6 +8,7 @@ mod commands;
 mod generator;
 mod js_api;
 mod loader;
+mod models;
 mod page;
 mod panels;
 mod score;
@@ -97,6 +98,12 @@ pub struct FallgenApp {
     variation_count: usize,
     variations: Vec<studio::Variation>,
     variations_key: String,
+    /// The name of the person's own model, while it is the one in use.
+    own_model: Option<String>,
+    /// The link's fragment, kept to be read over the ontology of the model that loads (a link
+    /// that names a model of its own words).
+    pending_fragment: Option<String>,
+    egui_ctx: egui::Context,
     /// Where the user wants the model to run.
     inference: Inference,
     /// The page's WebGPU device (eframe's), when the view runs on WebGPU.
@@ -197,8 +204,14 @@ impl FallgenApp {
         cc.egui_ctx.set_theme(egui::Theme::Dark);
         let ontology = Ontology::falls();
         let limits = Limits::default();
-        let (preset, link_notices) =
-            Preset::parse_over(&Preset::default_for(&ontology), &ontology, &limits, &page::location_hash());
+        let hash = page::location_hash();
+        let (preset, mut link_notices) =
+            Preset::parse_over(&Preset::default_for(&ontology), &ontology, &limits, &hash);
+        // A link for a model of the person's own: its words are read once that model is here.
+        let pending_fragment = preset.model.is_some().then(|| {
+            link_notices.clear();
+            hash.clone()
+        });
         let mut app = FallgenApp {
             clip: crate::motion::demo::demo_clip(),
             playback: Playback::default(),
@@ -238,6 +251,9 @@ impl FallgenApp {
             variation_count: 1,
             variations: Vec::new(),
             variations_key: String::new(),
+            own_model: None,
+            pending_fragment,
+            egui_ctx: cc.egui_ctx.clone(),
             inference,
             webgpu,
         };
@@ -252,7 +268,10 @@ impl FallgenApp {
         }
         app.apply_view(&preset);
         app.request_body(preset.body, &cc.egui_ctx);
-        loader::load_weights(app.inbox.clone(), cc.egui_ctx.clone());
+        match app.preset.model.clone() {
+            Some(id) => models::load_kept(id, app.inbox.clone(), cc.egui_ctx.clone()),
+            None => loader::load_weights(app.inbox.clone(), cc.egui_ctx.clone()),
+        }
         page::install_hash_listener();
         app.publish_backend();
         loader::load_manifest(app.inbox.clone(), cc.egui_ctx.clone());
@@ -266,8 +285,8 @@ impl eframe::App for FallgenApp {
         let ctx = ui.ctx().clone();
         self.receive();
         let dropped = ctx.input(|i| i.raw.dropped_files.clone());
-        for f in dropped {
-            loader::open_dropped(f, self.inbox.clone(), ctx.clone());
+        if !dropped.is_empty() {
+            loader::open_dropped(dropped, self.inbox.clone(), ctx.clone());
         }
         let commands = js_api::take_commands();
         if !commands.is_empty() {

@@ -188,6 +188,26 @@ impl FallgenApp {
             });
         });
         ui.label(RichText::new(format!("{}.glb", self.file_stem())).small().weak());
+        ui.horizontal(|ui| {
+            match &self.own_model {
+                Some(name) => {
+                    ui.label(format!("model: yours, '{name}'"));
+                    if ui.button("shipped model").clicked() {
+                        self.use_shipped_model();
+                    }
+                }
+                None => {
+                    ui.label("model: shipped");
+                }
+            }
+            if ui
+                .button("open model…")
+                .on_hover_text("a .json and its .bin from `fallgen train`, chosen together")
+                .clicked()
+            {
+                loader::pick_file();
+            }
+        });
     }
 
     pub(super) fn motion_section(&mut self, ui: &mut egui::Ui) {

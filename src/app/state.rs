@@ -53,6 +53,22 @@ pub struct State {
     pub variations: Vec<VariationState>,
     pub recording: bool,
     pub export_fps: f32,
+    /// The person's own model in use (its name), or null for the shipped one.
+    pub own_model: Option<String>,
+    /// The score's words, as the model in use has them: per phase, per group, the values.
+    pub words: Vec<PhaseWords>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct PhaseWords {
+    pub phase: String,
+    pub groups: Vec<GroupWords>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct GroupWords {
+    pub group: String,
+    pub values: Vec<String>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -220,6 +236,23 @@ impl FallgenApp {
                 .collect(),
             recording: self.recording.is_some(),
             export_fps: self.export_fps,
+            own_model: self.own_model.clone(),
+            words: self
+                .ontology
+                .phases
+                .iter()
+                .map(|p| PhaseWords {
+                    phase: p.name.clone(),
+                    groups: p
+                        .groups
+                        .iter()
+                        .map(|g| GroupWords {
+                            group: g.name.clone(),
+                            values: g.values.iter().map(|v| v.name.clone()).collect(),
+                        })
+                        .collect(),
+                })
+                .collect(),
         }
     }
 

@@ -29,6 +29,16 @@ pub struct Preset {
     pub pick: usize,
     /// The fall seen in a mirror (left and right swapped): `mirror=1` in a link.
     pub mirror: bool,
+    /// The model the fall needs when it is not the shipped one: a person's own, by its id
+    /// (`model=own-1a2b3c4d`).
+    pub model: Option<String>,
+}
+
+/// Whether `id` can name a model in a link: 1 to 40 lower-case letters, digits and `-`.
+pub fn is_model_id(id: &str) -> bool {
+    !id.is_empty()
+        && id.len() <= 40
+        && id.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '-')
 }
 
 /// Most candidates a phase may draw (each costs one more decoder run).
@@ -128,6 +138,7 @@ impl Preset {
             speed: 1.0,
             pick: 1,
             mirror: false,
+            model: None,
         }
     }
 
@@ -215,6 +226,11 @@ impl Preset {
                     Err(_) => notices.push(format!(
                         "pick '{value}' is not a whole number (1 to {MAX_PICK} candidates a phase): it is left out"
                     )),
+                },
+                "model" => match value {
+                    "" | "shipped" => p.model = None,
+                    v if is_model_id(v) => p.model = Some(v.to_string()),
+                    _ => notices.push(format!("model '{value}' is not a model's id (own-1a2b3c4d)")),
                 },
                 "mirror" => match value {
                     "1" | "true" => p.mirror = true,
@@ -304,6 +320,9 @@ impl Preset {
         if self.mirror {
             parts.push("mirror=1".into());
         }
+        if let Some(m) = &self.model {
+            parts.push(format!("model={m}"));
+        }
         if let Some(c) = self.camera {
             parts.push(format!(
                 "cam={},{},{}",
@@ -386,10 +405,11 @@ mod tests {
     fn a_full_preset_round_trips_through_its_fragment() {
         let o = Ontology::falls();
         let text = "impact=legs.shot&glitch=spin.fast&fall=hinge.front.crumpled&body=female&seed=7.3.12\
-                    &dur=0.8,auto,2.5&temp=0.7&cam=30,15,4.5&speed=0.5&mirror=1";
+                    &dur=0.8,auto,2.5&temp=0.7&cam=30,15,4.5&speed=0.5&mirror=1&model=own-1a2b3c4d";
         let (p, notices) = over_default(&o, text);
         assert!(notices.is_empty(), "{notices:?}");
         assert!(p.mirror);
+        assert_eq!(p.model.as_deref(), Some("own-1a2b3c4d"));
         assert_eq!(
             p.file_stem(&o),
             "fall_legs-shot_spin-fast_hinge-front-crumpled_seed-7.3.12_dur-0.8,auto,2.5_temp-0.7_mirrored"
