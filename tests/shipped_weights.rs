@@ -25,8 +25,14 @@ fn every_variant_generates_a_spread_of_combinations_cleanly() {
     let device = Device::flex();
     let groups: Vec<(usize, usize, usize)> = o.groups().map(|(p, g, gr)| (p, g, gr.values.len())).collect();
     let total: usize = groups.iter().map(|g| g.2).product();
-    for (name, baseline) in [("concat", false), ("concat-critic", false), ("add", false), ("baseline", true)]
-    {
+    for (name, baseline) in [
+        ("concat", false),
+        ("concat-critic", false),
+        ("concat-switches", false),
+        ("concat-switches-kl", false),
+        ("add", false),
+        ("baseline", true),
+    ] {
         let w = read(name);
         assert_eq!(w.meta.baseline, baseline);
         assert!(w.meta.held_out_joint_error_mm.is_some_and(f32::is_finite));

@@ -12,11 +12,15 @@ use crate::vae::weights::{Weights, read_checkpoint, with_ext};
 
 /// The table's models: its row name, the weights' name, and whether it gets the diagnostic
 /// rows (temperature 0 and 0.5, reconstruction, best of k).
-pub const TABLE: [(&str, &str, bool); 4] = [
+pub const TABLE: [(&str, &str, bool); 6] = [
     ("ACTOR baseline", "baseline", false),
     ("Ours (addition)", "add", false),
     ("Ours (concatenation)", "concat", false),
     ("Ours (concatenation), critic and spectrum terms", "concat-critic", true),
+    // Ablations of concat-critic (configs/concat-switches*.toml): its decoder alone, and with
+    // a KL ten times weaker.
+    ("Ours (concatenation), decoder switches alone", "concat-switches", false),
+    ("Ours (concatenation), decoder switches, KL 1e-3", "concat-switches-kl", false),
 ];
 
 /// One model of the table with every seed found.
