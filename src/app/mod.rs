@@ -104,6 +104,9 @@ pub struct FallgenApp {
     /// that names a model of its own words).
     pending_fragment: Option<String>,
     egui_ctx: egui::Context,
+    /// Where the 3D view is on the page's canvas (x, y, width, height in canvas pixels): what
+    /// a still or a recording takes.
+    view_px: [f64; 4],
     /// Where the user wants the model to run.
     inference: Inference,
     /// The page's WebGPU device (eframe's), when the view runs on WebGPU.
@@ -254,6 +257,7 @@ impl FallgenApp {
             own_model: None,
             pending_fragment,
             egui_ctx: cc.egui_ctx.clone(),
+            view_px: [0.0; 4],
             inference,
             webgpu,
         };

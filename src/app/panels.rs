@@ -278,6 +278,9 @@ impl FallgenApp {
         let rect = ui.available_rect_before_wrap();
         let response = ui.allocate_rect(rect, egui::Sense::click_and_drag());
         let size = rect.size().max(egui::vec2(1.0, 1.0));
+        let ppp = f64::from(ui.ctx().pixels_per_point());
+        self.view_px =
+            [rect.left(), rect.top(), rect.width(), rect.height()].map(|v| (f64::from(v) * ppp).round());
         if response.dragged() {
             let d = response.drag_delta();
             let pan = ui.input(|i| i.modifiers.shift) || response.dragged_by(egui::PointerButton::Secondary);

@@ -82,14 +82,47 @@ fn canvas() -> Option<web_sys::HtmlCanvasElement> {
         .ok()
 }
 
+/// The view's part of the page's canvas (`px`: x, y, width, height in canvas pixels) copied
+/// into `into` (a 2D canvas, sized to it when `resize`). Called in the microtask after a frame's
+/// paint, while a WebGL canvas still holds what was drawn.
+fn copy_view(px: [f64; 4], into: &web_sys::HtmlCanvasElement, resize: bool) -> Result<(), String> {
+    let source = canvas().ok_or("the page has no canvas")?;
+    let [x, y, w, h] = px;
+    if w < 1.0 || h < 1.0 {
+        return Err("the view has no size".into());
+    }
+    if resize {
+        into.set_width(w as u32);
+        into.set_height(h as u32);
+    }
+    let g = into
+        .get_context("2d")
+        .ok()
+        .flatten()
+        .and_then(|c| c.dyn_into::<web_sys::CanvasRenderingContext2d>().ok())
+        .ok_or("no 2D canvas to copy the view into")?;
+    let (dw, dh) = (f64::from(into.width()), f64::from(into.height()));
+    g.draw_image_with_html_canvas_element_and_sw_and_sh_and_dx_and_dy_and_dw_and_dh(
+        &source, x, y, w, h, 0.0, 0.0, dw, dh,
+    )
+    .map_err(|e| format!("the view could not be copied ({e:?})"))
+}
+
+/// A canvas of the page's, not in it.
+fn offscreen_canvas() -> Option<web_sys::HtmlCanvasElement> {
+    web_sys::window()?.document()?.create_element("canvas").ok()?.dyn_into().ok()
+}
+
 /// A blob's bytes.
 async fn blob_bytes(blob: web_sys::Blob) -> Result<Vec<u8>, String> {
     gloo_file::futures::read_as_bytes(&gloo_file::Blob::from(blob)).await.map_err(|e| e.to_string())
 }
 
-/// A recording under way: the recorder on the canvas's stream and what it has given so far.
+/// A recording under way: the recorder on the stream of a canvas the view is copied into each
+/// frame (the view alone, not the panels around it).
 pub struct Recording {
     recorder: web_sys::MediaRecorder,
+    view: web_sys::HtmlCanvasElement,
     delivery: Delivery,
     name: String,
     /// Looping as it was before the recording (put back after it).
@@ -161,15 +194,21 @@ impl FallgenApp {
         }
     }
 
-    /// A PNG of the view as it is drawn this frame: read in the microtask after the frame's
-    /// paint, before the browser composites (a WebGL canvas is cleared after that).
+    /// A PNG of the view (without the panels) as it is drawn this frame: copied in the
+    /// microtask after the frame's paint, before the browser composites (a WebGL canvas is
+    /// cleared after that).
     pub(super) fn still(&mut self, delivery: Delivery) {
         let name = format!("{}_{:.2}s.png", self.file_stem(), self.playback.time);
-        let Some(canvas) = canvas() else {
-            delivery.deliver(&name, "image/png", Err("the page has no canvas".into()));
+        let Some(canvas) = offscreen_canvas() else {
+            delivery.deliver(&name, "image/png", Err("the page cannot make a canvas".into()));
             return;
         };
+        let px = self.view_px;
         wasm_bindgen_futures::spawn_local(async move {
+            if let Err(e) = copy_view(px, &canvas, true) {
+                delivery.deliver(&name, "image/png", Err(e));
+                return;
+            }
             let mut taken = Ok(());
             let blob = js_sys::Promise::new(&mut |resolve, _| {
                 let done = Closure::once_into_js(move |b: JsValue| {
@@ -214,8 +253,12 @@ impl FallgenApp {
     }
 
     fn start_recording(&self, delivery: Delivery) -> Result<Recording, String> {
-        let canvas = canvas().ok_or("the page has no canvas")?;
-        let stream = canvas.capture_stream().map_err(|e| format!("the view cannot be captured ({e:?})"))?;
+        let view = offscreen_canvas().ok_or("the page cannot make a canvas")?;
+        let [_, _, w, h] = self.view_px;
+        // Even sizes: video encoders take those.
+        view.set_width((w as u32).max(2) & !1);
+        view.set_height((h as u32).max(2) & !1);
+        let stream = view.capture_stream().map_err(|e| format!("the view cannot be captured ({e:?})"))?;
         let options = web_sys::MediaRecorderOptions::new();
         let mime = ["video/webm;codecs=vp9", "video/webm;codecs=vp8", "video/webm"]
             .into_iter()
@@ -258,12 +301,19 @@ impl FallgenApp {
         });
         recorder.set_onstop(Some(stopped.unchecked_ref()));
         recorder.start().map_err(|e| format!("the recording could not start ({e:?})"))?;
-        Ok(Recording { recorder, delivery, name, looping: self.playback.looping, tail: 0 })
+        Ok(Recording { recorder, view, delivery, name, looping: self.playback.looping, tail: 0 })
     }
 
     /// Ends the recording once the fall has played to its end (and a few frames more).
     pub(super) fn recording_step(&mut self) {
         let Some(r) = self.recording.as_mut() else { return };
+        // This frame's view into the recorded canvas, once it is painted.
+        let (px, view) = (self.view_px, r.view.clone());
+        wasm_bindgen_futures::spawn_local(async move {
+            if let Err(e) = copy_view(px, &view, false) {
+                log::warn!("recording: {e}");
+            }
+        });
         if self.playback.playing {
             return;
         }
