@@ -159,6 +159,9 @@ print(json.dumps({k: list(d[k].shape) for k in d.files} | {"fps": float(d["mocap
         const bytes = await readFile(file);
         assert.ok(bytes.length > 1000, `${format}: ${bytes.length} bytes`);
         assert.equal(bytes.subarray(0, 4).toString('latin1'), magic[format]);
+        // The very bytes the checks above opened (validator, three.js, fallgen, numpy).
+        const exported = bytesOf(await page.evaluate((f) => fallgen.export(f), format));
+        assert.ok(Buffer.from(exported).equals(bytes), `${format}: the download is not the export`);
       }
       // A glb downloaded passes the validator too.
       const report = await validator.validateBytes(new Uint8Array(await readFile(path.join(dir, `${s.fileName}.glb`))), { uri: 'x.glb' });
