@@ -110,6 +110,22 @@ describe('your own model', () => {
     assert.ok(!s.preset.includes('model='), s.preset);
   });
 
+  it('the file picker opens a pair chosen together, as a person opens it', async () => {
+    await page.setInputFiles('#fallgen_open', [
+      { name: 'picked.json', mimeType: 'application/json', buffer: Buffer.from(model.json) },
+      { name: 'picked.bin', mimeType: 'application/octet-stream', buffer: Buffer.from(model.bin) },
+    ]);
+    await until(page, () => fallgen.state().ownModel === 'picked' && !fallgen.state().generating, null, 'the picked model in use');
+    const s = await page.evaluate(() => fallgen.state());
+    assert.ok(values(s, 'impact', 'location').includes('skull'));
+    // One file alone is not a model: said so, and the model in use stays.
+    await page.setInputFiles('#fallgen_open', [{ name: 'alone.bin', mimeType: 'application/octet-stream', buffer: Buffer.from(model.bin) }]);
+    await until(page, () => fallgen.state().notices.some((n) => n.includes('a model is two files')), null, 'the notice for one file');
+    assert.equal((await page.evaluate(() => fallgen.state())).ownModel, 'picked');
+    await page.evaluate(() => fallgen.useShippedModel());
+    await until(page, () => fallgen.state().ownModel === null && fallgen.state().model === 'ready', null, 'the shipped model again');
+  });
+
   it('a link naming a model this browser does not keep says so, and the shipped model makes the fall', async () => {
     const other = await browser.newContext({ viewport: { width: 1280, height: 720 } });
     try {
