@@ -303,7 +303,13 @@ impl eframe::App for FallgenApp {
         }
         // A recording follows the clock (its video is in real time); otherwise a slow frame
         // does not jump the fall ahead.
-        let dt = ctx.input(|i| i.unstable_dt).min(if self.recording.is_some() { 1.0 } else { 0.1 });
+        let mut dt = ctx.input(|i| i.unstable_dt).min(if self.recording.is_some() { 1.0 } else { 0.1 });
+        if let Some(r) = self.recording.as_mut().filter(|r| !r.running) {
+            // The recording's first frame shows the fall's first pose: the time since the frame
+            // before (the page may have been idle for seconds) is not part of the fall.
+            dt = 0.0;
+            r.running = true;
+        }
         self.playback.advance(dt, self.clip.duration());
         let duration = self.clip.duration();
         if !ctx.egui_wants_keyboard_input() {

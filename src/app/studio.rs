@@ -129,6 +129,8 @@ pub struct Recording {
     looping: bool,
     /// Frames drawn since the fall ended (a few, so the last pose is in the video).
     tail: u32,
+    /// Its first frame has been drawn (the playhead moves from the next one on).
+    pub running: bool,
 }
 
 /// A fall drawn beside the one on screen, with its seeds (the rest of its preset is the
@@ -301,7 +303,15 @@ impl FallgenApp {
         });
         recorder.set_onstop(Some(stopped.unchecked_ref()));
         recorder.start().map_err(|e| format!("the recording could not start ({e:?})"))?;
-        Ok(Recording { recorder, view, delivery, name, looping: self.playback.looping, tail: 0 })
+        Ok(Recording {
+            recorder,
+            view,
+            delivery,
+            name,
+            looping: self.playback.looping,
+            tail: 0,
+            running: false,
+        })
     }
 
     /// Ends the recording once the fall has played to its end (and a few frames more).

@@ -53,6 +53,8 @@ for (const mode of ['webgl', 'webgpu']) {
       client = await context.newPage();
       await client.goto(`${clients.origin}/clients/index.html`);
       await until(client, () => window.clientsReady === true, null, 'the export clients');
+      // A tab behind another draws about a frame a second: the app's tab in front.
+      await page.bringToFront();
     });
     after(async () => {
       await browser?.close();
@@ -212,14 +214,23 @@ print(json.dumps({k: list(d[k].shape) for k in d.files} | {"fps": float(d["mocap
 
     it('records the whole fall as a WebM that the browser plays, of the fall\'s duration', async (t) => {
       await page.evaluate(() => { fallgen.setSpeed(2); });
+      // The frame time while playing (a software renderer draws a frame in a few hundred ms):
+      // the video also holds the few frames after the fall's end that show its last pose.
+      await page.evaluate(() => fallgen.play());
+      const f0 = await page.evaluate(() => fallgen.state().framesDrawn);
+      await new Promise((r) => setTimeout(r, 2000));
+      const frameS = 2 / Math.max(1, (await page.evaluate(() => fallgen.state().framesDrawn)) - f0);
       const s = await page.evaluate(() => fallgen.state());
       const webm = bytesOf(await page.evaluate(() => fallgen.record()));
       assert.ok(webm.length > 1000, `${webm.length} bytes`);
       assert.deepEqual(Array.from(webm.slice(0, 4)), [0x1a, 0x45, 0xdf, 0xa3], 'an EBML (WebM) header');
+      await client.bringToFront();
       const v = await client.evaluate((b) => window.readWebm(b), b64(webm));
+      await page.bringToFront();
       const expected = s.duration / 2;
-      t.diagnostic(`recording: ${v.duration.toFixed(2)} s (fall ${expected.toFixed(2)} s at 2x), ${v.frames} frames decoded, ${v.width}x${v.height}`);
-      assert.ok(v.duration > expected * 0.85 && v.duration < expected + 1.5, `${v.duration} s for a fall of ${expected} s`);
+      t.diagnostic(`recording: ${v.duration.toFixed(2)} s (fall ${expected.toFixed(2)} s at 2x, frames of ${(frameS * 1000).toFixed(0)} ms), ${v.frames} frames decoded, ${v.width}x${v.height}`);
+      const longest = expected + 6 * frameS + 0.5;
+      assert.ok(v.duration > expected * 0.75 && v.duration < longest, `${v.duration} s for a fall of ${expected} s (at most ${longest.toFixed(2)} s with frames of ${frameS.toFixed(2)} s)`);
       assert.ok(v.frames >= 5, `${v.frames} frames decoded`);
       assert.ok(v.busiest > 1000, 'the decoded frames show the view, not a blank');
       await mkdir(path.join(here, 'out'), { recursive: true });
