@@ -1,8 +1,15 @@
-// The browser benchmark (not a test): in headless Chromium, for the shipped weights, the time
-// to generate a full fall (median of N after warm-up), the time from navigation to the first
-// fall shown, the frame time while a fall plays, and the bytes the first visit transfers
-// (raw and gzip): the model on the CPU under a WebGL2 and a WebGPU view, and on WebGPU.
-// Prints JSON; scripts/bench writes it to docs/bench.json for the README's table.
+// The browser benchmark (not a test): in headless Chromium, for the shipped weights, under a
+// WebGL2 and a WebGPU view (the model on the CPU, burn-flex, in both):
+// - the time to generate a full fall and to settle it on the body (median of N after warm-up);
+// - navigation to the first fall drawn on its body (the page's own `performance.now()`), and
+//   when each file it needed had arrived;
+// - the app's own CPU time per frame while a fall plays (`fallgen.frameCost()`);
+// - how generation grows with the fall's length and the falls made at once
+//   (`fallgen.benchGrowth()`);
+// - the bytes a first visit transfers, the offline cache included, counted from what the
+//   local static host (tests/browser/lib.mjs: validators and 304s as real hosts send them)
+//   answered, each answered file at its gzip -9 size.
+// Prints JSON; scripts/bench writes it into docs/bench.json.
 //   node benches/browser.mjs [dist] [runs]
 import path from 'node:path';
 import zlib from 'node:zlib';
@@ -14,51 +21,69 @@ const here = path.dirname(fileURLToPath(import.meta.url));
 const dist = path.resolve(process.argv[2] ?? path.join(here, '..', 'dist'));
 const runs = Number(process.argv[3] ?? 30);
 const median = (xs) => { const s = [...xs].sort((a, b) => a - b); return s.length ? s[Math.floor(s.length / 2)] : null; };
-const pct = (xs, p) => { const s = [...xs].sort((a, b) => a - b); return s.length ? s[Math.min(s.length - 1, Math.floor(s.length * p))] : null; };
 
-async function measure(mode, query = '') {
+async function measure(mode) {
   const host = await serve(dist);
   const browser = await launch(mode);
   try {
-    const context = await browser.newContext({ viewport: { width: 1280, height: 720 }, serviceWorkers: 'block' });
+    const context = await browser.newContext({ viewport: { width: 1280, height: 720 } });
     const page = await context.newPage();
-    const fetched = new Map();
-    page.on('response', (r) => { const u = new URL(r.url()); if (u.origin === host.origin) fetched.set(u.pathname, r.status()); });
-    await page.goto(host.origin + '/' + query);
-    await page.waitForFunction(() => window.fallgen?.state?.().clip.source === 'generated', null, { timeout: 180000, polling: 20 });
+    await page.goto(host.origin + '/');
+    await page.waitForFunction(() => window.fallgen?.state?.().firstFallMs != null, null, { timeout: 180000, polling: 20 });
     const first = await page.evaluate(() => fallgen.state().firstFallMs);
-    const times = [], computes = [];
+    const arrived = await page.evaluate(() => Object.fromEntries(performance.getEntriesByType('resource')
+      .map((e) => [new URL(e.name).pathname, Math.round(e.responseEnd)])));
+    // The offline cache fills after the first fall: wait for all of it before counting bytes.
+    await page.evaluate(async () => {
+      const list = await (await fetch('precache.json?bench')).json();
+      await navigator.serviceWorker.ready;
+      for (;;) {
+        const cache = await caches.open(`fallgen-${list.version}`);
+        if ((await cache.keys()).length >= list.files.length) return;
+        await new Promise((r) => setTimeout(r, 100));
+      }
+    });
+    let raw = 0, gzip = 0, requests = 0, notModified = 0;
+    const files = {};
+    for (const r of host.log) {
+      requests++;
+      if (r.status === 304) { notModified++; continue; }
+      if (r.status !== 200 || r.query === '?bench') continue;
+      const bytes = await readFile(r.file);
+      const g = zlib.gzipSync(bytes, { level: 9 }).length;
+      raw += bytes.length; gzip += g;
+      const f = files[r.path] ?? { raw: bytes.length, gzip: g, times: 0 };
+      f.times++;
+      files[r.path] = f;
+    }
+
+    await page.bringToFront();
+    const times = [], computes = [], settles = [];
     for (let i = 0; i < runs + 3; i++) {
       // A new seed for every phase: the whole fall is generated each time.
       const a = await page.evaluate((i) => fallgen.generate(`seed=${100 + i}.${200 + i}.${300 + i}`), i);
-      if (i >= 3) { times.push(a.ms); computes.push(a.computeMs); }
+      if (i >= 3) { times.push(a.ms); computes.push(a.computeMs); settles.push(a.settleMs); }
     }
-    await page.evaluate(() => { fallgen.setLoop(true); fallgen.play(); });
-    const frames = await page.evaluate(() => new Promise((done) => {
+    await page.evaluate(() => { fallgen.setLoop(true); fallgen.play(); fallgen.frameCost(); });
+    const frameTimes = await page.evaluate(() => new Promise((done) => {
       const t = []; let last = performance.now();
-      const tick = (now) => { t.push(now - last); last = now; if (t.length < 120) requestAnimationFrame(tick); else done(t.slice(5)); };
+      const tick = (now) => { t.push(now - last); last = now; if (t.length < 125) requestAnimationFrame(tick); else done(t.slice(5)); };
       requestAnimationFrame(tick);
     }));
-    let raw = 0, gz = 0;
-    const files = {};
-    for (const [p, status] of fetched) {
-      if (status !== 200) continue;
-      const file = path.join(dist, decodeURIComponent(p === '/' ? '/index.html' : p));
-      const bytes = await readFile(file).catch(() => null);
-      if (!bytes) continue;
-      const g = zlib.gzipSync(bytes, { level: 9 }).length;
-      raw += bytes.length; gz += g;
-      files[p] = { raw: bytes.length, gzip: g };
-    }
+    const cost = await page.evaluate(() => fallgen.frameCost());
+    const growth = await page.evaluate(() => fallgen.benchGrowth({ runs: 5 }));
     return {
       renderer: MODES[mode].backend,
       inference: (await page.evaluate(() => fallgen.backend())).inference,
       generateComputeMs: median(computes),
       generateWallMs: median(times),
+      settleMs: median(settles),
       firstFallMs: first,
-      frameMsMedian: median(frames),
-      frameMsP95: pct(frames, 0.95),
-      transferred: { raw, gzip: gz, files },
+      arrivedMs: arrived,
+      frameCost: cost,
+      frameIntervalMsMedian: median(frameTimes),
+      growth,
+      transferred: { raw, gzip, requests, notModified, files },
     };
   } finally {
     await browser.close();
@@ -68,7 +93,4 @@ async function measure(mode, query = '') {
 
 const out = {};
 for (const mode of ['webgl', 'webgpu']) out[mode] = await measure(mode);
-// The model on WebGPU (burn-wgpu), asked for: here the adapter is SwiftShader, a software
-// one, so these numbers say the path works, not how fast a GPU is.
-out['webgpu-inference'] = await measure('webgpu', '?inference=webgpu');
 console.log(JSON.stringify(out, null, 2));

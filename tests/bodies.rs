@@ -242,3 +242,24 @@ fn hostile_counts_offsets_and_node_trees_are_refused_by_name() {
         assert!(err.contains(name) && err.contains(want), "{name}: {err}");
     }
 }
+
+/// The shipped bodies carry no normals: the reader makes the mesh's smooth normals, unit and
+/// pointing out of the body (away from the nearest joint) at most vertices (86% here; inverted
+/// normals give 14%, unordered ones half).
+#[test]
+fn normals_are_made_from_the_mesh_and_point_outwards() {
+    for kind in BodyKind::ALL {
+        let b = load(kind);
+        assert_eq!(b.normals.len(), b.positions.len());
+        let mut outward = 0;
+        for (p, n) in b.positions.iter().zip(&b.normals) {
+            assert!((n.length() - 1.0).abs() < 1e-4, "{kind:?}: a normal of length {}", n.length());
+            let nearest =
+                b.rest.joints.iter().min_by(|a, c| a.distance(*p).total_cmp(&c.distance(*p))).unwrap();
+            outward += usize::from(n.dot(*p - *nearest) > 0.0);
+        }
+        let share = outward as f32 / b.positions.len() as f32;
+        assert!(share > 0.8, "{kind:?}: only {:.1}% of normals point outwards", share * 100.0);
+        eprintln!("{kind:?}: {:.1}% of normals point outwards", share * 100.0);
+    }
+}

@@ -18,13 +18,31 @@ fn read(name: &str) -> Weights {
     Weights::read(&root().join("weights").join(name), &Device::flex()).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// `count` label sets spread over all combinations: a stride through the odometer of
+/// combinations that is prime to every group's size, so each value of each group comes up.
+fn spread(o: &Ontology, count: usize) -> Vec<fallgen::score::ontology::LabelSet> {
+    let groups: Vec<(usize, usize, usize)> = o.groups().map(|(p, g, gr)| (p, g, gr.values.len())).collect();
+    let total: usize = groups.iter().map(|g| g.2).product();
+    (0..total)
+        .step_by(397)
+        .take(count)
+        .map(|n| {
+            let mut l = o.default_labels();
+            let mut k = n;
+            for &(p, g, count) in &groups {
+                l.choices[p][g] = k % count;
+                k /= count;
+            }
+            l
+        })
+        .collect()
+}
+
 #[test]
 fn every_variant_generates_a_spread_of_combinations_cleanly() {
     let o = Ontology::falls();
     let bodies = fallgen::dataset::load_bodies(&root().join("data/bodies")).unwrap();
     let device = Device::flex();
-    let groups: Vec<(usize, usize, usize)> = o.groups().map(|(p, g, gr)| (p, g, gr.values.len())).collect();
-    let total: usize = groups.iter().map(|g| g.2).product();
     for (name, baseline) in [
         ("concat", false),
         ("concat-critic", false),
@@ -36,15 +54,7 @@ fn every_variant_generates_a_spread_of_combinations_cleanly() {
         let w = read(name);
         assert_eq!(w.meta.baseline, baseline);
         assert!(w.meta.held_out_joint_error_mm.is_some_and(f32::is_finite));
-        // A stride through the odometer of combinations that is prime to every group's size,
-        // so each value of each group comes up.
-        for (i, n) in (0..total).step_by(397).take(if baseline { 8 } else { 16 }).enumerate() {
-            let mut l = o.default_labels();
-            let mut k = n;
-            for &(p, g, count) in &groups {
-                l.choices[p][g] = k % count;
-                k /= count;
-            }
+        for (i, l) in spread(&o, if baseline { 8 } else { 16 }).into_iter().enumerate() {
             for seed in [1u64, 2] {
                 let seeds = [seed * 1000, seed * 1000 + 1, seed * 1000 + 2];
                 let raw = generate_fall(&w, &l, &seeds, &[], 1.0, &device);
@@ -123,9 +133,10 @@ fn broken_and_mismatched_weights_say_what_is_wrong() {
     // The baseline's weights with the cyclic model's metadata: too few bytes for its weights,
     // refused before the model is built.
     let baseline = std::fs::read(with_ext(&root().join("weights/baseline"), "bin")).unwrap();
+    let len = baseline.len();
     let e = load(&meta, baseline);
     assert!(matches!(e, VaeError::Record { .. }), "{e:?}");
-    says(&e, "concat.bin", "455000 bytes cannot hold the 294912 or more weights");
+    says(&e, "concat.bin", &format!("{len} bytes cannot hold the 294912 or more weights"));
 
     // Sizes past the stated limits, or that the layers cannot be built with, are refused by
     // name before anything is allocated.
@@ -196,4 +207,74 @@ fn lengths_past_the_model_are_named() {
     let long = limit_notices(&concat.meta, &l, &seeds, &[None, Some(400), None]);
     assert_eq!(long.len(), 1, "{long:?}");
     assert!(long[0].contains("glitch") && long[0].contains("26.67 s") && long[0].contains("13.33 s is used"));
+}
+
+/// The shipped decoders are stored in f16 (half the page's download); their falls stay within
+/// the stated tolerance of the f32 decoders they were rounded from (kept in the model's
+/// checkpoint `NAME.vae`, or as trained in `weights/f32/NAME.bin`), over a spread of scores
+/// and seeds.
+#[test]
+fn half_precision_decoders_generate_within_tolerance_of_f32() {
+    use fallgen::motion::kinematics::RestSkeleton;
+    use fallgen::vae::weights::{HALF_TOLERANCE_M, read_checkpoint};
+    let device = Device::flex();
+    let o = Ontology::falls();
+    let rest = RestSkeleton::reference();
+    for name in ["concat", "add", "baseline", "concat-critic"] {
+        let half = read(name);
+        let bin = std::fs::read(with_ext(&root().join("weights").join(name), "bin")).unwrap();
+        let floats: u64 = half.meta.settings.model.decoder_weights_at_least(half.meta.groups.len());
+        assert!(
+            (bin.len() as u64) < floats * 3,
+            "{name}.bin is not f16: {} bytes for {floats}+ weights",
+            bin.len()
+        );
+        let f32_bin = root().join("weights/f32").join(format!("{name}.bin"));
+        let full = if f32_bin.exists() {
+            let meta = std::fs::read_to_string(with_ext(&root().join("weights").join(name), "json")).unwrap();
+            Weights::from_bytes(name, &meta, "f32", std::fs::read(&f32_bin).unwrap(), &device).unwrap()
+        } else {
+            let (meta, vae) =
+                read_checkpoint(&with_ext(&root().join("weights").join(name), "vae"), &device).unwrap();
+            Weights { meta, model: vae.decoders() }
+        };
+        let mut worst = 0.0f32;
+        for (k, l) in spread(&o, 12).into_iter().enumerate() {
+            let seeds = [k as u64 * 7 + 1, k as u64 * 7 + 2, k as u64 * 7 + 3];
+            let a = generate_fall(&full, &l, &seeds, &[], 1.0, &device);
+            let b = generate_fall(&half, &l, &seeds, &[], 1.0, &device);
+            assert_eq!(a.frame_count(), b.frame_count());
+            worst = worst.max(a.largest_joint_gap(&b, &rest));
+        }
+        assert!(worst <= HALF_TOLERANCE_M, "{name}: f16 moved a joint {:.2} mm", worst * 1000.0);
+        // Not the same file twice: rounding does move the frames, a little.
+        assert!(worst > 0.0, "{name}: the f16 and f32 falls are identical");
+        eprintln!("{name}: f16 within {:.3} mm of f32", worst * 1000.0);
+    }
+}
+
+/// Falls made together (each phase one batch through its decoder, as the studio's variations
+/// are) are the falls made one at a time, up to the rounding of a batched product.
+#[test]
+fn falls_made_in_one_batch_are_the_falls_made_one_by_one() {
+    use fallgen::motion::kinematics::RestSkeleton;
+    use fallgen::vae::inference::generate_falls;
+    let device = Device::flex();
+    let o = Ontology::falls();
+    let rest = RestSkeleton::reference();
+    for name in ["concat", "add", "baseline"] {
+        let w = read(name);
+        for l in spread(&o, 3) {
+            let lists: Vec<Vec<u64>> = (0..5u64).map(|k| vec![k * 10 + 1, k * 10 + 2, k * 10 + 3]).collect();
+            let together = generate_falls(&w, &l, &lists, &[], 1.0, &device);
+            assert_eq!(together.len(), lists.len());
+            for (clip, seeds) in together.iter().zip(&lists) {
+                let alone = generate_fall(&w, &l, seeds, &[], 1.0, &device);
+                assert_eq!(clip.frame_count(), alone.frame_count(), "{name}");
+                assert_eq!(clip.phases, alone.phases, "{name}");
+                let gap = clip.largest_joint_gap(&alone, &rest);
+                assert!(gap < 1e-4, "{name} {}: batched {gap} m from one by one", o.describe(&l));
+            }
+        }
+    }
 }

@@ -170,8 +170,16 @@
     },
   });
 
-  // Offline after one visit (www/sw.js). A page opened from disk has no service worker.
-  if ('serviceWorker' in navigator && location.protocol.startsWith('http')) {
+  // Offline after one visit (www/sw.js). The worker is registered once the first fall is on
+  // screen (or 20 s after the page started without one), so that it copies what the page has
+  // already fetched from the HTTP cache instead of downloading it all a second time beside
+  // the page. A page opened from disk has no service worker.
+  let offline = false;
+  const keepOffline = () => {
+    if (offline || !('serviceWorker' in navigator) || !location.protocol.startsWith('http')) return;
+    offline = true;
     navigator.serviceWorker.register('sw.js').catch((e) => console.warn('fallgen: no offline cache:', e));
-  }
+  };
+  window.fallgenFirstFall = keepOffline;
+  setTimeout(keepOffline, 20000);
 })();

@@ -9,7 +9,11 @@ self.addEventListener('install', (event) => {
   event.waitUntil((async () => {
     const list = await (await fetch('precache.json', { cache: 'no-store' })).json();
     const cache = await caches.open(CACHE);
-    await cache.addAll(list.files.map((f) => new Request(f, { cache: 'reload' })));
+    // Trunk names the app's script and wasm by their content: the copies the page just
+    // fetched are right. Every other file is asked again with its validators (a 304 costs no
+    // body), so a copy from an older build in the HTTP cache is never kept.
+    const hashed = /-[0-9a-f]{8,}(_bg\.wasm|\.js)$/;
+    await cache.addAll(list.files.map((f) => new Request(f, { cache: hashed.test(f) ? 'default' : 'no-cache' })));
     await self.skipWaiting();
   })());
 });

@@ -231,6 +231,13 @@ impl FallgenApp {
                 }
                 None => js_api::reject(ticket, &format!("the {} body has not loaded yet", self.body.name())),
             },
+            BenchGrowth(runs, ticket) => match self.generator.as_ref() {
+                Some(g) => js_api::resolve_with(
+                    ticket,
+                    &crate::vae::bench::growth(&g.weights, runs, &generator::now_ms),
+                ),
+                None => js_api::reject(ticket, "the model has not loaded"),
+            },
             SetMirror(on) => self.preset.mirror = on,
             OpenModel(files, ticket) => super::models::open_files(files, &self.inbox, ctx, Some(ticket)),
             UseShippedModel => self.use_shipped_model(),
@@ -331,8 +338,8 @@ impl FallgenApp {
         let Some(g) = self.generator.as_mut() else { return false };
         let want = match (self.inference, &self.webgpu) {
             (Inference::Cpu, _) | (_, None) => false,
-            (Inference::WebGpu, Some(_)) => true,
-            (Inference::Auto, Some(w)) => !w.software,
+            (Inference::WebGpu, Some(_)) => super::GPU_INFERENCE,
+            (Inference::Auto, Some(w)) => super::GPU_INFERENCE && !w.software,
         };
         if g.on_gpu() == want {
             return false;
@@ -360,7 +367,13 @@ impl FallgenApp {
             return;
         }
         self.inference = choice;
-        if choice == Inference::WebGpu && self.webgpu.is_none() {
+        if choice == Inference::WebGpu && !super::GPU_INFERENCE {
+            self.notices.push(
+                "This build of the page runs the model on the CPU, where a whole fall takes a few \
+                 milliseconds; WebGPU inference is in the build made with `--features wgpu`."
+                    .to_string(),
+            );
+        } else if choice == Inference::WebGpu && self.webgpu.is_none() {
             self.notices.push(
                 "This page has no WebGPU (the view runs on WebGL2), so the model stays on the CPU."
                     .to_string(),
@@ -407,7 +420,8 @@ impl FallgenApp {
             return;
         }
         let ratio = if self.clip.duration() > 0.0 { self.playback.time / self.clip.duration() } else { 0.0 };
-        let first = self.first_fall_ms.is_none();
+        let first = !self.made_first_fall;
+        self.made_first_fall = true;
         self.settled_for = None;
         self.readings = made.readings;
         self.raw_fall = Some(made.clip);
@@ -422,13 +436,13 @@ impl FallgenApp {
             if first { 0.0 } else { (ratio * self.clip.duration()).clamp(0.0, self.clip.duration()) };
         if first {
             self.playback.playing = true;
-            self.first_fall_ms = Some(generator::now_ms());
         }
         if let Some(ticket) = made.ticket {
             let notices = self.take_ticket_notices(ticket);
             let answer = Answer::Made(Made {
                 ms: made.total_ms,
                 compute_ms: made.phase_ms.iter().sum::<f64>(),
+                settle_ms: self.last_settle_ms,
                 phase_ms: made.phase_ms,
                 phases: made.generated,
                 frames: self.clip.frame_count(),
@@ -471,7 +485,9 @@ impl FallgenApp {
         if self.settled_for == Some(wanted) {
             return;
         }
+        let started = generator::now_ms();
         let settled = crate::vae::inference::settle(raw, body);
+        self.last_settle_ms = Some(generator::now_ms() - started);
         // Settling looks at heights only, so mirroring after it is the same as before.
         self.clip = if self.preset.mirror { settled.mirrored() } else { settled };
         self.settled_for = Some(wanted);

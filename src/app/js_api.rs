@@ -88,6 +88,8 @@ pub enum Command {
     Record(super::studio::Delivery),
     /// World joint positions on screen at a time (seconds), for ticket `.1`.
     JointsAt(f32, u32),
+    /// Time how generation grows (`runs` runs a row), answering the ticket.
+    BenchGrowth(usize, u32),
     SetMirror(bool),
     /// How many falls the view shows side by side (1: the fall alone).
     SetVariations(usize),
@@ -118,11 +120,59 @@ thread_local! {
         link: String::new(),
     });
     static CONTEXT: RefCell<Option<egui::Context>> = const { RefCell::new(None) };
+    static FRAME_COSTS: RefCell<FrameCosts> = const { RefCell::new(FrameCosts { ui: Vec::new(), frame: Vec::new() }) };
     /// `generate()` promises waiting for their fall: ticket -> resolve.
     static WAITING: RefCell<Vec<(u32, js_sys::Function)>> = const { RefCell::new(Vec::new()) };
     static NEXT_TICKET: RefCell<u32> = const { RefCell::new(1) };
     /// Other promises waiting for the app: ticket -> (resolve, reject).
     static PROMISED: RefCell<Vec<(u32, js_sys::Function, js_sys::Function)>> = const { RefCell::new(Vec::new()) };
+}
+
+/// Frames' CPU times since `frameCost()` last read them, ms.
+#[derive(Default)]
+struct FrameCosts {
+    ui: Vec<f32>,
+    frame: Vec<f32>,
+}
+
+/// At most this many frames are kept between reads (a minute at 60 fps).
+const FRAME_COSTS_KEPT: usize = 3600;
+
+/// Counts one frame: the app's own work, and eframe's whole previous frame (when it says).
+pub fn record_frame_cost(ui_ms: f32, frame_ms: Option<f32>) {
+    FRAME_COSTS.with(|c| {
+        let mut c = c.borrow_mut();
+        if c.ui.len() < FRAME_COSTS_KEPT {
+            c.ui.push(ui_ms);
+            c.frame.extend(frame_ms);
+        }
+    });
+}
+
+#[derive(Serialize)]
+#[serde(rename_all = "camelCase")]
+struct FrameCostSummary {
+    frames: usize,
+    ui_ms: Option<f32>,
+    ui_ms_p95: Option<f32>,
+    frame_ms: Option<f32>,
+    frame_ms_p95: Option<f32>,
+}
+
+impl FrameCosts {
+    fn summary(mut self) -> FrameCostSummary {
+        let at = |v: &mut Vec<f32>, q: f32| {
+            v.sort_by(f32::total_cmp);
+            (!v.is_empty()).then(|| v[((v.len() as f32 * q) as usize).min(v.len() - 1)])
+        };
+        FrameCostSummary {
+            frames: self.ui.len(),
+            ui_ms: at(&mut self.ui, 0.5),
+            ui_ms_p95: at(&mut self.ui, 0.95),
+            frame_ms: at(&mut self.frame, 0.5),
+            frame_ms_p95: at(&mut self.frame, 0.95),
+        }
+    }
 }
 
 fn next_ticket() -> u32 {
@@ -417,6 +467,25 @@ impl FallgenApi {
     #[wasm_bindgen(js_name = lastLink)]
     pub fn last_link(&self) -> String {
         PUBLISHED.with(|p| p.borrow().link.clone())
+    }
+
+    /// How generation's time grows with a fall's length and with the falls made at once, in
+    /// this page (the benchmark's rows, as `fallgen bench-generate --growth` times them
+    /// natively): `{runs}`, 5 by default. The page is busy meanwhile (a few seconds).
+    #[wasm_bindgen(js_name = benchGrowth)]
+    pub fn bench_growth(&self, options: JsValue) -> js_sys::Promise {
+        let runs = js_sys::Reflect::get(&options, &"runs".into()).ok().and_then(|v| v.as_f64());
+        let runs = runs.filter(|r| r.is_finite() && *r >= 1.0).map_or(5, |r| r.min(100.0) as usize);
+        promise(|ticket| Command::BenchGrowth(runs, ticket))
+    }
+
+    /// The CPU time of the page's frames since the last call (and clears it): medians and
+    /// 95th percentiles, ms, of the app's own work in a frame (`uiMs`: playback, the panels,
+    /// generation steps, the figures' matrices) and of eframe's whole frame on the CPU
+    /// (`frameMs`: that, plus tessellation and issuing the draw calls).
+    #[wasm_bindgen(js_name = frameCost)]
+    pub fn frame_cost(&self) -> JsValue {
+        to_js(&FRAME_COSTS.with(|c| std::mem::take(&mut *c.borrow_mut())).summary())
     }
 
     /// The 24 joints' world positions (metres, Y up) of the body on screen at `t` seconds.

@@ -69,6 +69,8 @@ pub struct FallgenApp {
     model_error: Option<String>,
     /// Milliseconds of the last generation (total, per generated phase).
     last_timing: Option<(f64, Vec<f64>)>,
+    /// How long the last settling on the floor took, ms.
+    last_settle_ms: Option<f64>,
     /// What the critic read in each phase of the generated fall on screen.
     readings: Vec<crate::vae::inference::PhaseReading>,
     /// The fragment last written to the address bar.
@@ -79,8 +81,10 @@ pub struct FallgenApp {
     ticket_notices: Vec<(u32, Vec<String>)>,
     /// `generate()` calls made while the model loads, in order.
     waiting_tickets: Vec<u32>,
-    /// Time from navigation to the first generated fall on screen, ms.
+    /// When the first generated fall was first drawn on its body (ms since navigation).
     first_fall_ms: Option<f64>,
+    /// Whether a fall has been generated yet (the first one starts playing from its start).
+    made_first_fall: bool,
     /// The run under way is the one made at start, not one the user asked for.
     auto_run: bool,
     /// The user opened something (a trial, a file, the demo) since the page opened.
@@ -113,11 +117,16 @@ pub struct FallgenApp {
     webgpu: Option<WebGpu>,
 }
 
+/// Whether this build can run the model on WebGPU (burn-wgpu): only with the `wgpu` feature.
+/// The page as served runs it on the CPU: a whole fall takes a few milliseconds there, while
+/// burn-wgpu and CubeCL would double the download (docs/size.md).
+pub const GPU_INFERENCE: bool = cfg!(feature = "wgpu");
+
 /// Where the model runs.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Inference {
-    /// WebGPU on a hardware adapter, the CPU otherwise (a software adapter is slower than
-    /// the CPU backend for a decoder this small).
+    /// WebGPU on a hardware adapter where the build has it, the CPU otherwise (a software
+    /// adapter is slower than the CPU backend for a decoder this small).
     Auto,
     Cpu,
     WebGpu,
@@ -147,11 +156,21 @@ impl Inference {
 struct WebGpu {
     adapter: String,
     software: bool,
+    #[cfg(feature = "wgpu")]
     burn: Option<burn::prelude::Device>,
 }
 
 impl WebGpu {
+    /// Without burn-wgpu in the build: the reason, for the notice.
+    #[cfg(not(feature = "wgpu"))]
+    fn device(&mut self, _: &egui_wgpu::RenderState) -> Result<burn::prelude::Device, AppError> {
+        Err(AppError::Compute {
+            what: "this build has no WebGPU inference (built without the `wgpu` feature)".into(),
+        })
+    }
+
     /// Burn's device on the view's handles `r` (registered on first use).
+    #[cfg(feature = "wgpu")]
     fn device(&mut self, r: &egui_wgpu::RenderState) -> Result<burn::prelude::Device, AppError> {
         if let Some(d) = &self.burn {
             return Ok(d.clone());
@@ -170,6 +189,24 @@ impl WebGpu {
         self.burn = Some(d.clone());
         Ok(d)
     }
+}
+
+/// One typeface for all text, monospace too (its digits are all one width, which is what the
+/// timeline's numbers need), and egui's icons.
+fn fonts() -> egui::FontDefinitions {
+    use egui::{FontData, FontFamily, FontTweak};
+    let mut f = egui::FontDefinitions::empty();
+    f.font_data.insert(
+        "Ubuntu-Light".into(),
+        std::sync::Arc::new(FontData::from_static(epaint_default_fonts::UBUNTU_LIGHT)),
+    );
+    let icons = FontData::from_static(epaint_default_fonts::EGUI_ICONS)
+        .tweak(FontTweak { scale: 0.9, ..Default::default() });
+    f.font_data.insert("egui-icons".into(), std::sync::Arc::new(icons));
+    for family in [FontFamily::Proportional, FontFamily::Monospace] {
+        f.families.insert(family, vec!["Ubuntu-Light".into(), "egui-icons".into()]);
+    }
+    f
 }
 
 /// Why the app cannot start, or cannot use a device.
@@ -199,12 +236,14 @@ impl FallgenApp {
                 (true, false) => "the browser's WebGPU adapter".to_string(),
             },
             software: info.device_type == wgpu::DeviceType::Cpu,
+            #[cfg(feature = "wgpu")]
             burn: None,
         });
         let (inference, inference_notice) = page::inference_from_query();
         js_api::install(&cc.egui_ctx);
         // A dark stage: the body reads best against it, whatever the system theme.
         cc.egui_ctx.set_theme(egui::Theme::Dark);
+        cc.egui_ctx.set_fonts(fonts());
         let ontology = Ontology::falls();
         let limits = Limits::default();
         let hash = page::location_hash();
@@ -239,12 +278,14 @@ impl FallgenApp {
             generator: None,
             model_error: None,
             last_timing: None,
+            last_settle_ms: None,
             readings: Vec::new(),
             written_fragment: String::new(),
             stale: false,
             ticket_notices: Vec::new(),
             waiting_tickets: Vec::new(),
             first_fall_ms: None,
+            made_first_fall: false,
             auto_run: true,
             chosen_clip: false,
             raw_fall: None,
@@ -285,7 +326,8 @@ impl FallgenApp {
 }
 
 impl eframe::App for FallgenApp {
-    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        let started = generator::now_ms();
         let ctx = ui.ctx().clone();
         self.receive();
         let dropped = ctx.input(|i| i.raw.dropped_files.clone());
@@ -355,6 +397,10 @@ impl eframe::App for FallgenApp {
             ui.painter().rect_filled(ui.max_rect(), 0.0, bg);
             self.viewport(ui);
         });
+        if self.first_fall_ms.is_none() && self.raw_fall.is_some() && self.bodies.contains_key(&self.body) {
+            self.first_fall_ms = Some(generator::now_ms());
+            page::first_fall_shown();
+        }
         self.notices(&ctx);
         if before.first_changed_phase(&self.preset).is_some() {
             self.restart_generation();
@@ -366,6 +412,9 @@ impl eframe::App for FallgenApp {
 
         self.frames_drawn += 1;
         js_api::publish_state(self.state());
+        // eframe's number is the frame before this one (it is measured after painting).
+        let whole = frame.info().cpu_usage.map(|s| s * 1000.0);
+        js_api::record_frame_cost((generator::now_ms() - started) as f32, whole);
         let generating = self.generator.as_ref().is_some_and(generator::Generator::busy) || self.stale;
         if self.playback.playing
             || !self.loading.is_empty()

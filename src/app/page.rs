@@ -78,6 +78,13 @@ fn glue(name: &str) -> Option<js_sys::Function> {
     js_sys::Reflect::get(&w, &name.into()).ok()?.dyn_into().ok()
 }
 
+/// Tells the page glue the first fall is on screen: the offline cache may fill now.
+pub(super) fn first_fall_shown() {
+    if let Some(f) = glue("fallgenFirstFall") {
+        let _ = f.call0(&JsValue::NULL);
+    }
+}
+
 /// What is on screen, for the page glue to show again after a restart (a generated fall
 /// needs nothing: the address makes it again).
 pub(super) enum Kept<'a> {

@@ -60,13 +60,16 @@ impl FallgenApp {
                 .on_hover_text("WebGPU on a hardware GPU, the CPU otherwise");
             ui.radio_value(&mut choice, Inference::Cpu, "CPU");
             let why = match &self.webgpu {
+                _ if !super::GPU_INFERENCE => {
+                    "this build runs the model on the CPU (WebGPU inference: --features wgpu)".to_string()
+                }
                 None => "no WebGPU in this browser (the view runs on WebGL2)".to_string(),
                 Some(w) if w.software => {
                     format!("{} is a software adapter: slower than the CPU here", w.adapter)
                 }
                 Some(w) => w.adapter.clone(),
             };
-            ui.add_enabled_ui(self.webgpu.is_some(), |ui| {
+            ui.add_enabled_ui(super::GPU_INFERENCE && self.webgpu.is_some(), |ui| {
                 ui.radio_value(&mut choice, Inference::WebGpu, "WebGPU")
                     .on_hover_text(&why)
                     .on_disabled_hover_text(&why);
@@ -218,7 +221,7 @@ impl FallgenApp {
         for (i, p) in self.clip.phases.iter().enumerate() {
             let labels: Vec<&str> = p.labels.iter().map(|l| l.value.as_str()).collect();
             ui.label(
-                RichText::new(format!("■ {}: {}", p.phase, labels.join(", ")))
+                RichText::new(format!("• {}: {}", p.phase, labels.join(", ")))
                     .color(timeline::phase_color(i)),
             );
         }

@@ -95,7 +95,7 @@ fn show(ui: &mut Ui, panel: ScorePanel<'_>) -> Asked {
             ui.add_sized(
                 [86.0, 18.0],
                 egui::Label::new(
-                    RichText::new(format!("■ {}", phase.name))
+                    RichText::new(format!("• {}", phase.name))
                         .strong()
                         .color(super::timeline::phase_color(p)),
                 ),

@@ -172,6 +172,8 @@ pub struct Made {
     pub ms: f64,
     /// Of which generating.
     pub compute_ms: f64,
+    /// Settling it on the floor for the body on screen (skinning every frame's vertices).
+    pub settle_ms: Option<f64>,
     pub phase_ms: Vec<f64>,
     /// The phases made afresh.
     pub phases: Vec<usize>,

@@ -359,11 +359,19 @@ impl FallgenApp {
     pub(super) fn refresh_variations(&mut self) {
         let wanted = if self.clip.source == ClipSource::Generated { self.variation_count - 1 } else { 0 };
         let (Some(g), Some(body)) = (self.generator.as_ref(), self.bodies.get(&self.body)) else { return };
+        // What the variations' motion depends on (not the camera or the speed, which the
+        // link also holds).
+        let p = &self.preset;
         let key = format!(
-            "{}|{}|{}|{:?}",
-            self.preset.fragment(&self.ontology),
+            "{:?}|{:?}|{:?}|{}|{}|{}|{:?}|{}|{wanted}|{:?}",
+            p.labels.choices,
+            p.seeds,
+            p.frames(g.weights.meta.fps),
+            p.temperature,
+            p.mirror,
+            p.pick,
+            self.own_model,
             self.body.name(),
-            wanted,
             self.locks
         );
         if self.variations_key == key {
@@ -377,16 +385,18 @@ impl FallgenApp {
         let w = &g.weights;
         let device = burn::prelude::Device::flex();
         let lengths = self.preset.frames(w.meta.fps);
-        for k in 1..=wanted {
-            let seeds = self.variation_seeds(k);
-            let raw = crate::vae::inference::generate_fall(
-                w,
-                &self.preset.labels,
-                &seeds,
-                &lengths,
-                self.preset.temperature,
-                &device,
-            );
+        // All the variations in one batch through each phase's decoder (docs: how generation
+        // grows with the falls made at once).
+        let seeds: Vec<Vec<u64>> = (1..=wanted).map(|k| self.variation_seeds(k)).collect();
+        let raws = crate::vae::inference::generate_falls(
+            w,
+            &self.preset.labels,
+            &seeds,
+            &lengths,
+            self.preset.temperature,
+            &device,
+        );
+        for (seeds, raw) in seeds.into_iter().zip(raws) {
             let mut clip = crate::vae::inference::settle(&raw, body);
             if self.preset.mirror {
                 clip = clip.mirrored();

@@ -23,7 +23,7 @@ pub fn show(ui: &mut Ui, clip: &Clip, playback: &mut Playback) {
     let duration = clip.duration();
     let fps = clip.fps;
     ui.horizontal(|ui| {
-        if ui.button("◀").on_hover_text("previous frame (←)").clicked() {
+        if ui.button("‹").on_hover_text("previous frame (left arrow key)").clicked() {
             playback.step(-1, fps, duration);
         }
         let label = if playback.playing { "pause" } else { "play" };
@@ -34,7 +34,7 @@ pub fn show(ui: &mut Ui, clip: &Clip, playback: &mut Playback) {
                 playback.play(duration);
             }
         }
-        if ui.button("▶").on_hover_text("next frame (→)").clicked() {
+        if ui.button("›").on_hover_text("next frame (right arrow key)").clicked() {
             playback.step(1, fps, duration);
         }
         ui.checkbox(&mut playback.looping, "loop");

@@ -239,7 +239,7 @@ pub fn train_recognizer(
 
 impl RecognizerWeights {
     pub fn write(&self, path: &Path) -> Result<(), EvalError> {
-        Ok(crate::vae::weights::Pair::write(path, &self.meta, &self.model)?)
+        Ok(crate::vae::weights::Pair::write(path, &self.meta, &self.model, crate::vae::weights::Precision::Full)?)
     }
 
     pub fn read(path: &Path) -> Result<RecognizerWeights, EvalError> {

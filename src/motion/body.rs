@@ -124,8 +124,9 @@ impl Body {
         let need = |what: &str| content(file, format!("mesh lacks {what} (or its data is missing)"));
         let positions: Vec<Vec3> =
             reader.read_positions().ok_or_else(|| need("POSITION"))?.map(Vec3::from_array).collect();
-        let normals: Vec<Vec3> =
-            reader.read_normals().ok_or_else(|| need("NORMAL"))?.map(Vec3::from_array).collect();
+        // The shipped bodies carry no normals (a fifth of their bytes): they are the mesh's own,
+        // made here as the bake made them.
+        let normals: Option<Vec<Vec3>> = reader.read_normals().map(|n| n.map(Vec3::from_array).collect());
         let slots: Vec<[u16; 4]> =
             reader.read_joints(0).ok_or_else(|| need("JOINTS_0"))?.into_u16().collect();
         let weights: Vec<[f32; 4]> =
@@ -139,12 +140,12 @@ impl Body {
                 format!("{n} vertices, more than {MAX_VERTICES}, the most fallgen reads"),
             ));
         }
-        if n == 0 || normals.len() != n || slots.len() != n || weights.len() != n {
+        let normal_count = normals.as_ref().map_or(n, Vec::len);
+        if n == 0 || normal_count != n || slots.len() != n || weights.len() != n {
             return Err(content(
                 file,
                 format!(
-                    "vertex attributes disagree: {n} positions, {} normals, {} joint sets, {} weight sets",
-                    normals.len(),
+                    "vertex attributes disagree: {n} positions, {normal_count} normals, {} joint sets, {} weight sets",
                     slots.len(),
                     weights.len()
                 ),
@@ -153,6 +154,7 @@ impl Body {
         if !indices.len().is_multiple_of(3) || indices.iter().any(|&i| i as usize >= n) {
             return Err(content(file, "triangle indices are not a list of triangles over the vertices"));
         }
+        let normals = normals.unwrap_or_else(|| vertex_normals(&positions, &indices));
         let mut joints = Vec::with_capacity(n);
         for (v, (s, w)) in slots.iter().zip(&weights).enumerate() {
             let sum: f32 = w.iter().sum();
@@ -169,7 +171,23 @@ impl Body {
         }
         Ok(Body { name: file.to_string(), rest, positions, normals, joints, weights, indices })
     }
+}
 
+/// Smooth normals of a triangle mesh: each vertex's is the sum of its triangles' area-weighted
+/// normals, made unit (tools/bake/bake_bodies.py makes them so too).
+fn vertex_normals(positions: &[Vec3], indices: &[u32]) -> Vec<Vec3> {
+    let mut n = vec![Vec3::ZERO; positions.len()];
+    for t in indices.chunks_exact(3) {
+        let [a, b, c] = [t[0], t[1], t[2]].map(|i| i as usize);
+        let f = (positions[b] - positions[a]).cross(positions[c] - positions[a]);
+        for v in [a, b, c] {
+            n[v] += f;
+        }
+    }
+    n.into_iter().map(Vec3::normalize_or_zero).collect()
+}
+
+impl Body {
     pub fn height(&self) -> f32 {
         self.positions.iter().map(|p| p.y).fold(f32::MIN, f32::max)
     }

@@ -172,6 +172,25 @@ impl Clip {
         }
     }
 
+    /// The largest distance (metres) between a joint here and the same joint in `other` at
+    /// the same frame, on the `rest` skeleton (the shorter clip holds its last frame).
+    pub fn largest_joint_gap(&self, other: &Clip, rest: &crate::motion::kinematics::RestSkeleton) -> f32 {
+        let frames = self.frame_count().max(other.frame_count());
+        (0..frames)
+            .map(|i| {
+                let (a, b) = (
+                    self.frame(i.min(self.frame_count().saturating_sub(1))),
+                    other.frame(i.min(other.frame_count().saturating_sub(1))),
+                );
+                let (a, b) = (
+                    crate::motion::kinematics::forward(rest, &a),
+                    crate::motion::kinematics::forward(rest, &b),
+                );
+                a.positions.iter().zip(&b.positions).map(|(p, q)| p.distance(*q)).fold(0.0, f32::max)
+            })
+            .fold(0.0, f32::max)
+    }
+
     /// The clip seen in a mirror across the body's sagittal plane: left and right joints swap
     /// and every rotation is reflected (x stays, y and z turn). Its own inverse, bit for bit.
     pub fn mirrored(&self) -> Clip {

@@ -181,7 +181,7 @@ impl CriticWeights {
     }
 
     pub fn write(&self, path: &std::path::Path) -> Result<(), super::VaeError> {
-        super::weights::Pair::write(path, &self.meta, &self.model)
+        super::weights::Pair::write(path, &self.meta, &self.model, super::weights::Precision::Half)
     }
 }
 

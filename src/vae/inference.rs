@@ -53,19 +53,88 @@ pub fn decode_phase(
     uses_initial: bool,
     device: &Device,
 ) -> Tensor<3> {
-    let d = model.phases[p].d_model();
-    let z: Vec<f32> = latent(req.seed, d).into_iter().map(|x| x * temperature).collect();
-    let z = Tensor::<2>::from_data(TensorData::new(z, [1, d]), device);
-    let labels = Tensor::<2, Int>::from_data(
-        TensorData::new(req.labels.iter().map(|&v| v as i64).collect::<Vec<_>>(), [1, req.labels.len()]),
+    decode_phase_batch(
+        model,
+        p,
+        &req.labels,
+        req.frames,
+        &[(req.seed, *initial)],
+        temperature,
+        uses_initial,
         device,
-    );
-    let centred = super::data::relative_to(&[*initial], initial)[0];
-    let init: Vec<f32> = centred.iter().flat_map(|r| r.iter().copied()).collect();
-    let init = Tensor::<2>::from_data(TensorData::new(init, [1, FEATURES]), device);
-    let frames = req.frames.max(1);
-    let pad = Tensor::<2, Bool>::from_data(TensorData::new(vec![false; frames], [1, frames]), device);
+    )
+}
+
+/// Phase `p` of several falls in one batch through its decoder: the same labels and length,
+/// a seed and an initial frame each; [falls, frames, FEATURES].
+#[allow(clippy::too_many_arguments)]
+pub fn decode_phase_batch(
+    model: &FallDecoder,
+    p: usize,
+    labels: &[usize],
+    frames: usize,
+    falls: &[(u64, Frame)],
+    temperature: f32,
+    uses_initial: bool,
+    device: &Device,
+) -> Tensor<3> {
+    let (b, d) = (falls.len().max(1), model.phases[p].d_model());
+    let z: Vec<f32> = falls.iter().flat_map(|(seed, _)| latent(*seed, d)).map(|x| x * temperature).collect();
+    let z = Tensor::<2>::from_data(TensorData::new(z, [b, d]), device);
+    let groups = labels.len();
+    let labels: Vec<i64> = (0..b).flat_map(|_| labels.iter().map(|&v| v as i64)).collect();
+    let labels = Tensor::<2, Int>::from_data(TensorData::new(labels, [b, groups]), device);
+    let init: Vec<f32> = falls
+        .iter()
+        .flat_map(|(_, initial)| {
+            let centred = super::data::relative_to(&[*initial], initial)[0];
+            centred.into_iter().flatten()
+        })
+        .collect();
+    let init = Tensor::<2>::from_data(TensorData::new(init, [b, FEATURES]), device);
+    let frames = frames.max(1);
+    let pad = Tensor::<2, Bool>::from_data(TensorData::new(vec![false; b * frames], [b, frames]), device);
     model.phases[p].decode(z, &labels, uses_initial.then_some(init), pad)
+}
+
+/// Several whole falls of one score at once, each phase one batch through its decoder: a
+/// seed list per fall (as [`generate_fall`] takes one). The same falls as one at a time, up
+/// to the rounding of a batched matrix product.
+pub fn generate_falls(
+    w: &super::weights::Weights,
+    l: &crate::score::ontology::LabelSet,
+    seed_lists: &[Vec<u64>],
+    frames: &[Option<usize>],
+    temperature: f32,
+    device: &Device,
+) -> Vec<crate::motion::clip::Clip> {
+    let per_fall: Vec<(Vec<PhaseRequest>, Vec<usize>)> =
+        seed_lists.iter().map(|s| requests(&w.meta, l, s, frames)).collect();
+    let Some((first, lengths)) = per_fall.first() else { return Vec::new() };
+    let mut initial = vec![w.meta.start_frame; seed_lists.len()];
+    let mut phases: Vec<Vec<Vec<Frame>>> = vec![Vec::new(); seed_lists.len()];
+    for (p, req) in first.iter().enumerate() {
+        let falls: Vec<(u64, Frame)> =
+            per_fall.iter().zip(&initial).map(|((r, _), i)| (r[p].seed, *i)).collect();
+        let out = decode_phase_batch(
+            &w.model,
+            p,
+            &req.labels,
+            req.frames,
+            &falls,
+            temperature,
+            !w.meta.baseline,
+            device,
+        );
+        let values = out.into_data().try_to_vec::<f32>().unwrap_or_default();
+        let per = values.len() / falls.len().max(1);
+        for (k, chunk) in values.chunks(per.max(1)).enumerate().take(falls.len()) {
+            let made = place_phase(chunk, &initial[k]);
+            initial[k] = *made.last().unwrap_or(&initial[k]);
+            phases[k].push(made);
+        }
+    }
+    phases.iter().map(|ph| assemble(&w.meta, l, ph, lengths)).collect()
 }
 
 /// A phase's frames from the decoder's values, moved to where `initial` stands.

@@ -3,9 +3,10 @@
 //! and `weights` (the shipped files). Training and the tensor kinematics its losses use are
 //! native only; the browser loads weights and generates.
 
+pub mod bench;
+
 native! {
     pub mod augment;
-    pub mod bench;
     pub mod export;
     pub mod kinematics;
     pub mod training;

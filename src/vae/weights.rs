@@ -124,17 +124,34 @@ impl Weights {
         Weights::from_bytes(&f.json_name, &f.json, &f.bin_name, f.bin, device)
     }
 
-    /// Writes `path.json` and `path.bin`.
+    /// Writes `path.json` and `path.bin` (the decoders in f16: what the page downloads).
     pub fn write(meta: &WeightsMeta, model: &FallDecoder, path: &std::path::Path) -> Result<(), VaeError> {
-        Pair::write(path, meta, model)
+        Pair::write(path, meta, model, Precision::Half)
     }
 }
 
 /// A training checkpoint: the whole model (encoders too, to go on training) and the metadata
 /// as it stood.
 pub fn write_checkpoint(meta: &WeightsMeta, model: &FallVae, path: &std::path::Path) -> Result<(), VaeError> {
-    Pair::write(path, meta, model)
+    Pair::write(path, meta, model, Precision::Full)
 }
+
+/// How a record keeps its float weights. Every reader takes either: a record's tensors are
+/// cast to the model's f32 as they load.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Precision {
+    /// f32, bit for bit: checkpoints (training goes on from them exactly) and the evaluation's
+    /// recognizer.
+    Full,
+    /// f16: half the bytes for what the page downloads (the decoders, the critic); the
+    /// generated frames stay within [`HALF_TOLERANCE_M`] of the f32 weights' (a test checks
+    /// each shipped model).
+    Half,
+}
+
+/// How far (metres, any joint, any frame) a fall generated from f16 weights may be from the
+/// same fall from the f32 weights they were rounded from.
+pub const HALF_TOLERANCE_M: f32 = 0.005;
 
 /// Reads a checkpoint written by [`write_checkpoint`].
 pub fn read_checkpoint(path: &std::path::Path, device: &Device) -> Result<(WeightsMeta, FallVae), VaeError> {
@@ -167,17 +184,22 @@ impl Pair {
         })
     }
 
-    /// Writes `path.bin` (the module's record) and `path.json` (the metadata), making the
-    /// folder if needed.
+    /// Writes `path.bin` (the module's record, its floats at `precision`) and `path.json`
+    /// (the metadata), making the folder if needed.
     pub fn write<M: Module>(
         path: &std::path::Path,
         meta: &impl Serialize,
         model: &M,
+        precision: Precision,
     ) -> Result<(), VaeError> {
         if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
             error::create_dir_all(parent)?;
         }
-        error::write(&with_ext(path, "bin"), model_bytes(model)?)?;
+        let bytes = match precision {
+            Precision::Full => model_bytes(model)?,
+            Precision::Half => model_bytes(&model.clone().map(&mut ToHalf))?,
+        };
+        error::write(&with_ext(path, "bin"), bytes)?;
         let json = serde_json::to_string_pretty(meta).expect("metadata is plain data");
         Ok(error::write(&with_ext(path, "json"), json)?)
     }
@@ -213,12 +235,25 @@ pub fn load_into<M: Module>(
     bytes: Vec<u8>,
 ) -> Result<M, VaeError> {
     let record = ModuleRecord::from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes))
-        .map_err(|e| VaeError::Record { file: bin_name.into(), reason: format!("{e:?}") })?;
+        .map_err(|e| VaeError::Record { file: bin_name.into(), reason: format!("{e:?}") })?
+        .cast_to_module_dtype();
     model.try_load_record(record).map_err(|e| VaeError::Fit {
         bin: bin_name.into(),
         meta: meta_name.into(),
         reason: format!("{e:?}"),
     })
+}
+
+/// Rounds every float parameter to f16 (what [`Precision::Half`] stores).
+struct ToHalf;
+
+impl burn::module::ModuleMapper for ToHalf {
+    fn map_float<const D: usize>(
+        &mut self,
+        param: burn::module::Param<Tensor<D>>,
+    ) -> burn::module::Param<Tensor<D>> {
+        param.map(|t| t.cast(burn::tensor::DType::F16))
+    }
 }
 
 /// A model's record as bytes.

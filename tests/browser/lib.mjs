@@ -14,22 +14,40 @@ const TYPES = {
 
 /** Serves `root` on 127.0.0.1 at a free port, as a plain static host would. */
 export async function serve(root) {
+  // Every answer, as a static host gives them: {path, query, status, file} (the benchmark counts
+  // what a first visit transfers from it).
+  const log = [];
   const server = http.createServer(async (req, res) => {
+    const url = new URL(req.url, 'http://x');
     try {
-      const url = new URL(req.url, 'http://x');
       let file = path.join(root, decodeURIComponent(url.pathname));
       if (!file.startsWith(root)) throw new Error('outside root');
-      if ((await stat(file)).isDirectory()) file = path.join(file, 'index.html');
+      let info = await stat(file);
+      if (info.isDirectory()) {
+        file = path.join(file, 'index.html');
+        info = await stat(file);
+      }
+      // Validators as static hosts send them, so that a conditional request is answered 304.
+      const etag = `"${info.size.toString(16)}-${Math.floor(info.mtimeMs).toString(16)}"`;
+      const headers = { etag, 'last-modified': new Date(info.mtimeMs).toUTCString() };
+      if (req.headers['if-none-match'] === etag) {
+        log.push({ path: url.pathname, query: url.search, status: 304, file });
+        res.writeHead(304, headers);
+        res.end();
+        return;
+      }
       const body = await readFile(file);
-      res.writeHead(200, { 'content-type': TYPES[path.extname(file)] ?? 'application/octet-stream' });
+      log.push({ path: url.pathname, query: url.search, status: 200, file });
+      res.writeHead(200, { ...headers, 'content-type': TYPES[path.extname(file)] ?? 'application/octet-stream' });
       res.end(body);
     } catch {
+      log.push({ path: url.pathname, status: 404 });
       res.writeHead(404, { 'content-type': 'text/plain' });
       res.end('not found');
     }
   });
   await new Promise((ok) => server.listen(0, '127.0.0.1', ok));
-  return { server, origin: `http://127.0.0.1:${server.address().port}` };
+  return { server, log, origin: `http://127.0.0.1:${server.address().port}` };
 }
 
 const BASE_FLAGS = [

@@ -158,14 +158,6 @@ def top4_u8(w):
     return joints.astype(np.uint8), q.astype(np.uint8)
 
 
-def vertex_normals(pos, tris):
-    n = np.zeros_like(pos)
-    fn = np.cross(pos[tris[:, 1]] - pos[tris[:, 0]], pos[tris[:, 2]] - pos[tris[:, 0]])
-    for k in range(3):
-        np.add.at(n, tris[:, k], fn)
-    return n / np.linalg.norm(n, axis=1, keepdims=True)
-
-
 def t_pose(pos, joints, weights):
     """Turns MakeHuman's A-pose into SMPL's T-pose: each arm segment (shoulder, elbow, wrist)
     rotated by the shortest arc onto the horizontal, and the mesh skinned along."""
@@ -194,7 +186,7 @@ def pad4(b):
     return b + b"\0" * (-len(b) % 4)
 
 
-def write_glb(path, gender, pos, nrm, jnt, wts, tris, joints, height):
+def write_glb(path, gender, pos, jnt, wts, tris, joints, height):
     views, accessors, blob = [], [], b""
 
     def add(data, target, comp, count, typ, normalized=False, minmax=None):
@@ -213,7 +205,9 @@ def write_glb(path, gender, pos, nrm, jnt, wts, tris, joints, height):
     pos32 = pos.astype(np.float32)
     a_pos = add(pos32.tobytes(), 34962, 5126, len(pos), "VEC3",
                 minmax=(pos32.min(0).tolist(), pos32.max(0).tolist()))
-    a_nrm = add(nrm.astype(np.float32).tobytes(), 34962, 5126, len(pos), "VEC3")
+    # No NORMAL: a body's normals are its mesh's smooth normals (each vertex's the sum of its
+    # triangles' area-weighted normals), which fallgen's reader makes; leaving them out saves
+    # a third of the download.
     a_jnt = add(jnt.tobytes(), 34962, 5121, len(pos), "VEC4")
     a_wts = add(wts.tobytes(), 34962, 5121, len(pos), "VEC4", normalized=True)
     a_idx = add(tris.astype(np.uint16).tobytes(), 34963, 5123, tris.size, "SCALAR")
@@ -244,7 +238,7 @@ def write_glb(path, gender, pos, nrm, jnt, wts, tris, joints, height):
         "scenes": [{"name": gender, "nodes": [0, len(SMPL_JOINTS)]}],
         "nodes": nodes,
         "meshes": [{"name": f"{gender}_skin", "primitives": [{
-            "attributes": {"POSITION": a_pos, "NORMAL": a_nrm, "JOINTS_0": a_jnt,
+            "attributes": {"POSITION": a_pos, "JOINTS_0": a_jnt,
                            "WEIGHTS_0": a_wts},
             "indices": a_idx, "mode": 4, "material": 0}]}],
         "materials": [{"name": "skin", "pbrMetallicRoughness": {
@@ -305,10 +299,9 @@ def main():
         # Accumulate: unused slots repeat joint 0 with weight 0 and must not overwrite it.
         np.add.at(wdense, (np.arange(len(w))[:, None], jnt.astype(np.int64)), wf)
         pos, joints = t_pose(pos, joints, wdense)
-        nrm = vertex_normals(pos, tris)
         height = pos[:, 1].max()
         path = os.path.join(args.out, f"{gender}.glb")
-        write_glb(path, gender, pos, nrm, jnt, wts, tris, joints, height)
+        write_glb(path, gender, pos, jnt, wts, tris, joints, height)
         print(f"{path}: {len(pos)} vertices, {len(tris)} triangles, height {height:.3f} m, "
               f"{os.path.getsize(path)} bytes")
 

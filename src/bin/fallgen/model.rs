@@ -110,6 +110,17 @@ pub enum Command {
         runs: usize,
         #[command(flatten)]
         bodies: Bodies,
+        /// Time instead how generation grows with the fall's length (1-10 s a phase) and the
+        /// number of falls made at once (1, 4, 16).
+        #[arg(long)]
+        growth: bool,
+    },
+    /// Rewrite shipped weights (decoders, or a critic) with their floats in f16, as training
+    /// now writes them: half the bytes the page downloads. Says how far a fall moved.
+    Compact {
+        /// Weights paths without extension (weights/concat, weights/critic, ...).
+        #[arg(required = true)]
+        weights: Vec<PathBuf>,
     },
     /// Write the decoders' tensors by path and one reference fall (inputs and each phase's
     /// output) as .npz, for running the same decoder in another framework
@@ -256,10 +267,22 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 anyhow::bail!("{}", c.failed.into_iter().take(20).collect::<Vec<_>>().join("\n"));
             }
         }
-        Command::BenchGenerate { model, runs, bodies } => {
+        Command::BenchGenerate { model, runs, bodies, growth: true } => {
+            let _ = bodies;
+            let w = args::weights(&model.weights)?;
+            let start = std::time::Instant::now();
+            let now = || start.elapsed().as_secs_f64() * 1000.0;
+            say!("{}", serde_json::to_string(&fallgen::vae::bench::growth(&w, runs, &now))?);
+        }
+        Command::BenchGenerate { model, runs, bodies, growth: false } => {
             let w = args::weights(&model.weights)?;
             let body = bodies.load(fallgen::motion::body::BodyKind::Male)?;
             say!("{}", serde_json::to_string(&fallgen::vae::bench::run(&w, &body, runs))?);
+        }
+        Command::Compact { weights } => {
+            for path in weights {
+                compact(&path)?;
+            }
         }
         Command::ExportDecoder { model, out } => {
             let w = args::weights(&model.weights)?;
@@ -272,6 +295,38 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 model.weights.display()
             );
         }
+    }
+    Ok(())
+}
+
+/// Rewrites `path` (decoders or a critic, told apart by their metadata) in f16.
+fn compact(path: &Path) -> anyhow::Result<()> {
+    use fallgen::vae::weights::{Pair, Weights, with_ext};
+    let device = burn::prelude::Device::flex();
+    let before = std::fs::metadata(with_ext(path, "bin"))?.len();
+    let pair = Pair::read(path)?;
+    if pair.json.contains("\"variant\"") {
+        let w = Weights::read(path, &device)?;
+        let fall = |w: &Weights| {
+            let l = w.meta.ontology.default_labels();
+            fallgen::vae::inference::generate_fall(w, &l, &[1, 2, 3], &[], 1.0, &device)
+        };
+        let was = fall(&w);
+        Weights::write(&w.meta, &w.model, path)?;
+        let moved = was.largest_joint_gap(
+            &fall(&Weights::read(path, &device)?),
+            &fallgen::motion::kinematics::RestSkeleton::reference(),
+        );
+        say!(
+            "{}: {before} -> {} bytes; the default fall moved at most {:.2} mm",
+            path.display(),
+            std::fs::metadata(with_ext(path, "bin"))?.len(),
+            moved * 1000.0
+        );
+    } else {
+        let c = fallgen::vae::critic::CriticWeights::read(path, &device)?;
+        c.write(path)?;
+        say!("{}: {before} -> {} bytes", path.display(), std::fs::metadata(with_ext(path, "bin"))?.len());
     }
     Ok(())
 }
