@@ -10,12 +10,12 @@
 //   local static host (tests/browser/lib.mjs: validators and 304s as real hosts send them)
 //   answered, each answered file at its gzip -9 size.
 // Prints JSON; scripts/bench writes it into docs/bench.json.
-//   node benches/browser.mjs [dist] [runs]
+//   node benches/browser.mjs [dist] [runs] [modes, comma-separated: webgl,webgpu]
 import path from 'node:path';
 import zlib from 'node:zlib';
 import { readFile } from 'node:fs/promises';
 import { fileURLToPath } from 'node:url';
-import { serve, launch, MODES } from '../tests/browser/lib.mjs';
+import { serve, launchProfile, MODES } from '../tests/browser/lib.mjs';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 const dist = path.resolve(process.argv[2] ?? path.join(here, '..', 'dist'));
@@ -24,9 +24,10 @@ const median = (xs) => { const s = [...xs].sort((a, b) => a - b); return s.lengt
 
 async function measure(mode) {
   const host = await serve(dist);
-  const browser = await launch(mode);
+  // A profile on disk, as a visitor's browser has (its HTTP cache holds the wasm for the
+  // offline cache to take).
+  const context = await launchProfile(mode, { viewport: { width: 1280, height: 720 } });
   try {
-    const context = await browser.newContext({ viewport: { width: 1280, height: 720 } });
     const page = await context.newPage();
     await page.goto(host.origin + '/');
     await page.waitForFunction(() => window.fallgen?.state?.().firstFallMs != null, null, { timeout: 180000, polling: 20 });
@@ -58,11 +59,11 @@ async function measure(mode) {
     }
 
     await page.bringToFront();
-    const times = [], computes = [], settles = [];
+    const times = [], computes = [], settles = [], reads = [];
     for (let i = 0; i < runs + 3; i++) {
       // A new seed for every phase: the whole fall is generated each time.
       const a = await page.evaluate((i) => fallgen.generate(`seed=${100 + i}.${200 + i}.${300 + i}`), i);
-      if (i >= 3) { times.push(a.ms); computes.push(a.computeMs); settles.push(a.settleMs); }
+      if (i >= 3) { times.push(a.ms); computes.push(a.computeMs); settles.push(a.settleMs); reads.push(a.readMs); }
     }
     await page.evaluate(() => { fallgen.setLoop(true); fallgen.play(); fallgen.frameCost(); });
     const frameTimes = await page.evaluate(() => new Promise((done) => {
@@ -78,6 +79,7 @@ async function measure(mode) {
       generateComputeMs: median(computes),
       generateWallMs: median(times),
       settleMs: median(settles),
+      criticReadMs: median(reads),
       firstFallMs: first,
       arrivedMs: arrived,
       frameCost: cost,
@@ -86,11 +88,11 @@ async function measure(mode) {
       transferred: { raw, gzip, requests, notModified, files },
     };
   } finally {
-    await browser.close();
+    await context.close();
     host.server.close();
   }
 }
 
 const out = {};
-for (const mode of ['webgl', 'webgpu']) out[mode] = await measure(mode);
+for (const mode of (process.argv[4] ?? 'webgl,webgpu').split(',')) out[mode] = await measure(mode);
 console.log(JSON.stringify(out, null, 2));

@@ -278,3 +278,28 @@ fn falls_made_in_one_batch_are_the_falls_made_one_by_one() {
         }
     }
 }
+
+/// With a memory of one token the cross-attention's query and key do nothing (a softmax over
+/// one score is 1): the shipped files store them as zeros, and zeroing them changes no frame.
+#[test]
+fn cross_attention_scores_over_one_token_change_nothing() {
+    use fallgen::vae::weights::without_cross_scores;
+    let device = Device::flex();
+    let o = Ontology::falls();
+    for name in ["concat", "add"] {
+        let meta = std::fs::read_to_string(with_ext(&root().join("weights").join(name), "json")).unwrap();
+        let bin = std::fs::read(root().join("weights/f32").join(format!("{name}.bin"))).unwrap();
+        let full = Weights::from_bytes(name, &meta, "f32", bin, &device).unwrap();
+        assert!(!full.meta.settings.model.memory_tokens);
+        let zeroed = Weights { meta: full.meta.clone(), model: without_cross_scores(&full.model) };
+        // The zeroing does reach the weights.
+        let bytes = |m: &fallgen::vae::model::FallDecoder| fallgen::vae::weights::model_bytes(m).unwrap();
+        assert_ne!(bytes(&full.model), bytes(&zeroed.model), "{name}: nothing was zeroed");
+        for (k, l) in spread(&o, 6).into_iter().enumerate() {
+            let seeds = [k as u64 + 1, k as u64 + 2, k as u64 + 3];
+            let a = generate_fall(&full, &l, &seeds, &[], 1.0, &device);
+            let b = generate_fall(&zeroed, &l, &seeds, &[], 1.0, &device);
+            assert_eq!(a.frames_json(), b.frames_json(), "{name} {}", o.describe(&l));
+        }
+    }
+}

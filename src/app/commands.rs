@@ -367,15 +367,15 @@ impl FallgenApp {
             return;
         }
         self.inference = choice;
-        if choice == Inference::WebGpu && !super::GPU_INFERENCE {
+        if choice == Inference::WebGpu && self.webgpu.is_none() {
+            self.notices.push(
+                "This page has no WebGPU (the view runs on WebGL2), so the model stays on the CPU."
+                    .to_string(),
+            );
+        } else if choice == Inference::WebGpu && !super::GPU_INFERENCE {
             self.notices.push(
                 "This build of the page runs the model on the CPU, where a whole fall takes a few \
                  milliseconds; WebGPU inference is in the build made with `--features wgpu`."
-                    .to_string(),
-            );
-        } else if choice == Inference::WebGpu && self.webgpu.is_none() {
-            self.notices.push(
-                "This page has no WebGPU (the view runs on WebGL2), so the model stays on the CPU."
                     .to_string(),
             );
         }
@@ -443,6 +443,7 @@ impl FallgenApp {
                 ms: made.total_ms,
                 compute_ms: made.phase_ms.iter().sum::<f64>(),
                 settle_ms: self.last_settle_ms,
+                read_ms: made.read_ms,
                 phase_ms: made.phase_ms,
                 phases: made.generated,
                 frames: self.clip.frame_count(),

@@ -39,6 +39,8 @@ pub struct Made {
     pub ticket: Option<u32>,
     /// What the critic reads in each phase (empty without a critic).
     pub readings: Vec<PhaseReading>,
+    /// Of `phase_ms`, the critic's reading of the phases, ms.
+    pub read_ms: f64,
 }
 
 /// Burn could not read a phase back from the GPU (its errors are not `std::error::Error`,
@@ -64,6 +66,8 @@ struct Job {
     phase_ms: Vec<f64>,
     generated: Vec<usize>,
     ticket: Option<u32>,
+    /// Of the phases' time, the critic's reading.
+    read_ms: f64,
 }
 
 /// The decoders on WebGPU.
@@ -256,6 +260,7 @@ impl Generator {
             phase_ms: Vec::new(),
             generated: Vec::new(),
             ticket,
+            read_ms: 0.0,
         });
         replaced
     }
@@ -343,6 +348,7 @@ impl Generator {
             };
             let (frames, t0) = frames?;
             if let (Some(critic), false) = (&self.critic, self.weights.meta.baseline) {
+                let r0 = now_ms();
                 job.readings.push(inference::read_phase(
                     critic,
                     p,
@@ -351,6 +357,7 @@ impl Generator {
                     &job.requests[p].labels,
                     &self.cpu,
                 ));
+                job.read_ms += now_ms() - r0;
             }
             job.phases.push(frames);
             job.phase_ms.push(now_ms() - t0);
@@ -379,6 +386,7 @@ impl Generator {
             total_ms: now_ms() - job.started,
             generated: job.generated,
             ticket: job.ticket,
+            read_ms: job.read_ms,
         })
     }
 }

@@ -19,7 +19,8 @@
 //! await fallgen.generate("impact=legs.push&seed=4.4.4")
 //!                        // {ms, phaseMs, phases, frames, fps, preset, notices, inference}
 //! fallgen.backend();     // {inference: "CPU (burn-flex)", renderer: "WebGPU", choice: "auto",
-//!                        //  webgpu: {adapter: "...", software: true} or null}
+//!                        //  webgpu: {adapter: "...", software: true} or null,
+//!                        //  gpuInference: false (true in a build with the wgpu feature)}
 //! fallgen.setInference("webgpu");  // or "cpu", "auto": where the model runs
 //! fallgen.reroll(); fallgen.surprise(); fallgen.setLock({phase: 0, locked: true});
 //! fallgen.copyLink(); fallgen.lastLink();

@@ -303,6 +303,13 @@ impl FallgenApp {
             webgpu,
         };
         app.notices.extend(inference_notice);
+        if app.inference == Inference::WebGpu && !GPU_INFERENCE {
+            app.notices.push(
+                "The address asks for the model on WebGPU; this build of the page runs it on the CPU \
+                 (WebGPU inference is in the build made with `--features wgpu`)."
+                    .to_string(),
+            );
+        }
         if let Some(why) = page::restart_reason() {
             app.notices.push(format!(
                 "fallgen stopped on an internal error and started again; the fall and the link are kept. The error: {why}"

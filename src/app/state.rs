@@ -132,6 +132,9 @@ pub struct Backend {
     /// What the visitor chose: "auto", "cpu" or "webgpu".
     pub choice: &'static str,
     pub webgpu: Option<WebGpuState>,
+    /// Whether this build can run the model on WebGPU (built with the `wgpu` feature).
+    #[serde(rename = "gpuInference")]
+    pub gpu_inference: bool,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -174,6 +177,8 @@ pub struct Made {
     pub compute_ms: f64,
     /// Settling it on the floor for the body on screen (skinning every frame's vertices).
     pub settle_ms: Option<f64>,
+    /// Of `compute_ms`, the critic's reading of the phases made.
+    pub read_ms: f64,
     pub phase_ms: Vec<f64>,
     /// The phases made afresh.
     pub phases: Vec<usize>,
@@ -293,6 +298,7 @@ impl FallgenApp {
                 .webgpu
                 .as_ref()
                 .map(|w| WebGpuState { adapter: w.adapter.clone(), software: w.software }),
+            gpu_inference: super::GPU_INFERENCE,
         }
     }
 }

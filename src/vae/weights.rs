@@ -124,9 +124,12 @@ impl Weights {
         Weights::from_bytes(&f.json_name, &f.json, &f.bin_name, f.bin, device)
     }
 
-    /// Writes `path.json` and `path.bin` (the decoders in f16: what the page downloads).
+    /// Writes `path.json` and `path.bin` (the decoders in f16: what the page downloads; with
+    /// a memory of one token, the cross-attention's scores stored as zeros).
     pub fn write(meta: &WeightsMeta, model: &FallDecoder, path: &std::path::Path) -> Result<(), VaeError> {
-        Pair::write(path, meta, model, Precision::Half)
+        let model =
+            if meta.settings.model.memory_tokens { model.clone() } else { without_cross_scores(model) };
+        Pair::write(path, meta, &model, Precision::Half)
     }
 }
 
@@ -242,6 +245,37 @@ pub fn load_into<M: Module>(
         meta: meta_name.into(),
         reason: format!("{e:?}"),
     })
+}
+
+/// The decoders with the query and key of every cross-attention set to zero. With a memory of
+/// one token they do nothing: a softmax over one score is 1 whatever the score, so each step
+/// takes that token's value. Zeros cost a file (and its download) almost nothing; the frames
+/// are the same bit for bit (a test checks).
+pub fn without_cross_scores(model: &FallDecoder) -> FallDecoder {
+    model.clone().map(&mut ZeroCrossScores { path: Vec::new() })
+}
+
+struct ZeroCrossScores {
+    path: Vec<String>,
+}
+
+impl burn::module::ModuleMapper for ZeroCrossScores {
+    fn enter_module(&mut self, name: &str, _container_type: &str) {
+        self.path.push(name.to_string());
+    }
+
+    fn exit_module(&mut self, _name: &str, _container_type: &str) {
+        self.path.pop();
+    }
+
+    fn map_float<const D: usize>(
+        &mut self,
+        param: burn::module::Param<Tensor<D>>,
+    ) -> burn::module::Param<Tensor<D>> {
+        let scores = self.path.iter().any(|p| p == "cross_attn")
+            && self.path.iter().any(|p| p == "query" || p == "key");
+        if scores { param.map(|t| t.zeros_like()) } else { param }
+    }
 }
 
 /// Rounds every float parameter to f16 (what [`Precision::Half`] stores).

@@ -10,7 +10,7 @@ import { mkdir, mkdtemp, readFile, writeFile } from 'node:fs/promises';
 import os from 'node:os';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
-import { serve, launch, MODES, until as waitUntil } from './lib.mjs';
+import { serve, launch, launchProfile, MODES, until as waitUntil } from './lib.mjs';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 const root = path.resolve(here, '..', '..');
@@ -192,7 +192,23 @@ for (const mode of ['webgl', 'webgpu']) {
     });
 
     if (mode === 'webgpu') {
+      it('runs the model on the CPU in the build as served, and says so when WebGPU is asked for', async () => {
+        const b = await page.evaluate(() => fallgen.backend());
+        if (b.gpuInference) return;
+        assert.ok(b.webgpu, 'the view runs on WebGPU');
+        await page.evaluate(() => fallgen.setInference('webgpu'));
+        await until(page, () => fallgen.state().notices.some((n) => n.includes('runs the model on the CPU')), null, 'the notice');
+        assert.equal((await page.evaluate(() => fallgen.backend())).inference, 'CPU (burn-flex)');
+        await page.evaluate(() => fallgen.setInference('auto'));
+      });
+
+      // Runs on a build made with `trunk build --features wgpu,test-hooks` (FALLGEN_DIST names
+      // it); the build as served has no WebGPU inference (the README's "Speed and size").
       it('runs the model on WebGPU when asked, within float tolerance of the native decoder, and back on the CPU', async (t) => {
+        if (!(await page.evaluate(() => fallgen.backend())).gpuInference) {
+          t.skip('this build has no WebGPU inference (built without the wgpu feature)');
+          return;
+        }
         // SwiftShader is a software adapter, which "auto" leaves to the CPU; ?inference=webgpu
         // makes the page use it (burn-wgpu on the page's own device), as a user's pick would.
         const p2 = await context.newPage();
@@ -342,9 +358,8 @@ describe('generate() calls that overlap', () => {
 describe('offline', () => {
   it('after one visit the app reloads and generates with the network off', async () => {
     const host = await serve(dist);
-    const browser = await launch('webgl');
+    const context = await launchProfile('webgl');
     try {
-      const context = await browser.newContext();
       const page = await context.newPage();
       const errors = [];
       page.on('pageerror', (e) => errors.push(String(e)));
@@ -358,6 +373,14 @@ describe('offline', () => {
         return (await c.keys()).map((r) => new URL(r.url).pathname);
       });
       assert.ok(cached.some((p) => p.endsWith('.wasm')) && cached.some((p) => p.endsWith('concat.bin')), cached.join(' '));
+      // Filling the cache downloaded nothing twice: the worker took what the page had fetched
+      // from the HTTP cache (a 304 at most), and fetched only what the page had not.
+      const bodies = new Map();
+      for (const r of host.log) if (r.status === 200) bodies.set(r.path, (bodies.get(r.path) ?? 0) + 1);
+      const twice = [...bodies].filter(([, n]) => n > 1);
+      assert.deepEqual(twice, [], `downloaded more than once: ${JSON.stringify(twice)}`);
+      assert.ok(host.log.some((r) => r.status === 304), 'the worker revalidated what the page had');
+      assert.ok(bodies.has('/bodies/female.glb'), 'the body the page did not show is cached too');
       const first = await page.evaluate(() => fallgen.frames());
       await context.setOffline(true);
       await page.reload();
@@ -368,7 +391,7 @@ describe('offline', () => {
       assert.equal((await page.evaluate(() => fallgen.state())).model, 'ready');
       assert.deepEqual(errors, []);
     } finally {
-      await browser.close();
+      await context.close();
       host.server.close();
     }
   });

@@ -1,7 +1,8 @@
 // Shared pieces of the browser tests: a static server for dist/, Chromium launch flags, PNG
 // decoding and pixel measures.
 import http from 'node:http';
-import { readFile, stat } from 'node:fs/promises';
+import { mkdtemp, readFile, rm, stat } from 'node:fs/promises';
+import os from 'node:os';
 import path from 'node:path';
 import { PNG } from 'pngjs';
 import { chromium } from 'playwright-core';
@@ -76,6 +77,24 @@ export async function launch(mode) {
     headless: true,
     args: [...BASE_FLAGS, ...MODES[mode].flags],
   });
+}
+
+/**
+ * A browser with a profile on disk, as a visitor's is: its HTTP cache keeps large files (the
+ * wasm), which a fresh in-memory context's does not. Returns the context; `close()` also
+ * removes the profile.
+ */
+export async function launchProfile(mode, options = {}) {
+  const dir = await mkdtemp(path.join(os.tmpdir(), 'fallgen-profile-'));
+  const context = await chromium.launchPersistentContext(dir, {
+    executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
+    headless: true,
+    args: [...BASE_FLAGS, ...MODES[mode].flags],
+    ...options,
+  });
+  const close = context.close.bind(context);
+  context.close = async () => { await close(); await rm(dir, { recursive: true, force: true }); };
+  return context;
 }
 
 /** Decodes a PNG (Chromium's screenshots) into RGB rows, with pngjs. */

@@ -47,6 +47,7 @@ out = [
     f"| eframe's whole frame on the CPU (that, tessellation, issuing the draw calls), median / 95th | {ms(web['frameCost']['frameMs'], 2)} / {ms(web['frameCost']['frameMsP95'], 2)} | {ms(gpu['frameCost']['frameMs'], 2)} / {ms(gpu['frameCost']['frameMsP95'], 2)} | | |",
     f"| the interval between frames (SwiftShader drawing on the CPU) | {ms(web['frameIntervalMsMedian'])} | {ms(gpu['frameIntervalMsMedian'])} | | |",
     f"| a whole fall generated in the page (compute / from the call to the fall on screen) | {ms(web['generateComputeMs'])} / {ms(web['generateWallMs'])} | {ms(gpu['generateComputeMs'])} / {ms(gpu['generateWallMs'])} | ≤ 15 ms | {verdict(web['generateComputeMs'], 15)} |",
+    f"| of the generation, the critic's reading of the three phases (\"reads as\") | {ms(web['criticReadMs'], 2)} | {ms(gpu['criticReadMs'], 2)} | | |",
     f"| settling it on the body (skinning every frame's vertices on the CPU) | {ms(web['settleMs'])} | {ms(gpu['settleMs'])} | | |",
 ]
 if plain:

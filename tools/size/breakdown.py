@@ -38,10 +38,15 @@ SECTION_NAMES = {1: "types", 2: "imports", 3: "functions", 5: "memory", 6: "glob
 
 
 def crate_of(name):
-    """The crate a (legacy-mangled) Rust symbol belongs to: for a generic function, the crate
-    that defines it (its code is counted there, whoever instantiated it)."""
+    """The crate a Rust function belongs to, from its name (demangled, as wasm-opt -g keeps it,
+    or legacy-mangled): the first path's crate, so a trait impl counts for the crate of the type
+    it is for, and a generic function for the crate that defines it."""
     if not name.startswith("_ZN"):
-        return "(not Rust: " + re.sub(r"[^A-Za-z_].*", "", name)[:24] + ")"
+        s = re.sub(r"^(?:[<&*\[( ]|mut |dyn |const )+", "", name)
+        m = re.match(r"([A-Za-z_][A-Za-z0-9_]*)::", s)
+        if m:
+            return m.group(1)
+        return "(wasm-bindgen glue and other unnamed code)" if not s or s[0].isdigit() or s.startswith("__") else "(" + re.sub(r"[^A-Za-z_].*", "", s)[:24] + ")"
     m = re.match(r"(\d+)", name[3:])
     seg = name[3 + len(m.group(1)):3 + len(m.group(1)) + int(m.group(1))]
     seg = seg.replace("_$LT$", "").replace("$LT$", "")
