@@ -32,8 +32,14 @@ async function measure(mode) {
     await page.goto(host.origin + '/');
     await page.waitForFunction(() => window.fallgen?.state?.().firstFallMs != null, null, { timeout: 180000, polling: 20 });
     const first = await page.evaluate(() => fallgen.state().firstFallMs);
+    // What the page itself had fetched when its first fall was drawn (the offline cache
+    // starts filling then).
+    const beforeCache = host.log.length;
     const arrived = await page.evaluate(() => Object.fromEntries(performance.getEntriesByType('resource')
       .map((e) => [new URL(e.name).pathname, Math.round(e.responseEnd)])));
+    // The app's own marks (src/app/generator.rs `mark`): started, model in, body in, first fall.
+    const marks = await page.evaluate(() => Object.fromEntries(performance.getEntriesByType('mark')
+      .filter((m) => m.name.startsWith('fallgen:')).map((m) => [m.name.slice(8), Math.round(m.startTime)])));
     // The offline cache fills after the first fall: wait for all of it before counting bytes.
     await page.evaluate(async () => {
       const list = await (await fetch('precache.json?bench')).json();
@@ -44,15 +50,16 @@ async function measure(mode) {
         await new Promise((r) => setTimeout(r, 100));
       }
     });
-    let raw = 0, gzip = 0, requests = 0, notModified = 0;
+    let raw = 0, gzip = 0, requests = 0, notModified = 0, pageGzip = 0;
     const files = {};
-    for (const r of host.log) {
+    for (const [i, r] of host.log.entries()) {
       requests++;
       if (r.status === 304) { notModified++; continue; }
       if (r.status !== 200 || r.query === '?bench') continue;
       const bytes = await readFile(r.file);
       const g = zlib.gzipSync(bytes, { level: 9 }).length;
       raw += bytes.length; gzip += g;
+      if (i < beforeCache) pageGzip += g;
       const f = files[r.path] ?? { raw: bytes.length, gzip: g, times: 0 };
       f.times++;
       files[r.path] = f;
@@ -82,10 +89,11 @@ async function measure(mode) {
       criticReadMs: median(reads),
       firstFallMs: first,
       arrivedMs: arrived,
+      marksMs: marks,
       frameCost: cost,
       frameIntervalMsMedian: median(frameTimes),
       growth,
-      transferred: { raw, gzip, requests, notModified, files },
+      transferred: { raw, gzip, pageGzip, requests, notModified, files },
     };
   } finally {
     await context.close();

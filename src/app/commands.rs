@@ -30,7 +30,10 @@ impl FallgenApp {
         let arrived: Vec<_> = self.inbox.borrow_mut().drain(..).collect();
         for a in arrived {
             match a {
-                loader::Arrival::Body(kind, result) => self.receive_body(kind, *result),
+                loader::Arrival::Body(kind, result) => {
+                    generator::mark("body");
+                    self.receive_body(kind, *result);
+                }
                 loader::Arrival::Manifest(Ok(m)) => self.manifest = Some(m),
                 loader::Arrival::Manifest(Err(e)) => {
                     self.notices.push(format!("The dataset could not be loaded: {}.", report(&e)));
@@ -64,6 +67,7 @@ impl FallgenApp {
                 },
                 loader::Arrival::Weights(result) => match *result {
                     Ok(w) => {
+                        generator::mark("model");
                         self.install_model(w, None);
                         self.after_model_arrived();
                     }
@@ -397,8 +401,10 @@ impl FallgenApp {
             return;
         }
         // As many phases as fit a few milliseconds: a whole fall usually fits one frame, a
-        // long one spreads over several instead of stalling the view.
+        // long one spreads over several instead of stalling the view. The first fall is made
+        // whole at once: nothing plays yet, and each frame waited is time to the first fall.
         let budget_start = generator::now_ms();
+        let budget = if self.made_first_fall { 8.0 } else { f64::INFINITY };
         let made = loop {
             if let Some(made) = g.step() {
                 break made;
@@ -408,7 +414,7 @@ impl FallgenApp {
                 self.publish_backend();
                 return;
             }
-            if g.waiting() || generator::now_ms() - budget_start > 8.0 {
+            if g.waiting() || generator::now_ms() - budget_start > budget {
                 return;
             }
         };

@@ -99,6 +99,14 @@ pub fn now_ms() -> f64 {
     web_sys::window().and_then(|w| w.performance()).map_or(0.0, |p| p.now())
 }
 
+/// A mark on the browser's performance timeline (`fallgen:NAME`), where the page's start-up
+/// can be read (the benchmark reads them: benches/browser.mjs).
+pub fn mark(name: &str) {
+    if let Some(p) = web_sys::window().and_then(|w| w.performance()) {
+        let _ = p.mark(&format!("fallgen:{name}"));
+    }
+}
+
 impl Generator {
     pub fn new(weights: Weights) -> Generator {
         Generator {

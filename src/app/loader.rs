@@ -68,9 +68,20 @@ pub fn body_url(kind: BodyKind) -> String {
 pub const DATASET: &str = "dataset";
 
 async fn fetch_bytes(url: &str) -> Result<Vec<u8>, LoadError> {
+    finish_fetch(url, start_fetch(url)).await
+}
+
+/// Asks for `url` now (a Rust future would wait to be polled): files wanted together are
+/// then fetched at once, not one after another.
+fn start_fetch(url: &str) -> Option<JsFuture> {
+    web_sys::window().map(|w| JsFuture::from(w.fetch_with_str(url)))
+}
+
+/// The bytes of a fetch [`start_fetch`] began.
+async fn finish_fetch(url: &str, started: Option<JsFuture>) -> Result<Vec<u8>, LoadError> {
     let fail = |what: String| LoadError::Fetch { url: url.to_string(), what };
-    let window = web_sys::window().ok_or_else(|| fail("no window".into()))?;
-    let resp = JsFuture::from(window.fetch_with_str(url))
+    let resp = started
+        .ok_or_else(|| fail("no window".into()))?
         .await
         .map_err(|e| fail(format!("could not be fetched ({})", describe(&e))))?;
     let resp: web_sys::Response = resp.dyn_into().map_err(|_| fail("fetch gave no response".into()))?;
@@ -117,33 +128,52 @@ pub fn load_manifest(inbox: Inbox, ctx: egui::Context) {
 }
 
 /// A weights pair (`NAME.json` and `NAME.bin`) from the page's origin.
-async fn fetch_pair(name: &str) -> Result<crate::vae::weights::Pair, LoadError> {
-    let (json_name, bin_name) = (format!("{name}.json"), format!("{name}.bin"));
-    let json = fetch_bytes(&json_name).await?;
-    let json = String::from_utf8(json).map_err(|_| LoadError::NotText { url: json_name.clone() })?;
-    let bin = fetch_bytes(&bin_name).await?;
-    Ok(crate::vae::weights::Pair { json_name, json, bin_name, bin })
+/// A weights pair, both halves asked for at once.
+struct PairFetch {
+    json_name: String,
+    bin_name: String,
+    json: Option<JsFuture>,
+    bin: Option<JsFuture>,
+}
+
+impl PairFetch {
+    fn start(name: &str) -> PairFetch {
+        let (json_name, bin_name) = (format!("{name}.json"), format!("{name}.bin"));
+        PairFetch { json: start_fetch(&json_name), bin: start_fetch(&bin_name), json_name, bin_name }
+    }
+
+    async fn finish(self) -> Result<crate::vae::weights::Pair, LoadError> {
+        let json = finish_fetch(&self.json_name, self.json).await?;
+        let json = String::from_utf8(json).map_err(|_| LoadError::NotText { url: self.json_name.clone() })?;
+        let bin = finish_fetch(&self.bin_name, self.bin).await?;
+        Ok(crate::vae::weights::Pair { json_name: self.json_name, json, bin_name: self.bin_name, bin })
+    }
 }
 
 /// How a model is read from its pair: the metadata's name and text, the record's name and
 /// bytes, the device (`Weights::from_bytes`, `CriticWeights::from_bytes`).
 type ReadPair<T> = fn(&str, &str, &str, Vec<u8>, &burn::prelude::Device) -> Result<T, crate::vae::VaeError>;
 
-/// A weights pair from the page's origin, read by `read`.
-async fn fetch_model<T>(name: &str, read: ReadPair<T>) -> Result<T, LoadError> {
-    let f = fetch_pair(name).await?;
+/// A weights pair from the page's origin (its fetches already under way), read by `read`.
+async fn fetch_model<T>(fetch: PairFetch, read: ReadPair<T>) -> Result<T, LoadError> {
+    let f = fetch.finish().await?;
     Ok(read(&f.json_name, &f.json, &f.bin_name, f.bin, &burn::prelude::Device::flex())?)
 }
 
+/// The model, then the critic: all four files asked for at once (index.html preloads the
+/// model's), the critic read only after the model is in, so the first fall does not wait
+/// for it.
 pub fn load_weights(inbox: Inbox, ctx: egui::Context) {
+    let model = PairFetch::start(APP_MODEL);
+    let critic = PairFetch::start(CRITIC);
     wasm_bindgen_futures::spawn_local(async move {
-        let result = fetch_model(APP_MODEL, crate::vae::weights::Weights::from_bytes).await;
+        let result = fetch_model(model, crate::vae::weights::Weights::from_bytes).await;
         let ok = result.is_ok();
         deliver(&inbox, &ctx, Arrival::Weights(Box::new(result)));
         if !ok {
             return;
         }
-        let critic = fetch_model(CRITIC, crate::vae::critic::CriticWeights::from_bytes).await;
+        let critic = fetch_model(critic, crate::vae::critic::CriticWeights::from_bytes).await;
         deliver(&inbox, &ctx, Arrival::Critic(Box::new(critic)));
     });
 }

@@ -220,6 +220,7 @@ pub enum AppError {
 
 impl FallgenApp {
     pub fn new(cc: &eframe::CreationContext<'_>) -> Result<Self, AppError> {
+        generator::mark("start");
         let render_state = cc.wgpu_render_state.clone().ok_or(AppError::NoGraphics)?;
         viewport::install(&render_state);
         let info = render_state.adapter.get_info();
@@ -405,6 +406,7 @@ impl eframe::App for FallgenApp {
             self.viewport(ui);
         });
         if self.first_fall_ms.is_none() && self.raw_fall.is_some() && self.bodies.contains_key(&self.body) {
+            generator::mark("first-fall");
             self.first_fall_ms = Some(generator::now_ms());
             page::first_fall_shown();
         }
@@ -423,12 +425,10 @@ impl eframe::App for FallgenApp {
         let whole = frame.info().cpu_usage.map(|s| s * 1000.0);
         js_api::record_frame_cost((generator::now_ms() - started) as f32, whole);
         let generating = self.generator.as_ref().is_some_and(generator::Generator::busy) || self.stale;
-        if self.playback.playing
-            || !self.loading.is_empty()
-            || self.fetching.is_some()
-            || generating
-            || self.recording.is_some()
-        {
+        // Waiting for files draws nothing new: each arrival asks for its own frame (loader
+        // `deliver`), so the page does not redraw while it waits (frames cost the fetches' and
+        // the model's parsing their time on a slow renderer, and a laptop its battery).
+        if self.playback.playing || generating || self.recording.is_some() {
             ctx.request_repaint();
         }
     }

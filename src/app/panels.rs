@@ -21,7 +21,8 @@ impl FallgenApp {
                 ui.radio_value(&mut choice, k, k.name());
             }
             if !self.loading.is_empty() {
-                ui.spinner();
+                // Words, not a spinner: a spinner redraws the page every frame while it waits.
+                ui.label(RichText::new("loading…").small().weak());
             }
         });
         if choice != self.wanted.unwrap_or(self.body) {
