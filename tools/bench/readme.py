@@ -24,6 +24,17 @@ def verdict(value, limit):
     return "met" if value is not None and value <= limit else f"**missed** by {value - limit:.2f}" if value is not None else "not measured"
 
 
+def per_view(a, b, limit):
+    """The verdict for both views: one word when they agree."""
+    va, vb = verdict(a, limit), verdict(b, limit)
+    return va if va == vb else f"WebGL2 {va}, WebGPU {vb}"
+
+
+def marks(x):
+    m = x.get("marksMs", {})
+    return " / ".join(f"{m[k] / 1000:.2f} s" if k in m else "–" for k in ("start", "model", "body"))
+
+
 def exponent(rows, x, y):
     """The slope of log(y) against log(x) from the second row to the last: 1 is linear, 2 quadratic."""
     a, z = rows[1], rows[-1]
@@ -43,11 +54,12 @@ out = [
     "|---|---:|---:|---:|---|",
     f"| a first visit, gzip: everything, the offline cache included ({web['transferred']['requests']} requests, {web['transferred']['notModified']} answered 304) | {mb(web['transferred']['gzip'])} | {mb(gpu['transferred']['gzip'])} | ≤ 4 MB | {verdict(first_visit / 1e6, 4.0)} |",
     f"| of which the page's own, up to its first fall (the offline cache then adds the other body and what the page did not fetch) | {mb(web['transferred']['pageGzip'])} | {mb(gpu['transferred']['pageGzip'])} | | |",
-    f"| navigation to the first fall drawn on its body (localhost) | {web['firstFallMs'] / 1000:.2f} s | {gpu['firstFallMs'] / 1000:.2f} s | ≤ 1.0 s | {verdict(first_fall, 1.0)} |",
-    f"| the app's own CPU time a frame while a fall plays (`uiMs`: playback, panels, the figures' matrices), median / 95th | {ms(web['frameCost']['uiMs'], 2)} / {ms(web['frameCost']['uiMsP95'], 2)} | {ms(gpu['frameCost']['uiMs'], 2)} / {ms(gpu['frameCost']['uiMsP95'], 2)} | ≤ 4 ms | {verdict(frame_ui, 4.0)} |",
+    f"| navigation to the first fall drawn on its body (localhost) | {web['firstFallMs'] / 1000:.2f} s | {gpu['firstFallMs'] / 1000:.2f} s | ≤ 1.0 s | {per_view(web['firstFallMs'] / 1000, gpu['firstFallMs'] / 1000, 1.0)} |",
+    f"| of which: the app started (wasm compiled, the renderer up) / the model in / the body in | {marks(web)} | {marks(gpu)} | | |",
+    f"| the app's own CPU time a frame while a fall plays (`uiMs`: playback, panels, the figures' matrices), median / 95th | {ms(web['frameCost']['uiMs'], 2)} / {ms(web['frameCost']['uiMsP95'], 2)} | {ms(gpu['frameCost']['uiMs'], 2)} / {ms(gpu['frameCost']['uiMsP95'], 2)} | ≤ 4 ms median | {verdict(frame_ui, 4.0)} |",
     f"| eframe's whole frame on the CPU (that, tessellation, issuing the draw calls), median / 95th | {ms(web['frameCost']['frameMs'], 2)} / {ms(web['frameCost']['frameMsP95'], 2)} | {ms(gpu['frameCost']['frameMs'], 2)} / {ms(gpu['frameCost']['frameMsP95'], 2)} | | |",
     f"| the interval between frames (SwiftShader drawing on the CPU) | {ms(web['frameIntervalMsMedian'])} | {ms(gpu['frameIntervalMsMedian'])} | | |",
-    f"| a whole fall generated in the page (compute / from the call to the fall on screen) | {ms(web['generateComputeMs'])} / {ms(web['generateWallMs'])} | {ms(gpu['generateComputeMs'])} / {ms(gpu['generateWallMs'])} | ≤ 15 ms | {verdict(web['generateComputeMs'], 15)} |",
+    f"| a whole fall generated in the page (compute / from the call to the fall on screen) | {ms(web['generateComputeMs'])} / {ms(web['generateWallMs'])} | {ms(gpu['generateComputeMs'])} / {ms(gpu['generateWallMs'])} | ≤ 15 ms (issue 11) | {per_view(web['generateComputeMs'], gpu['generateComputeMs'], 15)} |",
     f"| of the generation, the critic's reading of the three phases (\"reads as\") | {ms(web['criticReadMs'], 2)} | {ms(gpu['criticReadMs'], 2)} | | |",
     f"| settling it on the body (skinning every frame's vertices on the CPU) | {ms(web['settleMs'])} | {ms(gpu['settleMs'])} | | |",
 ]

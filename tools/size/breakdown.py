@@ -9,7 +9,7 @@ with its name section kept (`wasm-opt -g`, scripts/size makes it), whose functio
 each function's crate. A crate's gzip share is its functions' bodies compressed together: the
 parts do not add up to the whole exactly, since gzip finds repeats across crates too.
 """
-import collections, gzip, json, os, re, sys
+import collections, gzip, json, os, re, subprocess, sys
 
 
 def leb(b, i):
@@ -112,8 +112,10 @@ def wasm_breakdown(path):
 
 
 def gz(path):
-    b = open(path, "rb").read()
-    return len(b), len(gzip.compress(b, 9))
+    """Raw and GNU gzip -9 sizes, as a static host's zlib compresses (benches/browser.mjs
+    counts the same way)."""
+    raw = os.path.getsize(path)
+    return raw, len(subprocess.run(["gzip", "-9c", path], capture_output=True, check=True).stdout)
 
 
 def main():
