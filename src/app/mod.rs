@@ -101,7 +101,7 @@ pub struct FallgenApp {
     /// beside the fall, and what they were drawn for.
     variation_count: usize,
     variations: Vec<studio::Variation>,
-    variations_key: String,
+    variations_key: Option<studio::VariationsKey>,
     /// The name of the person's own model, while it is the one in use.
     own_model: Option<String>,
     /// The link's fragment, kept to be read over the ontology of the model that loads (a link
@@ -295,7 +295,7 @@ impl FallgenApp {
             recording: None,
             variation_count: 1,
             variations: Vec::new(),
-            variations_key: String::new(),
+            variations_key: None,
             own_model: None,
             pending_fragment,
             egui_ctx: cc.egui_ctx.clone(),

@@ -169,7 +169,7 @@ impl FallgenApp {
         self.generator = Some(g);
         self.model_error = None;
         self.readings.clear();
-        self.variations_key.clear();
+        self.variations_key = None;
         self.place_model();
         self.publish_backend();
     }

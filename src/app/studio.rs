@@ -356,31 +356,29 @@ impl FallgenApp {
 
     /// Draws the variations again when what they depend on changed (the preset's motion, the
     /// body, the mirror, their number), each a generation of its own on the CPU.
+    /// Makes the variations again when what they depend on changed (checked every frame).
     pub(super) fn refresh_variations(&mut self) {
         let wanted = if self.clip.source == ClipSource::Generated { self.variation_count - 1 } else { 0 };
         let (Some(g), Some(body)) = (self.generator.as_ref(), self.bodies.get(&self.body)) else { return };
-        // What the variations' motion depends on (not the camera or the speed, which the
-        // link also holds).
         let p = &self.preset;
-        let key = format!(
-            "{:?}|{:?}|{:?}|{}|{}|{}|{:?}|{}|{wanted}|{:?}",
-            p.labels.choices,
-            p.seeds,
-            p.frames(g.weights.meta.fps),
-            p.temperature,
-            p.mirror,
-            p.pick,
-            self.own_model,
-            self.body.name(),
-            self.locks
-        );
-        if self.variations_key == key {
+        let key = VariationsKey {
+            labels: p.labels.clone(),
+            seeds: p.seeds.clone(),
+            frames: p.frames(g.weights.meta.fps),
+            temperature: p.temperature,
+            mirror: p.mirror,
+            model: self.own_model.clone(),
+            body: self.body,
+            wanted,
+            locks: self.locks.clone(),
+        };
+        if self.variations_key.as_ref() == Some(&key) {
             return;
         }
         if g.busy() || self.stale {
             return;
         }
-        self.variations_key = key;
+        self.variations_key = Some(key);
         self.variations.clear();
         let w = &g.weights;
         let device = burn::prelude::Device::flex();
@@ -443,4 +441,20 @@ impl FallgenApp {
             })
             .collect()
     }
+}
+
+/// What the variations' motion depends on: the score, seeds, lengths and temperature, the
+/// mirror, the model, the body, how many and which phases are locked (not the camera or the
+/// speed, which the link also holds). Compared every frame, so a plain value, not a string.
+#[derive(Clone, Debug, PartialEq)]
+pub(super) struct VariationsKey {
+    labels: crate::score::ontology::LabelSet,
+    seeds: Vec<u64>,
+    frames: Vec<Option<usize>>,
+    temperature: f32,
+    mirror: bool,
+    model: Option<String>,
+    body: crate::motion::body::BodyKind,
+    wanted: usize,
+    locks: Vec<bool>,
 }

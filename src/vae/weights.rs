@@ -127,9 +127,11 @@ impl Weights {
     /// Writes `path.json` and `path.bin` (the decoders in f16: what the page downloads; with
     /// a memory of one token, the cross-attention's scores stored as zeros).
     pub fn write(meta: &WeightsMeta, model: &FallDecoder, path: &std::path::Path) -> Result<(), VaeError> {
-        let model =
-            if meta.settings.model.memory_tokens { model.clone() } else { without_cross_scores(model) };
-        Pair::write(path, meta, &model, Precision::Half)
+        if meta.settings.model.memory_tokens {
+            Pair::write(path, meta, model, Precision::Half)
+        } else {
+            Pair::write(path, meta, &without_cross_scores(model), Precision::Half)
+        }
     }
 }
 

@@ -305,8 +305,11 @@ fn compact(path: &Path) -> anyhow::Result<()> {
     let device = burn::prelude::Device::flex();
     let before = std::fs::metadata(with_ext(path, "bin"))?.len();
     let pair = Pair::read(path)?;
-    if pair.json.contains("\"variant\"") {
-        let w = Weights::read(path, &device)?;
+    // Decoders' metadata names their variant; a critic's does not.
+    let decoders =
+        serde_json::from_str::<serde_json::Value>(&pair.json).is_ok_and(|v| v.get("variant").is_some());
+    if decoders {
+        let w = Weights::from_bytes(&pair.json_name, &pair.json, &pair.bin_name, pair.bin, &device)?;
         let fall = |w: &Weights| {
             let l = w.meta.ontology.default_labels();
             fallgen::vae::inference::generate_fall(w, &l, &[1, 2, 3], &[], 1.0, &device)
@@ -324,7 +327,13 @@ fn compact(path: &Path) -> anyhow::Result<()> {
             moved * 1000.0
         );
     } else {
-        let c = fallgen::vae::critic::CriticWeights::read(path, &device)?;
+        let c = fallgen::vae::critic::CriticWeights::from_bytes(
+            &pair.json_name,
+            &pair.json,
+            &pair.bin_name,
+            pair.bin,
+            &device,
+        )?;
         c.write(path)?;
         say!("{}: {before} -> {} bytes", path.display(), std::fs::metadata(with_ext(path, "bin"))?.len());
     }
