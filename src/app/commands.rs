@@ -46,30 +46,40 @@ impl FallgenApp {
                 loader::Arrival::KeptModel(id, result) => self.receive_kept(id, *result),
                 loader::Arrival::Notice(n) => self.notices.push(n),
                 // The shipped critic reads the shipped words only.
-                loader::Arrival::Critic(_) if self.ontology != crate::score::ontology::Ontology::falls() => {}
-                loader::Arrival::Critic(result) => match (*result, self.generator.as_mut()) {
-                    (Ok(c), Some(g)) => {
-                        let picks = self.preset.pick > 1;
-                        g.set_critic(c.model);
-                        self.readings = g.readings().to_vec();
-                        if picks {
-                            self.restart_generation();
+                loader::Arrival::Critic(result) => {
+                    let awaited = std::mem::take(&mut self.run_awaits_critic);
+                    match (*result, self.generator.as_mut()) {
+                        _ if self.ontology != crate::score::ontology::Ontology::falls() => {}
+                        (Ok(c), Some(g)) => {
+                            g.set_critic(c.model);
+                            self.readings = g.readings().to_vec();
+                            if self.preset.pick > 1 && !awaited {
+                                self.restart_generation();
+                            }
+                        }
+                        (Ok(_), None) => {}
+                        (Err(e), _) => {
+                            let e = report(&e);
+                            log::warn!("{e}");
+                            self.notices.push(format!(
+                                "The critic could not be loaded, so the page cannot say how each phase reads: {e}."
+                            ));
                         }
                     }
-                    (Ok(_), None) => {}
-                    (Err(e), _) => {
-                        let e = report(&e);
-                        log::warn!("{e}");
-                        self.notices.push(format!(
-                            "The critic could not be loaded, so the page cannot say how each phase reads: {e}."
-                        ));
+                    if awaited {
+                        self.after_model_arrived();
                     }
-                },
+                }
                 loader::Arrival::Weights(result) => match *result {
                     Ok(w) => {
                         generator::mark("model");
                         self.install_model(w, None);
-                        self.after_model_arrived();
+                        // The loader sends the critic after the model, so it is on its way.
+                        if self.preset.pick > 1 {
+                            self.run_awaits_critic = true;
+                        } else {
+                            self.after_model_arrived();
+                        }
                     }
                     Err(e) => {
                         let e = report(&e);
@@ -266,7 +276,7 @@ impl FallgenApp {
             Generate(text, ticket) => {
                 let notices = self.take_preset(&text, ctx);
                 match (&self.generator, &self.model_error) {
-                    (Some(_), _) => {
+                    (Some(_), _) if !self.run_awaits_critic => {
                         self.auto_run = false;
                         self.ticket_notices.push((ticket, notices));
                         self.start_run(Some(ticket));
@@ -275,8 +285,9 @@ impl FallgenApp {
                     (None, Some(why)) => {
                         js_api::answer(ticket, &Answer::Failed { error: why.clone(), notices });
                     }
-                    // The model is still loading: the call waits for it.
-                    (None, None) => {
+                    // The model (or the critic its preset's candidates need) is still loading:
+                    // the call waits for it.
+                    _ => {
                         self.ticket_notices.push((ticket, notices));
                         self.waiting_tickets.push(ticket);
                     }

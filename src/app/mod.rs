@@ -87,6 +87,9 @@ pub struct FallgenApp {
     made_first_fall: bool,
     /// The run under way is the one made at start, not one the user asked for.
     auto_run: bool,
+    /// The model is in but the preset asks for the best of several candidates: the link's
+    /// fall waits for the critic that picks them, so the fall a link names is the first shown.
+    run_awaits_critic: bool,
     /// The user opened something (a trial, a file, the demo) since the page opened.
     chosen_clip: bool,
     /// The generated fall as the model made it, before settling on the floor, and the body
@@ -288,6 +291,7 @@ impl FallgenApp {
             first_fall_ms: None,
             made_first_fall: false,
             auto_run: true,
+            run_awaits_critic: false,
             chosen_clip: false,
             raw_fall: None,
             settled_for: None,

@@ -228,7 +228,9 @@ impl FallgenApp {
                 (None, Some(_)) => "failed",
                 (None, None) => "loading",
             },
-            generating: self.generator.as_ref().is_some_and(generator::Generator::busy) || self.stale,
+            generating: self.generator.as_ref().is_some_and(generator::Generator::busy)
+                || self.stale
+                || self.run_awaits_critic,
             last_generation_ms: self.last_timing.as_ref().map(|t| t.0),
             pick: self.preset.pick,
             reading: self.readings_shown(),

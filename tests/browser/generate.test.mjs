@@ -184,7 +184,9 @@ for (const mode of ['webgl', 'webgpu']) {
       const p2 = await other.newPage();
       watch(p2, host, errors, foreign);
       await p2.goto(link);
-      await until(p2, () => fallgen.state().clip.source === 'generated', null, 'the shared fall', 120000);
+      // Not before the run is over: a link asking for the best of several candidates is made
+      // once the critic that picks them is in.
+      await until(p2, () => fallgen.state().clip.source === 'generated' && !fallgen.state().generating, null, 'the shared fall', 120000);
       const theirs = await p2.evaluate(() => fallgen.frames());
       assert.equal(maxDifference(mine, theirs), 0, 'the same frames');
       assert.equal(await p2.evaluate(() => fallgen.getPreset()), await page.evaluate(() => fallgen.getPreset()));
