@@ -82,6 +82,9 @@ pub struct ClipState {
     pub name: String,
     pub source: ClipSource,
     pub phases: Vec<PhaseState>,
+    /// False while a generated fall plays as the model made it because the body it is
+    /// settled on is still loading (its frames change once it is in).
+    pub settled: bool,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -211,6 +214,7 @@ impl FallgenApp {
                 name: self.clip.name.clone(),
                 source: self.clip.source.clone(),
                 phases: self.clip.phases.iter().map(PhaseState::from).collect(),
+                settled: self.raw_fall.is_none() || self.settled_for == Some((self.body, self.preset.mirror)),
             },
             trials: self.manifest.as_ref().map_or(0, |m| m.trials.len()),
             fetching: self.fetching.clone(),

@@ -83,6 +83,7 @@ for (const mode of ['webgl', 'webgpu']) {
       const s = await page.evaluate(() => fallgen.state());
       assert.equal(s.model, 'ready');
       assert.equal(s.body, 'female');
+      assert.ok(s.clip.settled, 'the fall is settled on the body once it is in');
       assert.equal(s.clip.phases.length, 3);
       assert.ok(s.clip.phases[0].labels.includes('location=head') && s.clip.phases[1].labels.includes('glitch=stumble'));
       assert.ok(s.preset.includes('seed=7.3.12'), s.preset);
@@ -184,9 +185,8 @@ for (const mode of ['webgl', 'webgpu']) {
       const p2 = await other.newPage();
       watch(p2, host, errors, foreign);
       await p2.goto(link);
-      // Not before the run is over: a link asking for the best of several candidates is made
-      // once the critic that picks them is in.
-      await until(p2, () => fallgen.state().clip.source === 'generated' && !fallgen.state().generating, null, 'the shared fall', 120000);
+      // The fall may be made before its body is in, and plays unsettled until then.
+      await until(p2, () => fallgen.state().clip.source === 'generated' && fallgen.state().clip.settled && !fallgen.state().generating, null, 'the shared fall', 120000);
       const theirs = await p2.evaluate(() => fallgen.frames());
       assert.equal(maxDifference(mine, theirs), 0, 'the same frames');
       assert.equal(await p2.evaluate(() => fallgen.getPreset()), await page.evaluate(() => fallgen.getPreset()));
