@@ -195,13 +195,14 @@ impl WebGpu {
 }
 
 /// One typeface for all text, monospace too (its digits are all one width, which is what the
-/// timeline's numbers need), and egui's icons.
+/// timeline's numbers need), and egui's icons. The typeface is egui's Ubuntu Light cut to the
+/// characters the page shows (data/fonts; tests/fonts.rs checks it holds all the app writes).
 fn fonts() -> egui::FontDefinitions {
     use egui::{FontData, FontFamily, FontTweak};
     let mut f = egui::FontDefinitions::empty();
     f.font_data.insert(
         "Ubuntu-Light".into(),
-        std::sync::Arc::new(FontData::from_static(epaint_default_fonts::UBUNTU_LIGHT)),
+        std::sync::Arc::new(FontData::from_static(include_bytes!("../../data/fonts/ubuntu-light-fallgen.ttf"))),
     );
     let icons = FontData::from_static(epaint_default_fonts::EGUI_ICONS)
         .tweak(FontTweak { scale: 0.9, ..Default::default() });
