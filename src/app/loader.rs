@@ -127,8 +127,8 @@ pub fn load_manifest(inbox: Inbox, ctx: egui::Context) {
     });
 }
 
-/// A weights pair (`NAME.json` and `NAME.bin`) from the page's origin.
-/// A weights pair, both halves asked for at once.
+/// A weights pair (`NAME.json` and `NAME.bin`) from the page's origin, both halves asked for
+/// at once.
 struct PairFetch {
     json_name: String,
     bin_name: String,

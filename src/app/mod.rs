@@ -81,8 +81,11 @@ pub struct FallgenApp {
     ticket_notices: Vec<(u32, Vec<String>)>,
     /// `generate()` calls made while the model loads, in order.
     waiting_tickets: Vec<u32>,
-    /// When the first generated fall was first drawn on its body (ms since navigation).
+    /// When the first generated fall was first on screen on its body (ms since navigation):
+    /// the start of the frame after the one that drew it, whose paint is then done.
     first_fall_ms: Option<f64>,
+    /// The frame (`frames_drawn`) that first drew a generated fall on its body.
+    first_fall_frame: Option<u64>,
     /// Whether a fall has been generated yet (the first one starts playing from its start).
     made_first_fall: bool,
     /// The run under way is the one made at start, not one the user asked for.
@@ -202,7 +205,9 @@ fn fonts() -> egui::FontDefinitions {
     let mut f = egui::FontDefinitions::empty();
     f.font_data.insert(
         "Ubuntu-Light".into(),
-        std::sync::Arc::new(FontData::from_static(include_bytes!("../../data/fonts/ubuntu-light-fallgen.ttf"))),
+        std::sync::Arc::new(FontData::from_static(include_bytes!(
+            "../../data/fonts/ubuntu-light-fallgen.ttf"
+        ))),
     );
     let icons = FontData::from_static(epaint_default_fonts::EGUI_ICONS)
         .tweak(FontTweak { scale: 0.9, ..Default::default() });
@@ -290,6 +295,7 @@ impl FallgenApp {
             ticket_notices: Vec::new(),
             waiting_tickets: Vec::new(),
             first_fall_ms: None,
+            first_fall_frame: None,
             made_first_fall: false,
             auto_run: true,
             run_awaits_critic: false,
@@ -341,6 +347,15 @@ impl FallgenApp {
 impl eframe::App for FallgenApp {
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         let started = generator::now_ms();
+        if self.frames_drawn == 1 {
+            // The first frame's paint is over: on software WebGL2 it is most of the start-up.
+            generator::mark("first-paint");
+        }
+        if self.first_fall_ms.is_none() && self.first_fall_frame.is_some_and(|f| f < self.frames_drawn) {
+            generator::mark("first-fall");
+            self.first_fall_ms = Some(generator::now_ms());
+            page::first_fall_shown();
+        }
         let ctx = ui.ctx().clone();
         self.receive();
         let dropped = ctx.input(|i| i.raw.dropped_files.clone());
@@ -410,10 +425,11 @@ impl eframe::App for FallgenApp {
             ui.painter().rect_filled(ui.max_rect(), 0.0, bg);
             self.viewport(ui);
         });
-        if self.first_fall_ms.is_none() && self.raw_fall.is_some() && self.bodies.contains_key(&self.body) {
-            generator::mark("first-fall");
-            self.first_fall_ms = Some(generator::now_ms());
-            page::first_fall_shown();
+        if self.first_fall_frame.is_none() && self.raw_fall.is_some() && self.bodies.contains_key(&self.body)
+        {
+            self.first_fall_frame = Some(self.frames_drawn);
+            // The next frame says when this one is on screen.
+            ctx.request_repaint();
         }
         self.notices(&ctx);
         if before.first_changed_phase(&self.preset).is_some() {

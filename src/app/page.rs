@@ -156,6 +156,8 @@ pub(super) const CANVAS_ID: &str = "fallgen_canvas";
 
 /// Starts the app on the page's `#fallgen_canvas`.
 pub fn start() {
+    // The wasm runs: what comes before eframe's start is the download and the compile.
+    super::generator::mark("wasm");
     let generation = web_sys::window()
         .and_then(|w| js_sys::Reflect::get(&w, &"fallgenGeneration".into()).ok())
         .and_then(|g| g.as_f64())

@@ -32,7 +32,7 @@ def per_view(a, b, limit):
 
 def marks(x):
     m = x.get("marksMs", {})
-    return " / ".join(f"{m[k] / 1000:.2f} s" if k in m else "–" for k in ("start", "model", "body"))
+    return " / ".join(f"{m[k] / 1000:.2f} s" if k in m else "–" for k in ("wasm", "start", "first-paint", "body", "model"))
 
 
 def exponent(rows, x, y):
@@ -55,7 +55,7 @@ out = [
     f"| a first visit, gzip: everything, the offline cache included ({web['transferred']['requests']} requests, {web['transferred']['notModified']} answered 304) | {mb(web['transferred']['gzip'])} | {mb(gpu['transferred']['gzip'])} | ≤ 4 MB | {verdict(first_visit / 1e6, 4.0)} |",
     f"| of which the page's own, up to its first fall (the offline cache then adds the other body and what the page did not fetch) | {mb(web['transferred']['pageGzip'])} | {mb(gpu['transferred']['pageGzip'])} | | |",
     f"| navigation to the first fall drawn on its body (localhost) | {web['firstFallMs'] / 1000:.2f} s | {gpu['firstFallMs'] / 1000:.2f} s | ≤ 1.0 s | {per_view(web['firstFallMs'] / 1000, gpu['firstFallMs'] / 1000, 1.0)} |",
-    f"| of which: the app started (wasm compiled, the renderer up) / the model in / the body in | {marks(web)} | {marks(gpu)} | | |",
+    f"| of which: the wasm running / the renderer up (eframe started) / the first frame painted (nothing of the fall in it yet) / the body in / the model in | {marks(web)} | {marks(gpu)} | | |",
     f"| the app's own CPU time a frame while a fall plays (`uiMs`: playback, panels, the figures' matrices), median / 95th | {ms(web['frameCost']['uiMs'], 2)} / {ms(web['frameCost']['uiMsP95'], 2)} | {ms(gpu['frameCost']['uiMs'], 2)} / {ms(gpu['frameCost']['uiMsP95'], 2)} | ≤ 4 ms median | {verdict(frame_ui, 4.0)} |",
     f"| eframe's whole frame on the CPU (that, tessellation, issuing the draw calls), median / 95th | {ms(web['frameCost']['frameMs'], 2)} / {ms(web['frameCost']['frameMsP95'], 2)} | {ms(gpu['frameCost']['frameMs'], 2)} / {ms(gpu['frameCost']['frameMsP95'], 2)} | | |",
     f"| the interval between frames (SwiftShader drawing on the CPU) | {ms(web['frameIntervalMsMedian'])} | {ms(gpu['frameIntervalMsMedian'])} | | |",
