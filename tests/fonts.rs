@@ -31,7 +31,8 @@ fn the_page_font_holds_every_character_the_app_writes() {
     text.push_str(&repo("www/index.html"));
     // Every printable Latin character, for the names of people's files and trials.
     text.extend((0x20u32..0x7f).chain(0xa0..0x180).filter_map(char::from_u32));
-    let mut missing: Vec<char> = text.chars().filter(|c| !c.is_control() && charmap.map(*c).is_none()).collect();
+    let mut missing: Vec<char> =
+        text.chars().filter(|c| !c.is_control() && charmap.map(*c).is_none()).collect();
     missing.sort_unstable();
     missing.dedup();
     assert!(missing.is_empty(), "characters the page font lacks: {missing:?}");
