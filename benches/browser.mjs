@@ -1,8 +1,9 @@
 // The browser benchmark (not a test): in headless Chromium, for the shipped weights, under a
 // WebGL2 and a WebGPU view (the model on the CPU, burn-flex, in both):
 // - the time to generate a full fall and to settle it on the body (median of N after warm-up);
-// - navigation to the first fall drawn on its body (the page's own `performance.now()`), and
-//   when each file it needed had arrived;
+// - navigation to the first fall on screen on its body (the page's own `performance.now()`;
+//   the median of several first visits, each in a new profile), and when each file it needed
+//   had arrived and the app's start-up marks, from the visit of the median;
 // - the app's own CPU time per frame while a fall plays (`fallgen.frameCost()`);
 // - how generation grows with the fall's length and the falls made at once
 //   (`fallgen.benchGrowth()`);
@@ -20,9 +21,43 @@ import { serve, launchProfile, MODES } from '../tests/browser/lib.mjs';
 const here = path.dirname(fileURLToPath(import.meta.url));
 const dist = path.resolve(process.argv[2] ?? path.join(here, '..', 'dist'));
 const runs = Number(process.argv[3] ?? 30);
+const firstVisits = Number(process.env.FIRST_VISITS ?? 5);
 const median = (xs) => { const s = [...xs].sort((a, b) => a - b); return s.length ? s[Math.floor(s.length / 2)] : null; };
 
+// One more first visit in a profile of its own: when the first fall was on screen, the app's
+// marks and when each file arrived.
+async function firstVisit(mode) {
+  const host = await serve(dist);
+  const context = await launchProfile(mode, { viewport: { width: 1280, height: 720 } });
+  try {
+    const page = await context.newPage();
+    await page.goto(host.origin + '/');
+    return await visitTimes(page);
+  } finally {
+    await context.close();
+    host.server.close();
+  }
+}
+
+async function visitTimes(page) {
+  await page.waitForFunction(() => window.fallgen?.state?.().firstFallMs != null, null, { timeout: 180000, polling: 20 });
+  const first = await page.evaluate(() => fallgen.state().firstFallMs);
+  const arrived = await page.evaluate(() => Object.fromEntries(performance.getEntriesByType('resource')
+    .map((e) => [new URL(e.name).pathname, Math.round(e.responseEnd)])));
+  // The app's own marks (src/app/generator.rs `mark`): the wasm running, eframe started, the
+  // first frame painted, the body in, the model in, the first fall on screen.
+  const marks = await page.evaluate(() => Object.fromEntries(performance.getEntriesByType('mark')
+    .filter((m) => m.name.startsWith('fallgen:')).map((m) => [m.name.slice(8), Math.round(m.startTime)])));
+  return { first, arrived, marks };
+}
+
 async function measure(mode) {
+  // The first fall's time varies from visit to visit by more than its parts (SwiftShader's
+  // threads and the page's share the two cores): more visits, each in a new profile and on a
+  // server of its own, one at a time and before the page measured below is open (a page that
+  // plays a fall keeps SwiftShader busy).
+  const visits = [];
+  for (let i = 1; i < firstVisits; i++) visits.push(await firstVisit(mode));
   const host = await serve(dist);
   // A profile on disk, as a visitor's browser has (its HTTP cache holds the wasm for the
   // offline cache to take).
@@ -30,14 +65,7 @@ async function measure(mode) {
   try {
     const page = await context.newPage();
     await page.goto(host.origin + '/');
-    await page.waitForFunction(() => window.fallgen?.state?.().firstFallMs != null, null, { timeout: 180000, polling: 20 });
-    const first = await page.evaluate(() => fallgen.state().firstFallMs);
-
-    const arrived = await page.evaluate(() => Object.fromEntries(performance.getEntriesByType('resource')
-      .map((e) => [new URL(e.name).pathname, Math.round(e.responseEnd)])));
-    // The app's own marks (src/app/generator.rs `mark`): started, model in, body in, first fall.
-    const marks = await page.evaluate(() => Object.fromEntries(performance.getEntriesByType('mark')
-      .filter((m) => m.name.startsWith('fallgen:')).map((m) => [m.name.slice(8), Math.round(m.startTime)])));
+    visits.push(await visitTimes(page));
     // The offline cache fills after the first fall: wait for all of it before counting bytes.
     await page.evaluate(async () => {
       const list = await (await fetch('precache.json?bench')).json();
@@ -69,6 +97,9 @@ async function measure(mode) {
       files[r.path] = f;
     }
 
+    const byFirst = [...visits].sort((a, b) => a.first - b.first);
+    const { first, arrived, marks } = byFirst[Math.floor(byFirst.length / 2)];
+
     await page.bringToFront();
     const times = [], computes = [], settles = [], reads = [];
     for (let i = 0; i < runs + 3; i++) {
@@ -92,6 +123,7 @@ async function measure(mode) {
       settleMs: median(settles),
       criticReadMs: median(reads),
       firstFallMs: first,
+      firstFallVisitsMs: visits.map((v) => Math.round(v.first)),
       arrivedMs: arrived,
       marksMs: marks,
       frameCost: cost,

@@ -197,6 +197,17 @@ impl WebGpu {
     }
 }
 
+impl FallgenApp {
+    /// The page has just opened and its first fall is on its way (the model loading, or the
+    /// fall being made), with nothing else asked for.
+    pub(super) fn first_fall_pending(&self) -> bool {
+        !self.made_first_fall
+            && !self.chosen_clip
+            && self.model_error.is_none()
+            && (self.run_awaits_critic || self.generator.as_ref().is_none_or(generator::Generator::busy))
+    }
+}
+
 /// One typeface for all text, monospace too (its digits are all one width, which is what the
 /// timeline's numbers need), and egui's icons. The typeface is egui's Ubuntu Light cut to the
 /// characters the page shows (data/fonts; tests/fonts.rs checks it holds all the app writes).

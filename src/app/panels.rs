@@ -280,6 +280,16 @@ impl FallgenApp {
 
     pub(super) fn viewport(&mut self, ui: &mut egui::Ui) {
         let rect = ui.available_rect_before_wrap();
+        if self.first_fall_pending() {
+            // Nothing 3D until the first fall can be drawn: each first use of the view's
+            // pipelines costs a long frame on a software renderer, and the files the fall
+            // needs are read on the main thread that frame holds.
+            ui.put(
+                egui::Rect::from_center_size(rect.center(), egui::vec2(200.0, 30.0)),
+                egui::Label::new("making the first fall…"),
+            );
+            return;
+        }
         let response = ui.allocate_rect(rect, egui::Sense::click_and_drag());
         let size = rect.size().max(egui::vec2(1.0, 1.0));
         let ppp = f64::from(ui.ctx().pixels_per_point());

@@ -12,7 +12,7 @@ use crate::vae::weights::{Weights, read_checkpoint, with_ext};
 
 /// The table's models: its row name, the weights' name, and whether it gets the diagnostic
 /// rows (temperature 0 and 0.5, reconstruction, best of k).
-pub const TABLE: [(&str, &str, bool); 6] = [
+pub const TABLE: [(&str, &str, bool); 7] = [
     ("ACTOR baseline", "baseline", false),
     ("Ours (addition)", "add", false),
     ("Ours (concatenation)", "concat", false),
@@ -21,6 +21,9 @@ pub const TABLE: [(&str, &str, bool); 6] = [
     // a KL ten times weaker.
     ("Ours (concatenation), decoder switches alone", "concat-switches", false),
     ("Ours (concatenation), decoder switches, KL 1e-3", "concat-switches-kl", false),
+    // concat-critic on Burn's time table (configs/concat-critic-band.toml): is its jitter the
+    // full-band one?
+    ("Ours (concatenation), critic and spectrum terms, Burn's time table", "concat-critic-band", false),
 ];
 
 /// One model of the table with every seed found.

@@ -35,6 +35,11 @@ def marks(x):
     return " / ".join(f"{m[k] / 1000:.2f} s" if k in m else "–" for k in ("wasm", "start", "first-paint", "body", "model"))
 
 
+def visits(x):
+    v = x.get("firstFallVisitsMs", [x["firstFallMs"]])
+    return f"{x['firstFallMs'] / 1000:.2f} s [{min(v) / 1000:.2f}–{max(v) / 1000:.2f}]"
+
+
 def exponent(rows, x, y):
     """The slope of log(y) against log(x) from the second row to the last: 1 is linear, 2 quadratic."""
     a, z = rows[1], rows[-1]
@@ -54,7 +59,7 @@ out = [
     "|---|---:|---:|---:|---|",
     f"| a first visit, gzip: everything, the offline cache included ({web['transferred']['requests']} requests, {web['transferred']['notModified']} answered 304) | {mb(web['transferred']['gzip'])} | {mb(gpu['transferred']['gzip'])} | ≤ 4 MB | {verdict(first_visit / 1e6, 4.0)} |",
     f"| of which the page's own, up to its first fall (the offline cache then adds the other body and what the page did not fetch) | {mb(web['transferred']['pageGzip'])} | {mb(gpu['transferred']['pageGzip'])} | | |",
-    f"| navigation to the first fall drawn on its body (localhost) | {web['firstFallMs'] / 1000:.2f} s | {gpu['firstFallMs'] / 1000:.2f} s | ≤ 1.0 s | {per_view(web['firstFallMs'] / 1000, gpu['firstFallMs'] / 1000, 1.0)} |",
+    f"| navigation to the first fall on screen on its body (localhost; the median of {len(web.get('firstFallVisitsMs', [0]))} first visits, each in a new browser profile [fastest–slowest]) | {visits(web)} | {visits(gpu)} | ≤ 1.0 s | {per_view(web['firstFallMs'] / 1000, gpu['firstFallMs'] / 1000, 1.0)} |",
     f"| of which: the wasm running / the renderer up (eframe started) / the first frame painted (nothing of the fall in it yet) / the body in / the model in | {marks(web)} | {marks(gpu)} | | |",
     f"| the app's own CPU time a frame while a fall plays (`uiMs`: playback, panels, the figures' matrices), median / 95th | {ms(web['frameCost']['uiMs'], 2)} / {ms(web['frameCost']['uiMsP95'], 2)} | {ms(gpu['frameCost']['uiMs'], 2)} / {ms(gpu['frameCost']['uiMsP95'], 2)} | ≤ 4 ms median | {verdict(frame_ui, 4.0)} |",
     f"| eframe's whole frame on the CPU (that, tessellation, issuing the draw calls), median / 95th | {ms(web['frameCost']['frameMs'], 2)} / {ms(web['frameCost']['frameMsP95'], 2)} | {ms(gpu['frameCost']['frameMs'], 2)} / {ms(gpu['frameCost']['frameMsP95'], 2)} | | |",
