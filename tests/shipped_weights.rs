@@ -48,6 +48,7 @@ fn every_variant_generates_a_spread_of_combinations_cleanly() {
         ("concat-critic", false),
         ("concat-switches", false),
         ("concat-switches-kl", false),
+        ("concat-critic-band", false),
         ("add", false),
         ("baseline", true),
     ] {
