@@ -72,7 +72,8 @@ for (const mode of ['webgl', 'webgpu']) {
       page = await context.newPage();
       watch(page, host, errors, foreign);
       await page.goto(`${host.origin}/#${PRESET}`);
-      await until(page, () => fallgen.state().clip.source === 'generated' && fallgen.state().ready, null, 'the first generated fall', 120000);
+      // firstFallMs is set a frame after the one that drew the fall (its paint then done).
+      await until(page, () => fallgen.state().clip.source === 'generated' && fallgen.state().ready && fallgen.state().firstFallMs != null, null, 'the first generated fall', 120000);
     });
     after(async () => {
       await browser?.close();
