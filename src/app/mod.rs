@@ -206,6 +206,11 @@ impl FallgenApp {
             && self.model_error.is_none()
             && (self.run_awaits_critic || self.generator.as_ref().is_none_or(generator::Generator::busy))
     }
+
+    /// No generated fall waits to be settled on the body on screen (with the mirror asked for).
+    pub(super) fn fall_settled(&self) -> bool {
+        self.raw_fall.is_none() || self.settled_for == Some((self.body, self.preset.mirror))
+    }
 }
 
 /// One typeface for all text, monospace too (its digits are all one width, which is what the
@@ -412,7 +417,7 @@ impl eframe::App for FallgenApp {
         }
 
         self.generation_step();
-        if self.raw_fall.is_some() && self.settled_for != Some((self.body, self.preset.mirror)) {
+        if !self.fall_settled() {
             self.settle();
         }
         self.recording_step();

@@ -214,7 +214,7 @@ impl FallgenApp {
                 name: self.clip.name.clone(),
                 source: self.clip.source.clone(),
                 phases: self.clip.phases.iter().map(PhaseState::from).collect(),
-                settled: self.raw_fall.is_none() || self.settled_for == Some((self.body, self.preset.mirror)),
+                settled: self.fall_settled(),
             },
             trials: self.manifest.as_ref().map_or(0, |m| m.trials.len()),
             fetching: self.fetching.clone(),

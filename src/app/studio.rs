@@ -354,9 +354,9 @@ impl FallgenApp {
             .collect()
     }
 
-    /// Draws the variations again when what they depend on changed (the preset's motion, the
-    /// body, the mirror, their number), each a generation of its own on the CPU.
-    /// Makes the variations again when what they depend on changed (checked every frame).
+    /// Makes the variations again when what they depend on changed (checked every frame: the
+    /// preset's motion, the body, the mirror, their number), each a generation of its own on
+    /// the CPU.
     pub(super) fn refresh_variations(&mut self) {
         let wanted = if self.clip.source == ClipSource::Generated { self.variation_count - 1 } else { 0 };
         let (Some(g), Some(body)) = (self.generator.as_ref(), self.bodies.get(&self.body)) else { return };

@@ -47,7 +47,6 @@ def exponent(rows, x, y):
 
 
 first_visit = max(web["transferred"]["gzip"], gpu["transferred"]["gzip"])
-first_fall = max(web["firstFallMs"], gpu["firstFallMs"]) / 1000
 frame_ui = max(web["frameCost"]["uiMs"], gpu["frameCost"]["uiMs"])
 out = [
     f"Measured by `scripts/bench` on {b['machine']}, {b['date']}; medians. In the page the",

@@ -15,5 +15,5 @@ if [ ! -x "$work/venv/bin/python" ]; then
   "$work/venv/bin/pip" install -q 'fonttools==4.68.0'
 fi
 "$work/venv/bin/python" "$here/subset.py" "$source" "$repo/data/fonts/ubuntu-light-fallgen.ttf"
-cp "$(dirname "$source")/UFL.txt" "$repo/data/fonts/LICENSE-UFL-1.0.txt"
+install -m 644 "$(dirname "$source")/UFL.txt" "$repo/data/fonts/LICENSE-UFL-1.0.txt"
 ls -l "$repo/data/fonts/"
