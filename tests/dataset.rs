@@ -178,7 +178,7 @@ fn corrupted_motion_files_give_errors_and_never_panic() {
             let result =
                 std::panic::catch_unwind(|| fallgen::motion::formats::open_motion(name, &bytes, None));
             match result {
-                Ok(Ok(clip)) => clip.validate().unwrap(),
+                Ok(Ok(opened)) => opened.clip.validate().unwrap(),
                 Ok(Err(e)) => assert!(e.to_string().starts_with(name), "{e}"),
                 Err(_) => panic!("{name}: a corrupted file made the reader panic"),
             }

@@ -9,7 +9,7 @@ use super::{FallgenApp, Inference, generator, loader, page, score, viewport};
 use crate::error::report;
 use crate::figures::camera::{DISTANCE_RANGE, OrbitCamera};
 use crate::motion::body::{Body, BodyKind};
-use crate::motion::clip::Clip;
+use crate::motion::formats::Opened;
 use crate::score::preset::{CameraPreset, Preset};
 
 impl FallgenApp {
@@ -114,9 +114,9 @@ impl FallgenApp {
     }
 
     /// Plays a new clip from its start, or says why it cannot and keeps the current one.
-    pub(super) fn show_clip(&mut self, result: Result<Clip, loader::LoadError>) {
+    pub(super) fn show_clip(&mut self, result: Result<Opened, loader::LoadError>) {
         match result {
-            Ok(clip) => {
+            Ok(Opened { clip, notes }) => {
                 match clip.source {
                     crate::motion::clip::ClipSource::Synthetic => page::keep(page::Kept::Trial(&clip.name)),
                     crate::motion::clip::ClipSource::Keyframed => page::keep(page::Kept::Demo),
@@ -124,6 +124,7 @@ impl FallgenApp {
                     _ => {}
                 }
                 self.clip = clip;
+                self.clip_notes = notes;
                 self.playback.time = 0.0;
                 self.playback.playing = true;
                 self.chosen_clip = true;
@@ -203,7 +204,9 @@ impl FallgenApp {
             }
             SetLoop(l) => self.playback.looping = l,
             LoadTrial(name) => self.request_trial(&name, ctx),
-            ShowDemo => self.show_clip(Ok(crate::motion::demo::demo_clip())),
+            ShowDemo => {
+                self.show_clip(Ok(Opened { clip: crate::motion::demo::demo_clip(), notes: Vec::new() }))
+            }
             OpenBytes(name, bytes) => self.show_clip(loader::open_bytes(&name, &bytes)),
             Redraw => {}
             Reroll | Surprise | SetLock(..) => {
@@ -442,6 +445,7 @@ impl FallgenApp {
         self.settled_for = None;
         self.readings = made.readings;
         self.raw_fall = Some(made.clip);
+        self.clip_notes.clear();
         page::keep(page::Kept::Generated);
         self.settle();
         if self.settled_for.is_none() {

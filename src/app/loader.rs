@@ -10,7 +10,7 @@ use wasm_bindgen_futures::JsFuture;
 
 use crate::dataset::{DatasetError, Manifest, TrialEntry};
 use crate::motion::body::{Body, BodyKind};
-use crate::motion::clip::Clip;
+use crate::motion::formats::Opened;
 use crate::vae::weights::{APP_MODEL, CRITIC};
 
 /// What can go wrong loading: the request, or what came back. The page shows it with its
@@ -43,8 +43,8 @@ pub enum LoadError {
 pub enum Arrival {
     Body(BodyKind, Box<Result<Body, LoadError>>),
     Manifest(Result<Manifest, LoadError>),
-    /// A clip to play (a dataset trial or a file the user opened).
-    Clip(Result<Clip, LoadError>),
+    /// A clip to play (a dataset trial or a file the user opened), with what reading it found.
+    Clip(Result<Opened, LoadError>),
     /// The model's weights, loaded and checked.
     Weights(Box<Result<crate::vae::weights::Weights, LoadError>>),
     /// The critic that reads each generated phase (after the weights: the first fall does not
@@ -183,7 +183,9 @@ pub fn load_trial(entry: TrialEntry, inbox: Inbox, ctx: egui::Context) {
         let url = format!("{DATASET}/{}", entry.file);
         let o = crate::score::ontology::Ontology::falls();
         let result = match fetch_bytes(&url).await {
-            Ok(b) => crate::dataset::trial_clip(&o, &entry, &url, &b).map_err(LoadError::from),
+            Ok(b) => crate::dataset::trial_clip(&o, &entry, &url, &b)
+                .map(|clip| Opened { clip, notes: Vec::new() })
+                .map_err(LoadError::from),
             Err(e) => Err(e),
         };
         deliver(&inbox, &ctx, Arrival::Clip(result));
@@ -191,15 +193,15 @@ pub fn load_trial(entry: TrialEntry, inbox: Inbox, ctx: egui::Context) {
 }
 
 /// Reads a file the user gave (picker or drop) as motion.
-pub fn open_bytes(name: &str, bytes: &[u8]) -> Result<Clip, LoadError> {
+pub fn open_bytes(name: &str, bytes: &[u8]) -> Result<Opened, LoadError> {
     // The test build's deliberately failing input: proves the page outlives a panic.
     #[cfg(feature = "test-hooks")]
     if name.ends_with(".panic") {
         panic!("a deliberate panic of the test build, opening {name}");
     }
-    let clip = crate::motion::formats::open_motion(name, bytes, None)?;
+    let opened = crate::motion::formats::open_motion(name, bytes, None)?;
     super::page::keep(super::page::Kept::File(name, bytes));
-    Ok(clip)
+    Ok(opened)
 }
 
 /// Reads files dropped on the page together (a model's pair, or motion files).

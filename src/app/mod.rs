@@ -99,6 +99,8 @@ pub struct FallgenApp {
     /// the clip on screen is settled for.
     raw_fall: Option<Clip>,
     settled_for: Option<(BodyKind, bool)>,
+    /// What reading the clip on screen from a file found (a BVH's joint map, units, up axis).
+    clip_notes: Vec<String>,
     /// The frame rate files are exported at.
     export_fps: f32,
     /// A WebM recording under way.
@@ -318,6 +320,7 @@ impl FallgenApp {
             chosen_clip: false,
             raw_fall: None,
             settled_for: None,
+            clip_notes: Vec::new(),
             export_fps: studio::DEFAULT_EXPORT_FPS,
             recording: None,
             variation_count: 1,

@@ -219,6 +219,10 @@ impl FallgenApp {
         ui.label(&self.clip.name);
         ui.label(RichText::new(self.clip.source.describe()).italics());
         ui.label(format!("{} frames at {} fps", self.clip.frame_count(), self.clip.fps));
+        // What reading the file found (its joint map, units, up axis), so a wrong guess shows.
+        for n in &self.clip_notes {
+            ui.label(RichText::new(n).small().weak());
+        }
         for (i, p) in self.clip.phases.iter().enumerate() {
             let labels: Vec<&str> = p.labels.iter().map(|l| l.value.as_str()).collect();
             ui.label(
@@ -269,7 +273,10 @@ impl FallgenApp {
                 loader::pick_file();
             }
             if ui.button("demo").clicked() {
-                self.show_clip(Ok(crate::motion::demo::demo_clip()));
+                self.show_clip(Ok(crate::motion::formats::Opened {
+                    clip: crate::motion::demo::demo_clip(),
+                    notes: Vec::new(),
+                }));
             }
             if self.fetching.is_some() {
                 ui.spinner();

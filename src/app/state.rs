@@ -85,6 +85,8 @@ pub struct ClipState {
     /// False while a generated fall plays as the model made it because the body it is
     /// settled on is still loading (its frames change once it is in).
     pub settled: bool,
+    /// What reading it from a file found (a BVH's joint map, units, up axis).
+    pub notes: Vec<String>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -215,6 +217,7 @@ impl FallgenApp {
                 source: self.clip.source.clone(),
                 phases: self.clip.phases.iter().map(PhaseState::from).collect(),
                 settled: self.fall_settled(),
+                notes: self.clip_notes.clone(),
             },
             trials: self.manifest.as_ref().map_or(0, |m| m.trials.len()),
             fetching: self.fetching.clone(),

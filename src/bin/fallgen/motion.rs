@@ -60,7 +60,8 @@ pub enum Command {
     },
 }
 
-/// Reads a motion file (npz or bvh) into a clip; `map` names a BVH's joints.
+/// Reads a motion file (npz, glb or bvh) into a clip; `map` names a BVH's joints (else the map
+/// that fits is found). What reading found (map, units, up axis) goes to stderr.
 pub fn read_motion(path: &Path, map: Option<&Path>) -> anyhow::Result<Clip> {
     let name = path.display().to_string();
     let bytes = fallgen::error::read(path)?;
@@ -71,7 +72,11 @@ pub fn read_motion(path: &Path, map: Option<&Path>) -> anyhow::Result<Clip> {
         }
         None => None,
     };
-    Ok(fallgen::motion::formats::open_motion(&name, &bytes, map.as_ref())?)
+    let opened = fallgen::motion::formats::open_motion(&name, &bytes, map.as_ref())?;
+    for n in &opened.notes {
+        eprintln!("{name}: {n}");
+    }
+    Ok(opened.clip)
 }
 
 /// A film strip of `frames` frames spread over the whole clip.

@@ -27,17 +27,22 @@ impl FormatError {
     }
 }
 
-/// Reads motion from a file's bytes, by its extension: `.npz` (AMASS-style) or `.bvh` (SMPL
-/// joint names, or `map` for other skeletons).
-pub fn open_motion(
-    name: &str,
-    bytes: &[u8],
-    map: Option<&bvh::JointMap>,
-) -> Result<crate::motion::clip::Clip, FormatError> {
+/// A clip read from a file, and what reading it found and decided (a BVH's joint map, units,
+/// up axis, a frame count that disagreed), for the user to read.
+#[derive(Clone, Debug)]
+pub struct Opened {
+    pub clip: crate::motion::clip::Clip,
+    pub notes: Vec<String>,
+}
+
+/// Reads motion from a file's bytes, by its extension: `.npz` (AMASS-style), `.glb` or `.bvh`
+/// (through `map`, or the joint map that fits its names), with what reading it found.
+pub fn open_motion(name: &str, bytes: &[u8], map: Option<&bvh::JointMap>) -> Result<Opened, FormatError> {
     let ext = name.rsplit('.').next().unwrap_or("").to_ascii_lowercase();
+    let plain = |clip| Opened { clip, notes: Vec::new() };
     match ext.as_str() {
-        "npz" => amass::read(name, bytes),
-        "glb" => glb::read(name, bytes),
+        "npz" => amass::read(name, bytes).map(plain),
+        "glb" => glb::read(name, bytes).map(plain),
         "bvh" => {
             let text = std::str::from_utf8(bytes).map_err(|e| {
                 FormatError::new(
@@ -46,7 +51,7 @@ pub fn open_motion(
                     format!("a BVH file is text, but byte {} is not UTF-8", e.valid_up_to()),
                 )
             })?;
-            bvh::read(name, text, map)
+            bvh::read_noted(name, text, map)
         }
         _ => Err(FormatError::new(name, "file name", "not a motion file: open a .bvh, an .npz or a .glb")),
     }
