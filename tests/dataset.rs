@@ -154,10 +154,25 @@ fn corrupted_motion_files_give_errors_and_never_panic() {
     )
     .unwrap();
     let json_end = 20 + u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
+    // Other rigs, through the map found and the rest corrections: CMU's 3dsMax conversion
+    // (mixed line endings, mixed rotation orders, arms down) and bones along +X, Z up.
+    let capture = |f: &str| {
+        std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/capture").join(f)).unwrap()
+    };
+    let (cmu, lafan, zup) = (
+        capture("cmu-131_03-3dsmax.bvh"),
+        capture("lafan1-bones-along-x.bvh"),
+        capture("humanik-apose-zup-inches.bvh"),
+    );
     let mut rng = fallgen::rng::Rng::new(99);
-    for (name, good, span) in
-        [("x.bvh", &bvh, bvh.len()), ("x.npz", &npz, npz.len()), ("x.glb", &glb, json_end)]
-    {
+    for (name, good, span) in [
+        ("x.bvh", &bvh, bvh.len()),
+        ("cmu.bvh", &cmu, cmu.len()),
+        ("lafan.bvh", &lafan, lafan.len()),
+        ("zup.bvh", &zup, zup.len()),
+        ("x.npz", &npz, npz.len()),
+        ("x.glb", &glb, json_end),
+    ] {
         for _ in 0..300 {
             let mut bytes = good.clone();
             match rng.below(3) {

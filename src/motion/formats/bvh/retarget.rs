@@ -322,12 +322,15 @@ pub fn retarget(
     let mut chain: [Option<(usize, Vec3)>; JOINT_COUNT] = [None; JOINT_COUNT];
     let mut corrected: Vec<(usize, f32)> = Vec::new();
     if !smpl_rest {
+        // The pelvis's frame from its own bones: the hips across, up to the nearest spine
+        // joint not at the pelvis (a farther one would be placed by the spine's own rest,
+        // which may be anything).
+        let spine_joint = [joint::SPINE1, joint::SPINE2, joint::SPINE3, joint::NECK, joint::HEAD]
+            .into_iter()
+            .find(|s| at(*s).is_some_and(|q| (q - rest[pelvis]).length() > eps));
         let hips = |p: &dyn Fn(usize) -> Option<Vec3>| -> Option<(Vec3, Vec3)> {
             let (l, r) = (p(joint::LEFT_HIP)?, p(joint::RIGHT_HIP)?);
-            let spine = [joint::SPINE3, joint::SPINE2, joint::NECK, joint::SPINE1, joint::HEAD]
-                .into_iter()
-                .find_map(|s| if bvh_of[s].is_some() { p(s) } else { None })?;
-            Some((spine - (l + r) * 0.5, l - r))
+            Some((p(spine_joint?)? - p(0)?, l - r))
         };
         let ours = hips(&|s| at(s));
         let smpl = hips(&|s| Some(reference.joints[s]));
