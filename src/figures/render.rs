@@ -22,17 +22,14 @@ fn background(v: f32) -> Vec3 {
     Vec3::new(0.17, 0.18, 0.21).lerp(Vec3::new(0.30, 0.32, 0.36), v)
 }
 
-/// Renders `body` in `pose` as seen by `camera`.
-pub fn render(body: &Body, pose: &Pose, camera: &OrbitCamera, width: usize, height: usize) -> Image {
-    let fk = forward(&body.rest, pose);
-    let (pos, nrm) = body.skin(&fk);
+/// Floor and sky as seen by `camera`, and the floor's depth: a ray through each pixel, the
+/// floor darkened under `joints`.
+fn backdrop(camera: &OrbitCamera, joints: &[Vec3], width: usize, height: usize) -> (Vec<[u8; 3]>, Vec<f32>) {
     let vp = camera.view_proj(width as f32 / height as f32);
     let inv = vp.inverse();
     let eye = camera.eye();
     let mut depth = vec![f32::INFINITY; width * height];
     let mut rgb = vec![[0u8; 3]; width * height];
-
-    // Floor and sky: cast a ray through each pixel.
     for y in 0..height {
         for x in 0..width {
             let ndc = Vec3::new(
@@ -49,7 +46,7 @@ pub fn render(body: &Body, pose: &Pose, camera: &OrbitCamera, width: usize, heig
                 let grid = grid_line(p.x).max(grid_line(p.z));
                 let fade = (-(p.x * p.x + p.z * p.z) / 40.0).exp();
                 let mut floor = Vec3::splat(0.36).lerp(Vec3::splat(0.5), grid * fade);
-                floor *= 1.0 - 0.55 * contact_shadow(p, &fk.positions);
+                floor *= 1.0 - 0.55 * contact_shadow(p, joints);
                 c = c.lerp(floor, fade.max(0.15));
                 let clip = vp * p.extend(1.0);
                 depth[y * width + x] = clip.z / clip.w;
@@ -57,6 +54,54 @@ pub fn render(body: &Body, pose: &Pose, camera: &OrbitCamera, width: usize, heig
             rgb[y * width + x] = to_u8(c);
         }
     }
+    (rgb, depth)
+}
+
+/// A skeleton drawn as bones (lines from each joint to its parent) over the floor, as seen by
+/// `camera`: what a motion file draws before it is put on a body.
+pub fn skeleton(joints: &[Vec3], parents: &[Option<usize>], camera: &OrbitCamera, width: usize, height: usize) -> Image {
+    let (mut rgb, _) = backdrop(camera, joints, width, height);
+    let vp = camera.view_proj(width as f32 / height as f32);
+    let screen = |p: Vec3| {
+        let c = vp * p.extend(1.0);
+        (c.w > 0.0).then(|| ((c.x / c.w + 1.0) * 0.5 * width as f32, (1.0 - c.y / c.w) * 0.5 * height as f32))
+    };
+    let mut dot = |x: f32, y: f32, r: f32, c: [u8; 3]| {
+        let (x0, x1) = ((x - r).floor().max(0.0) as usize, ((x + r).ceil() as usize).min(width - 1));
+        let (y0, y1) = ((y - r).floor().max(0.0) as usize, ((y + r).ceil() as usize).min(height - 1));
+        for py in y0..=y1 {
+            for px in x0..=x1 {
+                if (px as f32 + 0.5 - x).powi(2) + (py as f32 + 0.5 - y).powi(2) <= r * r {
+                    rgb[py * width + px] = c;
+                }
+            }
+        }
+    };
+    const BONE: [u8; 3] = [235, 196, 120];
+    for (j, p) in parents.iter().enumerate() {
+        let (Some(p), Some(a)) = (p, screen(joints[j])) else { continue };
+        let Some(b) = screen(joints[*p]) else { continue };
+        let steps = ((a.0 - b.0).hypot(a.1 - b.1).ceil() as usize).clamp(1, 4 * (width + height));
+        for s in 0..=steps {
+            let t = s as f32 / steps as f32;
+            dot(b.0 + (a.0 - b.0) * t, b.1 + (a.1 - b.1) * t, 1.6, BONE);
+        }
+    }
+    for p in joints {
+        if let Some((x, y)) = screen(*p) {
+            dot(x, y, 2.6, [250, 250, 250]);
+        }
+    }
+    Image { width, height, rgb }
+}
+
+/// Renders `body` in `pose` as seen by `camera`.
+pub fn render(body: &Body, pose: &Pose, camera: &OrbitCamera, width: usize, height: usize) -> Image {
+    let fk = forward(&body.rest, pose);
+    let (pos, nrm) = body.skin(&fk);
+    let vp = camera.view_proj(width as f32 / height as f32);
+    let eye = camera.eye();
+    let (mut rgb, mut depth) = backdrop(camera, &fk.positions, width, height);
 
     let screen: Vec<Vec4> = pos
         .iter()

@@ -51,6 +51,19 @@ pub enum Command {
         #[command(flatten)]
         body: BodyChoice,
     },
+    /// Picture a BVH file: frames of it in its own skeleton (top) and on fallgen's body
+    /// (below), each pair from the same camera.
+    CaptureFigure {
+        input: PathBuf,
+        #[arg(long)]
+        map: Option<PathBuf>,
+        #[command(flatten)]
+        body: BodyChoice,
+        #[arg(long, default_value = "docs/capture.png")]
+        out: PathBuf,
+        #[arg(long, default_value_t = 4)]
+        frames: usize,
+    },
     /// Render both shipped bodies, at rest and in a strong pose, from the front and the side.
     RenderBodies {
         #[command(flatten)]
@@ -60,18 +73,21 @@ pub enum Command {
     },
 }
 
+/// A joint-name map from `--map`.
+fn joint_map(map: Option<&Path>) -> anyhow::Result<Option<fallgen::motion::formats::bvh::JointMap>> {
+    map.map(|m| {
+        let text = fallgen::error::read_to_string(m)?;
+        Ok(fallgen::motion::formats::bvh::JointMap::from_json(&m.display().to_string(), &text)?)
+    })
+    .transpose()
+}
+
 /// Reads a motion file (npz, glb or bvh) into a clip; `map` names a BVH's joints (else the map
 /// that fits is found). What reading found (map, units, up axis) goes to stderr.
 pub fn read_motion(path: &Path, map: Option<&Path>) -> anyhow::Result<Clip> {
     let name = path.display().to_string();
     let bytes = fallgen::error::read(path)?;
-    let map = match map {
-        Some(m) => {
-            let text = fallgen::error::read_to_string(m)?;
-            Some(fallgen::motion::formats::bvh::JointMap::from_json(&m.display().to_string(), &text)?)
-        }
-        None => None,
-    };
+    let map = joint_map(map)?;
     let opened = fallgen::motion::formats::open_motion(&name, &bytes, map.as_ref())?;
     for n in &opened.notes {
         eprintln!("{name}: {n}");
@@ -136,6 +152,44 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 .map(|(j, p)| (JOINT_NAMES[j].to_string(), serde_json::json!([p.x, p.y, p.z])))
                 .collect();
             say!("{}", serde_json::Value::Object(joints));
+        }
+        Command::CaptureFigure { input, map, body, out, frames } => {
+            let name = input.display().to_string();
+            let text = fallgen::error::read_to_string(&input)?;
+            let map = joint_map(map.as_deref())?;
+            let (opened, own) = fallgen::motion::formats::bvh::read_with_own(&name, &text, map.as_ref())?;
+            for n in &opened.notes {
+                eprintln!("{name}: {n}");
+            }
+            let b = body.load()?;
+            let clip = &opened.clip;
+            let picked = render::spread(0, clip.frame_count(), frames);
+            let size = (240, 300);
+            let camera = |pelvis: glam::Vec3| fallgen::figures::camera::OrbitCamera {
+                yaw: 0.6,
+                pitch: 0.25,
+                distance: 3.8,
+                // Up with the body in a jump, never below the knees on the floor.
+                target: glam::Vec3::new(pelvis.x, pelvis.y.clamp(0.5, 1.6), pelvis.z),
+                follow: false,
+            };
+            let mut panels = Vec::new();
+            for &f in &picked {
+                // Framed on the file's root joint (its hips, or a reference below them).
+                let joints = &own.frames[f];
+                panels.push(render::skeleton(joints, &own.parents, &camera(joints[0]), size.0, size.1));
+            }
+            for &f in &picked {
+                let pose = clip.frame_for_body(f, b.rest.pelvis_height());
+                let at = forward(&b.rest, &pose).positions[0];
+                panels.push(render::render(&b, &pose, &camera(at), size.0, size.1));
+            }
+            render::write_png(&render::sheet(&panels, picked.len()), &out)?;
+            say!(
+                "{name}: frames {picked:?} in its own skeleton and on the {} body -> {}",
+                b.name,
+                out.display()
+            );
         }
         Command::RenderBodies { bodies, out } => {
             let all: Vec<_> = bodies.load_all()?.into_values().collect();

@@ -30,6 +30,41 @@ pub fn read(file: &str, text: &str, map: Option<&JointMap>) -> Result<Clip, Form
 
 /// Reads a BVH file through `map`, or the map that fits its joint names when none is given.
 pub fn read_noted(file: &str, text: &str, map: Option<&JointMap>) -> Result<Opened, FormatError> {
+    read_placed(file, text, map).map(|(opened, _, _)| opened)
+}
+
+/// A file's own skeleton as it plays, in fallgen's metres, Y up and floor: what the file draws
+/// before retargeting, beside the clip read from it.
+pub struct OwnSkeleton {
+    pub names: Vec<String>,
+    pub parents: Vec<Option<usize>>,
+    /// Joint positions, frame by frame.
+    pub frames: Vec<Vec<Vec3>>,
+}
+
+/// Reads a BVH file as `read_noted` does, and its own skeleton beside it.
+pub fn read_with_own(
+    file: &str,
+    text: &str,
+    map: Option<&JointMap>,
+) -> Result<(Opened, OwnSkeleton), FormatError> {
+    let (opened, bvh, placement) = read_placed(file, text, map)?;
+    let frames = (0..bvh.frame_count())
+        .map(|f| bvh.world(f).1.into_iter().map(|p| placement.place(p)).collect())
+        .collect();
+    let own = OwnSkeleton {
+        names: bvh.joints.iter().map(|j| j.name.clone()).collect(),
+        parents: bvh.joints.iter().map(|j| j.parent).collect(),
+        frames,
+    };
+    Ok((opened, own))
+}
+
+fn read_placed(
+    file: &str,
+    text: &str,
+    map: Option<&JointMap>,
+) -> Result<(Opened, Bvh, retarget::Placement), FormatError> {
     let bvh = Bvh::parse(file, text)?;
     let names: Vec<&str> = bvh.joints.iter().map(|j| j.name.as_str()).collect();
     let mut notes = Vec::new();
@@ -88,7 +123,7 @@ pub fn read_noted(file: &str, text: &str, map: Option<&JointMap>) -> Result<Open
         phases: Vec::new(),
     };
     clip.validate().map_err(|e| FormatError::new(file, "MOTION", e.to_string()))?;
-    Ok(Opened { clip, notes })
+    Ok((Opened { clip, notes }, bvh, r.placement))
 }
 
 /// Writes a clip as BVH on `rest` (centimetres, Y up, SMPL joint names, ZXY rotation channels).

@@ -178,6 +178,21 @@ pub struct Retargeted {
     pub trans: Vec<Vec3>,
     pub pelvis_height: f32,
     pub notes: Vec<String>,
+    pub placement: Placement,
+}
+
+/// How a file's own coordinates land in fallgen's: `to_y * p * unit` lifted by `lift`.
+#[derive(Clone, Copy, Debug)]
+pub struct Placement {
+    pub unit: f32,
+    pub to_y: Quat,
+    pub lift: f32,
+}
+
+impl Placement {
+    pub fn place(&self, p: Vec3) -> Vec3 {
+        self.to_y * p * self.unit + Vec3::Y * self.lift
+    }
 }
 
 /// Retargets `bvh`, whose joint `i` is SMPL joint `smpl_of[i]`, with the map's `scale` and
@@ -492,13 +507,15 @@ pub fn retarget(
     }
     // A file whose floor is not at height 0 (a root at the origin, a stage's level): the floor
     // goes where the feet are lowest.
+    let mut lift = 0.0;
     if floor.is_finite() && floor.abs() > 0.1 {
+        lift = -floor;
         for t in &mut trans {
-            t.y -= floor;
+            t.y += lift;
         }
         notes.push(format!(
             "the file's floor is not at height 0: set where the feet are lowest ({floor:+.2} m)"
         ));
     }
-    Ok(Retargeted { rotations, trans, pelvis_height, notes })
+    Ok(Retargeted { rotations, trans, pelvis_height, notes, placement: Placement { unit, to_y, lift } })
 }
