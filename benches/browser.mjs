@@ -7,6 +7,8 @@
 // - the app's own CPU time per frame while a fall plays (`fallgen.frameCost()`);
 // - how generation grows with the fall's length and the falls made at once
 //   (`fallgen.benchGrowth()`);
+// - opening a long capture: a 4,500-frame BVH at 120 fps (CMU's 131_03 excerpt from
+//   tests/fixtures/capture, its frames repeated) from `openFile` to the clip on screen;
 // - the bytes a first visit transfers, the offline cache included, counted from what the
 //   local static host (tests/browser/lib.mjs: validators and 304s as real hosts send them)
 //   answered, each answered file at its size after GNU gzip -9.
@@ -22,6 +24,20 @@ const here = path.dirname(fileURLToPath(import.meta.url));
 const dist = path.resolve(process.argv[2] ?? path.join(here, '..', 'dist'));
 const runs = Number(process.argv[3] ?? 30);
 const firstVisits = Number(process.env.FIRST_VISITS ?? 5);
+const capture = path.join(here, '..', 'tests/fixtures/capture/cmu-131_03-3dsmax.bvh');
+
+// A long capture as a studio records one: the excerpt's header and its 120 frames repeated
+// to 4,500 (37.5 s at 120 fps).
+async function longCapture(frames = 4500) {
+  const text = (await readFile(capture, 'latin1'));
+  const at = text.indexOf('MOTION');
+  const motion = text.slice(at).split('\n').filter((l) => l.trim());
+  const rows = motion.slice(3);
+  const out = [];
+  for (let i = 0; i < frames; i++) out.push(rows[i % rows.length]);
+  return text.slice(0, at) + ['MOTION', `Frames: ${frames}`, motion[2], ...out].join('\n') + '\n';
+}
+
 const median = (xs) => { const s = [...xs].sort((a, b) => a - b); return s.length ? s[Math.floor(s.length / 2)] : null; };
 
 // One more first visit in a profile of its own: when the first fall was on screen, the app's
@@ -115,6 +131,26 @@ async function measure(mode) {
     }));
     const cost = await page.evaluate(() => fallgen.frameCost());
     const growth = await page.evaluate(() => fallgen.benchGrowth({ runs: 5 }));
+    // From `openFile` (the bytes already in the page, as a file picker gives them) to the
+    // clip on screen: read, retargeted and drawn.
+    const long = Buffer.from(await longCapture(), 'latin1');
+    const opens = [];
+    for (let i = 0; i < 5; i++) {
+      opens.push(await page.evaluate(async ({ bytes, i }) => {
+        const name = `capture-${i}.bvh`;
+        const data = new Uint8Array(bytes);
+        const t0 = performance.now();
+        fallgen.openFile({ name, bytes: data });
+        for (;;) {
+          const c = fallgen.state().clip;
+          if (c.name === name) break;
+          await new Promise((r) => requestAnimationFrame(r));
+        }
+        await new Promise((r) => requestAnimationFrame(r));
+        return performance.now() - t0;
+      }, { bytes: [...long], i }));
+    }
+    const captureFrames = await page.evaluate(() => fallgen.state().frames);
     return {
       renderer: MODES[mode].backend,
       inference: (await page.evaluate(() => fallgen.backend())).inference,
@@ -129,6 +165,10 @@ async function measure(mode) {
       frameCost: cost,
       frameIntervalMsMedian: median(frameTimes),
       growth,
+      captureOpenMs: median(opens),
+      captureOpenRunsMs: opens.map((v) => Math.round(v)),
+      captureBytes: long.length,
+      captureFrames,
       transferred: { raw, gzip, pageGzip, requests, notModified, files },
     };
   } finally {

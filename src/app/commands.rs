@@ -205,7 +205,7 @@ impl FallgenApp {
             SetLoop(l) => self.playback.looping = l,
             LoadTrial(name) => self.request_trial(&name, ctx),
             ShowDemo => {
-                self.show_clip(Ok(Opened { clip: crate::motion::demo::demo_clip(), notes: Vec::new() }))
+                self.show_clip(Ok(Opened { clip: crate::motion::demo::demo_clip(), notes: Vec::new() }));
             }
             OpenBytes(name, bytes) => self.show_clip(loader::open_bytes(&name, &bytes)),
             Redraw => {}

@@ -3,6 +3,7 @@
 //! recognizer (`recognizer`, `recognition`), the metrics, the table (`table`), the models it
 //! reads (`models`) and the check of generated falls (`generated`).
 
+pub mod capture;
 pub mod generated;
 pub mod metrics;
 pub mod models;

@@ -62,6 +62,29 @@ describe('motion in the browser', () => {
     assert.equal(s.fps, 30);
   });
 
+  it('opens real capture from another rig, and says the map, units and up axis it found', async () => {
+    // CMU's 90_16 ("fall on face"), cgspeed's MotionBuilder conversion: CMU's names and units.
+    await page.setInputFiles('#fallgen_open', path.join(root, 'tests/fixtures/capture/cmu-90_16-fall-mb.bvh'));
+    await until(page, () => fallgen.state().clip.name === 'cmu-90_16-fall-mb.bvh', null, 'the capture');
+    const s = await page.evaluate(() => fallgen.state());
+    assert.equal(s.clip.source, 'imported');
+    assert.equal(s.frames, 35);
+    assert.equal(s.fps, 20);
+    const notes = s.clip.notes.join('\n');
+    assert.match(notes, /joint map: cmu, /);
+    assert.match(notes, /CMU's units/);
+    assert.match(notes, /Y up/);
+    // Another rig, Z up and in inches under a Reference root: the same motion as its source.
+    await page.setInputFiles('#fallgen_open', path.join(root, 'tests/fixtures/capture/humanik-apose-zup-inches.bvh'));
+    await until(page, () => fallgen.state().clip.name === 'humanik-apose-zup-inches.bvh', null, 'the made rig');
+    const z = await page.evaluate(() => fallgen.state());
+    assert.match(z.clip.notes.join('\n'), /joint map: humanik,[^]*inches[^]*Z up/);
+    // Any other clip clears them.
+    await page.evaluate(() => fallgen.showDemo());
+    await until(page, () => fallgen.state().clip.source === 'keyframed', null, 'the demo');
+    assert.deepEqual((await page.evaluate(() => fallgen.state())).clip.notes, []);
+  });
+
   it('opens a file dropped on the view', async () => {
     await page.evaluate(() => fallgen.showDemo());
     await until(page, () => fallgen.state().clip.source === 'keyframed', null, 'the demo');

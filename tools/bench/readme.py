@@ -67,6 +67,11 @@ out = [
     f"| of the generation, the critic's reading of the three phases (\"reads as\") | {ms(web['criticReadMs'], 2)} | {ms(gpu['criticReadMs'], 2)} | | |",
     f"| settling it on the body (skinning every frame's vertices on the CPU) | {ms(web['settleMs'])} | {ms(gpu['settleMs'])} | | |",
 ]
+if "captureOpenMs" in web:
+    cap = max(web["captureOpenMs"], gpu["captureOpenMs"])
+    out.append(
+        f"| opening a long capture: a BVH of {web.get('captureFrames') or 4500} frames at 120 fps ({mb(web['captureBytes'])}, 31 joints), from `openFile` to the clip on screen (read, map found, retargeted, drawn) | {ms(web['captureOpenMs'], 0)} | {ms(gpu['captureOpenMs'], 0)} | ≤ 1 s (issue 13) | {verdict(cap / 1000, 1.0)} |"
+    )
 if plain:
     out += [
         "",

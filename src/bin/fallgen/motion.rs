@@ -64,6 +64,17 @@ pub enum Command {
         #[arg(long, default_value_t = 4)]
         frames: usize,
     },
+    /// The virtual performer's falls beside real ones (motion files): time from standing to
+    /// the floor, the pelvis's fastest drop, the fastest joint, time lying still at the end
+    /// (markdown, to stdout and `--out`).
+    CaptureTable {
+        /// Real falls (BVH, npz, glb), each a row.
+        files: Vec<PathBuf>,
+        #[arg(long, default_value = "data/dataset")]
+        dataset: PathBuf,
+        #[arg(long, default_value = "docs/capture.md")]
+        out: PathBuf,
+    },
     /// Render both shipped bodies, at rest and in a strong pose, from the front and the side.
     RenderBodies {
         #[command(flatten)]
@@ -190,6 +201,29 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 b.name,
                 out.display()
             );
+        }
+        Command::CaptureTable { files, dataset, out } => {
+            use fallgen::eval::capture::{HEADER, measure, row};
+            let o = fallgen::score::ontology::Ontology::falls();
+            let m = fallgen::dataset::read_manifest(&dataset)?;
+            let mut performer = Vec::new();
+            for t in &m.trials {
+                performer.push(measure(&fallgen::dataset::load_trial(&o, &dataset, t)?));
+            }
+            let mut table = format!(
+                "{HEADER}\n{}\n",
+                row("virtual performer (synthetic, the dataset's trials)", &performer)
+            );
+            for f in &files {
+                let clip = read_motion(f, None)?;
+                let name = f
+                    .file_name()
+                    .map_or_else(|| f.display().to_string(), |n| n.to_string_lossy().into_owned());
+                table += &row(&format!("`{name}` ({} fps)", clip.fps), &[measure(&clip)]);
+                table.push('\n');
+            }
+            args::write(&out, table.clone().into_bytes())?;
+            say!("{table}");
         }
         Command::RenderBodies { bodies, out } => {
             let all: Vec<_> = bodies.load_all()?.into_values().collect();

@@ -62,10 +62,10 @@ impl JointMap {
                 format!("{s} metres a unit: expected a positive number"),
             ));
         }
-        if let Some(u) = &m.up {
-            if super::retarget::Up::parse(u).is_none() {
-                return Err(FormatError::new(file, "up", format!("'{u}': expected x, y, z, -x, -y or -z")));
-            }
+        if let Some(u) = &m.up
+            && super::retarget::Up::parse(u).is_none()
+        {
+            return Err(FormatError::new(file, "up", format!("'{u}': expected x, y, z, -x, -y or -z")));
         }
         Ok(m)
     }

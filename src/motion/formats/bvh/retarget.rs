@@ -349,10 +349,10 @@ pub fn retarget(
         };
         let ours = hips(&|s| at(s));
         let smpl = hips(&|s| Some(reference.joints[s]));
-        if let (Some((fu, fs)), Some((su, ss))) = (ours, smpl) {
-            if let (Some(f), Some(s)) = (frame(fu, fs), frame(su, ss)) {
-                correction[0] = settled(0, Quat::from_mat3(&(f * s.transpose())).normalize());
-            }
+        if let (Some((fu, fs)), Some((su, ss))) = (ours, smpl)
+            && let (Some(f), Some(s)) = (frame(fu, fs), frame(su, ss))
+        {
+            correction[0] = settled(0, Quat::from_mat3(&(f * s.transpose())).normalize());
         }
     }
     for s in 1..JOINT_COUNT {
@@ -366,12 +366,12 @@ pub fn retarget(
         let mut along = None;
         let mut c = first_child(s);
         while let Some(k) = c {
-            if let Some(pk) = at(k) {
-                if (pk - rest[b]).length() > eps {
-                    along = Some((reference.joints[k] - reference.joints[s], pk - rest[b]));
-                    chain[s] = bvh_of[k].map(|bk| (bk, pk - rest[b]));
-                    break;
-                }
+            if let Some(pk) = at(k)
+                && (pk - rest[b]).length() > eps
+            {
+                along = Some((reference.joints[k] - reference.joints[s], pk - rest[b]));
+                chain[s] = bvh_of[k].map(|bk| (bk, pk - rest[b]));
+                break;
             }
             c = first_child(k);
         }
@@ -381,24 +381,24 @@ pub fn retarget(
         // (short, or off that line by more than 30°) say nothing of where the part points.
         // SMPL's leaves (head, toes, hands) turn as their parents do: writers draw their end
         // sites anywhere.
-        if along.is_none() {
-            if let Some(k) = first_child(s) {
-                let kids = bvh
-                    .joints
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, j)| j.parent == Some(b))
-                    .map(|(i, _)| rest[i] - rest[b]);
-                let sites = bvh.ends.iter().filter(|(j, _)| *j == b).map(|(_, o)| to_y * *o);
-                let incoming = bvh.joints[b].parent.map(|q| rest[b] - rest[q]).filter(|v| v.length() > eps);
-                let line = incoming.map_or(Vec3::ZERO, |v| v.normalize());
-                let e = kids
-                    .chain(sites)
-                    .filter(|v| v.length() > 0.02 * leg_units)
-                    .max_by(|a, c| a.normalize().dot(line).total_cmp(&c.normalize().dot(line)))
-                    .filter(|v| incoming.is_none() || v.normalize().dot(line) > 0.866);
-                along = e.map(|e| (reference.joints[k] - reference.joints[s], e));
-            }
+        if along.is_none()
+            && let Some(k) = first_child(s)
+        {
+            let kids = bvh
+                .joints
+                .iter()
+                .enumerate()
+                .filter(|(_, j)| j.parent == Some(b))
+                .map(|(i, _)| rest[i] - rest[b]);
+            let sites = bvh.ends.iter().filter(|(j, _)| *j == b).map(|(_, o)| to_y * *o);
+            let incoming = bvh.joints[b].parent.map(|q| rest[b] - rest[q]).filter(|v| v.length() > eps);
+            let line = incoming.map_or(Vec3::ZERO, Vec3::normalize);
+            let e = kids
+                .chain(sites)
+                .filter(|v| v.length() > 0.02 * leg_units)
+                .max_by(|a, c| a.normalize().dot(line).total_cmp(&c.normalize().dot(line)))
+                .filter(|v| incoming.is_none() || v.normalize().dot(line) > 0.866);
+            along = e.map(|e| (reference.joints[k] - reference.joints[s], e));
         }
         if let Some((u, e)) = along {
             correction[s] = (settled(s, swing(correction[p] * u, e)) * correction[p]).normalize();
