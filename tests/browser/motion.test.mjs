@@ -68,7 +68,7 @@ describe('motion in the browser', () => {
     await until(page, () => fallgen.state().clip.name === 'cmu-90_16-fall-mb.bvh', null, 'the capture');
     const s = await page.evaluate(() => fallgen.state());
     assert.equal(s.clip.source, 'imported');
-    assert.equal(s.frames, 35);
+    assert.equal(s.frames, 77);
     assert.equal(s.fps, 20);
     const notes = s.clip.notes.join('\n');
     assert.match(notes, /joint map: cmu, /);

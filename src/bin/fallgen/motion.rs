@@ -74,6 +74,10 @@ pub enum Command {
         dataset: PathBuf,
         #[arg(long, default_value = "docs/capture.md")]
         out: PathBuf,
+        /// Also put the table into this file between `<!-- capture:begin -->` and
+        /// `<!-- capture:end -->` (the README's).
+        #[arg(long)]
+        readme: Option<PathBuf>,
     },
     /// Render both shipped bodies, at rest and in a strong pose, from the front and the side.
     RenderBodies {
@@ -202,7 +206,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 out.display()
             );
         }
-        Command::CaptureTable { files, dataset, out } => {
+        Command::CaptureTable { files, dataset, out, readme } => {
             use fallgen::eval::capture::{HEADER, measure, row};
             let o = fallgen::score::ontology::Ontology::falls();
             let m = fallgen::dataset::read_manifest(&dataset)?;
@@ -223,6 +227,15 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 table.push('\n');
             }
             args::write(&out, table.clone().into_bytes())?;
+            if let Some(readme) = readme {
+                let text = fallgen::error::read_to_string(&readme)?;
+                let (begin, end) = ("<!-- capture:begin -->\n", "<!-- capture:end -->");
+                let (Some(a), Some(b)) = (text.find(begin), text.find(end)) else {
+                    anyhow::bail!("{}: no {begin:?} ... {end:?} block", readme.display());
+                };
+                let text = format!("{}{table}{}", &text[..a + begin.len()], &text[b..]);
+                args::write(&readme, text.into_bytes())?;
+            }
             say!("{table}");
         }
         Command::RenderBodies { bodies, out } => {

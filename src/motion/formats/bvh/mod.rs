@@ -332,4 +332,30 @@ mod tests {
         );
         assert!(JointMap::from_json("m.json", "{").unwrap_err().to_string().starts_with("m.json: line 1"));
     }
+    /// A header's frame count that disagrees with the data, and a last frame cut off: all
+    /// whole frames are read, and the notes say so.
+    #[test]
+    fn what_is_there_is_read_and_said() {
+        let good = write(&crate::motion::demo::demo_clip(), &RestSkeleton::reference());
+        let n = crate::motion::demo::demo_clip().frame_count();
+        let more = good.replacen(&format!("Frames: {n}"), &format!("Frames: {}", n + 7), 1);
+        let r = read_noted("more.bvh", &more, None).unwrap();
+        assert_eq!(r.clip.frame_count(), n);
+        assert!(
+            r.notes
+                .iter()
+                .any(|s| s.contains(&format!("the header says {} frames; the file holds {n}", n + 7))),
+            "{:?}",
+            r.notes
+        );
+        // Cut in the middle of the last frame's line, CRLF line endings and no final newline.
+        let cut = good.trim_end().rsplitn(2, ' ').nth(1).unwrap().replace('\n', "\r\n");
+        let r = read_noted("cut.bvh", &cut, None).unwrap();
+        assert_eq!(r.clip.frame_count(), n - 1);
+        assert!(
+            r.notes.iter().any(|s| s.contains("is cut off after 74 of its 75 values: left out")),
+            "{:?}",
+            r.notes
+        );
+    }
 }
