@@ -200,3 +200,84 @@ fn corrupted_motion_files_give_errors_and_never_panic() {
         }
     }
 }
+
+/// A person's own fall, labelled by hand (as the app will save it: an npz in the AMASS layout
+/// and its manifest row), joins a dataset through `fallgen dataset add`: renumbered after the
+/// trials there, at the dataset's rate, said to be imported, never synthetic.
+#[test]
+fn a_persons_labelled_fall_joins_a_dataset() {
+    use fallgen::motion::body::BodyKind;
+    use fallgen::motion::clip::{ClipSource, Label, PhaseSpan};
+    let o = Ontology::falls();
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/capture/cmu-90_16-fall-mb.bvh");
+    let mut clip = fallgen::motion::formats::bvh::read(
+        "cmu-90_16-fall-mb.bvh",
+        &std::fs::read_to_string(path).unwrap(),
+        None,
+    )
+    .unwrap();
+    let words = |pairs: &[(&str, &str)]| -> Vec<Label> {
+        pairs.iter().map(|(g, v)| Label { group: g.to_string(), value: v.to_string() }).collect()
+    };
+    clip.phases = vec![
+        PhaseSpan {
+            phase: "impact".into(),
+            start: 2,
+            end: 14,
+            labels: words(&[("location", "torso"), ("quality", "push")]),
+        },
+        PhaseSpan {
+            phase: "glitch".into(),
+            start: 14,
+            end: 24,
+            labels: words(&[("glitch", "stumble"), ("glitch_speed", "fast")]),
+        },
+        PhaseSpan {
+            phase: "fall".into(),
+            start: 24,
+            end: 70,
+            labels: words(&[("fall", "release"), ("end_position", "front"), ("end_shape", "extended")]),
+        },
+    ];
+    let scratch = std::env::temp_dir().join(format!("fallgen-mine-{}", std::process::id()));
+    let (src, mine) = (scratch.join("my-falls"), scratch.join("mine"));
+    std::fs::create_dir_all(&src).unwrap();
+    let (entry, npz) =
+        dataset::mine::own_trial(&o, 0, &clip, BodyKind::Male, 30.0, ClipSource::Imported).unwrap();
+    // Frames 2-69 at 20 fps are 3.35 s: 101 frames at 30.
+    assert_eq!(entry.frames, 101, "cut to its phases, at 30 fps");
+    std::fs::write(src.join(&entry.file), npz).unwrap();
+    let manifest = dataset::Manifest {
+        name: "my falls".into(),
+        synthetic: false,
+        generator: "a test".into(),
+        seed: 0,
+        fps: 30.0,
+        trials: vec![entry],
+    };
+    std::fs::write(src.join("manifest.json"), serde_json::to_string(&manifest).unwrap()).unwrap();
+    for _ in 0..2 {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_fallgen"))
+            .args(["dataset", "add"])
+            .arg(&src)
+            .arg("--to")
+            .arg(&mine)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    }
+    let m = dataset::read_manifest(&mine).unwrap();
+    assert!(!m.synthetic);
+    assert_eq!(m.trials.iter().map(|t| t.trial.as_str()).collect::<Vec<_>>(), ["trial_000", "trial_001"]);
+    for t in &m.trials {
+        let back = dataset::load_trial(&o, &mine, t).unwrap();
+        assert_eq!(back.source, ClipSource::Imported);
+        assert_eq!(back.fps, 30.0);
+        assert_eq!(back.phases[2].labels[0].value, "release");
+    }
+    // A word the score does not have is refused, naming the trial.
+    clip.phases[1].labels[0].value = "wobble".into();
+    let e = dataset::mine::own_trial(&o, 3, &clip, BodyKind::Male, 30.0, ClipSource::Imported).unwrap_err();
+    assert!(format!("{e}").contains("trial_003"), "{e}");
+    std::fs::remove_dir_all(&scratch).ok();
+}

@@ -49,6 +49,7 @@ fn every_variant_generates_a_spread_of_combinations_cleanly() {
         ("concat-switches", false),
         ("concat-switches-kl", false),
         ("concat-critic-band", false),
+        ("concat-critic-alone", false),
         ("add", false),
         ("baseline", true),
     ] {

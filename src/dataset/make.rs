@@ -91,6 +91,7 @@ pub fn encode_trial(o: &Ontology, i: usize, p: &Plan, clip: &Clip) -> (TrialEntr
             .iter()
             .map(|s| PhaseFrames { phase: s.phase.clone(), start: s.start, end: s.end })
             .collect(),
+        source: None,
     };
     (entry, amass::write(clip, p.body.name()))
 }

@@ -70,7 +70,8 @@ pub const DEFAULT_SEED: u64 = 2024;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Manifest {
     pub name: String,
-    /// Always true here: these trials come from the virtual performer, not from capture.
+    /// True while every trial is the virtual performer's (not capture); false once a person's
+    /// own trials are added (`dataset add`).
     pub synthetic: bool,
     pub generator: String,
     pub seed: u64,
@@ -88,6 +89,10 @@ pub struct TrialEntry {
     /// phase -> group -> value.
     pub labels: BTreeMap<String, BTreeMap<String, String>>,
     pub phases: Vec<PhaseFrames>,
+    /// Where the trial's motion came from when it is not the virtual performer (a person's
+    /// own, added by `dataset add`: `imported`, as its file does not say).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source: Option<ClipSource>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -104,6 +109,8 @@ pub struct Plan {
     pub body: BodyKind,
     pub seed: u64,
 }
+
+pub mod mine;
 
 pub fn trial_name(i: usize) -> String {
     format!("trial_{i:03}")
@@ -126,7 +133,7 @@ pub fn load_trial(o: &Ontology, dir: &Path, t: &TrialEntry) -> Result<Clip, Data
 pub fn trial_clip(o: &Ontology, t: &TrialEntry, file: &str, bytes: &[u8]) -> Result<Clip, DatasetError> {
     let mut clip = amass::read(file, bytes)?;
     clip.name = t.trial.clone();
-    clip.source = ClipSource::Synthetic;
+    clip.source = t.source.clone().unwrap_or(ClipSource::Synthetic);
     clip.phases = Vec::new();
     for p in &t.phases {
         let groups = t.labels.get(&p.phase).cloned().unwrap_or_default();

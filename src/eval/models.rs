@@ -12,7 +12,7 @@ use crate::vae::weights::{Weights, read_checkpoint, with_ext};
 
 /// The table's models: its row name, the weights' name, and whether it gets the diagnostic
 /// rows (temperature 0 and 0.5, reconstruction, best of k).
-pub const TABLE: [(&str, &str, bool); 7] = [
+pub const TABLE: [(&str, &str, bool); 8] = [
     ("ACTOR baseline", "baseline", false),
     ("Ours (addition)", "add", false),
     ("Ours (concatenation)", "concat", false),
@@ -24,6 +24,9 @@ pub const TABLE: [(&str, &str, bool); 7] = [
     // concat-critic on Burn's time table (configs/concat-critic-band.toml): is its jitter the
     // full-band one?
     ("Ours (concatenation), critic and spectrum terms, Burn's time table", "concat-critic-band", false),
+    // The first concatenation model with the critic's label loss alone
+    // (configs/concat-critic-alone.toml): what the critic term does without the rest.
+    ("Ours (concatenation), critic term alone", "concat-critic-alone", false),
 ];
 
 /// One model of the table with every seed found.

@@ -63,6 +63,17 @@ pub enum DatasetCommand {
         #[arg(long)]
         weights: Option<PathBuf>,
     },
+    /// Add a dataset's trials (a folder with manifest.json and npz files: the app's *my falls*
+    /// download) to another, made if it is not there; each trial is read and checked before
+    /// anything is written. Train on the performer's, a person's or both: add into an empty
+    /// folder, or into a copy of data/dataset.
+    Add {
+        /// The trials to add.
+        from: PathBuf,
+        /// The dataset they join.
+        #[arg(long)]
+        to: PathBuf,
+    },
     /// Measure every trial and print the table; fails if any trial misses a threshold.
     Check {
         #[command(flatten)]
@@ -118,6 +129,10 @@ pub fn run(command: Command) -> anyhow::Result<()> {
             };
             let count = sheets.write(&out)?;
             say!("wrote {count} sheets to {}", out.display());
+        }
+        Command::Dataset { command: DatasetCommand::Add { from, to } } => {
+            let a = fallgen::dataset::mine::add(&o, &from, &to)?;
+            say!("added {} trials from {} to {} (now {})", a.added, from.display(), to.display(), a.total);
         }
         Command::Dataset { command: DatasetCommand::Check { data, out } } => {
             let bodies = data.bodies.load_all()?;

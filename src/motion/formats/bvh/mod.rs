@@ -349,7 +349,7 @@ mod tests {
             r.notes
         );
         // Cut in the middle of the last frame's line, CRLF line endings and no final newline.
-        let cut = good.trim_end().rsplitn(2, ' ').nth(1).unwrap().replace('\n', "\r\n");
+        let cut = good.trim_end().rsplit_once(' ').unwrap().0.replace('\n', "\r\n");
         let r = read_noted("cut.bvh", &cut, None).unwrap();
         assert_eq!(r.clip.frame_count(), n - 1);
         assert!(
