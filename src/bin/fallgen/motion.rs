@@ -61,8 +61,8 @@ pub enum Command {
         body: BodyChoice,
         #[arg(long, default_value = "docs/capture.png")]
         out: PathBuf,
-        #[arg(long, default_value_t = 4)]
-        frames: usize,
+        #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u16).range(1..=64))]
+        frames: u16,
     },
     /// The virtual performer's falls beside real ones (motion files): time from standing to
     /// the floor, the pelvis's fastest drop, the fastest joint, time lying still at the end
@@ -172,13 +172,16 @@ pub fn run(command: Command) -> anyhow::Result<()> {
             let name = input.display().to_string();
             let text = fallgen::error::read_to_string(&input)?;
             let map = joint_map(map.as_deref())?;
-            let (opened, own) = fallgen::motion::formats::bvh::read_with_own(&name, &text, map.as_ref())?;
+            // The frame count first (a cheap read), then the picked frames of its own skeleton.
+            let count = fallgen::motion::formats::bvh::Bvh::parse(&name, &text)?.frame_count();
+            let picked = render::spread(0, count, usize::from(frames));
+            let (opened, own) =
+                fallgen::motion::formats::bvh::read_with_own(&name, &text, map.as_ref(), &picked)?;
             for n in &opened.notes {
                 eprintln!("{name}: {n}");
             }
             let b = body.load()?;
             let clip = &opened.clip;
-            let picked = render::spread(0, clip.frame_count(), frames);
             let size = (240, 300);
             let camera = |pelvis: glam::Vec3| fallgen::figures::camera::OrbitCamera {
                 yaw: 0.6,
@@ -189,9 +192,8 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 follow: false,
             };
             let mut panels = Vec::new();
-            for &f in &picked {
+            for joints in &own.frames {
                 // Framed on the file's root joint (its hips, or a reference below them).
-                let joints = &own.frames[f];
                 panels.push(render::skeleton(joints, &own.parents, &camera(joints[0]), size.0, size.1));
             }
             for &f in &picked {

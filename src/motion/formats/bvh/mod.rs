@@ -38,19 +38,23 @@ pub fn read_noted(file: &str, text: &str, map: Option<&JointMap>) -> Result<Open
 pub struct OwnSkeleton {
     pub names: Vec<String>,
     pub parents: Vec<Option<usize>>,
-    /// Joint positions, frame by frame.
+    /// Joint positions in each frame asked for.
     pub frames: Vec<Vec<Vec3>>,
 }
 
-/// Reads a BVH file as `read_noted` does, and its own skeleton beside it.
+/// Reads a BVH file as `read_noted` does, and its own skeleton in `frames` (past the last
+/// frame: the last) beside it.
 pub fn read_with_own(
     file: &str,
     text: &str,
     map: Option<&JointMap>,
+    frames: &[usize],
 ) -> Result<(Opened, OwnSkeleton), FormatError> {
     let (opened, bvh, placement) = read_placed(file, text, map)?;
-    let frames = (0..bvh.frame_count())
-        .map(|f| bvh.world(f).1.into_iter().map(|p| placement.place(p)).collect())
+    let last = bvh.frame_count() - 1;
+    let frames = frames
+        .iter()
+        .map(|f| bvh.world((*f).min(last)).1.into_iter().map(|p| placement.place(p)).collect())
         .collect();
     let own = OwnSkeleton {
         names: bvh.joints.iter().map(|j| j.name.clone()).collect(),

@@ -46,7 +46,10 @@ struct Lines<'a> {
 
 impl<'a> Lines<'a> {
     fn new(file: &'a str, text: &'a str) -> Lines<'a> {
-        let lines: Vec<&str> = text.lines().collect();
+        // A byte-order mark is not part of the first word; old Mac files end lines with CR alone.
+        let text = text.trim_start_matches('\u{feff}');
+        let lines: Vec<&str> =
+            if text.contains('\n') { text.lines().collect() } else { text.split('\r').collect() };
         let tokens = lines.first().map_or_else(Vec::new, |l| l.split_whitespace().collect());
         Lines { file, lines, row: 0, tokens, col: 0 }
     }
@@ -175,10 +178,6 @@ impl Bvh {
     pub fn parse(file: &str, text: &str) -> Result<Bvh, FormatError> {
         let mut l = Lines::new(file, text);
         let mut notes = Vec::new();
-        // A byte-order mark is not part of the first word.
-        if let Some(t) = l.tokens.first_mut() {
-            *t = t.trim_start_matches('\u{feff}');
-        }
         l.expect("HIERARCHY")?;
         l.expect("ROOT")?;
         let (mut joints, mut ends) = (Vec::new(), Vec::new());

@@ -132,7 +132,8 @@ pub const SAME_REST_SPINE_DEG: f32 = 35.0;
 
 fn same_rest_deg(s: usize) -> f32 {
     match s {
-        joint::SPINE1 | joint::SPINE2 | joint::SPINE3 | joint::NECK => SAME_REST_SPINE_DEG,
+        // The pelvis's frame is taken up its spine.
+        joint::PELVIS | joint::SPINE1 | joint::SPINE2 | joint::SPINE3 | joint::NECK => SAME_REST_SPINE_DEG,
         _ => SAME_REST_DEG,
     }
 }
@@ -226,6 +227,61 @@ pub fn retarget(
     let reference = target_rest();
     let at = |s: usize| bvh_of[s].map(|b| rest[b]);
 
+    // Up, from the body standing at the start (a fall starts upright), else from the rest;
+    // said when the two disagree.
+    let top = [joint::HEAD, joint::NECK, joint::SPINE3, joint::SPINE2].into_iter().find_map(|s| bvh_of[s]);
+    let bottom: Vec<usize> =
+        [joint::LEFT_ANKLE, joint::RIGHT_ANKLE].into_iter().filter_map(|s| bvh_of[s]).collect();
+    let up = match up {
+        Some(u) => {
+            notes.push(format!("{} up, as the joint map says", u.name()));
+            u
+        }
+        None if bottom.is_empty() || top.is_none() => {
+            notes.push(
+                "no ankle or no head is mapped, so the up axis cannot be told: Y up assumed (set \"up\" in a joint map)"
+                    .into(),
+            );
+            Up(Vec3::Y)
+        }
+        None => {
+            let upright = |pos: &[Vec3]| -> Option<Vec3> {
+                let feet = bottom.iter().map(|b| pos[*b]).sum::<Vec3>() / bottom.len() as f32;
+                Some(pos[top?] - feet)
+            };
+            let first = ((0.5 / bvh.frame_time).ceil() as usize).clamp(1, bvh.frame_count());
+            let moving = (0..first).map(|f| upright(&bvh.world(f).1)).sum::<Option<Vec3>>().and_then(Up::of);
+            let standing = upright(&rest).and_then(Up::of);
+            match (moving, standing) {
+                (Some(m), Some(r)) if m != r => {
+                    notes.push(format!(
+                        "{} up (found from the body's first half second; its rest pose stands along {}: set \"up\" in a joint map if the clip does not start standing)",
+                        m.name(),
+                        r.name()
+                    ));
+                    m
+                }
+                (Some(m), _) => {
+                    notes.push(format!("{} up (found from the body's first half second)", m.name()));
+                    m
+                }
+                (None, Some(r)) => {
+                    notes.push(format!(
+                        "{} up (found from the rest pose; the clip does not start upright)",
+                        r.name()
+                    ));
+                    r
+                }
+                (None, None) => {
+                    notes.push(
+                        "the up axis could not be told (the body is not upright at the start, nor at rest): Y up assumed".into(),
+                    );
+                    Up(Vec3::Y)
+                }
+            }
+        }
+    };
+    let to_y = up.to_y_up();
     // Units, from the legs: their length does not depend on the rest pose.
     let leg = |hip: usize, knee: usize, ankle: usize| -> Option<f32> {
         Some((at(knee)? - at(hip)?).length() + (at(ankle)? - at(knee)?).length())
@@ -242,8 +298,8 @@ pub fn retarget(
     .collect();
     let leg_units = if legs.is_empty() {
         // No leg to measure: the rest pose's height in SMPL's proportions.
-        let lowest = bvh_lowest(bvh, &rest, Quat::IDENTITY);
-        let h = rest[pelvis].y - lowest;
+        let turned: Vec<Vec3> = rest.iter().map(|p| to_y * *p).collect();
+        let h = turned[pelvis].y - bvh_lowest(bvh, &turned, to_y);
         notes.push(
             "no leg (hip, knee and ankle) is mapped: the body's size is from the rest pose's height".into(),
         );
@@ -255,7 +311,7 @@ pub fn retarget(
         return Err(FormatError::new(
             file,
             "HIERARCHY",
-            "the skeleton has no size: its legs and height are 0",
+            "the skeleton has no size: no leg is mapped and the rest pose has no height",
         ));
     }
     let unit = match scale {
@@ -264,15 +320,25 @@ pub fn retarget(
             s
         }
         None => {
-            let (name, u) = UNITS
-                .iter()
-                .min_by(|a, b| {
-                    let d = |u: f32| (leg_units * u / ref_leg).ln().abs();
-                    d(a.1).total_cmp(&d(b.1))
-                })
-                .copied()
-                .unwrap_or(UNITS[0]);
-            notes.push(format!("lengths in {name} (the legs are {leg_units:.1} units long)"));
+            let d = |u: f32| (leg_units * u / ref_leg).ln().abs();
+            let mut ranked = UNITS;
+            ranked.sort_by(|a, b| d(a.1).total_cmp(&d(b.1)));
+            let (name, u) = ranked[0];
+            // Units a factor of 2.2-2.5 apart (centimetres and inches, inches and CMU's) are
+            // told apart by the legs' length alone: near the middle, the other is named.
+            let close = if d(ranked[1].1) - d(u) < 0.3 {
+                format!(
+                    "; or {}, for legs {:.2} m long: set 'scale' in a joint map if so",
+                    ranked[1].0,
+                    leg_units * ranked[1].1
+                )
+            } else {
+                String::new()
+            };
+            notes.push(format!(
+                "lengths in {name} (the legs are {leg_units:.1} units long, {:.2} m){close}",
+                leg_units * u
+            ));
             u
         }
     };
@@ -285,48 +351,18 @@ pub fn retarget(
         ));
     }
     let eps = 1e-3 * leg_units;
+    // A bone far longer than a leg is not a body's (and would overflow the arithmetic).
+    if let Some(j) = bvh.joints.iter().find(|j| !(j.offset.length() <= 10.0 * leg_units)) {
+        return Err(FormatError::new(
+            file,
+            format!("joint '{}'", j.name),
+            format!(
+                "its offset is {:.3e} units, more than ten times the legs: not a human skeleton",
+                j.offset.length()
+            ),
+        ));
+    }
 
-    // Up, from the body standing at the start (a fall starts upright), else from the rest.
-    let top = [joint::HEAD, joint::NECK, joint::SPINE3, joint::SPINE2].into_iter().find_map(|s| bvh_of[s]);
-    let bottom: Vec<usize> =
-        [joint::LEFT_ANKLE, joint::RIGHT_ANKLE].into_iter().filter_map(|s| bvh_of[s]).collect();
-    let up = match up {
-        Some(u) => {
-            notes.push(format!("{} up, as the joint map says", u.name()));
-            u
-        }
-        None => {
-            let upright = |pos: &[Vec3]| -> Option<Vec3> {
-                let feet = bottom.iter().map(|b| pos[*b]).sum::<Vec3>() / bottom.len().max(1) as f32;
-                Some(pos[top?] - feet)
-            };
-            let first = ((0.5 / bvh.frame_time).ceil() as usize).clamp(1, bvh.frame_count());
-            let moving: Option<Vec3> =
-                if bottom.is_empty() { None } else { (0..first).map(|f| upright(&bvh.world(f).1)).sum() };
-            let found = moving.and_then(Up::of).map(|u| (u, "the body's first half second"));
-            let found = found.or_else(|| {
-                (!bottom.is_empty())
-                    .then(|| upright(&rest))
-                    .flatten()
-                    .and_then(Up::of)
-                    .map(|u| (u, "the rest pose"))
-            });
-            match found {
-                Some((u, from)) => {
-                    notes.push(format!("{} up (found from {from})", u.name()));
-                    u
-                }
-                None => {
-                    notes.push(
-                        "the up axis could not be told (the body is not upright at the start): Y up assumed"
-                            .into(),
-                    );
-                    Up(Vec3::Y)
-                }
-            }
-        }
-    };
-    let to_y = up.to_y_up();
     let rest: Vec<Vec3> = rest.iter().map(|p| to_y * *p).collect();
     let at = |s: usize| bvh_of[s].map(|b| rest[b]);
 
@@ -391,7 +427,17 @@ pub fn retarget(
                 .filter(|(_, j)| j.parent == Some(b))
                 .map(|(i, _)| rest[i] - rest[b]);
             let sites = bvh.ends.iter().filter(|(j, _)| *j == b).map(|(_, o)| to_y * *o);
-            let incoming = bvh.joints[b].parent.map(|q| rest[b] - rest[q]).filter(|v| v.length() > eps);
+            // The line it goes on from: its parent's bone, or the first ancestor not at its
+            // place (CMU's zero-length bones).
+            let mut incoming = None;
+            let mut q = bvh.joints[b].parent;
+            while let Some(a) = q {
+                if (rest[b] - rest[a]).length() > eps {
+                    incoming = Some(rest[b] - rest[a]);
+                    break;
+                }
+                q = bvh.joints[a].parent;
+            }
             let line = incoming.map_or(Vec3::ZERO, Vec3::normalize);
             let e = kids
                 .chain(sites)
@@ -400,8 +446,13 @@ pub fn retarget(
                 .filter(|v| incoming.is_none() || v.normalize().dot(line) > 0.866);
             along = e.map(|e| (reference.joints[k] - reference.joints[s], e));
         }
+        // A bone drawn within the threshold of SMPL's own direction is in SMPL's rest: it keeps
+        // SMPL's direction even where its parent was corrected (a rig's straight-up spine
+        // over a pelvis turned to the file's), else it goes the file's way.
         if let Some((u, e)) = along {
-            correction[s] = (settled(s, swing(correction[p] * u, e)) * correction[p]).normalize();
+            let to =
+                if swing(u, e).angle_between(Quat::IDENTITY).to_degrees() < same_rest_deg(s) { u } else { e };
+            correction[s] = (swing(correction[p] * u, to) * correction[p]).normalize();
         }
         // The bone as the file draws it at rest, in SMPL's frame: what each frame swings.
         if let Some((k, e)) = chain[s] {
@@ -468,7 +519,7 @@ pub fn retarget(
             .filter_map(|s| bvh_of[s])
             .map(|b| (b, (standing[b].y - lowest) * unit))
             .collect();
-    let mut floor = f32::MAX;
+    let mut floor = f32::INFINITY;
     let from_y = to_y.inverse();
     for f in 0..n {
         let (world, pos) = bvh.world(f);
@@ -503,6 +554,13 @@ pub fn retarget(
         }
         // The floor is y = 0; trans is the pelvis displacement from its rest placement.
         let p = to_y * pos[pelvis] * unit;
+        if !(p.length() < 1e4) {
+            return Err(FormatError::new(
+                file,
+                format!("frame {}", f + 1),
+                format!("the pelvis is {:.3e} m from the origin: not a capture", p.length()),
+            ));
+        }
         trans.push(Vec3::new(p.x, p.y - pelvis_height, p.z));
     }
     // A file whose floor is not at height 0 (a root at the origin, a stage's level): the floor
