@@ -49,17 +49,17 @@ impl JointMap {
         let mut seen: HashMap<String, &str> = HashMap::new();
         for (bvh, smpl) in &m.joints {
             // Names are matched case aside: two that differ only in case would be one.
-            if let Some(other) = seen.insert(bvh.to_ascii_lowercase(), bvh) {
-                if m.joints[other] != *smpl {
-                    return Err(FormatError::new(
-                        file,
-                        format!("joint '{bvh}'"),
-                        format!(
-                            "maps to '{smpl}' but '{other}', the same name but for case, to '{}'",
-                            m.joints[other]
-                        ),
-                    ));
-                }
+            if let Some(other) = seen.insert(bvh.to_ascii_lowercase(), bvh)
+                && m.joints[other] != *smpl
+            {
+                return Err(FormatError::new(
+                    file,
+                    format!("joint '{bvh}'"),
+                    format!(
+                        "maps to '{smpl}' but '{other}', the same name but for case, to '{}'",
+                        m.joints[other]
+                    ),
+                ));
             }
             if joint_index(smpl).is_none() {
                 return Err(FormatError::new(

@@ -352,7 +352,11 @@ pub fn retarget(
     }
     let eps = 1e-3 * leg_units;
     // A bone far longer than a leg is not a body's (and would overflow the arithmetic).
-    if let Some(j) = bvh.joints.iter().find(|j| !(j.offset.length() <= 10.0 * leg_units)) {
+    if let Some(j) = bvh
+        .joints
+        .iter()
+        .find(|j| j.offset.length().partial_cmp(&(10.0 * leg_units)) != Some(std::cmp::Ordering::Less))
+    {
         return Err(FormatError::new(
             file,
             format!("joint '{}'", j.name),
@@ -554,7 +558,7 @@ pub fn retarget(
         }
         // The floor is y = 0; trans is the pelvis displacement from its rest placement.
         let p = to_y * pos[pelvis] * unit;
-        if !(p.length() < 1e4) {
+        if p.length().partial_cmp(&1e4) != Some(std::cmp::Ordering::Less) {
             return Err(FormatError::new(
                 file,
                 format!("frame {}", f + 1),
