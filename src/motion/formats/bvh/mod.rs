@@ -362,4 +362,36 @@ mod tests {
             r.notes
         );
     }
+    /// A rig standing in its own T-pose, its spine, neck and head drawn straight up from the
+    /// pelvis as many rigs draw them, reads as SMPL standing in its rest: every joint within a
+    /// degree of SMPL's rest, not a torso tilted by the difference in how the spine is drawn.
+    #[test]
+    fn a_rig_in_its_t_pose_with_a_straight_spine_reads_as_smpl_at_rest() {
+        use crate::motion::skeleton::joint;
+        let mut clip = crate::motion::demo::demo_clip();
+        for r in &mut clip.rotations {
+            *r = [Quat::IDENTITY; JOINT_COUNT];
+        }
+        for t in &mut clip.trans {
+            *t = glam::Vec3::ZERO;
+        }
+        let mut rest = target_rest();
+        for j in [joint::SPINE1, joint::SPINE2, joint::SPINE3, joint::NECK, joint::HEAD] {
+            rest.joints[j].z = rest.joints[0].z;
+        }
+        let mut text = write(&clip, &rest);
+        let map =
+            JointMap::from_json("humanik", include_str!("../../../../data/bvh-maps/humanik.json")).unwrap();
+        for (theirs, smpl) in &map.joints {
+            for kind in ["ROOT", "JOINT"] {
+                text = text.replace(&format!("{kind} {smpl}\n"), &format!("{kind} {theirs}\n"));
+            }
+        }
+        let r = read_noted("straight.bvh", &text, None).unwrap();
+        assert!(r.notes.iter().any(|n| n.starts_with("joint map: humanik")), "{:?}", r.notes);
+        for (j, q) in r.clip.rotations[0].iter().enumerate() {
+            let deg = q.angle_between(Quat::IDENTITY).to_degrees();
+            assert!(deg < 1.0, "{} turned {deg:.1}° ({:?})", JOINT_NAMES[j], r.notes);
+        }
+    }
 }
