@@ -373,7 +373,7 @@ mod tests {
             *r = [Quat::IDENTITY; JOINT_COUNT];
         }
         for t in &mut clip.trans {
-            *t = glam::Vec3::ZERO;
+            *t = Vec3::ZERO;
         }
         let mut rest = target_rest();
         for j in [joint::SPINE1, joint::SPINE2, joint::SPINE3, joint::NECK, joint::HEAD] {
