@@ -78,7 +78,10 @@ describe('motion in the browser', () => {
     await page.setInputFiles('#fallgen_open', path.join(root, 'tests/fixtures/capture/humanik-apose-zup-inches.bvh'));
     await until(page, () => fallgen.state().clip.name === 'humanik-apose-zup-inches.bvh', null, 'the made rig');
     const z = await page.evaluate(() => fallgen.state());
-    assert.match(z.clip.notes.join('\n'), /joint map: humanik,[^]*inches[^]*Z up/);
+    const said = z.clip.notes.join('\n');
+    assert.match(said, /joint map: humanik,/);
+    assert.match(said, /lengths in inches/);
+    assert.match(said, /Z up/);
     // Any other clip clears them.
     await page.evaluate(() => fallgen.showDemo());
     await until(page, () => fallgen.state().clip.source === 'keyframed', null, 'the demo');
