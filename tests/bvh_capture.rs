@@ -102,8 +102,7 @@ fn read(case: &Case, joints: &[&str]) -> Read {
     let path = fixture(case.file);
     let text = std::fs::read_to_string(&path).unwrap();
     let opened = bvh::read_noted(case.file, &text, None).unwrap_or_else(|e| panic!("{e}"));
-    let (_, map, fit) = bvh::detect(joints).expect("a map fits");
-    let _ = map;
+    let (_, _, fit) = bvh::detect(joints).expect("a map fits");
     let mut names: [Option<String>; JOINT_COUNT] = Default::default();
     for (i, s) in fit.smpl_of.iter().enumerate() {
         if let Some(s) = s {

@@ -454,8 +454,7 @@ pub fn retarget(
         // SMPL's direction even where its parent was corrected (a rig's straight-up spine
         // over a pelvis turned to the file's), else it goes the file's way.
         if let Some((u, e)) = along {
-            let to =
-                if swing(u, e).angle_between(Quat::IDENTITY).to_degrees() < same_rest_deg(s) { u } else { e };
+            let to = if degrees(swing(u, e)) < same_rest_deg(s) { u } else { e };
             correction[s] = (swing(correction[p] * u, to) * correction[p]).normalize();
         }
         // The bone as the file draws it at rest, in SMPL's frame: what each frame swings.
