@@ -246,7 +246,9 @@ fn a_persons_labelled_fall_joins_a_dataset() {
         dataset::mine::own_trial(&o, 0, &clip, BodyKind::Male, 30.0, ClipSource::Imported).unwrap();
     // Frames 2-69 at 20 fps are 3.35 s: 101 frames at 30.
     assert_eq!(entry.frames, 101, "cut to its phases, at 30 fps");
-    std::fs::write(src.join(&entry.file), npz).unwrap();
+    std::fs::write(src.join(&entry.file), &npz).unwrap();
+    let bundled = dataset::mine::bundle(30.0, &[(entry.clone(), npz.clone())], "a test");
+    std::fs::write(scratch.join("my-falls.zip"), bundled).unwrap();
     let manifest = dataset::Manifest {
         name: "my falls".into(),
         synthetic: false,
@@ -256,10 +258,11 @@ fn a_persons_labelled_fall_joins_a_dataset() {
         trials: vec![entry],
     };
     std::fs::write(src.join("manifest.json"), serde_json::to_string(&manifest).unwrap()).unwrap();
-    for _ in 0..2 {
+    // The folder twice, then the same trial as the app's zip download.
+    for from in [&src, &src, &scratch.join("my-falls.zip")] {
         let out = std::process::Command::new(env!("CARGO_BIN_EXE_fallgen"))
             .args(["dataset", "add"])
-            .arg(&src)
+            .arg(from)
             .arg("--to")
             .arg(&mine)
             .output()
@@ -268,13 +271,30 @@ fn a_persons_labelled_fall_joins_a_dataset() {
     }
     let m = dataset::read_manifest(&mine).unwrap();
     assert!(!m.synthetic);
-    assert_eq!(m.trials.iter().map(|t| t.trial.as_str()).collect::<Vec<_>>(), ["trial_000", "trial_001"]);
+    assert_eq!(
+        m.trials.iter().map(|t| t.trial.as_str()).collect::<Vec<_>>(),
+        ["trial_000", "trial_001", "trial_002"]
+    );
     for t in &m.trials {
         let back = dataset::load_trial(&o, &mine, t).unwrap();
         assert_eq!(back.source, ClipSource::Imported);
         assert_eq!(back.fps, 30.0);
         assert_eq!(back.phases[2].labels[0].value, "release");
+        // It starts as the performer's trials do: over the origin, facing +Z.
+        let (t0, forward) = (back.trans[0], back.rotations[0][0] * glam::Vec3::Z);
+        assert!(t0.x.hypot(t0.z) < 1e-4, "starts at {t0}");
+        assert!(forward.x.abs() < 1e-3 && forward.z > 0.0, "faces {forward}");
     }
+    // A zip that lacks a trial's file, or is no zip, is refused with the file named.
+    let mut lacking = manifest.clone();
+    lacking.trials[0].file = "trial_009.npz".into();
+    let zip = fallgen::motion::formats::zip::write(&[(
+        "manifest.json".into(),
+        serde_json::to_vec(&lacking).unwrap(),
+    )]);
+    let e = dataset::mine::unbundle("x.zip", &zip).unwrap_err().to_string();
+    assert!(e.contains("x.zip") && e.contains("trial_009.npz"), "{e}");
+    assert!(dataset::mine::unbundle("y.zip", b"not a zip").unwrap_err().to_string().starts_with("y.zip"));
     // A word the score does not have is refused, naming the trial.
     clip.phases[1].labels[0].value = "wobble".into();
     let e = dataset::mine::own_trial(&o, 3, &clip, BodyKind::Male, 30.0, ClipSource::Imported).unwrap_err();

@@ -3,10 +3,12 @@
 
 use std::collections::BTreeMap;
 
-use super::{DatasetError, PhaseFrames, TrialEntry, trial_name};
+use glam::{Quat, Vec3};
+
+use super::{DatasetError, Manifest, PhaseFrames, TrialEntry, trial_name};
 use crate::motion::body::BodyKind;
 use crate::motion::clip::{Clip, ClipSource};
-use crate::motion::formats::amass;
+use crate::motion::formats::{FormatError, amass, zip};
 use crate::score::ontology::Ontology;
 
 /// A labelled clip as trial `i` of a dataset at `fps`: cut to its phases (the first's start to
@@ -55,7 +57,8 @@ pub fn own_trial(
         p.start -= first;
         p.end -= first;
     }
-    let cut = if (cut.fps - fps).abs() > 1e-3 { cut.resample(fps) } else { cut };
+    let mut cut = if (cut.fps - fps).abs() > 1e-3 { cut.resample(fps) } else { cut };
+    to_origin(&mut cut);
     let entry = TrialEntry {
         trial: name.clone(),
         file: format!("{name}.npz"),
@@ -73,10 +76,93 @@ pub fn own_trial(
     Ok((entry, amass::write(&cut, body.name())))
 }
 
+/// Moves and turns a clip so that it starts as the performer's trials do: the pelvis over the
+/// origin, facing +Z (a turn about the vertical only; the height is the file's).
+fn to_origin(clip: &mut Clip) {
+    let (Some(&start), Some(root)) = (clip.trans.first(), clip.rotations.first().map(|r| r[0])) else {
+        return;
+    };
+    let forward = root * Vec3::Z;
+    let turn = if forward.x.hypot(forward.z) > 1e-3 {
+        Quat::from_rotation_y(-forward.x.atan2(forward.z))
+    } else {
+        Quat::IDENTITY
+    };
+    for (t, r) in clip.trans.iter_mut().zip(&mut clip.rotations) {
+        *t = turn * Vec3::new(t.x - start.x, t.y, t.z - start.z);
+        r[0] = (turn * r[0]).normalize();
+    }
+}
+
+/// The folder a *my falls* download unpacks to.
+pub const BUNDLE_FOLDER: &str = "my-falls";
+
+/// The person's saved trials as one zip (`my-falls/manifest.json` and one npz a trial), as the
+/// app downloads it and `fallgen dataset add` reads it: numbered from 0 in the order given, at
+/// `fps` (the rate they were saved at).
+pub fn bundle(fps: f32, trials: &[(TrialEntry, Vec<u8>)], generator: &str) -> Vec<u8> {
+    let mut manifest = Manifest {
+        name: "my falls".into(),
+        synthetic: false,
+        generator: generator.to_string(),
+        seed: 0,
+        fps,
+        trials: Vec::new(),
+    };
+    let mut files = Vec::new();
+    for (i, (entry, bytes)) in trials.iter().enumerate() {
+        let mut e = entry.clone();
+        e.trial = trial_name(i);
+        e.file = format!("{}.npz", e.trial);
+        files.push((format!("{BUNDLE_FOLDER}/{}", e.file), bytes.clone()));
+        manifest.trials.push(e);
+    }
+    let json = serde_json::to_string_pretty(&manifest).unwrap_or_default() + "\n";
+    files.insert(0, (format!("{BUNDLE_FOLDER}/manifest.json"), json.into_bytes()));
+    zip::write(&files)
+}
+
+/// A dataset in one zip (`file` names it in errors): its manifest and each trial's npz bytes.
+/// The manifest may sit at the top or in one folder (as `bundle` writes it); every trial's file
+/// must be beside it.
+pub fn unbundle(file: &str, bytes: &[u8]) -> Result<(Manifest, Vec<(TrialEntry, Vec<u8>)>), DatasetError> {
+    let mut entries = zip::read(file, bytes, "not a zip (no zip end record)")?;
+    let at = entries
+        .iter()
+        .filter(|(n, _)| {
+            n == "manifest.json" || n.strip_suffix("/manifest.json").is_some_and(|d| !d.contains('/'))
+        })
+        .map(|(n, _)| n.clone())
+        .min_by_key(String::len)
+        .ok_or_else(|| {
+            FormatError::new(
+                file,
+                "manifest.json",
+                "the zip holds no manifest.json (at its top or in one folder)",
+            )
+        })?;
+    let folder = at.strip_suffix("manifest.json").unwrap_or_default().to_string();
+    let text = entries.iter().find(|(n, _)| *n == at).map(|(_, b)| b.clone()).unwrap_or_default();
+    let path = std::path::PathBuf::from(format!("{file}/{at}"));
+    let text = String::from_utf8(text)
+        .map_err(|_| FormatError::new(file, at.clone(), "manifest.json is not UTF-8 text"))?;
+    let manifest: Manifest =
+        serde_json::from_str(&text).map_err(|source| DatasetError::Manifest { path, source })?;
+    let mut trials = Vec::new();
+    for t in &manifest.trials {
+        let name = format!("{folder}{}", t.file);
+        let k = entries.iter().position(|(n, _)| *n == name).ok_or_else(|| {
+            FormatError::new(file, name.clone(), format!("{}'s file is not in the zip", t.trial))
+        })?;
+        trials.push((t.clone(), std::mem::take(&mut entries[k].1)));
+    }
+    Ok((manifest, trials))
+}
+
 native! {
     use std::path::Path;
 
-    use super::{Manifest, load_trial, manifest_csv, read_manifest};
+    use super::{manifest_csv, read_manifest, trial_clip};
     use crate::error;
 
     /// What `add` did.
@@ -86,11 +172,20 @@ native! {
     }
 
     /// Adds the trials of the dataset in `src` (a folder with `manifest.json` and the npz files,
-    /// as the app's *my falls* download is) to the one in `to`, made if it is not there yet: each
+    /// or a zip of one, as the app's *my falls* download is) to the one in `to`, made if it is not there yet: each
     /// read and checked whole first (its file, its frames, its words), renumbered after the
     /// trials already there, at `to`'s frame rate. Nothing is written unless every trial reads.
     pub fn add(o: &Ontology, src: &Path, to: &Path) -> Result<Added, DatasetError> {
-        let from = read_manifest(src)?;
+        let (from, trials) = if src.is_file() {
+            unbundle(&src.display().to_string(), &error::read(src)?)?
+        } else {
+            let from = read_manifest(src)?;
+            let mut trials = Vec::new();
+            for t in &from.trials {
+                trials.push((t.clone(), error::read(&src.join(&t.file))?));
+            }
+            (from, trials)
+        };
         let mut into = if to.join("manifest.json").exists() {
             read_manifest(to)?
         } else {
@@ -104,8 +199,8 @@ native! {
             }
         };
         let mut written = Vec::new();
-        for (k, t) in from.trials.iter().enumerate() {
-            let clip = load_trial(o, src, t)?;
+        for (k, (t, bytes)) in trials.iter().enumerate() {
+            let clip = trial_clip(o, t, &src.join(&t.file).display().to_string(), bytes)?;
             let source = t.source.clone().unwrap_or(ClipSource::Synthetic);
             let (entry, bytes) = own_trial(o, into.trials.len() + k, &clip, t.body, into.fps, source)?;
             written.push((entry, bytes));

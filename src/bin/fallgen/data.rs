@@ -63,8 +63,8 @@ pub enum DatasetCommand {
         #[arg(long)]
         weights: Option<PathBuf>,
     },
-    /// Add a dataset's trials (a folder with manifest.json and npz files: the app's *my falls*
-    /// download) to another, made if it is not there; each trial is read and checked before
+    /// Add a dataset's trials (a folder with manifest.json and npz files, or a zip of one: the
+    /// app's *my falls* download, my-falls.zip) to another, made if it is not there; each trial is read and checked before
     /// anything is written. Train on the performer's, a person's or both: add into an empty
     /// folder, or into a copy of data/dataset.
     Add {

@@ -5,6 +5,7 @@ pub mod amass;
 pub mod bvh;
 pub mod glb;
 pub mod npz;
+pub mod zip;
 
 /// The frame rates a motion file may have: anything slower than a frame every 10 s or faster
 /// than 2000 a second is a broken header, not capture.

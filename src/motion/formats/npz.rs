@@ -194,125 +194,18 @@ pub fn read_npy(file: &str, name: &str, b: &[u8]) -> Result<Array, FormatError> 
 
 /// An `.npz`: each array stored uncompressed as `<name>.npy`, in the given order.
 pub fn write_npz<S: AsRef<str>>(entries: &[(S, Array)]) -> Vec<u8> {
-    let mut out = Vec::new();
-    let mut central = Vec::new();
-    // 1980-01-01 00:00: a fixed DOS time, so that the bytes depend on the content alone.
-    let (time, date) = (0u16, (1u16 << 5) | 1);
-    for (name, a) in entries {
-        let name = format!("{}.npy", name.as_ref());
-        let data = write_npy(a);
-        let crc = crc32fast::hash(&data);
-        let offset = out.len() as u32;
-        let local = |sig: u32, out: &mut Vec<u8>, central: bool| {
-            out.extend(sig.to_le_bytes());
-            if central {
-                out.extend(20u16.to_le_bytes()); // made by
-            }
-            out.extend(20u16.to_le_bytes()); // needed
-            out.extend(0u16.to_le_bytes()); // flags
-            out.extend(0u16.to_le_bytes()); // stored
-            out.extend(time.to_le_bytes());
-            out.extend(date.to_le_bytes());
-            out.extend(crc.to_le_bytes());
-            out.extend((data.len() as u32).to_le_bytes());
-            out.extend((data.len() as u32).to_le_bytes());
-            out.extend((name.len() as u16).to_le_bytes());
-            out.extend(0u16.to_le_bytes()); // extra
-            if central {
-                out.extend(0u16.to_le_bytes()); // comment
-                out.extend(0u16.to_le_bytes()); // disk
-                out.extend(0u16.to_le_bytes()); // internal attributes
-                out.extend(0u32.to_le_bytes()); // external attributes
-                out.extend(offset.to_le_bytes());
-            }
-            out.extend(name.as_bytes());
-        };
-        local(0x0403_4b50, &mut out, false);
-        out.extend(&data);
-        local(0x0201_4b50, &mut central, true);
-    }
-    let cd_offset = out.len() as u32;
-    out.extend(&central);
-    out.extend(0x0605_4b50u32.to_le_bytes());
-    out.extend([0u8; 4]);
-    out.extend((entries.len() as u16).to_le_bytes());
-    out.extend((entries.len() as u16).to_le_bytes());
-    out.extend((central.len() as u32).to_le_bytes());
-    out.extend(cd_offset.to_le_bytes());
-    out.extend(0u16.to_le_bytes());
-    out
+    let files: Vec<(String, Vec<u8>)> =
+        entries.iter().map(|(name, a)| (format!("{}.npy", name.as_ref()), write_npy(a))).collect();
+    super::zip::write(&files)
 }
 
-fn u16_at(b: &[u8], i: usize) -> Option<u16> {
-    Some(u16::from_le_bytes(b.get(i..i + 2)?.try_into().ok()?))
-}
-fn u32_at(b: &[u8], i: usize) -> Option<u32> {
-    Some(u32::from_le_bytes(b.get(i..i + 4)?.try_into().ok()?))
-}
-
-/// The most an `.npz` entry may hold uncompressed: a motion of 24 joints at 120 fps for an
-/// hour is about 120 MB as float64. An entry that says it holds more is refused before anything
-/// is inflated.
-pub const MAX_ENTRY_BYTES: usize = 256 << 20;
+/// The most an `.npz` entry may hold uncompressed (the zip reader's limit).
+pub use super::zip::MAX_ENTRY_BYTES;
 
 /// Reads every array of an `.npz` (names without `.npy`).
 pub fn read_npz(file: &str, b: &[u8]) -> Result<BTreeMap<String, Array>, FormatError> {
-    let zip_err = |what: &str| FormatError::new(file, "zip structure", what.to_string());
-    let eocd = (0..b.len().saturating_sub(21))
-        .rev()
-        .take(66_000)
-        .find(|&i| u32_at(b, i) == Some(0x0605_4b50))
-        .ok_or_else(|| zip_err("not an .npz (no zip end record)"))?;
-    let count = u16_at(b, eocd + 10).unwrap() as usize;
-    let mut at = u32_at(b, eocd + 16).unwrap() as usize;
     let mut out = BTreeMap::new();
-    for _ in 0..count {
-        if u32_at(b, at) != Some(0x0201_4b50) {
-            return Err(zip_err("central directory is damaged"));
-        }
-        let bad = || zip_err("central directory entry runs past the end");
-        let method = u16_at(b, at + 10).ok_or_else(bad)?;
-        let crc = u32_at(b, at + 16).ok_or_else(bad)?;
-        let csize = u32_at(b, at + 20).ok_or_else(bad)? as usize;
-        let usize_ = u32_at(b, at + 24).ok_or_else(bad)? as usize;
-        let nlen = u16_at(b, at + 28).ok_or_else(bad)? as usize;
-        let elen = u16_at(b, at + 30).ok_or_else(bad)? as usize;
-        let clen = u16_at(b, at + 32).ok_or_else(bad)? as usize;
-        let local = u32_at(b, at + 42).ok_or_else(bad)? as usize;
-        let name = String::from_utf8_lossy(b.get(at + 46..at + 46 + nlen).ok_or_else(bad)?).to_string();
-        at += 46 + nlen + elen + clen;
-        let entry_err = |what: String| FormatError::new(file, format!("entry '{name}'"), what);
-        if usize_ > MAX_ENTRY_BYTES || (method == 0 && csize > MAX_ENTRY_BYTES) {
-            return Err(entry_err(format!(
-                "it says it holds {} bytes, more than the {} MiB an entry may hold",
-                usize_.max(csize),
-                MAX_ENTRY_BYTES >> 20
-            )));
-        }
-        if u32_at(b, local) != Some(0x0403_4b50) {
-            return Err(entry_err("local header is missing".into()));
-        }
-        // Offsets from the file are added with a check: on wasm32 a usize is 32 bits.
-        let start = local.checked_add(
-            30 + u16_at(b, local + 26).unwrap_or(0) as usize + u16_at(b, local + 28).unwrap_or(0) as usize,
-        );
-        let raw = start
-            .and_then(|s| Some(s..s.checked_add(csize)?))
-            .and_then(|r| b.get(r))
-            .ok_or_else(|| entry_err("data runs past the end of the file".into()))?;
-        let data = match method {
-            0 => raw.to_vec(),
-            8 => miniz_oxide::inflate::decompress_to_vec_with_limit(raw, usize_.max(1))
-                .map_err(|e| entry_err(format!("deflate data is corrupt ({e:?})")))?,
-            m => {
-                return Err(entry_err(format!(
-                    "compression method {m} is not supported (stored or deflate)"
-                )));
-            }
-        };
-        if crc32fast::hash(&data) != crc {
-            return Err(entry_err("checksum mismatch: the file is corrupt".into()));
-        }
+    for (name, data) in super::zip::read(file, b, "not an .npz (no zip end record)")? {
         let key = name.strip_suffix(".npy").unwrap_or(&name).to_string();
         let array = read_npy(file, &key, &data)?;
         out.insert(key, array);
@@ -323,6 +216,7 @@ pub fn read_npz(file: &str, b: &[u8]) -> Result<BTreeMap<String, Array>, FormatE
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::motion::formats::zip::u32_at;
 
     #[test]
     fn npz_round_trips_and_is_deterministic() {
