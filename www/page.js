@@ -136,19 +136,19 @@
     };
   }
 
-  /** The person's own models, kept in IndexedDB for offline use: id -> {name, json, bin}. */
-  const openModels = () => new Promise((ok, fail) => {
-    const r = indexedDB.open('fallgen-models', 1);
-    r.onupgradeneeded = () => r.result.createObjectStore('models');
+  /** A store of this browser's IndexedDB (a database of one object store of the same name). */
+  const openStore = (name) => new Promise((ok, fail) => {
+    const r = indexedDB.open(`fallgen-${name}`, 1);
+    r.onupgradeneeded = () => r.result.createObjectStore(name);
     r.onsuccess = () => ok(r.result);
     r.onerror = () => fail(r.error);
   });
-  const inStore = async (mode, act) => {
-    const db = await openModels();
+  const inStore = async (name, mode, act) => {
+    const db = await openStore(name);
     try {
       return await new Promise((ok, fail) => {
-        const t = db.transaction('models', mode);
-        const r = act(t.objectStore('models'));
+        const t = db.transaction(name, mode);
+        const r = act(t.objectStore(name));
         t.oncomplete = () => ok(r.result);
         t.onerror = () => fail(t.error);
         t.onabort = () => fail(t.error ?? new Error('the store refused it (is the disk full?)'));
@@ -157,10 +157,17 @@
       db.close();
     }
   };
+  /** The person's own models, kept for offline use: id -> {name, json, bin}. */
   window.fallgenModels = {
-    put: (id, record) => inStore('readwrite', (s) => s.put(record, id)),
+    put: (id, record) => inStore('models', 'readwrite', (s) => s.put(record, id)),
     /** The record, or undefined when this browser does not keep the model. */
-    get: (id) => inStore('readonly', (s) => s.get(id)),
+    get: (id) => inStore('models', 'readonly', (s) => s.get(id)),
+  };
+  /** The person's labelled falls (*my falls*): id -> {id, origin, saved, entry, npz}. */
+  window.fallgenFalls = {
+    put: (id, record) => inStore('falls', 'readwrite', (s) => s.put(record, id)),
+    all: () => inStore('falls', 'readonly', (s) => s.getAll()),
+    remove: (id) => inStore('falls', 'readwrite', (s) => s.delete(id)),
   };
 
   window.fallgen = new Proxy({}, {

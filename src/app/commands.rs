@@ -45,6 +45,7 @@ impl FallgenApp {
                 loader::Arrival::OwnModel(result, ticket) => self.receive_own(*result, ticket),
                 loader::Arrival::KeptModel(id, result) => self.receive_kept(id, *result),
                 loader::Arrival::Notice(n) => self.notices.push(n),
+                loader::Arrival::Falls(result) => self.receive_falls(result),
                 // The shipped critic reads the shipped words only.
                 loader::Arrival::Critic(result) => {
                     let awaited = std::mem::take(&mut self.run_awaits_critic);
@@ -123,6 +124,7 @@ impl FallgenApp {
                     // A file: kept by the loader, which has its bytes.
                     _ => {}
                 }
+                self.labelling.reveal = super::labelling::labellable(&clip);
                 self.clip = clip;
                 self.clip_notes = notes;
                 self.playback.time = 0.0;
@@ -256,6 +258,41 @@ impl FallgenApp {
                 None => js_api::reject(ticket, "the model has not loaded"),
             },
             SetMirror(on) => self.preset.mirror = on,
+            Label { marks, words } => {
+                for (k, m) in marks.into_iter().enumerate() {
+                    if let Some(f) = m {
+                        self.set_mark(k, Some(f));
+                    }
+                }
+                for (phase, group, value) in words {
+                    if !self.set_word(&phase, &group, &value) {
+                        self.notices
+                            .push(format!("label: the score has no word '{value}' for {phase}.{group}"));
+                    }
+                }
+            }
+            MarkHere(k) => {
+                if !self.set_mark(k, None) {
+                    self.notices.push(format!("markHere: no mark {k} (0 to {})", self.ontology.phases.len()));
+                }
+            }
+            TrimToMarks => {
+                if let Err(e) = self.trim_to_marks() {
+                    self.notices.push(format!("Cannot trim: {e}."));
+                }
+            }
+            SaveFall(ticket) => self.save_fall(Some(ticket)),
+            OpenFall(id) => {
+                if !self.open_fall(&id) {
+                    self.notices.push(format!("openFall: no saved fall '{id}'"));
+                }
+            }
+            DeleteFall(id) => {
+                if !self.delete_fall(&id) {
+                    self.notices.push(format!("deleteFall: no saved fall '{id}'"));
+                }
+            }
+            DownloadFalls(delivery) => self.download_falls(delivery),
             OpenModel(files, ticket) => super::models::open_files(files, &self.inbox, ctx, Some(ticket)),
             UseShippedModel => self.use_shipped_model(),
             SetVariations(n) => self.set_variations(n),

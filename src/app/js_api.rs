@@ -34,6 +34,13 @@
 //! await fallgen.openModel({name: "mine", json: "{...}", bin: new Uint8Array(...)})
 //!                        // {model: "own-1a2b3c4d", name}; refused with the reason
 //! fallgen.useShippedModel();
+//! // Labelling an opened clip into my falls (state().labelling, state().myFalls):
+//! fallgen.label({marks: [2, 14, 24, 70], words: {impact: {location: "torso", quality: "push"}}});
+//! fallgen.markHere(1);   // mark 1 (the glitch begins) at the playhead
+//! fallgen.trimToMarks();
+//! await fallgen.saveFall()          // {id, frames, words}; refused with what is missing
+//! fallgen.openFall(id); fallgen.deleteFall(id);
+//! await fallgen.downloadFalls({download: false})   // my-falls.zip's bytes
 //! ```
 
 use std::cell::RefCell;
@@ -100,6 +107,20 @@ pub enum Command {
     OpenModel(Vec<(String, Vec<u8>)>, u32),
     /// Back to the model the page ships with.
     UseShippedModel,
+    /// The labelling's marks (frames; None leaves one as it is) and words (phase, group, word).
+    Label {
+        marks: Vec<Option<usize>>,
+        words: Vec<(String, String, String)>,
+    },
+    /// Mark `k` (0: the first phase begins, ..., phases: the last ends) at the playhead.
+    MarkHere(usize),
+    TrimToMarks,
+    /// Save the labelled clip into *my falls*, answering the ticket.
+    SaveFall(u32),
+    OpenFall(String),
+    DeleteFall(String),
+    /// *my falls* as one zip.
+    DownloadFalls(super::studio::Delivery),
 }
 
 /// What the page's API reads, as the app last published it.
@@ -327,6 +348,15 @@ fn refused(why: &str) -> js_sys::Promise {
     js_sys::Promise::reject(&js_sys::Error::new(why).into())
 }
 
+/// `label`'s argument: marks (frames or null) and words (phase -> group -> word), either left out.
+#[derive(Deserialize)]
+struct LabelArgs {
+    #[serde(default)]
+    marks: Vec<Option<f64>>,
+    #[serde(default)]
+    words: std::collections::BTreeMap<String, std::collections::BTreeMap<String, String>>,
+}
+
 /// `setLock`'s argument.
 #[derive(Deserialize)]
 struct LockArgs {
@@ -547,6 +577,61 @@ impl FallgenApi {
                 promise(|ticket| Command::OpenModel(files, ticket))
             }
             Err(_) => refused("openModel({name, json, bin}): json is the .json's text, bin the .bin's bytes"),
+        }
+    }
+
+    /// The labelling's marks and words: `{marks: [frame or null, ...], words: {phase: {group:
+    /// word}}}`; false when they are not numbers and strings (an unknown word is a notice).
+    pub fn label(&self, v: JsValue) -> bool {
+        let Ok(a) = serde_wasm_bindgen::from_value::<LabelArgs>(v) else { return false };
+        if a.marks.iter().flatten().any(|f| !f.is_finite() || *f < 0.0) {
+            return false;
+        }
+        let marks = a.marks.iter().map(|m| m.map(|f| f.round() as usize)).collect();
+        let words = a
+            .words
+            .into_iter()
+            .flat_map(|(p, g)| g.into_iter().map(move |(g, v)| (p.clone(), g, v)))
+            .collect();
+        queued(Some(Command::Label { marks, words }))
+    }
+
+    #[wasm_bindgen(js_name = markHere)]
+    pub fn mark_here(&self, k: JsValue) -> bool {
+        queued(finite(&k).filter(|k| *k >= 0.0).map(|k| Command::MarkHere(k.round() as usize)))
+    }
+
+    #[wasm_bindgen(js_name = trimToMarks)]
+    pub fn trim_to_marks(&self) -> bool {
+        queued(Some(Command::TrimToMarks))
+    }
+
+    /// Saves the labelled clip into *my falls*: resolves with `{id, frames, words}` once this
+    /// browser keeps it; rejects with what is missing or why it cannot be kept.
+    #[wasm_bindgen(js_name = saveFall)]
+    pub fn save_fall(&self) -> js_sys::Promise {
+        promise(Command::SaveFall)
+    }
+
+    #[wasm_bindgen(js_name = openFall)]
+    pub fn open_fall(&self, id: JsValue) -> bool {
+        queued(id.as_string().map(Command::OpenFall))
+    }
+
+    #[wasm_bindgen(js_name = deleteFall)]
+    pub fn delete_fall(&self, id: JsValue) -> bool {
+        queued(id.as_string().map(Command::DeleteFall))
+    }
+
+    /// *my falls* as one zip (`my-falls/manifest.json` and an npz a trial): its bytes, and a
+    /// download with `{download: true}`.
+    #[wasm_bindgen(js_name = downloadFalls)]
+    pub fn download_falls(&self, options: JsValue) -> js_sys::Promise {
+        match OutArgs::of(options) {
+            Some(o) => promise(|ticket| {
+                Command::DownloadFalls(super::studio::Delivery { ticket: Some(ticket), download: o.download })
+            }),
+            None => refused("downloadFalls({download})"),
         }
     }
 

@@ -54,6 +54,8 @@ pub enum Arrival {
     OwnModel(Box<Result<super::models::OwnModel, String>>, Option<u32>),
     /// The model a link names, from this browser's store (`None`: not kept here).
     KeptModel(String, Box<Result<Option<super::models::OwnModel>, String>>),
+    /// The person's saved falls from this browser, and why some could not be read.
+    Falls(Result<(Vec<super::labelling::SavedFall>, Vec<String>), String>),
     /// Something to tell the person.
     Notice(String),
 }

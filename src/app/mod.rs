@@ -7,6 +7,7 @@
 mod commands;
 mod generator;
 mod js_api;
+mod labelling;
 mod loader;
 mod models;
 mod page;
@@ -121,6 +122,10 @@ pub struct FallgenApp {
     view_px: [f64; 4],
     /// Where the user wants the model to run.
     inference: Inference,
+    /// The labelling of the clip on screen, and the person's saved falls.
+    labelling: labelling::Labelling,
+    /// Where the timeline's bar is on the page (x, y, width, height in CSS pixels).
+    timeline_bar: [f32; 4],
     /// The page's WebGPU device (eframe's), when the view runs on WebGPU.
     webgpu: Option<WebGpu>,
 }
@@ -332,6 +337,8 @@ impl FallgenApp {
             view_px: [0.0; 4],
             inference,
             webgpu,
+            labelling: Default::default(),
+            timeline_bar: [0.0; 4],
         };
         app.notices.extend(inference_notice);
         if app.inference == Inference::WebGpu && !GPU_INFERENCE {
@@ -375,8 +382,14 @@ impl eframe::App for FallgenApp {
             self.first_fall_ms = Some(generator::now_ms());
             page::first_fall_shown();
         }
+        // The saved falls are read once the first fall is on screen (or the page has moved on
+        // without one), so that reading them does not delay it.
+        if self.first_fall_ms.is_some() || self.chosen_clip || self.model_error.is_some() {
+            self.load_falls_once();
+        }
         let ctx = ui.ctx().clone();
         self.receive();
+        self.follow_clip();
         let dropped = ctx.input(|i| i.raw.dropped_files.clone());
         if !dropped.is_empty() {
             loader::open_dropped(dropped, self.inbox.clone(), ctx.clone());
@@ -432,7 +445,18 @@ impl eframe::App for FallgenApp {
             .show(ui, |ui| egui::ScrollArea::vertical().show(ui, |ui| self.side_panel(ui)));
         egui::Panel::bottom("timeline").resizable(false).show(ui, |ui| {
             ui.add_space(4.0);
-            timeline::show(ui, &self.clip, &mut self.playback);
+            // The labelling's marks are on the timeline while its clip is one to label.
+            let marks = if labelling::labellable(&self.clip) && self.labelling.is_for(&self.clip) {
+                self.labelling.timeline_marks(&Ontology::falls())
+            } else {
+                Vec::new()
+            };
+            let marks: Vec<(timeline::Mark, &str)> = marks.iter().map(|(m, n)| (*m, n.as_str())).collect();
+            let (bar, moved) = timeline::show(ui, &self.clip, &mut self.playback, &marks);
+            self.timeline_bar = [bar.left(), bar.top(), bar.width(), bar.height()];
+            if let Some((k, f)) = moved {
+                self.set_mark(k, Some(f));
+            }
             ui.add_space(4.0);
         });
         let bg = Color32::from_rgb(

@@ -37,7 +37,18 @@ impl FallgenApp {
         ui.separator();
         egui::CollapsingHeader::new(RichText::new("Motion on screen").strong())
             .default_open(false)
+            .open(self.labelling.reveal.then_some(true))
             .show(ui, |ui| self.motion_section(ui));
+        ui.separator();
+        let reveal = std::mem::take(&mut self.labelling.reveal);
+        let section = egui::CollapsingHeader::new(RichText::new("Label a fall · my falls").strong())
+            .default_open(false)
+            .open(reveal.then_some(true))
+            .show(ui, |ui| self.labelling_section(ui));
+        if reveal {
+            // A clip to label has just opened: its section comes into view.
+            section.header_response.scroll_to_me(Some(egui::Align::TOP));
+        }
         ui.separator();
         ui.strong("Camera");
         ui.horizontal(|ui| {

@@ -57,6 +57,32 @@ pub struct State {
     pub own_model: Option<String>,
     /// The score's words, as the model in use has them: per phase, per group, the values.
     pub words: Vec<PhaseWords>,
+    /// The labelling of the clip on screen (when it is one to label).
+    pub labelling: Option<LabellingState>,
+    /// The person's saved falls, oldest first; `myFallsLoaded` once read from this browser.
+    pub my_falls: Vec<SavedFallState>,
+    pub my_falls_loaded: bool,
+    /// Where the timeline's bar is on the page: x, y, width, height in CSS pixels.
+    pub timeline_bar: [f32; 4],
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct LabellingState {
+    /// Where each phase begins and the last ends, in frames (null: not marked yet).
+    pub marks: Vec<Option<usize>>,
+    /// The words chosen, as a preset's fragment writes them.
+    pub words: String,
+    /// What saving still needs, or null when it can save.
+    pub missing: Option<String>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct SavedFallState {
+    pub id: String,
+    pub origin: String,
+    pub frames: usize,
+    pub words: String,
+    pub body: &'static str,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -253,6 +279,21 @@ impl FallgenApp {
             recording: self.recording.is_some(),
             export_fps: self.export_fps,
             own_model: self.own_model.clone(),
+            labelling: self.labelling_state(),
+            my_falls: self
+                .labelling
+                .falls
+                .iter()
+                .map(|f| SavedFallState {
+                    id: f.id.clone(),
+                    origin: f.origin.clone(),
+                    frames: f.entry.frames,
+                    words: super::labelling::words_of(&crate::score::ontology::Ontology::falls(), &f.entry),
+                    body: f.entry.body.name(),
+                })
+                .collect(),
+            my_falls_loaded: self.labelling.loaded,
+            timeline_bar: self.timeline_bar,
             words: self
                 .ontology
                 .phases

@@ -35,7 +35,7 @@ impl Delivery {
     pub const DOWNLOAD: Delivery = Delivery { ticket: None, download: true };
 
     /// Hands `bytes` over; an error rejects the promise and becomes a notice.
-    fn deliver(self, name: &str, mime: &str, result: Result<Vec<u8>, String>) -> Option<String> {
+    pub(super) fn deliver(self, name: &str, mime: &str, result: Result<Vec<u8>, String>) -> Option<String> {
         match result {
             Ok(bytes) => {
                 if self.download {

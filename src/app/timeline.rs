@@ -1,5 +1,6 @@
-//! The timeline under the viewport: transport buttons, speed, loop, time and frame, and the
-//! clip's phases as labelled coloured segments that can be scrubbed.
+//! The timeline under the viewport: transport buttons, speed, loop, time and frame, the clip's
+//! phases as labelled coloured segments that can be scrubbed, and the labelling's marks, which
+//! can be dragged.
 
 use egui::{Align2, Color32, FontId, Sense, Stroke, StrokeKind, Ui, vec2};
 
@@ -19,7 +20,23 @@ pub fn phase_color(i: usize) -> Color32 {
     COLORS[i % COLORS.len()]
 }
 
-pub fn show(ui: &mut Ui, clip: &Clip, playback: &mut Playback) {
+/// A labelling mark on the timeline: its index, its frame, and the phase it begins (None: where
+/// the last phase ends).
+#[derive(Clone, Copy, Debug)]
+pub struct Mark {
+    pub index: usize,
+    pub frame: usize,
+    pub begins: Option<usize>,
+}
+
+/// Draws the timeline; gives where its bar is (in points: CSS pixels) and a mark dragged to a
+/// new frame (its index and frame).
+pub fn show(
+    ui: &mut Ui,
+    clip: &Clip,
+    playback: &mut Playback,
+    marks: &[(Mark, &str)],
+) -> (egui::Rect, Option<(usize, usize)>) {
     let duration = clip.duration();
     let fps = clip.fps;
     ui.horizontal(|ui| {
@@ -92,6 +109,47 @@ pub fn show(ui: &mut Ui, clip: &Clip, playback: &mut Playback) {
         );
         s += 1.0;
     }
+    let last = clip.frame_count().saturating_sub(1);
+    // The phases the marks make, faint, until the clip has phases of its own.
+    if clip.phases.is_empty() {
+        for (m, _) in marks {
+            let (Some(p), Some((next, _))) = (m.begins, marks.iter().find(|(n, _)| n.index == m.index + 1))
+            else {
+                continue;
+            };
+            if next.frame > m.frame {
+                let seg = egui::Rect::from_min_max(
+                    egui::pos2(x_of(m.frame.min(last) as f32), rect.top() + 2.0),
+                    egui::pos2(x_of((next.frame - 1).min(last) as f32), rect.bottom() - 2.0),
+                );
+                painter.rect_filled(seg, 3.0, phase_color(p).gamma_multiply(0.35));
+            }
+        }
+    }
+    for (m, name) in marks {
+        // An end mark is one past its phase's last frame: drawn on that frame.
+        let shown = if m.begins.is_some() { m.frame } else { m.frame.saturating_sub(1) };
+        let x = x_of(shown.min(last) as f32);
+        let color = m.begins.map_or(Color32::WHITE, phase_color);
+        painter
+            .line_segment([egui::pos2(x, rect.top()), egui::pos2(x, rect.bottom())], Stroke::new(2.0, color));
+        painter.add(egui::Shape::convex_polygon(
+            vec![
+                egui::pos2(x - 5.0, rect.top()),
+                egui::pos2(x + 5.0, rect.top()),
+                egui::pos2(x, rect.top() + 7.0),
+            ],
+            color,
+            Stroke::NONE,
+        ));
+        painter.text(
+            egui::pos2(x + 3.0, rect.bottom() - 2.0),
+            Align2::LEFT_BOTTOM,
+            *name,
+            FontId::proportional(10.0),
+            color,
+        );
+    }
     let head = x_of(playback.time * fps);
     painter.line_segment(
         [egui::pos2(head, rect.top()), egui::pos2(head, rect.bottom())],
@@ -99,12 +157,48 @@ pub fn show(ui: &mut Ui, clip: &Clip, playback: &mut Playback) {
     );
     painter.rect_stroke(rect, 3.0, Stroke::new(1.0, Color32::from_gray(90)), StrokeKind::Inside);
 
-    if let Some(pos) = response.interact_pointer_pos()
-        && (response.dragged() || response.clicked())
+    // A drag that starts on a mark moves the mark; any other scrubs.
+    let held = ui.scope_id().with("mark held");
+    let frame_at =
+        |x: f32| (((x - rect.left()) / rect.width()).clamp(0.0, 1.0) * last as f32).round() as usize;
+    // Where the press began: egui starts a drag only once the pointer has moved a little.
+    if response.drag_started()
+        && let Some(pos) = ui.input(|i| i.pointer.press_origin())
     {
-        let f = ((pos.x - rect.left()) / rect.width()).clamp(0.0, 1.0);
-        playback.playing = false;
-        playback.seek(f * duration, duration);
+        let near = marks
+            .iter()
+            .map(|(m, _)| {
+                let shown = if m.begins.is_some() { m.frame } else { m.frame.saturating_sub(1) };
+                (m.index, (x_of(shown.min(last) as f32) - pos.x).abs())
+            })
+            .filter(|(_, d)| *d < 7.0)
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        ui.data_mut(|d| d.insert_temp(held, near.map(|n| n.0)));
     }
-    response.on_hover_text("click or drag to scrub");
+    let holding: Option<usize> = ui.data(|d| d.get_temp(held)).flatten();
+    let mut moved = None;
+    if let Some(pos) = response.interact_pointer_pos() {
+        match holding {
+            Some(k) if response.dragged() => {
+                let end = marks.iter().any(|(m, _)| m.index == k && m.begins.is_none());
+                let f = frame_at(pos.x) + usize::from(end);
+                moved = Some((k, f));
+            }
+            _ if response.dragged() || response.clicked() => {
+                let f = ((pos.x - rect.left()) / rect.width()).clamp(0.0, 1.0);
+                playback.playing = false;
+                playback.seek(f * duration, duration);
+            }
+            _ => {}
+        }
+    }
+    if response.drag_stopped() {
+        ui.data_mut(|d| d.remove::<Option<usize>>(held));
+    }
+    response.on_hover_text(if marks.is_empty() {
+        "click or drag to scrub"
+    } else {
+        "click or drag to scrub; drag a mark to move it"
+    });
+    (rect, moved)
 }

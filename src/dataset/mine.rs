@@ -94,6 +94,9 @@ fn to_origin(clip: &mut Clip) {
     }
 }
 
+/// A trial's manifest row and its npz's bytes.
+pub type OwnTrial = (TrialEntry, Vec<u8>);
+
 /// The folder a *my falls* download unpacks to.
 pub const BUNDLE_FOLDER: &str = "my-falls";
 
@@ -125,7 +128,7 @@ pub fn bundle(fps: f32, trials: &[(TrialEntry, Vec<u8>)], generator: &str) -> Ve
 /// A dataset in one zip (`file` names it in errors): its manifest and each trial's npz bytes.
 /// The manifest may sit at the top or in one folder (as `bundle` writes it); every trial's file
 /// must be beside it.
-pub fn unbundle(file: &str, bytes: &[u8]) -> Result<(Manifest, Vec<(TrialEntry, Vec<u8>)>), DatasetError> {
+pub fn unbundle(file: &str, bytes: &[u8]) -> Result<(Manifest, Vec<OwnTrial>), DatasetError> {
     let mut entries = zip::read(file, bytes, "not a zip (no zip end record)")?;
     let at = entries
         .iter()

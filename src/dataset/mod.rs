@@ -56,7 +56,9 @@ pub enum DatasetError {
         #[source]
         source: OntologyError,
     },
-    #[error("{dir}: no training trials for some phase")]
+    #[error(
+        "{dir}: no training trials for some phase (30% of the trials, chosen by name, are held out: add more trials)"
+    )]
     NoTrials { dir: String },
 }
 

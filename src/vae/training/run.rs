@@ -236,8 +236,9 @@ impl<'a> Run<'a> {
         );
         let model = model.valid().to_device(&Device::flex());
         let mut meta = self.meta;
-        meta.held_out_joint_error_mm =
-            Some(super::reconstruction_error_mm(&model, &self.split.test, !self.baseline));
+        // A dataset of a few trials of one's own may hold none out: no number then, not 0 mm.
+        meta.held_out_joint_error_mm = (!self.split.test.iter().all(Vec::is_empty))
+            .then(|| super::reconstruction_error_mm(&model, &self.split.test, !self.baseline));
         meta.final_losses = last_row.into_inner();
         meta.training_seconds = seconds_before + started.elapsed().as_secs_f32();
         Weights::write(&meta, &model.decoders(), &self.out)?;
