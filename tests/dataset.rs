@@ -204,11 +204,9 @@ fn corrupted_motion_files_give_errors_and_never_panic() {
 /// A person's own fall, labelled by hand (as the app will save it: an npz in the AMASS layout
 /// and its manifest row), joins a dataset through `fallgen dataset add`: renumbered after the
 /// trials there, at the dataset's rate, said to be imported, never synthetic.
-#[test]
-fn a_persons_labelled_fall_joins_a_dataset() {
-    use fallgen::motion::body::BodyKind;
-    use fallgen::motion::clip::{ClipSource, Label, PhaseSpan};
-    let o = Ontology::falls();
+/// CMU 90_16 (a real fall) labelled by hand, as a person would in the app.
+fn labelled_cmu_fall() -> fallgen::motion::clip::Clip {
+    use fallgen::motion::clip::{Label, PhaseSpan};
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/capture/cmu-90_16-fall-mb.bvh");
     let mut clip = fallgen::motion::formats::bvh::read(
         "cmu-90_16-fall-mb.bvh",
@@ -239,6 +237,15 @@ fn a_persons_labelled_fall_joins_a_dataset() {
             labels: words(&[("fall", "release"), ("end_position", "front"), ("end_shape", "extended")]),
         },
     ];
+    clip
+}
+
+#[test]
+fn a_persons_labelled_fall_joins_a_dataset() {
+    use fallgen::motion::body::BodyKind;
+    use fallgen::motion::clip::ClipSource;
+    let o = Ontology::falls();
+    let mut clip = labelled_cmu_fall();
     let scratch = std::env::temp_dir().join(format!("fallgen-mine-{}", std::process::id()));
     let (src, mine) = (scratch.join("my-falls"), scratch.join("mine"));
     std::fs::create_dir_all(&src).unwrap();
@@ -300,4 +307,51 @@ fn a_persons_labelled_fall_joins_a_dataset() {
     let e = dataset::mine::own_trial(&o, 3, &clip, BodyKind::Male, 30.0, ClipSource::Imported).unwrap_err();
     assert!(format!("{e}").contains("trial_003"), "{e}");
     std::fs::remove_dir_all(&scratch).ok();
+}
+
+/// A *my falls* download corrupted at random: `dataset add`'s reading of it (the zip, the
+/// manifest, each trial's npz) either reads or fails naming the zip; none panics.
+#[test]
+fn corrupted_my_falls_zips_give_errors_and_never_panic() {
+    use fallgen::motion::body::BodyKind;
+    use fallgen::motion::clip::ClipSource;
+    let o = Ontology::falls();
+    let (entry, npz) =
+        dataset::mine::own_trial(&o, 0, &labelled_cmu_fall(), BodyKind::Female, 30.0, ClipSource::Imported)
+            .unwrap();
+    let good = dataset::mine::bundle(30.0, &[(entry, npz)], "a test");
+    // The manifest (the first entry) is where the structure is; the rest is the npz.
+    let mut rng = fallgen::rng::Rng::new(7);
+    for _ in 0..400 {
+        let mut bytes = good.clone();
+        let span = if rng.below(2) == 0 { 2000 } else { bytes.len() };
+        match rng.below(3) {
+            0 => bytes.truncate(rng.below(bytes.len())),
+            1 => {
+                for _ in 0..1 + rng.below(8) {
+                    let i = rng.below(span);
+                    bytes[i] = rng.below(256) as u8;
+                }
+            }
+            _ => {
+                let i = rng.below(span);
+                let junk: Vec<u8> =
+                    (0..rng.below(64)).map(|_| b" 0123456789.-e{}\n\"abc"[rng.below(21)]).collect();
+                bytes.splice(i..i, junk);
+            }
+        }
+        let read = std::panic::catch_unwind(|| -> Result<usize, String> {
+            let (_, trials) = dataset::mine::unbundle("my-falls.zip", &bytes).map_err(|e| e.to_string())?;
+            for (t, b) in &trials {
+                dataset::trial_clip(&o, t, &format!("my-falls.zip/{}", t.file), b)
+                    .map_err(|e| e.to_string())?;
+            }
+            Ok(trials.len())
+        });
+        match read {
+            Ok(Ok(n)) => assert_eq!(n, 1),
+            Ok(Err(e)) => assert!(e.starts_with("my-falls.zip"), "{e}"),
+            Err(_) => panic!("a corrupted my-falls.zip made the reader panic"),
+        }
+    }
 }

@@ -11,7 +11,7 @@ use wasm_bindgen_futures::JsFuture;
 use super::loader::{self, Arrival, Inbox};
 use super::{FallgenApp, js_api, studio, timeline};
 use crate::dataset::{TrialEntry, mine};
-use crate::motion::clip::{Clip, ClipSource, Label, PhaseSpan};
+use crate::motion::clip::{Clip, ClipSource};
 use crate::motion::formats::Opened;
 use crate::score::ontology::Ontology;
 
@@ -24,9 +24,6 @@ extern "C" {
     #[wasm_bindgen(js_namespace = fallgenFalls, js_name = remove, catch)]
     fn store_remove(id: &str) -> Result<js_sys::Promise, JsValue>;
 }
-
-/// The shortest a labelled phase may be, in seconds: a prick lasts about a tenth of one.
-const MIN_PHASE_S: f32 = 0.1;
 
 /// What the download of *my falls* is called.
 pub const BUNDLE_NAME: &str = "my-falls.zip";
@@ -92,46 +89,7 @@ impl Labelling {
 
     /// The clip with the draft's phases and words, or what is still missing or wrong.
     pub fn labelled(&self, o: &Ontology, clip: &Clip) -> Result<Clip, String> {
-        let names = mark_names(o);
-        let mut frames = Vec::with_capacity(self.marks.len());
-        for (k, m) in self.marks.iter().enumerate() {
-            frames.push(m.ok_or_else(|| format!("mark where {}", names[k]))?);
-        }
-        let min = ((MIN_PHASE_S * clip.fps).ceil() as usize).max(2);
-        for (i, phase) in o.phases.iter().enumerate() {
-            if frames[i + 1] < frames[i] + min {
-                return Err(format!(
-                    "the {} must last at least {MIN_PHASE_S} s ({min} frames): mark where {} after where {}",
-                    phase.name,
-                    names[i + 1],
-                    names[i]
-                ));
-            }
-        }
-        if frames[frames.len() - 1] > clip.frame_count() {
-            return Err(format!("the last mark is past the clip's {} frames", clip.frame_count()));
-        }
-        let mut out = clip.clone();
-        out.phases = o
-            .phases
-            .iter()
-            .enumerate()
-            .map(|(i, phase)| PhaseSpan {
-                phase: phase.name.clone(),
-                start: frames[i],
-                end: frames[i + 1],
-                labels: phase
-                    .groups
-                    .iter()
-                    .enumerate()
-                    .map(|(g, group)| Label {
-                        group: group.name.clone(),
-                        value: group.values[self.words[i][g].min(group.values.len() - 1)].name.clone(),
-                    })
-                    .collect(),
-            })
-            .collect();
-        Ok(out)
+        mine::label_clip(o, clip, &self.marks, &self.words)
     }
 
     /// The marks set, for the timeline, with their short names ("impact", "end").
@@ -147,13 +105,6 @@ impl Labelling {
             })
             .collect()
     }
-}
-
-/// What each mark says: "the impact begins", ..., "the fall ends".
-pub fn mark_names(o: &Ontology) -> Vec<String> {
-    let mut names: Vec<String> = o.phases.iter().map(|p| format!("the {} begins", p.name)).collect();
-    names.push(format!("the {} ends", o.phases.last().map_or("fall", |p| p.name.as_str())));
-    names
 }
 
 /// Whether a clip is one a person may label as their own: motion they opened, not the
@@ -504,7 +455,7 @@ impl FallgenApp {
                     .small()
                     .weak(),
             );
-            let names = mark_names(&o);
+            let names = mine::mark_names(&o);
             let mut set: Option<usize> = None;
             for (k, name) in names.iter().enumerate() {
                 ui.horizontal(|ui| {

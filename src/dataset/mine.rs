@@ -7,9 +7,71 @@ use glam::{Quat, Vec3};
 
 use super::{DatasetError, Manifest, PhaseFrames, TrialEntry, trial_name};
 use crate::motion::body::BodyKind;
-use crate::motion::clip::{Clip, ClipSource};
+use crate::motion::clip::{Clip, ClipSource, Label, PhaseSpan};
 use crate::motion::formats::{FormatError, amass, zip};
 use crate::score::ontology::Ontology;
+
+/// The shortest a labelled phase may be, in seconds: a prick lasts about a tenth of one.
+pub const MIN_PHASE_S: f32 = 0.1;
+
+/// What each labelling mark says: "the impact begins", ..., "the fall ends".
+pub fn mark_names(o: &Ontology) -> Vec<String> {
+    let mut names: Vec<String> = o.phases.iter().map(|p| format!("the {} begins", p.name)).collect();
+    names.push(format!("the {} ends", o.phases.last().map_or("fall", |p| p.name.as_str())));
+    names
+}
+
+/// `clip` with the phases a person marked (`marks`: the frame where each phase begins and
+/// where the last one ends, `None` while not marked) and the words they picked (`words[phase]
+/// [group]`: an index into the group's values); what is missing or wrong, in words, otherwise.
+pub fn label_clip(
+    o: &Ontology,
+    clip: &Clip,
+    marks: &[Option<usize>],
+    words: &[Vec<usize>],
+) -> Result<Clip, String> {
+    let names = mark_names(o);
+    if marks.len() != names.len() || words.len() != o.phases.len() {
+        return Err(format!("{} marks and words for {} phases are needed", names.len(), o.phases.len()));
+    }
+    let mut frames = Vec::with_capacity(marks.len());
+    for (k, m) in marks.iter().enumerate() {
+        frames.push(m.ok_or_else(|| format!("mark where {}", names[k]))?);
+    }
+    let min = ((MIN_PHASE_S * clip.fps).ceil() as usize).max(2);
+    for (i, phase) in o.phases.iter().enumerate() {
+        if frames[i + 1] < frames[i] + min {
+            return Err(format!(
+                "the {} must last at least {MIN_PHASE_S} s ({min} frames): mark where {} after where {}",
+                phase.name,
+                names[i + 1],
+                names[i]
+            ));
+        }
+    }
+    if frames[frames.len() - 1] > clip.frame_count() {
+        return Err(format!("the last mark is past the clip's {} frames", clip.frame_count()));
+    }
+    let mut out = clip.clone();
+    out.phases = Vec::with_capacity(o.phases.len());
+    for (i, phase) in o.phases.iter().enumerate() {
+        let mut labels = Vec::with_capacity(phase.groups.len());
+        for (g, group) in phase.groups.iter().enumerate() {
+            let value = words[i]
+                .get(g)
+                .and_then(|&v| group.values.get(v))
+                .ok_or_else(|| format!("pick a word for the {}'s {}", phase.name, group.name))?;
+            labels.push(Label { group: group.name.clone(), value: value.name.clone() });
+        }
+        out.phases.push(PhaseSpan {
+            phase: phase.name.clone(),
+            start: frames[i],
+            end: frames[i + 1],
+            labels,
+        });
+    }
+    Ok(out)
+}
 
 /// A labelled clip as trial `i` of a dataset at `fps`: cut to its phases (the first's start to
 /// the last's end), at the dataset's rate, every phase labelled with a word the ontology has
@@ -221,5 +283,44 @@ native! {
         error::write(&to.join("manifest.json"), json)?;
         error::write(&to.join("manifest.csv"), manifest_csv(o, &into))?;
         Ok(Added { added, total: into.trials.len() })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn still(frames: usize) -> Clip {
+        let mut c = crate::motion::demo::demo_clip();
+        c.trans.truncate(frames);
+        c.rotations.truncate(frames);
+        c.phases.clear();
+        c
+    }
+
+    #[test]
+    fn marks_become_phases_and_what_is_missing_is_said() {
+        let o = Ontology::falls();
+        let clip = still(60);
+        let words = o.default_labels().choices;
+        let e = label_clip(&o, &clip, &[Some(0), None, Some(30), Some(60)], &words).unwrap_err();
+        assert_eq!(e, "mark where the glitch begins");
+        // Phases out of order, or shorter than a tenth of a second (3 frames at 30 fps).
+        let e = label_clip(&o, &clip, &[Some(0), Some(20), Some(10), Some(60)], &words).unwrap_err();
+        assert!(e.starts_with("the glitch must last at least 0.1 s (3 frames)"), "{e}");
+        let e = label_clip(&o, &clip, &[Some(0), Some(20), Some(22), Some(60)], &words).unwrap_err();
+        assert!(e.starts_with("the glitch must last"), "{e}");
+        let e = label_clip(&o, &clip, &[Some(0), Some(20), Some(30), Some(61)], &words).unwrap_err();
+        assert!(e.contains("past the clip's 60 frames"), "{e}");
+        let mut bad = words.clone();
+        bad[2][0] = 99;
+        let e = label_clip(&o, &clip, &[Some(0), Some(20), Some(30), Some(60)], &bad).unwrap_err();
+        assert!(e.starts_with("pick a word for the fall's"), "{e}");
+        let l = label_clip(&o, &clip, &[Some(5), Some(20), Some(30), Some(60)], &words).unwrap();
+        let spans: Vec<(&str, usize, usize)> =
+            l.phases.iter().map(|p| (p.phase.as_str(), p.start, p.end)).collect();
+        assert_eq!(spans, [("impact", 5, 20), ("glitch", 20, 30), ("fall", 30, 60)]);
+        assert_eq!(l.phases[0].labels[0].value, o.phases[0].groups[0].values[0].name);
+        l.validate().unwrap();
     }
 }

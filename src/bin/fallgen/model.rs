@@ -190,11 +190,14 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 return Ok(());
             }
             let trained = run.train(resume, &mut Terminal)?;
+            let held_out = trained.meta.held_out_joint_error_mm.map_or_else(
+                || "no held-out trials to measure it on".to_string(),
+                |mm| format!("held-out joint error {mm:.1} mm"),
+            );
             say!(
-                "trained in {:.0} s: {}.bin; held-out joint error {:.1} mm",
+                "trained in {:.0} s: {}.bin; {held_out}",
                 trained.meta.training_seconds,
-                trained.out.display(),
-                trained.meta.held_out_joint_error_mm.unwrap_or(f32::NAN)
+                trained.out.display()
             );
         }
         Command::TrainCritic { out, epochs, seed, fps, data } => {
