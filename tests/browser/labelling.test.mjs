@@ -115,10 +115,15 @@ describe('labelling your own fall into my falls', () => {
     assert.equal((await page.evaluate(() => fallgen.state())).myFalls.length, 1);
   });
 
-  it('is kept over a reload, and opens again with its phases and words', async () => {
+  it('is kept over a reload (a damaged record beside it is named and left alone), and opens again with its phases and words', async () => {
+    await page.evaluate(() => fallgenFalls.put('fall-damaged', { id: 'fall-damaged', origin: 'x.bvh', saved: 1, entry: '{"trial": ', npz: new Uint8Array(3) }));
     await page.reload();
     await until(page, () => fallgen.state().myFallsLoaded && fallgen.state().myFalls.length === 1, null, 'my falls after the reload', 120000);
     const s = await page.evaluate(() => fallgen.state());
+    assert.ok(s.notices.some((n) => n.includes("the saved fall 'fall-damaged' is damaged")), JSON.stringify(s.notices));
+    // Left in the store, not deleted: it is the person's, however damaged.
+    assert.equal(await page.evaluate(() => fallgenFalls.all().then((r) => r.length)), 2);
+    await page.evaluate(() => fallgenFalls.remove('fall-damaged'));
     assert.equal(s.myFalls[0].id, saved.id);
     assert.equal(s.myFalls[0].frames, 101);
     await page.evaluate((id) => fallgen.openFall(id), saved.id);
