@@ -142,7 +142,18 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
     let one = generate_best_of(&loaded, &critic, &req(), start, 1.0, true, 1, &plain, 0);
     assert_eq!(one, a, "best of one is plain sampling");
     let four = generate_best_of(&loaded, &critic, &req(), start, 1.0, true, 4, &plain, 0);
-    assert_ne!(four, a, "four candidates changed some phase");
+    // An untrained critic may prefer the plain candidate in every phase for one seed (about 1
+    // in 64, and the tiny model's training is not bit-reproducible under load): over several
+    // seeds, four candidates change some fall.
+    let changed = (11..19u64).any(|seed| {
+        let req: Vec<PhaseRequest> = phases
+            .iter()
+            .map(|p| PhaseRequest { labels: p[0].labels.clone(), frames: p[0].frames.len(), seed })
+            .collect();
+        generate_best_of(&loaded, &critic, &req, start, 1.0, true, 4, &plain, 0)
+            != generate(&loaded, &req, start, 1.0, true, &plain)
+    });
+    assert!(changed, "four candidates never changed a fall");
     let score = |frames: &[Vec<data::Frame>], p: usize, initial: &data::Frame| {
         let r = read_phase(&critic, p, &frames[p], initial, &req()[p].labels, &plain);
         r.confidence.iter().product::<f32>()

@@ -17,9 +17,13 @@ pub struct GeneratedCheck {
     pub raw_worst: f32,
     /// Per label signature: (falls that pass, falls asked for the value).
     pub signatures: BTreeMap<String, (usize, usize)>,
+    /// The stride through the combinations used (`every`, raised until it shares no factor
+    /// with any group's size: a stride of 4 would ask every fall for the first of 4 locations).
+    pub every: usize,
 }
 
-/// Generates every `every`-th combination of labels with latent seeds 1..=`seeds`,
+/// Generates every `every`-th combination of labels (raised to a stride prime to every group's
+/// size, so that each value of each group comes up) with latent seeds 1..=`seeds`,
 /// alternating the bodies.
 pub fn check(
     w: &Weights,
@@ -30,9 +34,18 @@ pub fn check(
 ) -> GeneratedCheck {
     let o = &w.meta.ontology;
     let device = burn::prelude::Device::flex();
-    let every = every.max(1);
     // Every combination, in order: an odometer over the groups.
     let groups: Vec<(usize, usize, usize)> = o.groups().map(|(p, g, gr)| (p, g, gr.values.len())).collect();
+    let gcd = |mut a: usize, mut b: usize| {
+        while b != 0 {
+            (a, b) = (b, a % b);
+        }
+        a
+    };
+    let mut every = every.max(1);
+    while every > 1 && groups.iter().any(|g| gcd(every, g.2) > 1) {
+        every += 1;
+    }
     let total: usize = groups.iter().map(|g| g.2).product();
     let mut c = GeneratedCheck {
         checked: 0,
@@ -40,6 +53,7 @@ pub fn check(
         raw_below: 0,
         raw_worst: 0.0,
         signatures: BTreeMap::new(),
+        every,
     };
     let bodies: Vec<(&BodyKind, &Body)> = bodies.iter().collect();
     for n in (0..total).step_by(every) {

@@ -14,9 +14,11 @@ use super::model::{FallDecoder, FallVae};
 use crate::error;
 use crate::score::ontology::Ontology;
 
-/// The model the page generates with (the concatenation variant: the paper's better one), as
-/// a path from the repository's root and from the page's origin alike.
-pub const APP_MODEL: &str = "weights/concat";
+/// The model the page generates with, as a path from the repository's root and from the page's
+/// origin alike: the concatenation variant (the paper's better one) trained with the critic's
+/// label loss, chosen over the first concatenation model by `generate-check`'s label
+/// signatures on both training seeds (README, *The model*), not by the evaluation table.
+pub const APP_MODEL: &str = "weights/concat-critic-alone";
 
 /// The critic that reads each generated phase, likewise.
 pub const CRITIC: &str = "weights/critic";

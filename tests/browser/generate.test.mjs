@@ -10,7 +10,7 @@ import { mkdir, mkdtemp, readFile, writeFile } from 'node:fs/promises';
 import os from 'node:os';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
-import { serve, launch, launchProfile, MODES, until as waitUntil } from './lib.mjs';
+import { serve, launch, launchProfile, MODES, APP_MODEL, until as waitUntil } from './lib.mjs';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 const root = path.resolve(here, '..', '..');
@@ -24,7 +24,7 @@ const until = (page, predicate, arg, what, timeout = 60000) => waitUntil(page, p
 async function nativeFrames(preset) {
   const dir = await mkdtemp(path.join(os.tmpdir(), 'fallgen-'));
   const out = path.join(dir, 'fall.json');
-  execFileSync(fallgenBin, ['generate', '--weights', path.join(root, 'weights/concat'), preset, '--out', out], { cwd: root });
+  execFileSync(fallgenBin, ['generate', '--weights', path.join(root, APP_MODEL), preset, '--out', out], { cwd: root });
   return JSON.parse(await readFile(out, 'utf8'));
 }
 
@@ -296,15 +296,15 @@ describe('presets and files that are broken', () => {
   it('a corrupt weights file is named, and the viewer still plays', async () => {
     // Requests a service worker answers are not routed: keep it out of this one.
     const page = await (await browser.newContext({ serviceWorkers: 'block' })).newPage();
-    await page.route('**/weights/concat.bin', (route) => route.fulfill({ status: 200, body: Buffer.from('not weights at all') }));
+    await page.route(`**/${APP_MODEL}.bin`, (route) => route.fulfill({ status: 200, body: Buffer.from('not weights at all') }));
     await page.goto(`${host.origin}/`);
     await until(page, () => fallgen.state().model === 'failed' && fallgen.state().ready, null, 'the failure to be reported');
     const s = await page.evaluate(() => fallgen.state());
-    assert.ok(s.notices.some((n) => n.includes('weights/concat.bin')), s.notices.join(' | '));
+    assert.ok(s.notices.some((n) => n.includes(`${APP_MODEL}.bin`)), s.notices.join(' | '));
     assert.equal(s.clip.source, 'keyframed');
     assert.equal((await page.evaluate(() => fallgen.backend())).inference, 'none (the model did not load)');
     const answer = await page.evaluate(() => fallgen.generate('impact=head.shot'));
-    assert.ok(answer.error.includes('concat.bin'), JSON.stringify(answer));
+    assert.ok(answer.error.includes(`${APP_MODEL}.bin`), JSON.stringify(answer));
   });
 });
 
@@ -375,7 +375,7 @@ describe('offline', () => {
         const c = await caches.open(keys.find((k) => k.startsWith('fallgen-')));
         return (await c.keys()).map((r) => new URL(r.url).pathname);
       });
-      assert.ok(cached.some((p) => p.endsWith('.wasm')) && cached.some((p) => p.endsWith('concat.bin')), cached.join(' '));
+      assert.ok(cached.some((p) => p.endsWith('.wasm')) && cached.some((p) => p.endsWith(`${APP_MODEL}.bin`)), cached.join(' '));
       // Filling the cache downloaded nothing twice: the worker took what the page had fetched
       // from the HTTP cache (a 304 at most), and fetched only what the page had not.
       const bodies = new Map();

@@ -1,11 +1,21 @@
 // Shared pieces of the browser tests: a static server for dist/, Chromium launch flags, PNG
 // decoding and pixel measures.
 import http from 'node:http';
+import { readFileSync } from 'node:fs';
 import { mkdtemp, readFile, rm, stat } from 'node:fs/promises';
 import os from 'node:os';
 import path from 'node:path';
+import { fileURLToPath } from 'node:url';
 import { PNG } from 'pngjs';
 import { chromium } from 'playwright-core';
+
+/** The page's model (`weights/NAME`), as `src/vae/weights.rs` defines it: one source of truth. */
+export const APP_MODEL = (() => {
+  const rs = readFileSync(path.join(path.dirname(fileURLToPath(import.meta.url)), '../../src/vae/weights.rs'), 'utf8');
+  const m = rs.match(/pub const APP_MODEL: &str = "([^"]+)";/);
+  if (!m) throw new Error('src/vae/weights.rs: no APP_MODEL');
+  return m[1];
+})();
 
 const TYPES = {
   '.html': 'text/html; charset=utf-8', '.js': 'text/javascript', '.wasm': 'application/wasm',

@@ -7,7 +7,7 @@ fallgen=$1
 python=$2
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
-for variant in concat concat-critic add baseline; do
+for variant in concat concat-critic concat-critic-alone add baseline; do
   "$fallgen" export-decoder --weights "weights/$variant" --out "$out/$variant.npz" >/dev/null
   "$python" benches/torch_decoder.py "$out/$variant.npz" --check-only
 done

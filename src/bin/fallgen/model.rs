@@ -245,6 +245,12 @@ pub fn run(command: Command) -> anyhow::Result<()> {
             let w = args::weights(&weights)?;
             let bodies = data.bodies.load_all()?;
             let c = fallgen::eval::generated::check(&w, &bodies, seeds, every, temperature);
+            if c.every != every.max(1) {
+                say!(
+                    "--every {every} raised to {}: a stride that shares a factor with a group's size asks only some of its values",
+                    c.every
+                );
+            }
             say!(
                 "{} falls generated, {} with problems; before settling on the floor {} went more than 2 cm below it (deepest {:.3} m)",
                 c.checked,
@@ -266,6 +272,14 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                     real.get(k).map_or("-".to_string(), |r| format!("{r:.2}"))
                 );
             }
+            // One number a model: how the page's model is chosen (README, *The model*).
+            let shares: Vec<f32> =
+                c.signatures.values().map(|(p, n)| *p as f32 / (*n).max(1) as f32).collect();
+            say!(
+                "mean share that pass, over the {} signatures: {:.3}",
+                shares.len(),
+                shares.iter().sum::<f32>() / shares.len().max(1) as f32
+            );
             if !c.failed.is_empty() {
                 anyhow::bail!("{}", c.failed.into_iter().take(20).collect::<Vec<_>>().join("\n"));
             }
