@@ -302,6 +302,12 @@ fn a_persons_labelled_fall_joins_a_dataset() {
     let e = dataset::mine::unbundle("x.zip", &zip).unwrap_err().to_string();
     assert!(e.contains("x.zip") && e.contains("trial_009.npz"), "{e}");
     assert!(dataset::mine::unbundle("y.zip", b"not a zip").unwrap_err().to_string().starts_with("y.zip"));
+    // A frame rate a hostile manifest could give is refused, not resampled to.
+    for fps in [0.0, -30.0, f32::NAN, 1e30] {
+        let e =
+            dataset::mine::own_trial(&o, 4, &clip, BodyKind::Male, fps, ClipSource::Imported).unwrap_err();
+        assert!(format!("{e}").contains("trial_004: needs a frame rate"), "{e}");
+    }
     // A word the score does not have is refused, naming the trial.
     clip.phases[1].labels[0].value = "wobble".into();
     let e = dataset::mine::own_trial(&o, 3, &clip, BodyKind::Male, 30.0, ClipSource::Imported).unwrap_err();

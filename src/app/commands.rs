@@ -125,6 +125,7 @@ impl FallgenApp {
                     _ => {}
                 }
                 self.labelling.reveal = super::labelling::labellable(&clip);
+                self.labelling.forget();
                 self.clip = clip;
                 self.clip_notes = notes;
                 self.playback.time = 0.0;
@@ -260,8 +261,11 @@ impl FallgenApp {
             SetMirror(on) => self.preset.mirror = on,
             Label { marks, words } => {
                 for (k, m) in marks.into_iter().enumerate() {
-                    if let Some(f) = m {
-                        self.set_mark(k, Some(f));
+                    if let Some(f) = m
+                        && !self.set_mark(k, Some(f))
+                    {
+                        self.notices
+                            .push(format!("label: no mark {k} (0 to {})", self.labelling.marks.len() - 1));
                     }
                 }
                 for (phase, group, value) in words {
@@ -273,7 +277,8 @@ impl FallgenApp {
             }
             MarkHere(k) => {
                 if !self.set_mark(k, None) {
-                    self.notices.push(format!("markHere: no mark {k} (0 to {})", self.ontology.phases.len()));
+                    self.notices
+                        .push(format!("markHere: no mark {k} (0 to {})", self.labelling.marks.len() - 1));
                 }
             }
             TrimToMarks => {
@@ -281,7 +286,7 @@ impl FallgenApp {
                     self.notices.push(format!("Cannot trim: {e}."));
                 }
             }
-            SaveFall(ticket) => self.save_fall(Some(ticket)),
+            SaveFall(ticket, as_new) => self.save_fall(Some(ticket), as_new),
             OpenFall(id) => {
                 if !self.open_fall(&id) {
                     self.notices.push(format!("openFall: no saved fall '{id}'"));

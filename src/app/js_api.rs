@@ -39,6 +39,7 @@
 //! fallgen.markHere(1);   // mark 1 (the glitch begins) at the playhead
 //! fallgen.trimToMarks();
 //! await fallgen.saveFall()          // {id, frames, words}; refused with what is missing
+//!                        // (an opened saved fall is saved over; {asNew: true} adds one)
 //! fallgen.openFall(id); fallgen.deleteFall(id);
 //! await fallgen.downloadFalls({download: false})   // my-falls.zip's bytes
 //! ```
@@ -115,8 +116,9 @@ pub enum Command {
     /// Mark `k` (0: the first phase begins, ..., phases: the last ends) at the playhead.
     MarkHere(usize),
     TrimToMarks,
-    /// Save the labelled clip into *my falls*, answering the ticket.
-    SaveFall(u32),
+    /// Save the labelled clip into *my falls* (over the saved fall it was opened from unless
+    /// `.1`, as a new one), answering the ticket.
+    SaveFall(u32, bool),
     OpenFall(String),
     DeleteFall(String),
     /// *my falls* as one zip.
@@ -355,6 +357,14 @@ struct LabelArgs {
     marks: Vec<Option<f64>>,
     #[serde(default)]
     words: std::collections::BTreeMap<String, std::collections::BTreeMap<String, String>>,
+}
+
+/// `saveFall`'s options.
+#[derive(Deserialize)]
+#[serde(rename_all = "camelCase")]
+struct SaveArgs {
+    #[serde(default)]
+    as_new: bool,
 }
 
 /// `setLock`'s argument.
@@ -606,11 +616,20 @@ impl FallgenApi {
         queued(Some(Command::TrimToMarks))
     }
 
-    /// Saves the labelled clip into *my falls*: resolves with `{id, frames, words}` once this
-    /// browser keeps it; rejects with what is missing or why it cannot be kept.
+    /// Saves the labelled clip into *my falls* (a saved fall opened again is saved over, unless
+    /// `{asNew: true}`): resolves with `{id, frames, words}` once this browser keeps it;
+    /// rejects with what is missing or why it cannot be kept.
     #[wasm_bindgen(js_name = saveFall)]
-    pub fn save_fall(&self) -> js_sys::Promise {
-        promise(Command::SaveFall)
+    pub fn save_fall(&self, options: JsValue) -> js_sys::Promise {
+        let as_new = if options.is_undefined() || options.is_null() {
+            Some(false)
+        } else {
+            serde_wasm_bindgen::from_value::<SaveArgs>(options).ok().map(|a| a.as_new)
+        };
+        match as_new {
+            Some(as_new) => promise(|ticket| Command::SaveFall(ticket, as_new)),
+            None => refused("saveFall({asNew})"),
+        }
     }
 
     #[wasm_bindgen(js_name = openFall)]

@@ -40,29 +40,59 @@ pub struct SavedFall {
 }
 
 /// The draft of the clip on screen, and the person's saved falls.
-#[derive(Default)]
 pub struct Labelling {
-    /// The clip the draft is for (name, frames): another clip starts another draft.
+    /// The words falls are labelled with: the score's own (a model of the person's may have
+    /// others, but the dataset's words are the performer's). Parsed once.
+    pub ontology: Ontology,
+    /// The clip the draft is for (name, frames); `None` starts a new draft at the next frame.
     for_clip: Option<(String, usize)>,
     /// Where each phase begins, and where the last one ends (phases + 1 marks), in frames.
     pub marks: Vec<Option<usize>>,
     /// Per phase, per group: the word's index.
     pub words: Vec<Vec<usize>>,
+    /// The saved fall the draft was opened from: saving replaces it.
+    editing: Option<String>,
     /// The saved falls, oldest first (once read from this browser).
     pub falls: Vec<SavedFall>,
-    /// The saved falls have been asked for; they have arrived.
+    /// Falls deleted in this page: a list that was read before the delete does not bring
+    /// them back.
+    deleted: Vec<String>,
+    /// The saved falls have been asked for from the store.
     pub requested: bool,
+    /// They have arrived (or could not be read).
     pub loaded: bool,
     /// A clip to label has just opened: the section opens once.
     pub reveal: bool,
+    /// The fall whose *delete* was pressed once: a second press deletes it.
+    confirm_delete: Option<String>,
+}
+
+impl Default for Labelling {
+    fn default() -> Labelling {
+        Labelling {
+            ontology: Ontology::falls(),
+            for_clip: None,
+            marks: Vec::new(),
+            words: Vec::new(),
+            editing: None,
+            falls: Vec::new(),
+            deleted: Vec::new(),
+            requested: false,
+            loaded: false,
+            reveal: false,
+            confirm_delete: None,
+        }
+    }
 }
 
 impl Labelling {
     /// A new draft for `clip`: its own phases and words where it has them (a saved fall opened
     /// again), otherwise no marks and each group's first word.
-    pub fn start(&mut self, o: &Ontology, clip: &Clip) {
+    pub fn start(&mut self, clip: &Clip) {
+        let o = &self.ontology;
         let n = o.phases.len();
         self.for_clip = Some((clip.name.clone(), clip.frame_count()));
+        self.editing = None;
         self.marks = vec![None; n + 1];
         self.words = o.default_labels().choices;
         let same =
@@ -82,18 +112,29 @@ impl Labelling {
         }
     }
 
+    /// The next frame starts a new draft (another clip is on screen).
+    pub fn forget(&mut self) {
+        self.for_clip = None;
+    }
+
     /// Whether the draft is for `clip`.
     pub fn is_for(&self, clip: &Clip) -> bool {
         self.for_clip.as_ref().is_some_and(|(n, f)| *n == clip.name && *f == clip.frame_count())
     }
 
+    /// The draft's phases with their words on `clip`, or what is still missing or wrong.
+    pub fn phases(&self, clip: &Clip) -> Result<Vec<crate::motion::clip::PhaseSpan>, String> {
+        mine::marked_phases(&self.ontology, clip.frame_count(), clip.fps, &self.marks, &self.words)
+    }
+
     /// The clip with the draft's phases and words, or what is still missing or wrong.
-    pub fn labelled(&self, o: &Ontology, clip: &Clip) -> Result<Clip, String> {
-        mine::label_clip(o, clip, &self.marks, &self.words)
+    pub fn labelled(&self, clip: &Clip) -> Result<Clip, String> {
+        mine::label_clip(&self.ontology, clip, &self.marks, &self.words)
     }
 
     /// The marks set, for the timeline, with their short names ("impact", "end").
-    pub fn timeline_marks(&self, o: &Ontology) -> Vec<(timeline::Mark, String)> {
+    pub fn timeline_marks(&self) -> Vec<(timeline::Mark, String)> {
+        let o = &self.ontology;
         let last = self.marks.len().saturating_sub(1);
         self.marks
             .iter()
@@ -127,9 +168,11 @@ fn read_record(o: &Ontology, record: &JsValue) -> Result<SavedFall, String> {
     let entry = get("entry").as_string().ok_or_else(|| damaged("no manifest row"))?;
     let entry: TrialEntry = serde_json::from_str(&entry).map_err(|e| damaged(&e.to_string()))?;
     let npz = get("npz").dyn_into::<js_sys::Uint8Array>().map_err(|_| damaged("no npz"))?.to_vec();
-    // Read whole now, so a damaged one is named here and not when it is opened or downloaded.
+    // Read whole now (its npz, its phases, its words), so a damaged one is named here and not
+    // when it is opened or downloaded.
     crate::dataset::trial_clip(o, &entry, &format!("{}.npz", entry.trial), &npz)
         .map_err(|e| damaged(&crate::error::report(&e)))?;
+    crate::dataset::entry_labels(o, &entry).map_err(|e| damaged(&crate::error::report(&e)))?;
     Ok(SavedFall { id, origin, saved_ms, entry, npz })
 }
 
@@ -198,11 +241,12 @@ impl FallgenApp {
 
     /// What `state().labelling` says.
     pub(super) fn labelling_state(&self) -> Option<super::state::LabellingState> {
-        if !labellable(&self.clip) || !self.labelling.is_for(&self.clip) {
+        let l = &self.labelling;
+        if !labellable(&self.clip) || !l.is_for(&self.clip) {
             return None;
         }
-        let o = self.ontology_of_falls();
-        let words = o
+        let words = l
+            .ontology
             .phases
             .iter()
             .enumerate()
@@ -211,18 +255,17 @@ impl FallgenApp {
                     .groups
                     .iter()
                     .enumerate()
-                    .map(|(g, group)| {
-                        group.values[self.labelling.words[p][g].min(group.values.len() - 1)].name.as_str()
-                    })
+                    .map(|(g, group)| group.values[l.words[p][g].min(group.values.len() - 1)].name.as_str())
                     .collect();
                 format!("{}={}", phase.name, v.join("."))
             })
             .collect::<Vec<_>>()
             .join("&");
         Some(super::state::LabellingState {
-            marks: self.labelling.marks.clone(),
+            marks: l.marks.clone(),
             words,
-            missing: self.labelling.labelled(&o, &self.clip).err(),
+            missing: l.phases(&self.clip).err(),
+            editing: l.editing.clone(),
         })
     }
 
@@ -232,26 +275,22 @@ impl FallgenApp {
             return;
         }
         self.labelling.requested = true;
-        load(self.ontology_of_falls(), self.inbox.clone(), self.egui_ctx.clone());
-    }
-
-    /// The words saved falls are labelled with: the score's own (a model of the person's may
-    /// have others, but the dataset's words are the performer's).
-    fn ontology_of_falls(&self) -> Ontology {
-        Ontology::falls()
+        load(self.labelling.ontology.clone(), self.inbox.clone(), self.egui_ctx.clone());
     }
 
     pub(super) fn receive_falls(&mut self, result: Result<(Vec<SavedFall>, Vec<String>), String>) {
         match result {
             Ok((falls, damaged)) => {
-                // Falls saved while the list loaded stay.
-                let mut all = falls;
-                for f in std::mem::take(&mut self.labelling.falls) {
+                // Falls saved while the list loaded stay; falls deleted since do not come back.
+                let l = &mut self.labelling;
+                let mut all: Vec<SavedFall> =
+                    falls.into_iter().filter(|f| !l.deleted.contains(&f.id)).collect();
+                for f in std::mem::take(&mut l.falls) {
                     if !all.iter().any(|g| g.id == f.id) {
                         all.push(f);
                     }
                 }
-                self.labelling.falls = all;
+                l.falls = all;
                 if !damaged.is_empty() {
                     self.notices.push(format!(
                         "Some saved falls cannot be read and are left out (they stay in this browser): {}.",
@@ -269,12 +308,11 @@ impl FallgenApp {
     /// The draft follows the clip on screen.
     pub(super) fn follow_clip(&mut self) {
         if !self.labelling.is_for(&self.clip) {
-            let o = self.ontology_of_falls();
-            self.labelling.start(&o, &self.clip);
+            self.labelling.start(&self.clip);
         }
     }
 
-    /// Sets mark `k` at frame `f` (the playhead's when None).
+    /// Sets mark `k` at frame `f` (the playhead's when None); false when there is no mark `k`.
     pub(super) fn set_mark(&mut self, k: usize, f: Option<usize>) -> bool {
         self.follow_clip();
         if k >= self.labelling.marks.len() {
@@ -290,7 +328,7 @@ impl FallgenApp {
     /// Sets the word of `phase`'s `group`; false when the score has no such word.
     pub(super) fn set_word(&mut self, phase: &str, group: &str, value: &str) -> bool {
         self.follow_clip();
-        match self.ontology_of_falls().find(phase, group, value) {
+        match self.labelling.ontology.find(phase, group, value) {
             Ok((p, g, v)) => {
                 self.labelling.words[p][g] = v;
                 true
@@ -302,76 +340,98 @@ impl FallgenApp {
     /// Cuts the clip on screen to the marks (the file it came from is not touched).
     pub(super) fn trim_to_marks(&mut self) -> Result<(), String> {
         self.follow_clip();
-        let o = self.ontology_of_falls();
-        let labelled = self.labelling.labelled(&o, &self.clip)?;
-        let (first, last) = (labelled.phases[0].start, labelled.phases[labelled.phases.len() - 1].end);
-        let mut cut = labelled;
+        let mut cut = self.labelling.labelled(&self.clip)?;
+        let (first, last) = (cut.phases[0].start, cut.phases[cut.phases.len() - 1].end);
         cut.trans = cut.trans[first..last].to_vec();
         cut.rotations = cut.rotations[first..last].to_vec();
         for p in &mut cut.phases {
             p.start -= first;
             p.end -= first;
         }
-        cut.name = format!("{} (trimmed)", self.clip.name);
+        if !cut.name.ends_with(" (trimmed)") {
+            cut.name = format!("{} (trimmed)", cut.name);
+        }
+        // Still the saved fall it was opened from, if it was one.
+        let editing = self.labelling.editing.take();
         self.clip = cut;
         self.playback.time = 0.0;
-        let o = self.ontology_of_falls();
-        self.labelling.start(&o, &self.clip);
+        self.labelling.start(&self.clip);
+        self.labelling.editing = editing;
         Ok(())
     }
 
-    /// Saves the draft as a fall of *my falls*; the saved fall's id, or why not.
-    pub(super) fn save_fall(&mut self, ticket: Option<u32>) {
+    /// Saves the draft as a fall of *my falls* (in place of the saved fall it was opened from,
+    /// unless `as_new`); answers the ticket with its id, or why not.
+    pub(super) fn save_fall(&mut self, ticket: Option<u32>, as_new: bool) {
         self.follow_clip();
-        let result = self.make_fall();
-        match result {
-            Ok(fall) => {
-                let answer = serde_json::json!({
-                    "id": fall.id,
-                    "frames": fall.entry.frames,
-                    "words": words_of(&self.ontology_of_falls(), &fall.entry),
-                });
-                // The clip on screen shows the phases it was saved with.
-                if let Ok(l) = self.labelling.labelled(&self.ontology_of_falls(), &self.clip) {
-                    self.clip.phases = l.phases;
+        let fall = match self.make_fall() {
+            Ok(f) => f,
+            Err(e) => {
+                match ticket {
+                    Some(t) => js_api::reject(t, &e),
+                    None => self.notices.push(format!("The fall cannot be saved yet: {e}.")),
                 }
-                // The same fall saved again (trimmed to its marks, say) is the one saved first.
-                if self.labelling.falls.iter().any(|f| f.id == fall.id) {
+                return;
+            }
+        };
+        let answer = serde_json::json!({
+            "id": fall.id,
+            "frames": fall.entry.frames,
+            "words": words_of(&self.labelling.ontology, &fall.entry),
+        });
+        // The clip on screen shows the phases it was saved with.
+        if let Ok(phases) = self.labelling.phases(&self.clip) {
+            self.clip.phases = phases;
+        }
+        let l = &mut self.labelling;
+        // An opened saved fall is saved over unless asked otherwise; a new draft always adds.
+        let replaced = if as_new { None } else { l.editing.clone().filter(|old| *old != fall.id) };
+        let exists = l.falls.iter().any(|f| f.id == fall.id);
+        let old_at = replaced.as_ref().and_then(|old| l.falls.iter().position(|f| f.id == *old));
+        match (old_at, exists) {
+            (Some(i), true) => {
+                l.falls.remove(i);
+            }
+            // In the old one's place, with the file it came from.
+            (Some(i), false) => l.falls[i] = SavedFall { origin: l.falls[i].origin.clone(), ..fall.clone() },
+            (None, true) => {}
+            (None, false) => l.falls.push(fall.clone()),
+        }
+        if let Some(old) = &replaced {
+            l.deleted.push(old.clone());
+        }
+        if l.editing.is_some() {
+            l.editing = Some(fall.id.clone());
+        }
+        let kept = l.falls.iter().find(|f| f.id == fall.id).cloned().unwrap_or(fall);
+        let (inbox, ctx) = (self.inbox.clone(), self.egui_ctx.clone());
+        // Written every time, so that a save the store refused before is tried again.
+        wasm_bindgen_futures::spawn_local(async move {
+            let result = match put(&kept).await {
+                Ok(()) => match replaced {
+                    Some(old) => remove(&old).await,
+                    None => Ok(()),
+                },
+                Err(e) => Err(e),
+            };
+            match result {
+                Ok(()) => {
                     if let Some(t) = ticket {
                         js_api::resolve_with(t, &answer);
                     }
-                    return;
                 }
-                self.labelling.falls.push(fall.clone());
-                let (inbox, ctx) = (self.inbox.clone(), self.egui_ctx.clone());
-                wasm_bindgen_futures::spawn_local(async move {
-                    match put(&fall).await {
-                        Ok(()) => {
-                            if let Some(t) = ticket {
-                                js_api::resolve_with(t, &answer);
-                            }
-                        }
-                        Err(e) => {
-                            let why = format!(
-                                "The fall could not be kept in this browser ({e}): it is in the list until the page closes; download my falls to keep it."
-                            );
-                            if let Some(t) = ticket {
-                                js_api::reject(t, &why);
-                            }
-                            inbox.borrow_mut().push(Arrival::Notice(why));
-                            ctx.request_repaint();
-                        }
+                Err(e) => {
+                    let why = format!(
+                        "The fall could not be kept in this browser ({e}): it is in the list until the page closes; download my falls to keep it."
+                    );
+                    if let Some(t) = ticket {
+                        js_api::reject(t, &why);
                     }
-                });
-            }
-            Err(e) => {
-                if let Some(t) = ticket {
-                    js_api::reject(t, &e);
-                } else {
-                    self.notices.push(format!("The fall cannot be saved yet: {e}."));
+                    inbox.borrow_mut().push(Arrival::Notice(why));
+                    ctx.request_repaint();
                 }
             }
-        }
+        });
     }
 
     fn make_fall(&self) -> Result<SavedFall, String> {
@@ -381,29 +441,35 @@ impl FallgenApp {
                 self.clip.source.describe()
             ));
         }
-        let o = self.ontology_of_falls();
-        let labelled = self.labelling.labelled(&o, &self.clip)?;
-        let (entry, npz) = mine::own_trial(
-            &o,
-            self.labelling.falls.len(),
-            &labelled,
-            self.body,
-            self.save_fps(),
-            self.clip.source.clone(),
-        )
-        .map_err(|e| crate::error::report(&e))?;
-        // Its id from what it holds: the same fall saved twice is one fall.
-        let mut all = words_of(&o, &entry).into_bytes();
+        let o = &self.labelling.ontology;
+        let labelled = self.labelling.labelled(&self.clip)?;
+        let (entry, npz) =
+            mine::own_trial(o, 0, &labelled, self.body, self.save_fps(), self.clip.source.clone())
+                .map_err(|e| crate::error::report(&e))?;
+        // Its id from all it holds (the words, the phases, the body, the motion): the same fall
+        // saved twice is one fall, and one marked otherwise is another.
+        let mut all = serde_json::to_vec(&entry).map_err(|e| e.to_string())?;
         all.extend_from_slice(&npz);
         let id = format!("fall-{}", &crate::vae::weights::fnv(&all)[..10]);
-        Ok(SavedFall { id, origin: self.clip.name.clone(), saved_ms: js_sys::Date::now(), entry, npz })
+        Ok(SavedFall {
+            id,
+            origin: self.clip.name.trim_end_matches(" (trimmed)").trim_end_matches(" (my falls)").to_string(),
+            saved_ms: js_sys::Date::now(),
+            entry,
+            npz,
+        })
     }
 
     pub(super) fn delete_fall(&mut self, id: &str) -> bool {
-        let before = self.labelling.falls.len();
-        self.labelling.falls.retain(|f| f.id != id);
-        if self.labelling.falls.len() == before {
+        let l = &mut self.labelling;
+        let before = l.falls.len();
+        l.falls.retain(|f| f.id != id);
+        if l.falls.len() == before {
             return false;
+        }
+        l.deleted.push(id.to_string());
+        if l.editing.as_deref() == Some(id) {
+            l.editing = None;
         }
         let (id, inbox, ctx) = (id.to_string(), self.inbox.clone(), self.egui_ctx.clone());
         wasm_bindgen_futures::spawn_local(async move {
@@ -417,16 +483,22 @@ impl FallgenApp {
         true
     }
 
-    /// Opens a saved fall: its clip with its phases and words (a draft to label again).
+    /// Opens a saved fall: its clip with its phases and words, a draft that saving replaces it
+    /// with.
     pub(super) fn open_fall(&mut self, id: &str) -> bool {
         let Some(f) = self.labelling.falls.iter().find(|f| f.id == id) else { return false };
-        let o = self.ontology_of_falls();
         let name = format!("{} (my falls)", f.origin);
-        let result = crate::dataset::trial_clip(&o, &f.entry, &name, &f.npz).map(|mut clip| {
-            clip.name = name.clone();
-            Opened { clip, notes: vec![format!("saved in my falls from {}", f.origin)] }
-        });
+        let result =
+            crate::dataset::trial_clip(&self.labelling.ontology, &f.entry, &name, &f.npz).map(|mut clip| {
+                clip.name = name.clone();
+                Opened { clip, notes: vec![format!("saved in my falls from {}", f.origin)] }
+            });
+        let opened = result.is_ok();
         self.show_clip(result.map_err(loader::LoadError::from));
+        if opened {
+            self.labelling.start(&self.clip);
+            self.labelling.editing = Some(id.to_string());
+        }
         true
     }
 
@@ -448,79 +520,8 @@ impl FallgenApp {
     /// The side panel's section: the marks, the words, trim and save, and the saved falls.
     pub(super) fn labelling_section(&mut self, ui: &mut egui::Ui) {
         self.follow_clip();
-        let o = self.ontology_of_falls();
         if labellable(&self.clip) {
-            ui.label(
-                RichText::new("scrub the timeline to where each phase begins, and mark it; the marks are on the timeline (drag them)")
-                    .small()
-                    .weak(),
-            );
-            let names = mine::mark_names(&o);
-            let mut set: Option<usize> = None;
-            for (k, name) in names.iter().enumerate() {
-                ui.horizontal(|ui| {
-                    let color =
-                        if k < o.phases.len() { timeline::phase_color(k) } else { egui::Color32::WHITE };
-                    if ui.button("mark here").on_hover_text(format!("{name} at the playhead")).clicked() {
-                        set = Some(k);
-                    }
-                    ui.label(RichText::new(name).color(color));
-                    if let Some(f) = self.labelling.marks[k] {
-                        ui.monospace(format!("frame {f}"));
-                    }
-                });
-            }
-            if let Some(k) = set {
-                self.set_mark(k, None);
-            }
-            for (p, phase) in o.phases.iter().enumerate() {
-                ui.horizontal_wrapped(|ui| {
-                    ui.label(RichText::new(&phase.name).color(timeline::phase_color(p)));
-                    for (g, group) in phase.groups.iter().enumerate() {
-                        let chosen = &mut self.labelling.words[p][g];
-                        egui::ComboBox::from_id_salt(("label", p, g))
-                            .selected_text(&group.values[(*chosen).min(group.values.len() - 1)].name)
-                            .show_ui(ui, |ui| {
-                                for (v, value) in group.values.iter().enumerate() {
-                                    ui.selectable_value(chosen, v, &value.name);
-                                }
-                            })
-                            .response
-                            .on_hover_text(&group.name);
-                    }
-                });
-            }
-            let ready = self.labelling.labelled(&o, &self.clip);
-            ui.horizontal(|ui| {
-                ui.add_enabled_ui(ready.is_ok(), |ui| {
-                    if ui.button("trim to the marks").clicked()
-                        && let Err(e) = self.trim_to_marks()
-                    {
-                        self.notices.push(format!("Cannot trim: {e}."));
-                    }
-                    if ui.button("save to my falls").on_hover_text("kept in this browser").clicked() {
-                        self.save_fall(None);
-                    }
-                });
-            });
-            match &ready {
-                Ok(l) => {
-                    let (a, b) = (l.phases[0].start, l.phases[l.phases.len() - 1].end);
-                    ui.label(
-                        RichText::new(format!(
-                            "saves frames {a}-{}, {:.2} s, at {} fps",
-                            b - 1,
-                            (b - a) as f32 / self.clip.fps,
-                            self.save_fps()
-                        ))
-                        .small()
-                        .weak(),
-                    );
-                }
-                Err(e) => {
-                    ui.label(RichText::new(format!("to save: {e}")).small().weak());
-                }
-            }
+            self.draft_controls(ui);
         } else {
             ui.label(
                 RichText::new("open a BVH or npz of your own (Motion on screen) to label it as a fall")
@@ -529,27 +530,39 @@ impl FallgenApp {
             );
         }
         ui.add_space(4.0);
-        ui.strong(format!("My falls ({})", self.labelling.falls.len()));
+        let title = if self.labelling.loaded {
+            format!("My falls ({})", self.labelling.falls.len())
+        } else {
+            "My falls (reading…)".to_string()
+        };
+        ui.strong(title);
         let (mut open, mut delete) = (None, None);
-        for f in &self.labelling.falls {
+        let l = &self.labelling;
+        for f in &l.falls {
             ui.horizontal(|ui| {
                 if ui.small_button("open").clicked() {
                     open = Some(f.id.clone());
                 }
-                if ui.small_button("delete").clicked() {
-                    delete = Some(f.id.clone());
+                let sure = l.confirm_delete.as_deref() == Some(f.id.as_str());
+                let button = ui.small_button(if sure { "delete: sure?" } else { "delete" });
+                if button.on_hover_text("twice: it is gone from this browser").clicked() {
+                    delete = Some((f.id.clone(), sure));
                 }
-                ui.label(
-                    RichText::new(format!("{} · {}", f.origin, words_of(&o, &f.entry).replace('&', " ")))
-                        .small(),
-                );
+                let words = words_of(&l.ontology, &f.entry).replace('&', " ");
+                let editing = if l.editing.as_deref() == Some(f.id.as_str()) { " (open)" } else { "" };
+                ui.label(RichText::new(format!("{}{editing} · {words}", f.origin)).small());
             });
         }
         if let Some(id) = open {
             self.open_fall(&id);
         }
-        if let Some(id) = delete {
-            self.delete_fall(&id);
+        match delete {
+            Some((id, true)) => {
+                self.labelling.confirm_delete = None;
+                self.delete_fall(&id);
+            }
+            Some((id, false)) => self.labelling.confirm_delete = Some(id),
+            None => {}
         }
         ui.add_enabled_ui(!self.labelling.falls.is_empty(), |ui| {
             if ui
@@ -560,5 +573,84 @@ impl FallgenApp {
                 self.download_falls(studio::Delivery::DOWNLOAD);
             }
         });
+    }
+
+    /// The marks, the words, trim and save, for a clip to label.
+    fn draft_controls(&mut self, ui: &mut egui::Ui) {
+        ui.label(
+            RichText::new(
+                "scrub the timeline to where each phase begins, and mark it; the marks are on the timeline (drag them)",
+            )
+            .small()
+            .weak(),
+        );
+        let names = mine::mark_names(&self.labelling.ontology);
+        let phase_count = self.labelling.ontology.phases.len();
+        let mut set: Option<usize> = None;
+        for (k, name) in names.iter().enumerate() {
+            ui.horizontal(|ui| {
+                let color = if k < phase_count { timeline::phase_color(k) } else { egui::Color32::WHITE };
+                if ui.button("mark here").on_hover_text(format!("{name} at the playhead")).clicked() {
+                    set = Some(k);
+                }
+                ui.label(RichText::new(name).color(color));
+                if let Some(f) = self.labelling.marks[k] {
+                    ui.monospace(format!("frame {f}"));
+                }
+            });
+        }
+        if let Some(k) = set {
+            self.set_mark(k, None);
+        }
+        let l = &mut self.labelling;
+        for (p, phase) in l.ontology.phases.iter().enumerate() {
+            ui.horizontal_wrapped(|ui| {
+                ui.label(RichText::new(&phase.name).color(timeline::phase_color(p)));
+                for (g, group) in phase.groups.iter().enumerate() {
+                    let chosen = &mut l.words[p][g];
+                    egui::ComboBox::from_id_salt(("label", p, g))
+                        .selected_text(&group.values[(*chosen).min(group.values.len() - 1)].name)
+                        .show_ui(ui, |ui| {
+                            for (v, value) in group.values.iter().enumerate() {
+                                ui.selectable_value(chosen, v, &value.name);
+                            }
+                        })
+                        .response
+                        .on_hover_text(&group.name);
+                }
+            });
+        }
+        let ready = self.labelling.phases(&self.clip);
+        let (mut trim, mut save, mut as_new) = (false, false, false);
+        let editing = self.labelling.editing.is_some();
+        ui.horizontal_wrapped(|ui| {
+            ui.add_enabled_ui(ready.is_ok(), |ui| {
+                trim = ui.button("trim to the marks").clicked();
+                let what = if editing { "save over the saved fall" } else { "save to my falls" };
+                save = ui.button(what).on_hover_text("kept in this browser").clicked();
+                if editing {
+                    as_new = ui.button("save as a new fall").clicked();
+                }
+            });
+        });
+        if trim && let Err(e) = self.trim_to_marks() {
+            self.notices.push(format!("Cannot trim: {e}."));
+        }
+        if save || as_new {
+            self.save_fall(None, as_new);
+        }
+        let note = match &ready {
+            Ok(phases) => {
+                let (a, b) = (phases[0].start, phases[phases.len() - 1].end);
+                format!(
+                    "saves frames {a}-{}, {:.2} s, at {} fps",
+                    b - 1,
+                    (b - a) as f32 / self.clip.fps,
+                    self.save_fps()
+                )
+            }
+            Err(e) => format!("to save: {e}"),
+        };
+        ui.label(RichText::new(note).small().weak());
     }
 }

@@ -447,7 +447,7 @@ impl eframe::App for FallgenApp {
             ui.add_space(4.0);
             // The labelling's marks are on the timeline while its clip is one to label.
             let marks = if labelling::labellable(&self.clip) && self.labelling.is_for(&self.clip) {
-                self.labelling.timeline_marks(&Ontology::falls())
+                self.labelling.timeline_marks()
             } else {
                 Vec::new()
             };

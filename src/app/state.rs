@@ -74,6 +74,8 @@ pub struct LabellingState {
     pub words: String,
     /// What saving still needs, or null when it can save.
     pub missing: Option<String>,
+    /// The saved fall the draft was opened from (saving replaces it), or null.
+    pub editing: Option<String>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -288,7 +290,7 @@ impl FallgenApp {
                     id: f.id.clone(),
                     origin: f.origin.clone(),
                     frames: f.entry.frames,
-                    words: super::labelling::words_of(&crate::score::ontology::Ontology::falls(), &f.entry),
+                    words: super::labelling::words_of(&self.labelling.ontology, &f.entry),
                     body: f.entry.body.name(),
                 })
                 .collect(),

@@ -110,8 +110,9 @@ pub fn show(
         s += 1.0;
     }
     let last = clip.frame_count().saturating_sub(1);
-    // The phases the marks make, faint, until the clip has phases of its own.
-    if clip.phases.is_empty() {
+    // The phases the marks make, faint (over the phases the clip was saved with, if any: a mark
+    // moved since shows).
+    {
         for (m, _) in marks {
             let (Some(p), Some((next, _))) = (m.begins, marks.iter().find(|(n, _)| n.index == m.index + 1))
             else {

@@ -1,5 +1,6 @@
-//! A person's own falls as trials: a clip whose phases carry the words, as an npz in the AMASS
-//! layout and its manifest row, and adding such trials to a dataset (`fallgen dataset add`).
+//! A person's own falls as trials: the phases and words they mark on a clip, the trial it
+//! makes (an npz in the AMASS layout, started over the origin, and its manifest row), the
+//! *my falls* zip, and adding such trials to a dataset (`fallgen dataset add`).
 
 use std::collections::BTreeMap;
 
@@ -8,7 +9,7 @@ use glam::{Quat, Vec3};
 use super::{DatasetError, Manifest, PhaseFrames, TrialEntry, trial_name};
 use crate::motion::body::BodyKind;
 use crate::motion::clip::{Clip, ClipSource, Label, PhaseSpan};
-use crate::motion::formats::{FormatError, amass, zip};
+use crate::motion::formats::{FormatError, MAX_FPS, MIN_FPS, amass, zip};
 use crate::score::ontology::Ontology;
 
 /// The shortest a labelled phase may be, in seconds: a prick lasts about a tenth of one.
@@ -21,26 +22,29 @@ pub fn mark_names(o: &Ontology) -> Vec<String> {
     names
 }
 
-/// `clip` with the phases a person marked (`marks`: the frame where each phase begins and
-/// where the last one ends, `None` while not marked) and the words they picked (`words[phase]
-/// [group]`: an index into the group's values); what is missing or wrong, in words, otherwise.
-pub fn label_clip(
+/// The phases a person marked on a clip of `frames` frames at `fps` (`marks`: the frame where
+/// each phase begins and where the last one ends, `None` while not marked) with the words they
+/// picked (`words[phase][group]`: an index into the group's values); what is missing or wrong,
+/// in words, otherwise.
+pub fn marked_phases(
     o: &Ontology,
-    clip: &Clip,
+    frames: usize,
+    fps: f32,
     marks: &[Option<usize>],
     words: &[Vec<usize>],
-) -> Result<Clip, String> {
+) -> Result<Vec<PhaseSpan>, String> {
     let names = mark_names(o);
     if marks.len() != names.len() || words.len() != o.phases.len() {
         return Err(format!("{} marks and words for {} phases are needed", names.len(), o.phases.len()));
     }
-    let mut frames = Vec::with_capacity(marks.len());
+    let mut at = Vec::with_capacity(marks.len());
     for (k, m) in marks.iter().enumerate() {
-        frames.push(m.ok_or_else(|| format!("mark where {}", names[k]))?);
+        at.push(m.ok_or_else(|| format!("mark where {}", names[k]))?);
     }
-    let min = ((MIN_PHASE_S * clip.fps).ceil() as usize).max(2);
+    // Two frames at least, whatever the rate: a phase needs a start and an end pose.
+    let min = ((MIN_PHASE_S * fps).ceil() as usize).max(2);
     for (i, phase) in o.phases.iter().enumerate() {
-        if frames[i + 1] < frames[i] + min {
+        if at[i + 1] < at[i].saturating_add(min) {
             return Err(format!(
                 "the {} must last at least {MIN_PHASE_S} s ({min} frames): mark where {} after where {}",
                 phase.name,
@@ -49,11 +53,10 @@ pub fn label_clip(
             ));
         }
     }
-    if frames[frames.len() - 1] > clip.frame_count() {
-        return Err(format!("the last mark is past the clip's {} frames", clip.frame_count()));
+    if at[at.len() - 1] > frames {
+        return Err(format!("the last mark is past the clip's {frames} frames"));
     }
-    let mut out = clip.clone();
-    out.phases = Vec::with_capacity(o.phases.len());
+    let mut phases = Vec::with_capacity(o.phases.len());
     for (i, phase) in o.phases.iter().enumerate() {
         let mut labels = Vec::with_capacity(phase.groups.len());
         for (g, group) in phase.groups.iter().enumerate() {
@@ -63,13 +66,21 @@ pub fn label_clip(
                 .ok_or_else(|| format!("pick a word for the {}'s {}", phase.name, group.name))?;
             labels.push(Label { group: group.name.clone(), value: value.name.clone() });
         }
-        out.phases.push(PhaseSpan {
-            phase: phase.name.clone(),
-            start: frames[i],
-            end: frames[i + 1],
-            labels,
-        });
+        phases.push(PhaseSpan { phase: phase.name.clone(), start: at[i], end: at[i + 1], labels });
     }
+    Ok(phases)
+}
+
+/// `clip` with the phases a person marked (see `marked_phases`).
+pub fn label_clip(
+    o: &Ontology,
+    clip: &Clip,
+    marks: &[Option<usize>],
+    words: &[Vec<usize>],
+) -> Result<Clip, String> {
+    let phases = marked_phases(o, clip.frame_count(), clip.fps, marks, words)?;
+    let mut out = clip.clone();
+    out.phases = phases;
     Ok(out)
 }
 
@@ -86,7 +97,7 @@ pub fn own_trial(
     source: ClipSource,
 ) -> Result<(TrialEntry, Vec<u8>), DatasetError> {
     let name = trial_name(i);
-    let bad = |what: String| DatasetError::NoLabel { trial: name.clone(), phase: what, group: String::new() };
+    let bad = |what: String| DatasetError::Needs { trial: name.clone(), what };
     if clip.phases.len() != o.phases.len()
         || clip.phases.iter().zip(&o.phases).any(|(p, q)| p.phase != q.name)
     {
@@ -119,8 +130,12 @@ pub fn own_trial(
         p.start -= first;
         p.end -= first;
     }
+    if !(fps.is_finite() && (MIN_FPS..=MAX_FPS).contains(&fps)) {
+        return Err(bad(format!("a frame rate within {MIN_FPS}-{MAX_FPS} fps (the dataset says {fps})")));
+    }
     let mut cut = if (cut.fps - fps).abs() > 1e-3 { cut.resample(fps) } else { cut };
     to_origin(&mut cut);
+    cut.validate().map_err(|source| DatasetError::Clip { file: format!("{name}.npz"), source })?;
     let entry = TrialEntry {
         trial: name.clone(),
         file: format!("{name}.npz"),

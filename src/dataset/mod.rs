@@ -48,6 +48,8 @@ pub enum DatasetError {
         #[source]
         source: ClipError,
     },
+    #[error("{trial}: needs {what}")]
+    Needs { trial: String, what: String },
     #[error("{trial}: no label for {phase}.{group}")]
     NoLabel { trial: String, phase: String, group: String },
     #[error("{trial}")]

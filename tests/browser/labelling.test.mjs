@@ -135,6 +135,32 @@ describe('labelling your own fall into my falls', () => {
     assert.deepEqual(o.clip.phases.map((p) => p.phase), ['impact', 'glitch', 'fall']);
     assert.deepEqual(o.labelling.marks, [o.clip.phases[0].start, o.clip.phases[1].start, o.clip.phases[2].start, o.clip.phases[2].end]);
     assert.ok(o.clip.phases[2].labels.includes('end_position=front'), JSON.stringify(o.clip.phases[2]));
+    assert.equal(o.labelling.editing, saved.id);
+    // Saved again with another word: in its place, not beside it.
+    await page.evaluate(() => fallgen.label({ words: { glitch: { glitch_speed: 'slow' } } }));
+    await until(page, () => fallgen.state().labelling.words.includes('stumble.slow'), null, 'the new word');
+    const over = await page.evaluate(() => fallgen.saveFall());
+    assert.notEqual(over.id, saved.id);
+    let l = await page.evaluate(() => fallgen.state());
+    assert.deepEqual(l.myFalls.map((f) => [f.id, f.origin]), [[over.id, FILE]], JSON.stringify(l.myFalls));
+    assert.equal(l.labelling.editing, over.id);
+    // As a new one, with the words as first saved: beside it. (Not the first fall's id: the
+    // motion went through the npz and was cut and resampled again, so its bytes differ.)
+    await page.evaluate(() => fallgen.label({ words: { glitch: { glitch_speed: 'fast' } } }));
+    await until(page, (f) => fallgen.state().labelling.words === f, FRAGMENT, 'the word back');
+    const beside = await page.evaluate(() => fallgen.saveFall({ asNew: true }));
+    assert.notEqual(beside.id, over.id);
+    assert.equal(beside.words, FRAGMENT);
+    l = await page.evaluate(() => fallgen.state());
+    assert.deepEqual(l.myFalls.map((f) => f.id), [over.id, beside.id]);
+    await page.evaluate((id) => fallgen.deleteFall(id), over.id);
+    await until(page, () => fallgen.state().myFalls.length === 1, null, 'the slow one deleted');
+    // After a reload only that one is there: the first (saved over) and the slow one (deleted)
+    // are gone from the store too.
+    await page.reload();
+    await until(page, () => fallgen.state().myFallsLoaded, null, 'my falls after the reload', 120000);
+    assert.deepEqual((await page.evaluate(() => fallgen.state())).myFalls.map((f) => f.id), [beside.id]);
+    saved = beside;
   });
 
   it('downloads my-falls.zip, which zipfile and numpy read and `fallgen dataset add` adds', async () => {

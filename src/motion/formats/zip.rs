@@ -80,6 +80,7 @@ pub fn read(file: &str, b: &[u8], not_zip: &str) -> Result<Vec<(String, Vec<u8>)
     let count = u16_at(b, eocd + 10).unwrap_or(0) as usize;
     let mut at = u32_at(b, eocd + 16).unwrap_or(0) as usize;
     let mut out: Vec<(String, Vec<u8>)> = Vec::new();
+    let mut names = std::collections::HashSet::new();
     let mut total = 0usize;
     for _ in 0..count {
         if u32_at(b, at) != Some(0x0201_4b50) {
@@ -114,7 +115,7 @@ pub fn read(file: &str, b: &[u8], not_zip: &str) -> Result<Vec<(String, Vec<u8>)
                 MAX_TOTAL_BYTES >> 20
             )));
         }
-        if out.iter().any(|(n, _)| *n == name) {
+        if !names.insert(name.clone()) {
             return Err(entry_err("the archive holds two entries of this name".into()));
         }
         if u32_at(b, local) != Some(0x0403_4b50) {
