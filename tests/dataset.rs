@@ -136,6 +136,27 @@ fn the_shipped_joint_maps_name_only_smpl_joints() {
     }
 }
 
+/// `good` corrupted one random way: cut short, a few bytes changed within its first `span`, or
+/// junk from `alphabet` put in there.
+fn corrupt(rng: &mut fallgen::rng::Rng, good: &[u8], span: usize, alphabet: &[u8]) -> Vec<u8> {
+    let mut bytes = good.to_vec();
+    match rng.below(3) {
+        0 => bytes.truncate(rng.below(bytes.len())),
+        1 => {
+            for _ in 0..1 + rng.below(8) {
+                let i = rng.below(span);
+                bytes[i] = rng.below(256) as u8;
+            }
+        }
+        _ => {
+            let i = rng.below(span);
+            let junk: Vec<u8> = (0..rng.below(64)).map(|_| alphabet[rng.below(alphabet.len())]).collect();
+            bytes.splice(i..i, junk);
+        }
+    }
+    bytes
+}
+
 #[test]
 fn corrupted_motion_files_give_errors_and_never_panic() {
     // Random corruptions of a real BVH, a real npz and an exported glb: each either reads or fails
@@ -174,22 +195,7 @@ fn corrupted_motion_files_give_errors_and_never_panic() {
         ("x.glb", &glb, json_end),
     ] {
         for _ in 0..300 {
-            let mut bytes = good.clone();
-            match rng.below(3) {
-                0 => bytes.truncate(rng.below(bytes.len())),
-                1 => {
-                    for _ in 0..1 + rng.below(8) {
-                        let i = rng.below(span);
-                        bytes[i] = rng.below(256) as u8;
-                    }
-                }
-                _ => {
-                    let i = rng.below(span);
-                    let junk: Vec<u8> =
-                        (0..rng.below(64)).map(|_| b" 0123456789.-e{}\nabc"[rng.below(20)]).collect();
-                    bytes.splice(i..i, junk);
-                }
-            }
+            let bytes = corrupt(&mut rng, good, span, b" 0123456789.-e{}\nabc");
             let result =
                 std::panic::catch_unwind(|| fallgen::motion::formats::open_motion(name, &bytes, None));
             match result {
@@ -329,23 +335,8 @@ fn corrupted_my_falls_zips_give_errors_and_never_panic() {
     // The manifest (the first entry) is where the structure is; the rest is the npz.
     let mut rng = fallgen::rng::Rng::new(7);
     for _ in 0..400 {
-        let mut bytes = good.clone();
-        let span = if rng.below(2) == 0 { 2000 } else { bytes.len() };
-        match rng.below(3) {
-            0 => bytes.truncate(rng.below(bytes.len())),
-            1 => {
-                for _ in 0..1 + rng.below(8) {
-                    let i = rng.below(span);
-                    bytes[i] = rng.below(256) as u8;
-                }
-            }
-            _ => {
-                let i = rng.below(span);
-                let junk: Vec<u8> =
-                    (0..rng.below(64)).map(|_| b" 0123456789.-e{}\n\"abc"[rng.below(21)]).collect();
-                bytes.splice(i..i, junk);
-            }
-        }
+        let span = if rng.below(2) == 0 { 2000 } else { good.len() };
+        let bytes = corrupt(&mut rng, &good, span, b" 0123456789.-e{}\n\"abc");
         let read = std::panic::catch_unwind(|| -> Result<usize, String> {
             let (_, trials) = dataset::mine::unbundle("my-falls.zip", &bytes).map_err(|e| e.to_string())?;
             for (t, b) in &trials {

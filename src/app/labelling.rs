@@ -220,17 +220,9 @@ async fn remove(id: &str) -> Result<(), String> {
 }
 
 /// The words of a saved fall, as a preset's fragment writes them (`impact=torso.push&...`).
+/// (A saved fall's words were checked when it was read or made: empty only if they were not.)
 pub fn words_of(o: &Ontology, entry: &TrialEntry) -> String {
-    o.phases
-        .iter()
-        .map(|p| {
-            let m = entry.labels.get(&p.name);
-            let v: Vec<&str> =
-                p.groups.iter().filter_map(|g| m.and_then(|m| m.get(&g.name)).map(String::as_str)).collect();
-            format!("{}={}", p.name, v.join("."))
-        })
-        .collect::<Vec<_>>()
-        .join("&")
+    crate::dataset::entry_labels(o, entry).map(|l| o.describe(&l)).unwrap_or_default()
 }
 
 impl FallgenApp {
@@ -245,25 +237,9 @@ impl FallgenApp {
         if !labellable(&self.clip) || !l.is_for(&self.clip) {
             return None;
         }
-        let words = l
-            .ontology
-            .phases
-            .iter()
-            .enumerate()
-            .map(|(p, phase)| {
-                let v: Vec<&str> = phase
-                    .groups
-                    .iter()
-                    .enumerate()
-                    .map(|(g, group)| group.values[l.words[p][g].min(group.values.len() - 1)].name.as_str())
-                    .collect();
-                format!("{}={}", phase.name, v.join("."))
-            })
-            .collect::<Vec<_>>()
-            .join("&");
         Some(super::state::LabellingState {
             marks: l.marks.clone(),
-            words,
+            words: l.ontology.describe(&crate::score::ontology::LabelSet { choices: l.words.clone() }),
             missing: l.phases(&self.clip).err(),
             editing: l.editing.clone(),
         })
