@@ -155,6 +155,8 @@ describe('labelling your own fall into my falls', () => {
     assert.deepEqual(l.myFalls.map((f) => f.id), [over.id, beside.id]);
     await page.evaluate((id) => fallgen.deleteFall(id), over.id);
     await until(page, () => fallgen.state().myFalls.length === 1, null, 'the slow one deleted');
+    // The store's delete is asynchronous: reloading before it commits would race it.
+    await until(page, () => fallgenFalls.all().then((r) => r.length === 1), null, 'the store holding one fall');
     // After a reload only that one is there: the first (saved over) and the slow one (deleted)
     // are gone from the store too.
     await page.reload();
@@ -198,6 +200,7 @@ print(json.dumps({"names": z.namelist(), "manifest": m, "poses": list(d["poses"]
   it('deleting a saved fall takes it out of the list and of the store', async () => {
     await page.evaluate((id) => fallgen.deleteFall(id), saved.id);
     await until(page, () => fallgen.state().myFalls.length === 0, null, 'the list emptied');
+    await until(page, () => fallgenFalls.all().then((r) => r.length === 0), null, 'the store emptied');
     await page.reload();
     await until(page, () => fallgen.state().myFallsLoaded, null, 'my falls after the reload', 120000);
     assert.deepEqual((await page.evaluate(() => fallgen.state())).myFalls, []);
