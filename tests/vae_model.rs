@@ -65,6 +65,7 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         spectrum_weight: 0.5,
         critic_weight: 0.0,
         critic: None,
+        critic_ensemble: Vec::new(),
         checkpoint_every: 0,
         seed: 3,
         augment: false,
@@ -80,7 +81,7 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         true,
         &device,
         &|_, _| None,
-        Extras { skin: Some(&skin), critic: None },
+        Extras { skin: Some(&skin), critics: &[] },
         hooks,
     );
     assert!(

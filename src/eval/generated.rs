@@ -17,6 +17,11 @@ pub struct GeneratedCheck {
     pub raw_worst: f32,
     /// Per label signature: (falls that pass, falls asked for the value).
     pub signatures: BTreeMap<String, (usize, usize)>,
+    /// Per critic given, per head ("impact.location", ...): (phases it reads as asked, phases
+    /// read). A diagnostic of what the label loss learnt: the critic a model trained against
+    /// beside one it never saw (another seed) says whether the falls read as their words to
+    /// such a network or only to the one they were pushed towards.
+    pub critic_reads: Vec<BTreeMap<String, (usize, usize)>>,
     /// The stride through the combinations used (`every`, raised until it shares no factor
     /// with any group's size: a stride of 4 would ask every fall for the first of 4 locations).
     pub every: usize,
@@ -31,6 +36,7 @@ pub fn check(
     seeds: u64,
     every: usize,
     temperature: f32,
+    critics: &[&crate::vae::critic::Critic],
 ) -> GeneratedCheck {
     let o = &w.meta.ontology;
     let device = burn::prelude::Device::flex();
@@ -53,6 +59,7 @@ pub fn check(
         raw_below: 0,
         raw_worst: 0.0,
         signatures: BTreeMap::new(),
+        critic_reads: vec![BTreeMap::new(); critics.len()],
         every,
     };
     let bodies: Vec<(&BodyKind, &Body)> = bodies.iter().collect();
@@ -65,7 +72,31 @@ pub fn check(
         }
         for seed in 1..=seeds {
             let seeds: Vec<u64> = (0..o.phases.len() as u64).map(|p| seed * 1000 + p).collect();
-            let raw = crate::vae::inference::generate_fall(w, &l, &seeds, &[], temperature, &device);
+            let (requests, lengths) = crate::vae::inference::requests(&w.meta, &l, &seeds, &[]);
+            let phases = crate::vae::inference::generate(
+                &w.model,
+                &requests,
+                w.meta.start_frame,
+                temperature,
+                !w.meta.baseline,
+                &device,
+            );
+            let raw = crate::vae::inference::assemble(&w.meta, &l, &phases, &lengths);
+            if !w.meta.baseline {
+                for (critic, reads) in critics.iter().zip(&mut c.critic_reads) {
+                    let mut initial = w.meta.start_frame;
+                    for (p, frames) in phases.iter().enumerate() {
+                        let r = crate::vae::inference::read_phase(critic, p, frames, &initial, &l.choices[p], &device);
+                        for (g, (asked, read)) in r.asked.iter().zip(&r.read).enumerate() {
+                            let head = format!("{}.{}", o.phases[p].name, o.phases[p].groups[g].name);
+                            let e = reads.entry(head).or_default();
+                            e.0 += usize::from(asked == read);
+                            e.1 += 1;
+                        }
+                        initial = *frames.last().unwrap_or(&initial);
+                    }
+                }
+            }
             // Alternate the bodies, so each sees half of the combinations.
             let (kind, body) = bodies[(n / every + seed as usize) % bodies.len()];
             let deepest = crate::vae::inference::floor_depths(&raw, body).into_iter().fold(0.0, f32::max);

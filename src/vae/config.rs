@@ -154,6 +154,10 @@ pub struct TrainSettings {
     /// The critic's weights (path without extension), needed when `critic_weight` > 0.
     #[serde(default)]
     pub critic: Option<String>,
+    /// Further critics (the same network trained on other seeds): the label loss is the mean
+    /// over `critic` and these.
+    #[serde(default)]
+    pub critic_ensemble: Vec<String>,
     /// Epochs between checkpoints (0: none).
     #[serde(default)]
     pub checkpoint_every: usize,

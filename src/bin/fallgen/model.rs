@@ -97,6 +97,10 @@ pub enum Command {
         every: usize,
         #[arg(long, default_value_t = 1.0)]
         temperature: f32,
+        /// Critics (paths without extension, repeatable) whose reading of each generated phase
+        /// is reported per head: the one the model trained against beside others.
+        #[arg(long = "critic")]
+        critics: Vec<PathBuf>,
         /// The real trials' signature rates are read from here.
         #[command(flatten)]
         data: Data,
@@ -241,10 +245,16 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 &out,
             )?;
         }
-        Command::GenerateCheck { weights, seeds, every, temperature, data } => {
+        Command::GenerateCheck { weights, seeds, every, temperature, critics, data } => {
             let w = args::weights(&weights)?;
             let bodies = data.bodies.load_all()?;
-            let c = fallgen::eval::generated::check(&w, &bodies, seeds, every, temperature);
+            let device = burn::prelude::Device::flex();
+            let critic_weights = critics
+                .iter()
+                .map(|p| fallgen::vae::critic::CriticWeights::read(p, &device))
+                .collect::<Result<Vec<_>, _>>()?;
+            let models: Vec<&fallgen::vae::critic::Critic> = critic_weights.iter().map(|c| &c.model).collect();
+            let c = fallgen::eval::generated::check(&w, &bodies, seeds, every, temperature, &models);
             if c.every != every.max(1) {
                 say!(
                     "--every {every} raised to {}: a stride that shares a factor with a group's size asks only some of its values",
@@ -280,6 +290,13 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 shares.len(),
                 shares.iter().sum::<f32>() / shares.len().max(1) as f32
             );
+            for (path, reads) in critics.iter().zip(&c.critic_reads) {
+                let heads: Vec<String> = reads
+                    .iter()
+                    .map(|(h, (ok, n))| format!("{h} {:.2}", *ok as f32 / (*n).max(1) as f32))
+                    .collect();
+                say!("read as asked by the critic {}: {}", path.display(), heads.join(", "));
+            }
             if !c.failed.is_empty() {
                 anyhow::bail!("{}", c.failed.into_iter().take(20).collect::<Vec<_>>().join("\n"));
             }

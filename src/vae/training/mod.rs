@@ -68,7 +68,8 @@ pub struct Losses {
 #[derive(Clone, Copy)]
 pub struct Extras<'a> {
     pub skin: Option<&'a super::kinematics::SkinSample>,
-    pub critic: Option<&'a super::critic::Critic>,
+    /// The critics the label loss reads (none: no label loss); its value is their mean.
+    pub critics: &'a [super::critic::Critic],
 }
 
 /// Orthonormal DFT bases [B, K, T] (cosine, sine) for K = T/2 + 1 bins.
@@ -104,7 +105,7 @@ fn velocity_spectrum(pos: Tensor<4>, valid: Tensor<2>, bases: &(Tensor<3>, Tenso
 /// Reconstructs a batch through one phase's pair and scores it. `rng` draws the latent noise.
 pub fn batch_loss(
     phase: &super::model::PhaseVae,
-    critic: Option<&super::critic::PhaseCritic>,
+    critics: &[&super::critic::PhaseCritic],
     b: &Batch,
     cfg: &TrainSettings,
     uses_initial: bool,
@@ -198,24 +199,29 @@ pub fn batch_loss(
         }
     }
     let mut critic_loss = 0.0;
-    if let (Some(critic), true) = (critic, cfg.critic_weight > 0.0) {
+    if !critics.is_empty() && cfg.critic_weight > 0.0 {
         // Falls drawn from the prior, as generation draws them, should read as their labels
-        // to the critic (frozen: only the decoder learns from this term).
+        // to the critics (frozen: only the decoder learns from this term). Several critics of
+        // other seeds leave less to exploit in any one of them (`generate-check --critic`
+        // reads a model's falls with a critic it never trained against).
         let [bb, d] = latent.mu.dims();
         let eps: Vec<f32> = (0..bb * d).map(|_| rng.gauss()).collect();
         let z = Tensor::<2>::from_data(TensorData::new(eps, [bb, d]), &b.frames.device());
         let sampled = phase.decoder.decode(z, &b.labels, initial, b.pad.clone());
         let ce = nn::loss::CrossEntropyLossConfig::new().init(&b.frames.device());
         let mut acc: Option<Tensor<1>> = None;
-        for (g, l) in critic.logits(sampled, b.pad.clone()).into_iter().enumerate() {
-            let target = b.labels.clone().slice(s![.., g..g + 1]).reshape([bb]);
-            let term = ce.forward(l, target);
-            acc = Some(match acc {
-                Some(a) => a + term,
-                None => term,
-            });
+        for critic in critics {
+            for (g, l) in critic.logits(sampled.clone(), b.pad.clone()).into_iter().enumerate() {
+                let target = b.labels.clone().slice(s![.., g..g + 1]).reshape([bb]);
+                let term = ce.forward(l, target);
+                acc = Some(match acc {
+                    Some(a) => a + term,
+                    None => term,
+                });
+            }
         }
         if let Some(c) = acc {
+            let c = c.div_scalar(critics.len() as f32);
             critic_loss = c.clone().into_scalar();
             total = total + c.mul_scalar(cfg.critic_weight);
         }
@@ -329,7 +335,7 @@ pub fn train(
                 let tx = tx.clone();
                 let samples = &phases[p];
                 let epochs = epochs.clone();
-                let critic = extras.critic.map(|c| &c.phases[p]);
+                let critic: Vec<&super::critic::PhaseCritic> = extras.critics.iter().map(|c| &c.phases[p]).collect();
                 let skin = extras.skin;
                 scope.spawn(move || {
                     let mut optim = AdamConfig::new().with_epsilon(1e-8).init();
@@ -350,7 +356,7 @@ pub fn train(
                                 .collect();
                             let refs: Vec<&PhaseSample> = owned.iter().collect();
                             let b = batch(&refs, device);
-                            let losses = batch_loss(&pair, critic, &b, cfg, uses_initial, skin, &mut rng);
+                            let losses = batch_loss(&pair, &critic, &b, cfg, uses_initial, skin, &mut rng);
                             let grads = GradientsParams::from_grads(losses.total.backward(), &pair);
                             pair = optim.step(lr, pair, grads);
                             sums.add(&losses);
@@ -436,7 +442,7 @@ pub fn profile(
     steps: usize,
 ) -> Vec<(&'static str, f64)> {
     let mut pair = model.phases.into_iter().nth(p).expect("the phase exists");
-    let critic = extras.critic.map(|c| &c.phases[p]);
+    let critic: Vec<&super::critic::PhaseCritic> = extras.critics.iter().map(|c| &c.phases[p]).collect();
     let mut optim = AdamConfig::new().with_epsilon(1e-8).init();
     let mut rng = Rng::new(cfg.seed).fork("profile");
     let mut t = [0.0f64; 7];
@@ -457,7 +463,7 @@ pub fn profile(
         let b = batch(&refs, device);
         let bt = ms(s);
         let s = std::time::Instant::now();
-        let losses = batch_loss(&pair, critic, &b, cfg, uses_initial, extras.skin, &mut rng);
+        let losses = batch_loss(&pair, &critic, &b, cfg, uses_initial, extras.skin, &mut rng);
         let f = ms(s);
         let s = std::time::Instant::now();
         let grads = GradientsParams::from_grads(losses.total.backward(), &pair);
@@ -466,10 +472,10 @@ pub fn profile(
         pair = optim.step(cfg.learning_rate, pair, grads);
         let o = ms(s);
         let s = std::time::Instant::now();
-        let _ = batch_loss(&pair, critic, &b, &no_critic, uses_initial, extras.skin, &mut rng);
+        let _ = batch_loss(&pair, &critic, &b, &no_critic, uses_initial, extras.skin, &mut rng);
         let fc = ms(s);
         let s = std::time::Instant::now();
-        let _ = batch_loss(&pair, critic, &b, &no_spectrum, uses_initial, extras.skin, &mut rng);
+        let _ = batch_loss(&pair, &critic, &b, &no_spectrum, uses_initial, extras.skin, &mut rng);
         let fs = ms(s);
         // The first step warms caches and allocators: left out.
         if step > 0 {

@@ -116,10 +116,16 @@ impl<'a> Run<'a> {
         Ok(Run { config_name, file, out: out.to_path_buf(), baseline, split, bodies, device, meta })
     }
 
-    /// The critic the label loss reads, when the config asks for one.
-    fn critic(&self) -> Result<Option<crate::vae::critic::Critic>, VaeError> {
-        match (&self.file.train.critic, self.file.train.critic_weight > 0.0) {
-            (Some(path), true) => {
+    /// The critics the label loss reads, when the config asks for them.
+    fn critics(&self) -> Result<Vec<crate::vae::critic::Critic>, VaeError> {
+        let t = &self.file.train;
+        if t.critic_weight <= 0.0 {
+            return Ok(Vec::new());
+        }
+        t.critic
+            .iter()
+            .chain(&t.critic_ensemble)
+            .map(|path| {
                 let c = crate::vae::critic::CriticWeights::read(Path::new(path), &self.device)?;
                 if c.meta.groups != self.meta.groups {
                     return Err(VaeError::Groups {
@@ -128,10 +134,9 @@ impl<'a> Run<'a> {
                         expected: self.meta.groups.clone(),
                     });
                 }
-                Ok(Some(c.model.no_grad()))
-            }
-            _ => Ok(None),
-        }
+                Ok(c.model.no_grad())
+            })
+            .collect()
     }
 
     fn augmenter(&self) -> crate::vae::augment::Augmenter<'_> {
@@ -197,7 +202,7 @@ impl<'a> Run<'a> {
         let augmenter = self.augmenter();
         let augment = |s: &data::PhaseSample, r: &mut crate::rng::Rng| augmenter.augment(s, r);
         let skin = self.skin();
-        let critic = self.critic()?;
+        let critics = self.critics()?;
         let steps_per_epoch: usize =
             self.split.train.iter().map(|p| p.len().div_ceil(self.file.train.batch.max(1))).sum();
         let epochs = self.file.train.epochs;
@@ -212,7 +217,7 @@ impl<'a> Run<'a> {
             !self.baseline,
             &self.device,
             &augment,
-            Extras { skin: Some(&skin), critic: critic.as_ref() },
+            Extras { skin: Some(&skin), critics: &critics },
             Hooks {
                 first_epoch,
                 progress: &mut |row| {
@@ -261,7 +266,7 @@ impl<'a> Run<'a> {
         let augmenter = self.augmenter();
         let augment = |s: &data::PhaseSample, r: &mut crate::rng::Rng| augmenter.augment(s, r);
         let skin = self.skin();
-        let critic = self.critic()?;
+        let critics = self.critics()?;
         let phase = self.split.train.len().min(2) - 1;
         let started = std::time::Instant::now();
         let steps = steps.max(2);
@@ -273,7 +278,7 @@ impl<'a> Run<'a> {
             !self.baseline,
             &self.device,
             &augment,
-            Extras { skin: Some(&skin), critic: critic.as_ref() },
+            Extras { skin: Some(&skin), critics: &critics },
             steps,
         );
         Ok(Profile {
