@@ -22,7 +22,7 @@ impl FallgenApp {
         self.wanted = Some(kind);
         if !self.loading.contains(&kind) {
             self.loading.push(kind);
-            loader::load_body(kind, self.inbox.clone(), ctx.clone());
+            loader::load_body(kind, self.inbox.clone(), ctx.clone().into());
         }
     }
 

@@ -107,14 +107,77 @@ pub(super) fn deliver(inbox: &Inbox, ctx: &egui::Context, a: Arrival) {
     ctx.request_repaint();
 }
 
-pub fn load_body(kind: BodyKind, inbox: Inbox, ctx: egui::Context) {
+/// Who is asked to repaint when a load started by [`load_body`] or [`load_weights`] lands: the
+/// app's context, or for the loads started before eframe ([`start_early`]) a slot the app
+/// fills as it starts.
+#[derive(Clone, Default)]
+pub struct Wake(Rc<RefCell<Option<egui::Context>>>);
+
+impl From<egui::Context> for Wake {
+    fn from(ctx: egui::Context) -> Wake {
+        Wake(Rc::new(RefCell::new(Some(ctx))))
+    }
+}
+
+impl Wake {
+    fn deliver(&self, inbox: &Inbox, a: Arrival) {
+        inbox.borrow_mut().push(a);
+        if let Some(ctx) = self.0.borrow().as_ref() {
+            ctx.request_repaint();
+        }
+    }
+}
+
+/// The loads the page starts before eframe: on a software WebGL2 renderer eframe's start takes
+/// half a second (the context and egui's shaders), and the body and the model can be read in it,
+/// so that the first frame already has what the first fall needs.
+pub struct Early {
+    pub inbox: Inbox,
+    wake: Wake,
+    /// The body asked for, and whether the shipped model was (a link to a kept model loads
+    /// that one instead, once the app is up).
+    pub body: BodyKind,
+    pub weights: bool,
+}
+
+impl Early {
+    /// The app is up: what lands from now on asks it to repaint (and what landed already is
+    /// read in its first frame).
+    pub fn attach(&self, ctx: &egui::Context) {
+        *self.wake.0.borrow_mut() = Some(ctx.clone());
+    }
+}
+
+thread_local! {
+    static EARLY: RefCell<Option<Early>> = const { RefCell::new(None) };
+}
+
+/// Starts loading `body` and, when `weights`, the shipped model and critic, for the app that
+/// [`take_early`] hands them to.
+pub fn start_early(body: BodyKind, weights: bool) {
+    let (inbox, wake) = (Inbox::default(), Wake::default());
+    load_body(body, inbox.clone(), wake.clone());
+    if weights {
+        load_weights(inbox.clone(), wake.clone());
+    }
+    EARLY.with(|e| *e.borrow_mut() = Some(Early { inbox, wake, body, weights }));
+}
+
+/// The loads [`start_early`] started, once.
+pub fn take_early() -> Option<Early> {
+    EARLY.with(|e| e.borrow_mut().take())
+}
+
+pub fn load_body(kind: BodyKind, inbox: Inbox, wake: Wake) {
     wasm_bindgen_futures::spawn_local(async move {
         let url = body_url(kind);
         let result = match fetch_bytes(&url).await {
             Ok(bytes) => Body::from_glb(&url, &bytes).map_err(LoadError::from),
             Err(e) => Err(e),
         };
-        deliver(&inbox, &ctx, Arrival::Body(kind, Box::new(result)));
+        // Read (the app takes it in its next frame: the `body` mark).
+        super::generator::mark("body-read");
+        wake.deliver(&inbox, Arrival::Body(kind, Box::new(result)));
     });
 }
 
@@ -165,18 +228,19 @@ async fn fetch_model<T>(fetch: PairFetch, read: ReadPair<T>) -> Result<T, LoadEr
 /// The model, then the critic: all four files asked for at once (index.html preloads the
 /// model's), the critic read only after the model is in, so the first fall does not wait
 /// for it.
-pub fn load_weights(inbox: Inbox, ctx: egui::Context) {
+pub fn load_weights(inbox: Inbox, wake: Wake) {
     let model = PairFetch::start(APP_MODEL);
     let critic = PairFetch::start(CRITIC);
     wasm_bindgen_futures::spawn_local(async move {
         let result = fetch_model(model, crate::vae::weights::Weights::from_bytes).await;
         let ok = result.is_ok();
-        deliver(&inbox, &ctx, Arrival::Weights(Box::new(result)));
+        super::generator::mark("model-read");
+        wake.deliver(&inbox, Arrival::Weights(Box::new(result)));
         if !ok {
             return;
         }
         let critic = fetch_model(critic, crate::vae::critic::CriticWeights::from_bytes).await;
-        deliver(&inbox, &ctx, Arrival::Critic(Box::new(critic)));
+        wake.deliver(&inbox, Arrival::Critic(Box::new(critic)));
     });
 }
 

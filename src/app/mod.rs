@@ -287,6 +287,11 @@ impl FallgenApp {
             link_notices.clear();
             hash.clone()
         });
+        // What the page began loading before eframe started (`page::start`).
+        let early = loader::take_early();
+        if let Some(e) = &early {
+            e.attach(&cc.egui_ctx);
+        }
         let mut app = FallgenApp {
             clip: crate::motion::demo::demo_clip(),
             playback: Playback::default(),
@@ -294,8 +299,8 @@ impl FallgenApp {
             body: BodyKind::Male,
             wanted: Some(BodyKind::Male),
             bodies: HashMap::new(),
-            loading: Vec::new(),
-            inbox: Default::default(),
+            loading: early.iter().map(|e| e.body).collect(),
+            inbox: early.as_ref().map(|e| e.inbox.clone()).unwrap_or_default(),
             manifest: None,
             fetching: None,
             notices: Vec::new(),
@@ -360,7 +365,8 @@ impl FallgenApp {
         app.request_body(preset.body, &cc.egui_ctx);
         match app.preset.model.clone() {
             Some(id) => models::load_kept(id, app.inbox.clone(), cc.egui_ctx.clone()),
-            None => loader::load_weights(app.inbox.clone(), cc.egui_ctx.clone()),
+            None if early.as_ref().is_some_and(|e| e.weights) => {}
+            None => loader::load_weights(app.inbox.clone(), cc.egui_ctx.clone().into()),
         }
         page::install_hash_listener();
         app.publish_backend();

@@ -166,6 +166,18 @@ pub fn start() {
     // Before eframe's runner, which chains whatever hook is set when it starts.
     std::panic::set_hook(Box::new(on_panic));
     let _ = eframe::WebLogger::init(log::LevelFilter::Warn);
+    // The body and the model the link asks for are read while eframe starts (the app takes
+    // them over: `loader::take_early`).
+    {
+        let o = crate::score::ontology::Ontology::falls();
+        let (preset, _) = crate::score::preset::Preset::parse_over(
+            &crate::score::preset::Preset::default_for(&o),
+            &o,
+            &crate::score::preset::Limits::default(),
+            &location_hash(),
+        );
+        super::loader::start_early(preset.body, preset.model.is_none());
+    }
     wasm_bindgen_futures::spawn_local(async {
         let canvas = web_sys::window()
             .and_then(|w| w.document())

@@ -22,6 +22,9 @@ pub struct GeneratedCheck {
     /// beside one it never saw (another seed) says whether the falls read as their words to
     /// such a network or only to the one they were pushed towards.
     pub critic_reads: Vec<BTreeMap<String, (usize, usize)>>,
+    /// The settled falls' plausibility (jerk, ending lying still, joint limits, foot slide):
+    /// signatures alone would choose a model that shakes by jittering everywhere.
+    pub plausibility: super::plausibility::PlausibilitySummary,
     /// The stride through the combinations used (`every`, raised until it shares no factor
     /// with any group's size: a stride of 4 would ask every fall for the first of 4 locations).
     pub every: usize,
@@ -60,8 +63,12 @@ pub fn check(
         raw_worst: 0.0,
         signatures: BTreeMap::new(),
         critic_reads: vec![BTreeMap::new(); critics.len()],
+        plausibility: Default::default(),
         every,
     };
+    let capsules: BTreeMap<BodyKind, crate::motion::contact::Capsules> =
+        bodies.iter().map(|(k, b)| (*k, crate::motion::contact::Capsules::fit(b))).collect();
+    let mut measured = Vec::new();
     let bodies: Vec<(&BodyKind, &Body)> = bodies.iter().collect();
     for n in (0..total).step_by(every) {
         let mut l = o.default_labels();
@@ -105,6 +112,7 @@ pub fn check(
             }
             c.raw_worst = c.raw_worst.max(deepest);
             let clip = crate::vae::inference::settle(&raw, body);
+            measured.push(super::plausibility::measure(&clip, body, &capsules[kind]));
             for (k, v) in super::signature_rates(std::iter::once((&clip, body))) {
                 let e = c.signatures.entry(k).or_default();
                 e.0 += usize::from(v >= 1.0);
@@ -122,5 +130,26 @@ pub fn check(
             }
         }
     }
+    c.plausibility = super::plausibility::summarise(&measured);
     c
+}
+
+/// The same plausibility measures on the dataset's training trials at `fps` (the held-out
+/// trials are the evaluation's, so a model is not chosen by them).
+pub fn training_plausibility(
+    o: &crate::score::ontology::Ontology,
+    dir: &std::path::Path,
+    bodies: &BTreeMap<BodyKind, Body>,
+    fps: f32,
+) -> Result<super::plausibility::PlausibilitySummary, super::EvalError> {
+    let m = crate::dataset::read_manifest(dir)?;
+    let capsules: BTreeMap<BodyKind, crate::motion::contact::Capsules> =
+        bodies.iter().map(|(k, b)| (*k, crate::motion::contact::Capsules::fit(b))).collect();
+    let mut measured = Vec::new();
+    for t in m.trials.iter().filter(|t| !crate::vae::data::held_out(&t.trial)) {
+        let clip = crate::dataset::load_trial(o, dir, t)?.resample(fps);
+        let (Some(body), Some(caps)) = (bodies.get(&t.body), capsules.get(&t.body)) else { continue };
+        measured.push(super::plausibility::measure(&clip, body, caps));
+    }
+    Ok(super::plausibility::summarise(&measured))
 }

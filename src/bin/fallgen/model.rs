@@ -290,6 +290,22 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 shares.len(),
                 shares.iter().sum::<f32>() / shares.len().max(1) as f32
             );
+            let data_p =
+                fallgen::eval::generated::training_plausibility(&w.meta.ontology, data.dir(), &bodies, w.meta.fps)
+                    .unwrap_or_default();
+            let (g, r) = (&c.plausibility, &data_p);
+            say!(
+                "plausibility (the training trials at {} fps beside): jerk {:.1} m/s^3 ({:.1}), ending lying still {:.2} ({:.2}), frames beyond joint limits {:.3} ({:.3}), foot slide {:.3} m/s ({:.3})",
+                w.meta.fps,
+                g.jerk,
+                r.jerk,
+                g.ends_lying_still,
+                r.ends_lying_still,
+                g.limit_frames,
+                r.limit_frames,
+                g.foot_slide,
+                r.foot_slide
+            );
             for (path, reads) in critics.iter().zip(&c.critic_reads) {
                 let heads: Vec<String> = reads
                     .iter()
