@@ -51,6 +51,7 @@ fn every_variant_generates_a_spread_of_combinations_cleanly() {
         ("concat-critic-band", false),
         ("concat-critic-alone", false),
         ("concat-critic-full-band", false),
+        ("concat-critic-ensemble", false),
         ("add", false),
         ("baseline", true),
     ] {
@@ -223,9 +224,15 @@ fn half_precision_decoders_generate_within_tolerance_of_f32() {
     let device = Device::flex();
     let o = Ontology::falls();
     let rest = RestSkeleton::reference();
-    for name in
-        ["concat", "add", "baseline", "concat-critic", "concat-critic-alone", "concat-critic-full-band"]
-    {
+    for name in [
+        "concat",
+        "add",
+        "baseline",
+        "concat-critic",
+        "concat-critic-alone",
+        "concat-critic-full-band",
+        "concat-critic-ensemble",
+    ] {
         let half = read(name);
         let bin = std::fs::read(with_ext(&root().join("weights").join(name), "bin")).unwrap();
         let floats: u64 = half.meta.settings.model.decoder_weights_at_least(half.meta.groups.len());

@@ -12,11 +12,11 @@ use crate::vae::weights::{Weights, read_checkpoint, with_ext};
 
 /// The table's models: its row name, the weights' name, and whether it gets the diagnostic
 /// rows (temperature 0 and 0.5, reconstruction, best of k).
-pub const TABLE: [(&str, &str, bool); 8] = [
+pub const TABLE: [(&str, &str, bool); 10] = [
     ("ACTOR baseline", "baseline", false),
     ("Ours (addition)", "add", false),
     ("Ours (concatenation)", "concat", false),
-    ("Ours (concatenation), critic and spectrum terms", "concat-critic", true),
+    ("Ours (concatenation), critic and spectrum terms", "concat-critic", false),
     // Ablations of concat-critic (configs/concat-switches*.toml): its decoder alone, and with
     // a KL ten times weaker.
     ("Ours (concatenation), decoder switches alone", "concat-switches", false),
@@ -26,7 +26,12 @@ pub const TABLE: [(&str, &str, bool); 8] = [
     ("Ours (concatenation), critic and spectrum terms, Burn's time table", "concat-critic-band", false),
     // The first concatenation model with the critic's label loss alone
     // (configs/concat-critic-alone.toml): what the critic term does without the rest.
-    ("Ours (concatenation), critic term alone", "concat-critic-alone", false),
+    // The page's model: the diagnostic rows (temperatures, best of k, reconstruction) are its.
+    ("Ours (concatenation), critic term alone", "concat-critic-alone", true),
+    // It with the full-band time table (configs/concat-critic-full-band.toml): its shakes.
+    ("Ours (concatenation), critic term alone, full-band time table", "concat-critic-full-band", false),
+    // It with three critics of different seeds in the label loss (configs/concat-critic-ensemble.toml).
+    ("Ours (concatenation), critic term with three critics", "concat-critic-ensemble", false),
 ];
 
 /// One model of the table with every seed found.

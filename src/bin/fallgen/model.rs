@@ -253,7 +253,8 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 .iter()
                 .map(|p| fallgen::vae::critic::CriticWeights::read(p, &device))
                 .collect::<Result<Vec<_>, _>>()?;
-            let models: Vec<&fallgen::vae::critic::Critic> = critic_weights.iter().map(|c| &c.model).collect();
+            let models: Vec<&fallgen::vae::critic::Critic> =
+                critic_weights.iter().map(|c| &c.model).collect();
             let c = fallgen::eval::generated::check(&w, &bodies, seeds, every, temperature, &models);
             if c.every != every.max(1) {
                 say!(
@@ -290,9 +291,13 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 shares.len(),
                 shares.iter().sum::<f32>() / shares.len().max(1) as f32
             );
-            let data_p =
-                fallgen::eval::generated::training_plausibility(&w.meta.ontology, data.dir(), &bodies, w.meta.fps)
-                    .unwrap_or_default();
+            let data_p = fallgen::eval::generated::training_plausibility(
+                &w.meta.ontology,
+                data.dir(),
+                &bodies,
+                w.meta.fps,
+            )
+            .unwrap_or_default();
             let (g, r) = (&c.plausibility, &data_p);
             say!(
                 "plausibility (the training trials at {} fps beside): jerk {:.1} m/s^3 ({:.1}), ending lying still {:.2} ({:.2}), frames beyond joint limits {:.3} ({:.3}), foot slide {:.3} m/s ({:.3})",
