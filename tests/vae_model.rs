@@ -175,3 +175,38 @@ fn corrupt_weights_are_an_error_not_a_panic() {
     let record = ModuleRecord::from_bytes(Bytes::from_bytes_vec(bytes)).unwrap();
     assert!(cfg.init_decoders(&plain).try_load_record(record).is_err());
 }
+
+/// The label loss with several critics is the mean of what each alone gives (the same batch,
+/// the same latent draws), so a config's critic weight means the same with one or three.
+#[test]
+fn the_label_loss_is_the_mean_over_its_critics() {
+    use fallgen::vae::critic::CriticConfig;
+    use fallgen::vae::training::{batch, batch_loss};
+    let o = Ontology::falls();
+    let phases = samples(&o, 3);
+    let device = Device::flex();
+    device.seed(4);
+    let model = tiny(&o, Combine::Concat).init(&device);
+    let groups = VaeConfig::groups_for(&o, false);
+    let critic = |seed: u64| {
+        device.seed(seed);
+        CriticConfig::new(groups.clone()).with_channels(8).init(&device)
+    };
+    let (a, b) = (critic(5), critic(6));
+    let text = include_str!("../configs/concat-critic-alone.toml");
+    let mut settings =
+        fallgen::vae::config::TrainFile::from_toml("concat-critic-alone.toml", text).unwrap().train;
+    settings.critic_weight = 1.0;
+    let p = 1;
+    let samples: Vec<&PhaseSample> = phases[p].iter().collect();
+    let b_ = batch(&samples, &device);
+    let loss = |critics: &[&fallgen::vae::critic::Critic]| {
+        let phase: Vec<_> = critics.iter().map(|c| &c.phases[p]).collect();
+        let mut rng = fallgen::rng::Rng::new(9);
+        batch_loss(&model.phases[p], &phase, &b_, &settings, true, None, &mut rng).critic
+    };
+    let (la, lb, both) = (loss(&[&a]), loss(&[&b]), loss(&[&a, &b]));
+    assert!(la > 0.0 && lb > 0.0 && (la - lb).abs() > 1e-4, "two critics that read alike: {la} {lb}");
+    assert!((both - (la + lb) / 2.0).abs() < 1e-4 * la.max(lb), "{both} is not the mean of {la} and {lb}");
+    assert_eq!(loss(&[]), 0.0);
+}
