@@ -26,6 +26,17 @@ impl FallgenApp {
         }
     }
 
+    /// Reads the shipped critic, if it is still waiting to be read and the model it reads for
+    /// is in (a critic that lands before a model has nothing to read).
+    pub(super) fn read_critic(&mut self) {
+        if self.generator.is_none() {
+            return;
+        }
+        if let Some(c) = self.pending_critic.take() {
+            c.read(self.inbox.clone(), self.egui_ctx.clone().into());
+        }
+    }
+
     pub(super) fn receive(&mut self) {
         let arrived: Vec<_> = self.inbox.borrow_mut().drain(..).collect();
         for a in arrived {
@@ -76,7 +87,8 @@ impl FallgenApp {
                         generator::mark("model");
                         self.install_model(w, None);
                         // The loader sends the critic after the model, so it is on its way.
-                        if self.preset.pick > 1 {
+                        if self.preset.pick > 1 && self.pending_critic.is_some() {
+                            self.read_critic();
                             self.run_awaits_critic = true;
                         } else {
                             self.after_model_arrived();

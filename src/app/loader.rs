@@ -138,6 +138,8 @@ pub struct Early {
     /// that one instead, once the app is up).
     pub body: BodyKind,
     pub weights: bool,
+    /// The critic, once the shipped model was asked for.
+    pub critic: Option<PendingCritic>,
 }
 
 impl Early {
@@ -157,10 +159,8 @@ thread_local! {
 pub fn start_early(body: BodyKind, weights: bool) {
     let (inbox, wake) = (Inbox::default(), Wake::default());
     load_body(body, inbox.clone(), wake.clone());
-    if weights {
-        load_weights(inbox.clone(), wake.clone());
-    }
-    EARLY.with(|e| *e.borrow_mut() = Some(Early { inbox, wake, body, weights }));
+    let critic = weights.then(|| load_weights(inbox.clone(), wake.clone()));
+    EARLY.with(|e| *e.borrow_mut() = Some(Early { inbox, wake, body, weights, critic }));
 }
 
 /// The loads [`start_early`] started, once.
@@ -225,23 +225,51 @@ async fn fetch_model<T>(fetch: PairFetch, read: ReadPair<T>) -> Result<T, LoadEr
     Ok(read(&f.json_name, &f.json, &f.bin_name, f.bin, &burn::prelude::Device::flex())?)
 }
 
-/// The model, then the critic: all four files asked for at once (index.html preloads the
-/// model's), the critic read only after the model is in, so the first fall does not wait
-/// for it.
-pub fn load_weights(inbox: Inbox, wake: Wake) {
+/// The model: its files and the critic's asked for at once (index.html preloads the model's);
+/// the critic is read when the app asks ([`PendingCritic::read`]), so the first fall does not
+/// wait for it.
+pub fn load_weights(inbox: Inbox, wake: Wake) -> PendingCritic {
     let model = PairFetch::start(APP_MODEL);
-    let critic = PairFetch::start(CRITIC);
+    let critic = PendingCritic(PairFetch::start(CRITIC));
     wasm_bindgen_futures::spawn_local(async move {
-        let result = fetch_model(model, crate::vae::weights::Weights::from_bytes).await;
-        let ok = result.is_ok();
-        super::generator::mark("model-read");
-        wake.deliver(&inbox, Arrival::Weights(Box::new(result)));
-        if !ok {
-            return;
-        }
-        let critic = fetch_model(critic, crate::vae::critic::CriticWeights::from_bytes).await;
-        wake.deliver(&inbox, Arrival::Critic(Box::new(critic)));
+        read_model(model, &inbox, &wake).await;
     });
+    critic
+}
+
+/// The model, then the critic once the model is in (when no first fall waits on them: the
+/// app's critic slot is only filled over a model).
+pub fn load_weights_then_critic(inbox: Inbox, wake: Wake) {
+    let model = PairFetch::start(APP_MODEL);
+    let critic = PendingCritic(PairFetch::start(CRITIC));
+    wasm_bindgen_futures::spawn_local(async move {
+        if read_model(model, &inbox, &wake).await {
+            critic.read(inbox, wake);
+        }
+    });
+}
+
+/// Reads the model and hands it to the app; whether it could be read.
+async fn read_model(model: PairFetch, inbox: &Inbox, wake: &Wake) -> bool {
+    let result = fetch_model(model, crate::vae::weights::Weights::from_bytes).await;
+    super::generator::mark("model-read");
+    let ok = result.is_ok();
+    wake.deliver(inbox, Arrival::Weights(Box::new(result)));
+    ok
+}
+
+/// The critic's pair, asked for with the model's and read when the app wants it (the model
+/// in and the first fall on screen, or at once for a score that picks the best of several
+/// candidates): reading it costs the main thread time that the first fall need not wait for.
+pub struct PendingCritic(PairFetch);
+
+impl PendingCritic {
+    pub fn read(self, inbox: Inbox, wake: Wake) {
+        wasm_bindgen_futures::spawn_local(async move {
+            let critic = fetch_model(self.0, crate::vae::critic::CriticWeights::from_bytes).await;
+            wake.deliver(&inbox, Arrival::Critic(Box::new(critic)));
+        });
+    }
 }
 
 pub fn load_trial(entry: TrialEntry, inbox: Inbox, ctx: egui::Context) {

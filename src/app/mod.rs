@@ -116,6 +116,8 @@ pub struct FallgenApp {
     /// The link's fragment, kept to be read over the ontology of the model that loads (a link
     /// that names a model of its own words).
     pending_fragment: Option<String>,
+    /// The shipped critic, asked for with the model and read once the first fall is on screen.
+    pending_critic: Option<loader::PendingCritic>,
     egui_ctx: egui::Context,
     /// Where the 3D view is on the page's canvas (x, y, width, height in canvas pixels): what
     /// a still or a recording takes.
@@ -288,7 +290,8 @@ impl FallgenApp {
             hash.clone()
         });
         // What the page began loading before eframe started (`page::start`).
-        let early = loader::take_early();
+        let mut early = loader::take_early();
+        let pending_critic = early.as_mut().and_then(|e| e.critic.take());
         if let Some(e) = &early {
             e.attach(&cc.egui_ctx);
         }
@@ -338,6 +341,7 @@ impl FallgenApp {
             variations_key: None,
             own_model: None,
             pending_fragment,
+            pending_critic,
             egui_ctx: cc.egui_ctx.clone(),
             view_px: [0.0; 4],
             inference,
@@ -366,7 +370,10 @@ impl FallgenApp {
         match app.preset.model.clone() {
             Some(id) => models::load_kept(id, app.inbox.clone(), cc.egui_ctx.clone()),
             None if early.as_ref().is_some_and(|e| e.weights) => {}
-            None => loader::load_weights(app.inbox.clone(), cc.egui_ctx.clone().into()),
+            None => {
+                app.pending_critic =
+                    Some(loader::load_weights(app.inbox.clone(), cc.egui_ctx.clone().into()));
+            }
         }
         page::install_hash_listener();
         app.publish_backend();
@@ -392,6 +399,7 @@ impl eframe::App for FallgenApp {
         // without one), so that reading them does not delay it.
         if self.first_fall_ms.is_some() || self.chosen_clip || self.model_error.is_some() {
             self.load_falls_once();
+            self.read_critic();
         }
         let ctx = ui.ctx().clone();
         self.receive();

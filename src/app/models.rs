@@ -135,7 +135,7 @@ pub fn load_kept(id: String, inbox: Inbox, ctx: egui::Context) {
         let found = matches!(result, Ok(Some(_)));
         loader::deliver(&inbox, &ctx, Arrival::KeptModel(id, Box::new(result)));
         if !found {
-            loader::load_weights(inbox, ctx.into());
+            loader::load_weights_then_critic(inbox, ctx.into());
         }
     });
 }
@@ -243,6 +243,6 @@ impl FallgenApp {
         self.own_model = None;
         self.pending_fragment = Some(self.preset.fragment(&self.ontology));
         self.generator = None;
-        loader::load_weights(self.inbox.clone(), self.egui_ctx.clone().into());
+        loader::load_weights_then_critic(self.inbox.clone(), self.egui_ctx.clone().into());
     }
 }
