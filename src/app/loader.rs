@@ -267,6 +267,7 @@ impl PendingCritic {
     pub fn read(self, inbox: Inbox, wake: Wake) {
         wasm_bindgen_futures::spawn_local(async move {
             let critic = fetch_model(self.0, crate::vae::critic::CriticWeights::from_bytes).await;
+            super::generator::mark("critic-read");
             wake.deliver(&inbox, Arrival::Critic(Box::new(critic)));
         });
     }

@@ -89,6 +89,12 @@ for (const mode of ['webgl', 'webgpu']) {
       assert.ok(s.clip.phases[0].labels.includes('location=head') && s.clip.phases[1].labels.includes('glitch=stumble'));
       assert.ok(s.preset.includes('seed=7.3.12'), s.preset);
       assert.ok(s.firstFallMs > 0);
+      // The body and the model were read before the first fall was drawn, while eframe
+      // started (`loader::start_early`), the critic only once it was on screen.
+      await until(page, () => performance.getEntriesByName('fallgen:critic-read').length > 0, null, 'the critic read');
+      const at = await page.evaluate(() => Object.fromEntries(performance.getEntriesByType('mark').map((m) => [m.name, m.startTime])));
+      for (const m of ['body-read', 'model-read']) assert.ok(at[`fallgen:${m}`] < at['fallgen:first-fall'], JSON.stringify(at));
+      assert.ok(at['fallgen:critic-read'] >= at['fallgen:first-fall'], JSON.stringify(at));
       const b = await page.evaluate(() => fallgen.backend());
       // SwiftShader is a software adapter: the model runs on the CPU either way.
       assert.equal(b.inference, 'CPU (burn-flex)');
