@@ -86,7 +86,8 @@ impl FallgenApp {
                     Ok(w) => {
                         generator::mark("model");
                         self.install_model(w, None);
-                        // The loader sends the critic after the model, so it is on its way.
+                        // A best-of-k score waits for the critic: read now if it was waiting
+                        // for the model (otherwise the loader reads it after the model).
                         if self.preset.pick > 1 && self.pending_critic.is_some() {
                             self.read_critic();
                             self.run_awaits_critic = true;

@@ -137,20 +137,7 @@ impl Generator {
 
     /// The critic's reading of each of a run's phases, chained from the start pose.
     fn read_all(&self, critic: &Critic, phases: &[Vec<Frame>], labels: &[Vec<usize>]) -> Vec<PhaseReading> {
-        if self.weights.meta.baseline {
-            return Vec::new();
-        }
-        let mut initial = self.weights.meta.start_frame;
-        phases
-            .iter()
-            .zip(labels)
-            .enumerate()
-            .map(|(p, (frames, l))| {
-                let r = inference::read_phase(critic, p, frames, &initial, l, &self.cpu);
-                initial = frames.last().copied().unwrap_or(initial);
-                r
-            })
-            .collect()
+        inference::read_fall(critic, &self.weights.meta, phases, labels, &self.cpu)
     }
 
     /// The critic, taken out (to go with a model that reads the same words).

@@ -134,11 +134,10 @@ impl Wake {
 pub struct Early {
     pub inbox: Inbox,
     wake: Wake,
-    /// The body asked for, and whether the shipped model was (a link to a kept model loads
-    /// that one instead, once the app is up).
+    /// The body asked for.
     pub body: BodyKind,
-    pub weights: bool,
-    /// The critic, once the shipped model was asked for.
+    /// The shipped critic, when the shipped model was asked for (a link to a kept model loads
+    /// that one instead, once the app is up).
     pub critic: Option<PendingCritic>,
 }
 
@@ -160,7 +159,7 @@ pub fn start_early(body: BodyKind, weights: bool) {
     let (inbox, wake) = (Inbox::default(), Wake::default());
     load_body(body, inbox.clone(), wake.clone());
     let critic = weights.then(|| load_weights(inbox.clone(), wake.clone()));
-    EARLY.with(|e| *e.borrow_mut() = Some(Early { inbox, wake, body, weights, critic }));
+    EARLY.with(|e| *e.borrow_mut() = Some(Early { inbox, wake, body, critic }));
 }
 
 /// The loads [`start_early`] started, once.

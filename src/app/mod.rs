@@ -292,6 +292,7 @@ impl FallgenApp {
         // What the page began loading before eframe started (`page::start`).
         let mut early = loader::take_early();
         let pending_critic = early.as_mut().and_then(|e| e.critic.take());
+        let model_asked = pending_critic.is_some();
         if let Some(e) = &early {
             e.attach(&cc.egui_ctx);
         }
@@ -369,7 +370,7 @@ impl FallgenApp {
         app.request_body(preset.body, &cc.egui_ctx);
         match app.preset.model.clone() {
             Some(id) => models::load_kept(id, app.inbox.clone(), cc.egui_ctx.clone()),
-            None if early.as_ref().is_some_and(|e| e.weights) => {}
+            None if model_asked => {}
             None => {
                 app.pending_critic =
                     Some(loader::load_weights(app.inbox.clone(), cc.egui_ctx.clone().into()));

@@ -66,8 +66,7 @@ pub fn check(
         plausibility: Default::default(),
         every,
     };
-    let capsules: BTreeMap<BodyKind, crate::motion::contact::Capsules> =
-        bodies.iter().map(|(k, b)| (*k, crate::motion::contact::Capsules::fit(b))).collect();
+    let capsules = crate::motion::contact::Capsules::fit_all(bodies);
     let mut measured = Vec::new();
     let bodies: Vec<(&BodyKind, &Body)> = bodies.iter().collect();
     for n in (0..total).step_by(every) {
@@ -79,28 +78,15 @@ pub fn check(
         }
         for seed in 1..=seeds {
             let seeds: Vec<u64> = (0..o.phases.len() as u64).map(|p| seed * 1000 + p).collect();
-            let (requests, lengths) = crate::vae::inference::requests(&w.meta, &l, &seeds, &[]);
-            let phases = crate::vae::inference::generate(
-                &w.model,
-                &requests,
-                w.meta.start_frame,
-                temperature,
-                !w.meta.baseline,
-                &device,
-            );
-            let raw = crate::vae::inference::assemble(&w.meta, &l, &phases, &lengths);
-            if !w.meta.baseline {
-                for (critic, reads) in critics.iter().zip(&mut c.critic_reads) {
-                    let mut initial = w.meta.start_frame;
-                    for (p, frames) in phases.iter().enumerate() {
-                        let r = crate::vae::inference::read_phase(critic, p, frames, &initial, &l.choices[p], &device);
-                        for (g, (asked, read)) in r.asked.iter().zip(&r.read).enumerate() {
-                            let head = format!("{}.{}", o.phases[p].name, o.phases[p].groups[g].name);
-                            let e = reads.entry(head).or_default();
-                            e.0 += usize::from(asked == read);
-                            e.1 += 1;
-                        }
-                        initial = *frames.last().unwrap_or(&initial);
+            let (phases, raw) =
+                crate::vae::inference::generate_fall_phases(w, &l, &seeds, &[], temperature, &device);
+            for (critic, reads) in critics.iter().zip(&mut c.critic_reads) {
+                for r in crate::vae::inference::read_fall(critic, &w.meta, &phases, &l.choices, &device) {
+                    for (g, (asked, read)) in r.asked.iter().zip(&r.read).enumerate() {
+                        let head = format!("{}.{}", o.phases[r.phase].name, o.phases[r.phase].groups[g].name);
+                        let e = reads.entry(head).or_default();
+                        e.0 += usize::from(asked == read);
+                        e.1 += 1;
                     }
                 }
             }
@@ -143,8 +129,7 @@ pub fn training_plausibility(
     fps: f32,
 ) -> Result<super::plausibility::PlausibilitySummary, super::EvalError> {
     let m = crate::dataset::read_manifest(dir)?;
-    let capsules: BTreeMap<BodyKind, crate::motion::contact::Capsules> =
-        bodies.iter().map(|(k, b)| (*k, crate::motion::contact::Capsules::fit(b))).collect();
+    let capsules = crate::motion::contact::Capsules::fit_all(bodies);
     let mut measured = Vec::new();
     for t in m.trials.iter().filter(|t| !crate::vae::data::held_out(&t.trial)) {
         let clip = crate::dataset::load_trial(o, dir, t)?.resample(fps);

@@ -187,8 +187,7 @@ impl Evaluation<'_> {
         let split = Split::load(self.o, self.dir, true, fps)?;
         let (train, test) = (&split.train[0], &split.test[0]);
         let rec = &self.recognizer.model;
-        let capsules: BTreeMap<BodyKind, Capsules> =
-            self.bodies.iter().map(|(k, b)| (*k, Capsules::fit(b))).collect();
+        let capsules = Capsules::fit_all(self.bodies);
         let spans = trial_spans(self.o, self.dir, fps)?;
         let train_falls: Vec<Fall> =
             train.iter().map(|s| Fall { frames: &s.frames, phases: &spans[&s.trial] }).collect();

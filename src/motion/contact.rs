@@ -88,6 +88,13 @@ pub fn segment_distance(p0: Vec3, p1: Vec3, q0: Vec3, q1: Vec3) -> f32 {
 }
 
 impl Capsules {
+    /// [`Capsules::fit`] for each body.
+    pub fn fit_all<K: Ord + Copy>(
+        bodies: &std::collections::BTreeMap<K, Body>,
+    ) -> std::collections::BTreeMap<K, Capsules> {
+        bodies.iter().map(|(k, b)| (*k, Capsules::fit(b))).collect()
+    }
+
     /// Fits each capsule's radius to the body: a low quantile of the distances from the
     /// segment to the rest vertices that the segment's joints carry (low, so that the
     /// capsules stay inside the skin and touching is not counted as going through).

@@ -154,7 +154,7 @@ impl<'a> Augmenter<'a> {
         trial_bodies: &'a BTreeMap<String, crate::motion::body::BodyKind>,
         samples: impl IntoIterator<Item = &'s PhaseSample>,
     ) -> Augmenter<'a> {
-        let capsules: BTreeMap<_, _> = bodies.iter().map(|(k, b)| (*k, Capsules::fit(b))).collect();
+        let capsules = Capsules::fit_all(bodies);
         let depths = samples
             .into_iter()
             .map(|s| {

@@ -272,9 +272,23 @@ pub fn generate_fall(
     temperature: f32,
     device: &Device,
 ) -> crate::motion::clip::Clip {
+    generate_fall_phases(w, l, seeds, frames, temperature, device).1
+}
+
+/// [`generate_fall`], with each phase's frames as the decoders made them (for the critic's
+/// reading, [`read_fall`]).
+pub fn generate_fall_phases(
+    w: &super::weights::Weights,
+    l: &crate::score::ontology::LabelSet,
+    seeds: &[u64],
+    frames: &[Option<usize>],
+    temperature: f32,
+    device: &Device,
+) -> (Vec<Vec<Frame>>, crate::motion::clip::Clip) {
     let (requests, lengths) = requests(&w.meta, l, seeds, frames);
     let phases = generate(&w.model, &requests, w.meta.start_frame, temperature, !w.meta.baseline, device);
-    assemble(&w.meta, l, &phases, &lengths)
+    let clip = assemble(&w.meta, l, &phases, &lengths);
+    (phases, clip)
 }
 
 /// The seed of a phase's `i`-th candidate: the phase's own seed first, so one candidate is
@@ -350,6 +364,31 @@ pub fn read_phase(
     let x = Tensor::<3>::from_data(TensorData::new(flat, [1, rel.len(), FEATURES]), device);
     let (_, read, confidence) = critic_reading(critic, p, x, labels);
     PhaseReading { phase: p, asked: labels.to_vec(), read, confidence }
+}
+
+/// The critic's reading of each of a fall's phases (each placed after the one before, from
+/// `start`), beside `labels` per phase; none for the baseline's one sequence.
+pub fn read_fall(
+    critic: &super::critic::Critic,
+    meta: &super::weights::WeightsMeta,
+    phases: &[Vec<Frame>],
+    labels: &[Vec<usize>],
+    device: &Device,
+) -> Vec<PhaseReading> {
+    if meta.baseline {
+        return Vec::new();
+    }
+    let mut initial = meta.start_frame;
+    phases
+        .iter()
+        .zip(labels)
+        .enumerate()
+        .map(|(p, (frames, l))| {
+            let r = read_phase(critic, p, frames, &initial, l, device);
+            initial = frames.last().copied().unwrap_or(initial);
+            r
+        })
+        .collect()
 }
 
 /// Generates the phases in order (`phases[i]` is phase `first_phase + i`), drawing `k`

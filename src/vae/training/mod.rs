@@ -72,6 +72,13 @@ pub struct Extras<'a> {
     pub critics: &'a [super::critic::Critic],
 }
 
+impl Extras<'_> {
+    /// Phase `p`'s part of each critic.
+    fn phase_critics(&self, p: usize) -> Vec<&super::critic::PhaseCritic> {
+        self.critics.iter().map(|c| &c.phases[p]).collect()
+    }
+}
+
 /// Orthonormal DFT bases [B, K, T] (cosine, sine) for K = T/2 + 1 bins.
 fn dft_bases(b: usize, t: usize, device: &Device) -> (Tensor<3>, Tensor<3>) {
     let k = t / 2 + 1;
@@ -335,7 +342,7 @@ pub fn train(
                 let tx = tx.clone();
                 let samples = &phases[p];
                 let epochs = epochs.clone();
-                let critic: Vec<&super::critic::PhaseCritic> = extras.critics.iter().map(|c| &c.phases[p]).collect();
+                let critic = extras.phase_critics(p);
                 let skin = extras.skin;
                 scope.spawn(move || {
                     let mut optim = AdamConfig::new().with_epsilon(1e-8).init();
@@ -442,7 +449,7 @@ pub fn profile(
     steps: usize,
 ) -> Vec<(&'static str, f64)> {
     let mut pair = model.phases.into_iter().nth(p).expect("the phase exists");
-    let critic: Vec<&super::critic::PhaseCritic> = extras.critics.iter().map(|c| &c.phases[p]).collect();
+    let critic = extras.phase_critics(p);
     let mut optim = AdamConfig::new().with_epsilon(1e-8).init();
     let mut rng = Rng::new(cfg.seed).fork("profile");
     let mut t = [0.0f64; 7];
