@@ -66,6 +66,8 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         critic_weight: 0.0,
         critic: None,
         critic_ensemble: Vec::new(),
+        limit_weight: 0.5,
+        ending_weight: 0.05,
         checkpoint_every: 0,
         seed: 3,
         augment: false,
@@ -81,7 +83,7 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         true,
         &device,
         &|_, _| None,
-        Extras { skin: Some(&skin), critics: &[] },
+        Extras { skin: Some(&skin), critics: &[], fps: 15.0 },
         hooks,
     );
     assert!(
@@ -93,6 +95,8 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
 
     let (first, last) = (&log[0], log.last().unwrap());
     assert!(last.joints < first.joints, "joint loss {} -> {}", first.joints, last.joints);
+    // The prior-sample terms are computed (the ending's only on the last phase) and logged.
+    assert!(first.ending > 0.0 && first.limits >= 0.0, "ending {} limits {}", first.ending, first.limits);
     assert!(
         last.vertices < first.vertices && first.vertices > 0.0,
         "vertex loss {} -> {}",
@@ -201,9 +205,13 @@ fn the_label_loss_is_the_mean_over_its_critics() {
     let samples: Vec<&PhaseSample> = phases[p].iter().collect();
     let b_ = batch(&samples, &device);
     let loss = |critics: &[&fallgen::vae::critic::Critic]| {
-        let phase: Vec<_> = critics.iter().map(|c| &c.phases[p]).collect();
+        let extras = fallgen::vae::training::PhaseExtras {
+            critics: critics.iter().map(|c| &c.phases[p]).collect(),
+            skin: None,
+            ending: None,
+        };
         let mut rng = fallgen::rng::Rng::new(9);
-        batch_loss(&model.phases[p], &phase, &b_, &settings, true, None, &mut rng).critic
+        batch_loss(&model.phases[p], &extras, &b_, &settings, true, &mut rng).critic
     };
     let (la, lb, both) = (loss(&[&a]), loss(&[&b]), loss(&[&a, &b]));
     assert!(la > 0.0 && lb > 0.0 && (la - lb).abs() > 1e-4, "two critics that read alike: {la} {lb}");

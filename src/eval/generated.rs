@@ -25,6 +25,9 @@ pub struct GeneratedCheck {
     /// The settled falls' plausibility (jerk, ending lying still, joint limits, foot slide):
     /// signatures alone would choose a model that shakes by jittering everywhere.
     pub plausibility: super::plausibility::PlausibilitySummary,
+    /// Per word of the last phase ("fall.let go", "end position.face up", ...): (settled falls
+    /// asked for it that end lying still, falls asked for it). Where the ending is lost.
+    pub endings: BTreeMap<String, (usize, usize)>,
     /// The stride through the combinations used (`every`, raised until it shares no factor
     /// with any group's size: a stride of 4 would ask every fall for the first of 4 locations).
     pub every: usize,
@@ -64,6 +67,7 @@ pub fn check(
         signatures: BTreeMap::new(),
         critic_reads: vec![BTreeMap::new(); critics.len()],
         plausibility: Default::default(),
+        endings: BTreeMap::new(),
         every,
     };
     let capsules = crate::motion::contact::Capsules::fit_all(bodies);
@@ -98,7 +102,15 @@ pub fn check(
             }
             c.raw_worst = c.raw_worst.max(deepest);
             let clip = crate::vae::inference::settle(&raw, body);
-            measured.push(super::plausibility::measure(&clip, body, &capsules[kind]));
+            let m = super::plausibility::measure(&clip, body, &capsules[kind]);
+            let last = o.phases.len() - 1;
+            for (g, group) in o.phases[last].groups.iter().enumerate() {
+                let key = format!("{}.{}", group.name, group.values[l.choices[last][g]].name);
+                let e = c.endings.entry(key).or_default();
+                e.0 += usize::from(m.ends_lying_still);
+                e.1 += 1;
+            }
+            measured.push(m);
             for (k, v) in super::signature_rates(std::iter::once((&clip, body))) {
                 let e = c.signatures.entry(k).or_default();
                 e.0 += usize::from(v >= 1.0);

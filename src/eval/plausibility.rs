@@ -81,7 +81,7 @@ pub fn measure(clip: &Clip, body: &Body, capsules: &Capsules) -> Plausibility {
             step(b - 1) / around.max(1e-3)
         })
         .fold(0.0, f32::max);
-    let tail = ((0.5 * clip.fps) as usize).clamp(1, n.saturating_sub(1).max(1));
+    let tail = ((crate::motion::clip::ENDING_SECONDS * clip.fps) as usize).clamp(1, n.saturating_sub(1).max(1));
     let pelvis_low = fk[n - 1].positions[0].y < 0.4 * body.rest.pelvis_height();
     let mut speed = 0.0f32;
     for f in n.saturating_sub(tail)..n.saturating_sub(1) {

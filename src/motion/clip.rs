@@ -1,6 +1,10 @@
 //! A motion clip: poses at a fixed frame rate, its phase boundaries and attribute labels, and
 //! where it came from.
 
+/// The last stretch of a fall over which it is judged to end still (the plausibility
+/// measure, and the training term that asks for it).
+pub const ENDING_SECONDS: f32 = 0.5;
+
 use glam::{Quat, Vec3};
 use serde::{Deserialize, Serialize};
 

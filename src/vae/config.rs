@@ -158,6 +158,14 @@ pub struct TrainSettings {
     /// over `critic` and these.
     #[serde(default)]
     pub critic_ensemble: Vec<String>,
+    /// Weight of the penalty on prior samples' joints past their human range
+    /// (`kinematics::limit_excess`).
+    #[serde(default)]
+    pub limit_weight: f32,
+    /// Weight of the mean squared joint speed over the last half second of the fall's last
+    /// phase, on prior samples: every trial ends lying still.
+    #[serde(default)]
+    pub ending_weight: f32,
     /// Epochs between checkpoints (0: none).
     #[serde(default)]
     pub checkpoint_every: usize,
@@ -206,5 +214,9 @@ pub struct LogRow {
     pub spectrum: f32,
     #[serde(default)]
     pub critic: f32,
+    #[serde(default)]
+    pub limits: f32,
+    #[serde(default)]
+    pub ending: f32,
     pub steps_per_s: f32,
 }

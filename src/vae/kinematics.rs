@@ -36,6 +36,58 @@ pub fn joint_positions(frames: Tensor<3>, rest: &RestSkeleton) -> Tensor<4> {
     Tensor::stack(Chain::of(frames).positions(rest), 2)
 }
 
+/// Feature rows [B, T, 150] to local rotation matrices [B, T, 24, 3, 3] (rows b1, b2, b3).
+pub fn local_rotations(frames: Tensor<3>) -> Tensor<5> {
+    let [b, t, f] = frames.dims();
+    assert_eq!(f, FEATURES);
+    let six = frames.reshape([b, t, JOINT_COUNT + 1, 6]).slice(s![.., .., 0..JOINT_COUNT, ..]);
+    let a1 = six.clone().slice(s![.., .., .., 0..3]);
+    let a2 = six.slice(s![.., .., .., 3..6]);
+    let b1 = normalize(a1);
+    let b2 = normalize(a2.clone() - b1.clone() * dot(b1.clone(), a2));
+    let b3 = cross(b1.clone(), b2.clone());
+    // The 6D holds the first two rows: R = [b1; b2; b3], so R v = (b1.v, b2.v, b3.v).
+    Tensor::stack::<5>(vec![b1, b2, b3], 3)
+}
+
+/// How far each frame's joints go past their human range (`skeleton::within_limits`), as a
+/// smooth penalty [B, T]: the squared excess of each rotation's cosine below its limit's, and
+/// for knees and elbows of the rotation vector's sine-scaled components past the hinge's
+/// slack (sin θ · axis, which for angles below pi has the axis-angle's signs). Zero within
+/// the range, so a loss on it leaves the data (which is within it) alone.
+pub fn limit_excess(frames: Tensor<3>) -> Tensor<2> {
+    use crate::motion::skeleton::{HINGE_SLACK, JOINT_LIMIT, joint};
+    let local = local_rotations(frames);
+    let [b, t, j, _, _] = local.dims();
+    let device = local.device();
+    let at = |r: usize, c: usize| local.clone().slice(s![.., .., .., r..r + 1, c..c + 1]).reshape([b, t, j]);
+    let cos = (at(0, 0) + at(1, 1) + at(2, 2)).sub_scalar(1.0).mul_scalar(0.5);
+    // A limit of pi or more is no limit (the root's is a full turn).
+    let floor: Vec<f32> =
+        JOINT_LIMIT.iter().map(|&l| if l >= std::f32::consts::PI { -2.0 } else { l.cos() }).collect();
+    let floor = Tensor::<1>::from_floats(floor.as_slice(), &device).reshape([1, 1, j]);
+    let angle = (floor - cos).clamp_min(0.0).powi_scalar(2).sum_dim(2).reshape([b, t]);
+    // sin θ · axis = (R21 - R12, R02 - R20, R10 - R01) / 2.
+    let v = |i: usize, k: usize| -> Tensor<2> {
+        let (r, c, r2, c2) = match i {
+            0 => (2, 1, 1, 2),
+            1 => (0, 2, 2, 0),
+            _ => (1, 0, 0, 1),
+        };
+        (at(r, c) - at(r2, c2)).slice(s![.., .., k..k + 1]).reshape([b, t]).mul_scalar(0.5)
+    };
+    let over = |x: Tensor<2>, by: f32| x.sub_scalar(by).clamp_min(0.0).powi_scalar(2);
+    let (slack, side) = (HINGE_SLACK.sin(), 0.5f32.sin());
+    let mut hinge = over(v(1, joint::LEFT_ELBOW), slack) + over(v(1, joint::RIGHT_ELBOW).neg(), slack);
+    for knee in [joint::LEFT_KNEE, joint::RIGHT_KNEE] {
+        hinge = hinge
+            + over(v(0, knee).neg(), slack)
+            + over(v(1, knee).abs(), side)
+            + over(v(2, knee).abs(), side);
+    }
+    angle + hinge
+}
+
 /// The rotation half of forward kinematics, which does not depend on the skeleton's bone
 /// lengths: world rotations ([B, T, 3, 3] a joint) and the root translation [B, T, 3]. Losses
 /// that look at joints on one skeleton and skin on another share it.
@@ -49,17 +101,12 @@ impl Chain {
     pub fn of(frames: Tensor<3>) -> Chain {
         let [b, t, f] = frames.dims();
         assert_eq!(f, FEATURES);
-        let rows = frames.reshape([b, t, JOINT_COUNT + 1, 6]);
-        let six = rows.clone().slice(s![.., .., 0..JOINT_COUNT, ..]);
-        let a1 = six.clone().slice(s![.., .., .., 0..3]);
-        let a2 = six.slice(s![.., .., .., 3..6]);
-        let b1 = normalize(a1);
-        let b2 = normalize(a2.clone() - b1.clone() * dot(b1.clone(), a2));
-        let b3 = cross(b1.clone(), b2.clone());
-        // The 6D holds the first two rows: R = [b1; b2; b3], so R v = (b1.v, b2.v, b3.v).
-        let trans = rows.slice(s![.., .., JOINT_COUNT..JOINT_COUNT + 1, 0..3]).reshape([b, t, 3]);
-        // Local rotation matrices, rows b1, b2, b3: [B, T, 24, 3, 3].
-        let local = Tensor::stack::<5>(vec![b1, b2, b3], 3);
+        let trans = frames
+            .clone()
+            .reshape([b, t, JOINT_COUNT + 1, 6])
+            .slice(s![.., .., JOINT_COUNT..JOINT_COUNT + 1, 0..3])
+            .reshape([b, t, 3]);
+        let local = local_rotations(frames);
         let mut world: Vec<Tensor<4>> = Vec::with_capacity(JOINT_COUNT);
         for j in 0..JOINT_COUNT {
             let r = local.clone().slice(s![.., .., j..j + 1, .., ..]).reshape([b, t, 3, 3]);
@@ -221,6 +268,45 @@ mod tests {
                 let g = &got[(f * JOINT_COUNT + j) * 3..(f * JOINT_COUNT + j) * 3 + 3];
                 assert!((glam::Vec3::new(g[0], g[1], g[2]) - want[j]).length() < 1e-4, "frame {f} joint {j}");
             }
+        }
+    }
+
+    /// The smooth limit penalty agrees with the measure it stands for: zero for joints
+    /// within `within_limits`, above zero for each way past it.
+    #[test]
+    fn the_limit_penalty_is_zero_within_range_and_not_past_it() {
+        use crate::motion::skeleton::{joint, within_limits};
+        use glam::{Quat, Vec3};
+        let device = Device::flex();
+        let penalty = |j: usize, q: Quat| -> f32 {
+            let mut flat: Vec<f32> = (0..FEATURES / 6)
+                .flat_map(|_| crate::motion::rotation::quat_to_6d(Quat::IDENTITY))
+                .collect();
+            flat[j * 6..j * 6 + 6].copy_from_slice(&crate::motion::rotation::quat_to_6d(q));
+            let x = Tensor::<3>::from_data(TensorData::new(flat, [1, 1, FEATURES]), &device);
+            limit_excess(x).into_scalar()
+        };
+        let within = [
+            (joint::LEFT_KNEE, Quat::from_rotation_x(1.8)),
+            (joint::LEFT_ELBOW, Quat::from_rotation_y(-1.5)),
+            (joint::RIGHT_ELBOW, Quat::from_rotation_y(1.5)),
+            (joint::LEFT_HIP, Quat::from_axis_angle(Vec3::new(1.0, 0.3, 0.2).normalize(), 1.5)),
+            (joint::PELVIS, Quat::from_rotation_z(3.0)),
+        ];
+        for (j, q) in within {
+            assert!(within_limits(j, q), "joint {j}: the case should be within range");
+            assert!(penalty(j, q) < 1e-6, "joint {j}: {} within range", penalty(j, q));
+        }
+        let past = [
+            (joint::LEFT_KNEE, Quat::from_rotation_x(-0.6)),
+            (joint::RIGHT_KNEE, Quat::from_rotation_z(1.0)),
+            (joint::LEFT_ELBOW, Quat::from_rotation_y(0.8)),
+            (joint::RIGHT_ELBOW, Quat::from_rotation_y(-0.8)),
+            (joint::LEFT_HIP, Quat::from_rotation_x(2.8)),
+        ];
+        for (j, q) in past {
+            assert!(!within_limits(j, q), "joint {j}: the case should be past range");
+            assert!(penalty(j, q) > 1e-3, "joint {j}: {} past range", penalty(j, q));
         }
     }
 }

@@ -148,7 +148,7 @@ impl Sink for Terminal {
     fn epoch(&mut self, row: &fallgen::vae::config::LogRow, p: &Progress) {
         let bar = (row.epoch * 20 / p.epochs.max(1)).min(20);
         eprintln!(
-            "[{}{}] epoch {:>4}/{}  params {:.5}  kl {:.3}  initial {:.5} ({:.5} on the skin)  joints {:.5}  vertices {:.5}  floor {:.6}  spectrum {:.5}  critic {:.4}  {:.1} steps/s ({} an epoch)  {:.0} s left",
+            "[{}{}] epoch {:>4}/{}  params {:.5}  kl {:.3}  initial {:.5} ({:.5} on the skin)  joints {:.5}  vertices {:.5}  floor {:.6}  spectrum {:.5}  critic {:.4}  limits {:.5}  ending {:.4}  {:.1} steps/s ({} an epoch)  {:.0} s left",
             "#".repeat(bar),
             " ".repeat(20 - bar),
             row.epoch,
@@ -162,6 +162,8 @@ impl Sink for Terminal {
             row.floor,
             row.spectrum,
             row.critic,
+            row.limits,
+            row.ending,
             row.steps_per_s,
             p.steps_per_epoch,
             p.seconds_left
@@ -311,6 +313,12 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 g.foot_slide,
                 r.foot_slide
             );
+            let endings: Vec<String> = c
+                .endings
+                .iter()
+                .map(|(k, (still, n))| format!("{k} {:.2}", *still as f32 / (*n).max(1) as f32))
+                .collect();
+            say!("ending lying still, by the last phase's words: {}", endings.join(", "));
             for (path, reads) in critics.iter().zip(&c.critic_reads) {
                 let heads: Vec<String> = reads
                     .iter()

@@ -18,6 +18,8 @@ pub struct Batch {
     pub pad: Tensor<2, Bool>,
     pub labels: Tensor<2, Int>,
     pub initial: Tensor<2>,
+    /// Each sample's frames before the padding.
+    pub lengths: Vec<usize>,
 }
 
 fn flat(f: &Frame) -> impl Iterator<Item = f32> + '_ {
@@ -47,6 +49,7 @@ pub fn batch(samples: &[&PhaseSample], device: &Device) -> Batch {
         pad: Tensor::from_data(TensorData::new(pad, [b, t]), device),
         labels: Tensor::from_data(TensorData::new(labels, [b, g]), device),
         initial: Tensor::from_data(TensorData::new(initial, [b, FEATURES]), device),
+        lengths: samples.iter().map(|s| s.frames.len()).collect(),
     }
 }
 
@@ -62,6 +65,8 @@ pub struct Losses {
     pub floor: f32,
     pub spectrum: f32,
     pub critic: f32,
+    pub limits: f32,
+    pub ending: f32,
 }
 
 /// What a phase's losses look at beyond the frames: the skin sample and the critic.
@@ -70,13 +75,52 @@ pub struct Extras<'a> {
     pub skin: Option<&'a super::kinematics::SkinSample>,
     /// The critics the label loss reads (none: no label loss); its value is their mean.
     pub critics: &'a [super::critic::Critic],
+    /// The model's frame rate (the ending term's stretch and speeds).
+    pub fps: f32,
 }
 
-impl Extras<'_> {
-    /// Phase `p`'s part of each critic.
-    fn phase_critics(&self, p: usize) -> Vec<&super::critic::PhaseCritic> {
-        self.critics.iter().map(|c| &c.phases[p]).collect()
+impl<'a> Extras<'a> {
+    /// What phase `p` of `count` reads: its part of each critic, the skin, and, for the phase
+    /// that ends the fall, the stretch at its end that should be still.
+    pub fn phase(&self, p: usize, count: usize) -> PhaseExtras<'a> {
+        let frames = ((crate::motion::clip::ENDING_SECONDS * self.fps).round() as usize).max(2);
+        PhaseExtras {
+            critics: self.critics.iter().map(|c| &c.phases[p]).collect(),
+            skin: self.skin,
+            ending: (p + 1 == count).then_some(Ending { frames, fps: self.fps }),
+        }
     }
+}
+
+/// One phase's share of `Extras`.
+pub struct PhaseExtras<'a> {
+    pub critics: Vec<&'a super::critic::PhaseCritic>,
+    pub skin: Option<&'a super::kinematics::SkinSample>,
+    /// Set for the phase that ends the fall.
+    pub ending: Option<Ending>,
+}
+
+/// The last `frames` of the fall's last phase, at `fps`: where a fall ends lying still.
+#[derive(Clone, Copy)]
+pub struct Ending {
+    pub frames: usize,
+    pub fps: f32,
+}
+
+/// Mean squared joint speed (m/s) over the last `e.frames` of each sample (`lengths`):
+/// positions [B, T, 24, 3].
+fn ending_speed(pos: Tensor<4>, lengths: &[usize], e: Ending) -> Tensor<1> {
+    let [b, t, j, _] = pos.dims();
+    let vel = (pos.clone().slice(s![.., 1..t, .., ..]) - pos.slice(s![.., 0..t - 1, .., ..])).mul_scalar(e.fps);
+    let speed2 = vel.powi_scalar(2).sum_dim(3).reshape([b, t - 1, j]);
+    // The steps between the stretch's frames, as `plausibility::measure` takes them.
+    let mask: Vec<f32> = lengths
+        .iter()
+        .flat_map(|&n| (0..t - 1).map(move |f| if f + e.frames >= n && f + 1 < n { 1.0 } else { 0.0 }))
+        .collect();
+    let mask = Tensor::<2>::from_data(TensorData::new(mask, [b, t - 1]), &speed2.device());
+    let count = mask.clone().sum().mul_scalar(j as f32).clamp_min(1.0);
+    (speed2 * mask.unsqueeze_dim::<3>(2)).sum() / count
 }
 
 /// Orthonormal DFT bases [B, K, T] (cosine, sine) for K = T/2 + 1 bins.
@@ -112,13 +156,13 @@ fn velocity_spectrum(pos: Tensor<4>, valid: Tensor<2>, bases: &(Tensor<3>, Tenso
 /// Reconstructs a batch through one phase's pair and scores it. `rng` draws the latent noise.
 pub fn batch_loss(
     phase: &super::model::PhaseVae,
-    critics: &[&super::critic::PhaseCritic],
+    extras: &PhaseExtras,
     b: &Batch,
     cfg: &TrainSettings,
     uses_initial: bool,
-    skin: Option<&super::kinematics::SkinSample>,
     rng: &mut Rng,
 ) -> Losses {
+    let (critics, skin) = (&extras.critics, extras.skin);
     let latent = phase.encoder.encode(b.frames.clone(), b.pad.clone(), &b.labels);
     let z = reparameterise_with(&latent, rng);
     let initial = uses_initial.then(|| b.initial.clone());
@@ -206,15 +250,40 @@ pub fn batch_loss(
         }
     }
     let mut critic_loss = 0.0;
-    if !critics.is_empty() && cfg.critic_weight > 0.0 {
-        // Falls drawn from the prior, as generation draws them, should read as their labels
-        // to the critics (frozen: only the decoder learns from this term). Several critics of
-        // other seeds leave less to exploit in any one of them (`generate-check --critic`
-        // reads a model's falls with a critic it never trained against).
-        let [bb, d] = latent.mu.dims();
+    let reads = !critics.is_empty() && cfg.critic_weight > 0.0;
+    let ending = extras.ending.filter(|_| cfg.ending_weight > 0.0);
+    // Falls drawn from the prior, as generation draws them: what the label, limit and ending
+    // terms look at.
+    let [bb, d] = latent.mu.dims();
+    let sampled = (reads || cfg.limit_weight > 0.0 || ending.is_some()).then(|| {
         let eps: Vec<f32> = (0..bb * d).map(|_| rng.gauss()).collect();
         let z = Tensor::<2>::from_data(TensorData::new(eps, [bb, d]), &b.frames.device());
-        let sampled = phase.decoder.decode(z, &b.labels, initial, b.pad.clone());
+        phase.decoder.decode(z, &b.labels, initial, b.pad.clone())
+    });
+    let (mut limits, mut ending_loss) = (0.0, 0.0);
+    if let Some(sampled) = sampled.as_ref().filter(|_| cfg.limit_weight > 0.0) {
+        // Within the body's range: the data always is, and the label loss alone pushes some
+        // joints past it to make a word read.
+        let l = (super::kinematics::limit_excess(sampled.clone()) * valid2.clone()).sum()
+            / valid2.clone().sum().clamp_min(1.0);
+        limits = l.clone().into_scalar();
+        total = total + l.mul_scalar(cfg.limit_weight);
+    }
+    if let (Some(sampled), Some(e)) = (sampled.as_ref(), ending) {
+        // Every trial ends lying still; the prior's falls should too, whatever their words.
+        let rest = crate::motion::kinematics::RestSkeleton::reference();
+        let pos = Tensor::stack::<4>(super::kinematics::Chain::of(sampled.clone()).positions(&rest), 2);
+        if pos.dims()[1] > 1 {
+            let s = ending_speed(pos, &b.lengths, e);
+            ending_loss = s.clone().into_scalar();
+            total = total + s.mul_scalar(cfg.ending_weight);
+        }
+    }
+    if let Some(sampled) = sampled.filter(|_| reads) {
+        // They should read as their labels to the critics (frozen: only the decoder learns
+        // from this term). Several critics of other seeds leave less to exploit in any one of
+        // them (`generate-check --critic` reads a model's falls with a critic it never
+        // trained against).
         let ce = nn::loss::CrossEntropyLossConfig::new().init(&b.frames.device());
         let mut acc: Option<Tensor<1>> = None;
         for critic in critics {
@@ -243,6 +312,8 @@ pub fn batch_loss(
         floor,
         spectrum,
         critic: critic_loss,
+        limits,
+        ending: ending_loss,
         total,
     }
 }
@@ -270,6 +341,8 @@ struct Sums {
     initial_vertices: f32,
     spectrum: f32,
     critic: f32,
+    limits: f32,
+    ending: f32,
     steps: usize,
 }
 
@@ -285,6 +358,8 @@ impl Sums {
             initial_vertices: l.initial_vertices,
             spectrum: l.spectrum,
             critic: l.critic,
+            limits: l.limits,
+            ending: l.ending,
             steps: 1,
         });
     }
@@ -299,6 +374,8 @@ impl Sums {
         self.initial_vertices += o.initial_vertices;
         self.spectrum += o.spectrum;
         self.critic += o.critic;
+        self.limits += o.limits;
+        self.ending += o.ending;
         self.steps += o.steps;
     }
 }
@@ -333,6 +410,7 @@ pub fn train(
     let epochs = hooks.first_epoch..cfg.epochs;
     device.seed(Rng::new(cfg.seed).fork("device").next_u64());
     let (tx, rx) = std::sync::mpsc::channel::<EpochReport>();
+    let phase_count = model.phases.len();
     let trained: Vec<super::model::PhaseVae> = std::thread::scope(|scope| {
         let handles: Vec<_> = model
             .phases
@@ -342,8 +420,7 @@ pub fn train(
                 let tx = tx.clone();
                 let samples = &phases[p];
                 let epochs = epochs.clone();
-                let critic = extras.phase_critics(p);
-                let skin = extras.skin;
+                let phase_extras = extras.phase(p, phase_count);
                 scope.spawn(move || {
                     let mut optim = AdamConfig::new().with_epsilon(1e-8).init();
                     for epoch in epochs {
@@ -363,7 +440,7 @@ pub fn train(
                                 .collect();
                             let refs: Vec<&PhaseSample> = owned.iter().collect();
                             let b = batch(&refs, device);
-                            let losses = batch_loss(&pair, &critic, &b, cfg, uses_initial, skin, &mut rng);
+                            let losses = batch_loss(&pair, &phase_extras, &b, cfg, uses_initial, &mut rng);
                             let grads = GradientsParams::from_grads(losses.total.backward(), &pair);
                             pair = optim.step(lr, pair, grads);
                             sums.add(&losses);
@@ -417,6 +494,8 @@ pub fn train(
                 initial_vertices: total.initial_vertices / k,
                 spectrum: total.spectrum / k,
                 critic: total.critic / k,
+                limits: total.limits / k,
+                ending: total.ending / k,
                 steps_per_s: total.steps as f32 / start.elapsed().as_secs_f32().max(1e-6),
             };
             start = std::time::Instant::now();
@@ -448,8 +527,9 @@ pub fn profile(
     extras: Extras,
     steps: usize,
 ) -> Vec<(&'static str, f64)> {
+    let phase_count = model.phases.len();
     let mut pair = model.phases.into_iter().nth(p).expect("the phase exists");
-    let critic = extras.phase_critics(p);
+    let phase_extras = extras.phase(p, phase_count);
     let mut optim = AdamConfig::new().with_epsilon(1e-8).init();
     let mut rng = Rng::new(cfg.seed).fork("profile");
     let mut t = [0.0f64; 7];
@@ -470,7 +550,7 @@ pub fn profile(
         let b = batch(&refs, device);
         let bt = ms(s);
         let s = std::time::Instant::now();
-        let losses = batch_loss(&pair, &critic, &b, cfg, uses_initial, extras.skin, &mut rng);
+        let losses = batch_loss(&pair, &phase_extras, &b, cfg, uses_initial, &mut rng);
         let f = ms(s);
         let s = std::time::Instant::now();
         let grads = GradientsParams::from_grads(losses.total.backward(), &pair);
@@ -479,10 +559,10 @@ pub fn profile(
         pair = optim.step(cfg.learning_rate, pair, grads);
         let o = ms(s);
         let s = std::time::Instant::now();
-        let _ = batch_loss(&pair, &critic, &b, &no_critic, uses_initial, extras.skin, &mut rng);
+        let _ = batch_loss(&pair, &phase_extras, &b, &no_critic, uses_initial, &mut rng);
         let fc = ms(s);
         let s = std::time::Instant::now();
-        let _ = batch_loss(&pair, &critic, &b, &no_spectrum, uses_initial, extras.skin, &mut rng);
+        let _ = batch_loss(&pair, &phase_extras, &b, &no_spectrum, uses_initial, &mut rng);
         let fs = ms(s);
         // The first step warms caches and allocators: left out.
         if step > 0 {
@@ -591,5 +671,30 @@ mod tests {
         let shift: f32 = (a.clone() - b).abs().mean().into_scalar();
         let gone: f32 = (a - still).abs().mean().into_scalar();
         assert!(shift < 0.2 * gone, "timing moved the spectrum by {shift}, stillness by {gone}");
+    }
+
+    /// The ending term reads only each sample's own last stretch: motion before it, or in
+    /// the padding after it, costs nothing.
+    #[test]
+    fn the_ending_term_reads_each_samples_last_stretch() {
+        let device = Device::flex();
+        let (t, e) = (12usize, Ending { frames: 4, fps: 10.0 });
+        // Sample 0 is 12 frames long, sample 1 is 8; joint 3 moves 1 cm a frame in `moving`.
+        let at = |moving: &[(usize, std::ops::Range<usize>)]| -> f32 {
+            let mut v = vec![0.0f32; 2 * t * 72];
+            for (b, frames) in moving {
+                for f in frames.clone() {
+                    v[(b * t + f) * 72 + 9] = 0.01 * f as f32;
+                }
+            }
+            ending_speed(Tensor::<4>::from_data(TensorData::new(v, [2, t, 24, 3]), &device), &[12, 8], e)
+                .into_scalar()
+        };
+        assert_eq!(at(&[]), 0.0);
+        assert_eq!(at(&[(0, 0..7), (1, 0..4)]), 0.0, "motion before the stretch");
+        assert_eq!(at(&[(1, 8..12)]), 0.0, "motion in the padding");
+        let late = at(&[(1, 4..8)]);
+        assert!(late > 0.0, "motion in sample 1's last stretch: {late}");
+        assert!(at(&[(0, 8..12)]) > 0.0, "motion in sample 0's last stretch");
     }
 }

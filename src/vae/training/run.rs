@@ -217,7 +217,7 @@ impl<'a> Run<'a> {
             !self.baseline,
             &self.device,
             &augment,
-            Extras { skin: Some(&skin), critics: &critics },
+            Extras { skin: Some(&skin), critics: &critics, fps: self.file.model.fps },
             Hooks {
                 first_epoch,
                 progress: &mut |row| {
@@ -278,7 +278,7 @@ impl<'a> Run<'a> {
             !self.baseline,
             &self.device,
             &augment,
-            Extras { skin: Some(&skin), critics: &critics },
+            Extras { skin: Some(&skin), critics: &critics, fps: self.file.model.fps },
             steps,
         );
         Ok(Profile {
