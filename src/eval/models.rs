@@ -12,7 +12,7 @@ use crate::vae::weights::{Weights, read_checkpoint, with_ext};
 
 /// The table's models: its row name, the weights' name, and whether it gets the diagnostic
 /// rows (temperature 0 and 0.5, reconstruction, best of k).
-pub const TABLE: [(&str, &str, bool); 10] = [
+pub const TABLE: [(&str, &str, bool); 11] = [
     ("ACTOR baseline", "baseline", false),
     ("Ours (addition)", "add", false),
     ("Ours (concatenation)", "concat", false),
@@ -32,6 +32,9 @@ pub const TABLE: [(&str, &str, bool); 10] = [
     ("Ours (concatenation), critic term alone, full-band time table", "concat-critic-full-band", false),
     // It with three critics of different seeds in the label loss (configs/concat-critic-ensemble.toml).
     ("Ours (concatenation), critic term with three critics", "concat-critic-ensemble", false),
+    // It with the limit and ending terms on prior samples
+    // (configs/concat-critic-ensemble-plausible.toml).
+    ("Ours (concatenation), three critics, limit and ending terms", "concat-critic-ensemble-plausible", false),
 ];
 
 /// One model of the table with every seed found.
@@ -82,8 +85,16 @@ pub fn seed_paths(weights: &Path, name: &str) -> Vec<PathBuf> {
 
 /// Every model of [`TABLE`] from `weights`.
 pub fn load(weights: &Path, device: &Device) -> Result<Vec<Loaded>, EvalError> {
+    load_only(weights, &[], device)
+}
+
+/// The models of [`TABLE`] whose weights are named in `only` (all of them if it is empty).
+pub fn load_only(weights: &Path, only: &[String], device: &Device) -> Result<Vec<Loaded>, EvalError> {
     let mut loaded = Vec::new();
     for (name, file, diagnostics) in TABLE {
+        if !only.is_empty() && !only.iter().any(|o| o == file) {
+            continue;
+        }
         let mut seeds = Vec::new();
         for path in std::iter::once(weights.join(file)).chain(seed_paths(weights, file)) {
             let w = Weights::read(&path, device)?;

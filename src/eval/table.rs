@@ -98,6 +98,18 @@ pub(super) fn combine_seeds(name: &str, rows: Vec<Row>) -> Row {
 }
 
 impl Table {
+    /// This table with `newer`'s rows in place of its rows of the same name; those it lacks
+    /// go at the end, in `newer`'s order (a model new to the table is the last of its list).
+    pub fn with_rows_of(mut self, newer: Table) -> Table {
+        for row in newer.rows {
+            match self.rows.iter_mut().find(|r| r.name == row.name) {
+                Some(old) => *old = row,
+                None => self.rows.push(row),
+            }
+        }
+        self
+    }
+
     /// The table as a picture: FID, all-heads accuracy and diversity per row, with intervals.
     pub fn svg(&self) -> String {
         let names: Vec<&str> = self.rows.iter().map(|r| r.name.as_str()).collect();
@@ -204,5 +216,47 @@ impl Table {
             }
         }
         s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn table(rows: &[(&str, f32)]) -> Table {
+        let i = |mean| Interval { mean, ci95: 0.0 };
+        Table {
+            heads: Vec::new(),
+            repetitions: 20,
+            generated_per_repetition: 1,
+            rows: rows
+                .iter()
+                .map(|&(name, fid)| Row {
+                    name: name.into(),
+                    fid: i(fid),
+                    accuracy: i(0.0),
+                    head_accuracy: Vec::new(),
+                    diversity: i(0.0),
+                    multimodality: i(0.0),
+                    plausibility: Default::default(),
+                    signatures: BTreeMap::new(),
+                    below_floor_before_settling: 0.0,
+                    seeds: Vec::new(),
+                    range: None,
+                    diagnostic: false,
+                })
+                .collect(),
+        }
+    }
+
+    /// A partial run's rows replace their namesakes where they stand; the others stay.
+    #[test]
+    fn a_partial_run_replaces_its_rows_and_adds_new_ones_at_the_end() {
+        let old = table(&[("Real", 1.0), ("A", 2.0), ("A, best of 4", 3.0), ("B", 4.0)]);
+        let newer = table(&[("Real", 1.0), ("A", 20.0), ("A, best of 4", 30.0), ("C", 5.0)]);
+        let got: Vec<(String, f32)> =
+            old.with_rows_of(newer).rows.into_iter().map(|r| (r.name, r.fid.mean)).collect();
+        let want = [("Real", 1.0), ("A", 20.0), ("A, best of 4", 30.0), ("B", 4.0), ("C", 5.0)];
+        assert_eq!(got, want.map(|(n, f)| (n.to_string(), f)));
     }
 }

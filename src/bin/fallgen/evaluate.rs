@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use anyhow::Context;
 use clap::Subcommand;
 use fallgen::eval::{self, RecognizerWeights};
 use fallgen::score::ontology::Ontology;
@@ -43,6 +44,12 @@ pub enum Command {
         /// keeping the one the critic reads best (1: no such row).
         #[arg(long, default_value_t = 4)]
         best_of: usize,
+        /// Evaluate only these models of the table (weights names, e.g. concat-critic-alone;
+        /// repeatable) and the real rows, and put their rows into the table already in
+        /// OUT.json in place of their old ones: each model's falls are drawn from streams of
+        /// its own, so its rows are what a whole run would give.
+        #[arg(long)]
+        only: Vec<String>,
         #[command(flatten)]
         critic: Critic,
         #[command(flatten)]
@@ -101,11 +108,34 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 );
             }
         }
-        Command::Eval { out, repetitions, weights, best_of, critic, data } => {
+        Command::Eval { out, repetitions, weights, best_of, only, critic, data } => {
             let bodies = data.bodies.load_all()?;
             let rec = RecognizerWeights::read(&weights.join("recognizer"))?;
             let device = burn::prelude::Device::flex();
-            let loaded = eval::models::load(&weights, &device)?;
+            for name in &only {
+                if !eval::models::TABLE.iter().any(|(_, file, _)| file == name) {
+                    let names: Vec<&str> = eval::models::TABLE.iter().map(|(_, f, _)| *f).collect();
+                    anyhow::bail!("--only {name}: not a model of the table ({})", names.join(", "));
+                }
+            }
+            // The table the rows go into, read before anything is evaluated.
+            let earlier = if only.is_empty() {
+                None
+            } else {
+                let path = with_ext(&out, "json");
+                let text = fallgen::error::read_to_string(&path)?;
+                let t: eval::table::Table = serde_json::from_str(&text)
+                    .with_context(|| format!("{}: not an evaluation table", path.display()))?;
+                if t.repetitions != repetitions.max(1) {
+                    anyhow::bail!(
+                        "{} has {} repetitions, this run {repetitions}: its rows would not compare",
+                        path.display(),
+                        t.repetitions
+                    );
+                }
+                Some(t)
+            };
+            let loaded = eval::models::load_only(&weights, &only, &device)?;
             let critic = if best_of > 1 {
                 Some(fallgen::vae::critic::CriticWeights::read(&critic.critic, &device)?)
             } else {
@@ -125,6 +155,10 @@ pub fn run(command: Command) -> anyhow::Result<()> {
             .run(&models, &mut |what| {
                 eprintln!("evaluating {what} ({:.0} s)", started.elapsed().as_secs_f32());
             })?;
+            let table = match earlier {
+                Some(t) => t.with_rows_of(table),
+                None => table,
+            };
             let md = table.markdown();
             args::write(&with_ext(&out, "md"), &md)?;
             args::write(&with_ext(&out, "svg"), table.svg())?;
