@@ -12,7 +12,7 @@ use crate::vae::weights::{Weights, read_checkpoint, with_ext};
 
 /// The table's models: its row name, the weights' name, and whether it gets the diagnostic
 /// rows (temperature 0 and 0.5, reconstruction, best of k).
-pub const TABLE: [(&str, &str, bool); 11] = [
+pub const TABLE: [(&str, &str, bool); 10] = [
     ("ACTOR baseline", "baseline", false),
     ("Ours (addition)", "add", false),
     ("Ours (concatenation)", "concat", false),
@@ -32,9 +32,6 @@ pub const TABLE: [(&str, &str, bool); 11] = [
     ("Ours (concatenation), critic term alone, full-band time table", "concat-critic-full-band", false),
     // It with three critics of different seeds in the label loss (configs/concat-critic-ensemble.toml).
     ("Ours (concatenation), critic term with three critics", "concat-critic-ensemble", false),
-    // It with the limit and ending terms on prior samples
-    // (configs/concat-critic-ensemble-plausible.toml).
-    ("Ours (concatenation), three critics, limit and ending terms", "concat-critic-ensemble-plausible", false),
 ];
 
 /// One model of the table with every seed found.

@@ -51,10 +51,12 @@ pub fn local_rotations(frames: Tensor<3>) -> Tensor<5> {
 }
 
 /// How far each frame's joints go past their human range (`skeleton::within_limits`), as a
-/// smooth penalty [B, T]: the squared excess of each rotation's cosine below its limit's, and
-/// for knees and elbows of the rotation vector's sine-scaled components past the hinge's
-/// slack (sin θ · axis, which for angles below pi has the axis-angle's signs). Zero within
-/// the range, so a loss on it leaves the data (which is within it) alone.
+/// smooth penalty [B, T]: the squared excess of each rotation's angle over its limit, and of
+/// the knees' and elbows' axis-angle components past the hinge's bounds. The axis-angle is
+/// taken whole (angle times axis, from the matrix's skew part and trace), not as sin θ · axis:
+/// at a knee bent 1.9 rad the sine halves a sideways component, and a model trained with that
+/// penalty bent its knees sideways where the penalty could not see. Zero within the range, so
+/// a loss on it leaves the data (which is within it) alone.
 pub fn limit_excess(frames: Tensor<3>) -> Tensor<2> {
     use crate::motion::skeleton::{HINGE_SLACK, JOINT_LIMIT, joint};
     let local = local_rotations(frames);
@@ -62,30 +64,30 @@ pub fn limit_excess(frames: Tensor<3>) -> Tensor<2> {
     let device = local.device();
     let at = |r: usize, c: usize| local.clone().slice(s![.., .., .., r..r + 1, c..c + 1]).reshape([b, t, j]);
     let cos = (at(0, 0) + at(1, 1) + at(2, 2)).sub_scalar(1.0).mul_scalar(0.5);
-    // A limit of pi or more is no limit (the root's is a full turn).
-    let floor: Vec<f32> =
-        JOINT_LIMIT.iter().map(|&l| if l >= std::f32::consts::PI { -2.0 } else { l.cos() }).collect();
-    let floor = Tensor::<1>::from_floats(floor.as_slice(), &device).reshape([1, 1, j]);
-    let angle = (floor - cos).clamp_min(0.0).powi_scalar(2).sum_dim(2).reshape([b, t]);
     // sin θ · axis = (R21 - R12, R02 - R20, R10 - R01) / 2.
-    let v = |i: usize, k: usize| -> Tensor<2> {
-        let (r, c, r2, c2) = match i {
-            0 => (2, 1, 1, 2),
-            1 => (0, 2, 2, 0),
-            _ => (1, 0, 0, 1),
-        };
-        (at(r, c) - at(r2, c2)).slice(s![.., .., k..k + 1]).reshape([b, t]).mul_scalar(0.5)
+    let v = [(2, 1, 1, 2), (0, 2, 2, 0), (1, 0, 0, 1)].map(|(r, c, r2, c2)| (at(r, c) - at(r2, c2)).mul_scalar(0.5));
+    let sin = (v[0].clone().powi_scalar(2) + v[1].clone().powi_scalar(2) + v[2].clone().powi_scalar(2))
+        .add_scalar(1e-12)
+        .sqrt();
+    let angle = sin.clone().atan2(cos);
+    // θ / sin θ, which tends to 1 as θ does to 0.
+    let scale = angle.clone() / sin.clamp_min(1e-6);
+    let limit: Vec<f32> = JOINT_LIMIT.to_vec();
+    let limit = Tensor::<1>::from_floats(limit.as_slice(), &device).reshape([1, 1, j]);
+    let over_angle = (angle - limit).clamp_min(0.0).powi_scalar(2).sum_dim(2).reshape([b, t]);
+    let aa = |i: usize, k: usize| -> Tensor<2> {
+        (v[i].clone() * scale.clone()).slice(s![.., .., k..k + 1]).reshape([b, t])
     };
     let over = |x: Tensor<2>, by: f32| x.sub_scalar(by).clamp_min(0.0).powi_scalar(2);
-    let (slack, side) = (HINGE_SLACK.sin(), 0.5f32.sin());
-    let mut hinge = over(v(1, joint::LEFT_ELBOW), slack) + over(v(1, joint::RIGHT_ELBOW).neg(), slack);
+    let mut hinge =
+        over(aa(1, joint::LEFT_ELBOW), HINGE_SLACK) + over(aa(1, joint::RIGHT_ELBOW).neg(), HINGE_SLACK);
     for knee in [joint::LEFT_KNEE, joint::RIGHT_KNEE] {
         hinge = hinge
-            + over(v(0, knee).neg(), slack)
-            + over(v(1, knee).abs(), side)
-            + over(v(2, knee).abs(), side);
+            + over(aa(0, knee).neg(), HINGE_SLACK)
+            + over(aa(1, knee).abs(), 0.5)
+            + over(aa(2, knee).abs(), 0.5);
     }
-    angle + hinge
+    over_angle + hinge
 }
 
 /// The rotation half of forward kinematics, which does not depend on the skeleton's bone
@@ -303,10 +305,27 @@ mod tests {
             (joint::LEFT_ELBOW, Quat::from_rotation_y(0.8)),
             (joint::RIGHT_ELBOW, Quat::from_rotation_y(-0.8)),
             (joint::LEFT_HIP, Quat::from_rotation_x(2.8)),
+            // A knee bent far with a sideways part: what a model trained with a sine-scaled
+            // penalty did.
+            (joint::LEFT_KNEE, crate::motion::rotation::quat_from_axis_angle(Vec3::new(1.81, -0.52, 0.23))),
         ];
         for (j, q) in past {
             assert!(!within_limits(j, q), "joint {j}: the case should be past range");
-            assert!(penalty(j, q) > 1e-3, "joint {j}: {} past range", penalty(j, q));
+            assert!(penalty(j, q) > 1e-4, "joint {j}: {} past range", penalty(j, q));
+        }
+        // And over many rotations of the hinged joints: zero exactly where the measure passes.
+        let mut rng = crate::rng::Rng::new(11);
+        for j in [joint::LEFT_KNEE, joint::RIGHT_KNEE, joint::LEFT_ELBOW, joint::RIGHT_ELBOW, joint::NECK] {
+            for _ in 0..300 {
+                let v = Vec3::new(rng.gauss(), rng.gauss(), rng.gauss()) * 1.2;
+                let q = crate::motion::rotation::quat_from_axis_angle(v);
+                let p = penalty(j, q);
+                if within_limits(j, q) {
+                    assert!(p < 1e-6, "joint {j} at {v:?}: {p} within range");
+                } else {
+                    assert!(p > 0.0, "joint {j} at {v:?}: no penalty past range");
+                }
+            }
         }
     }
 }
