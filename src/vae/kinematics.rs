@@ -53,7 +53,7 @@ pub fn local_rotations(frames: Tensor<3>) -> Tensor<5> {
 /// How far each frame's joints go past their human range (`skeleton::within_limits`), as a
 /// smooth penalty [B, T]: the squared excess of each rotation's angle over its limit, and of
 /// the knees' and elbows' axis-angle components past the hinge's bounds. The axis-angle is
-/// taken whole (angle times axis, from the matrix's skew part and trace), not as sin θ · axis:
+/// taken whole (angle times axis, from the matrix's skew part and trace), not as sin(angle) * axis:
 /// at a knee bent 1.9 rad the sine halves a sideways component, and a model trained with that
 /// penalty bent its knees sideways where the penalty could not see. Zero within the range, so
 /// a loss on it leaves the data (which is within it) alone.
@@ -64,13 +64,13 @@ pub fn limit_excess(frames: Tensor<3>) -> Tensor<2> {
     let device = local.device();
     let at = |r: usize, c: usize| local.clone().slice(s![.., .., .., r..r + 1, c..c + 1]).reshape([b, t, j]);
     let cos = (at(0, 0) + at(1, 1) + at(2, 2)).sub_scalar(1.0).mul_scalar(0.5);
-    // sin θ · axis = (R21 - R12, R02 - R20, R10 - R01) / 2.
+    // sin(angle) * axis = (R21 - R12, R02 - R20, R10 - R01) / 2.
     let v = [(2, 1, 1, 2), (0, 2, 2, 0), (1, 0, 0, 1)].map(|(r, c, r2, c2)| (at(r, c) - at(r2, c2)).mul_scalar(0.5));
     let sin = (v[0].clone().powi_scalar(2) + v[1].clone().powi_scalar(2) + v[2].clone().powi_scalar(2))
         .add_scalar(1e-12)
         .sqrt();
     let angle = sin.clone().atan2(cos);
-    // θ / sin θ, which tends to 1 as θ does to 0.
+    // angle / sin(angle), which tends to 1 as angle does to 0.
     let scale = angle.clone() / sin.clamp_min(1e-6);
     let limit: Vec<f32> = JOINT_LIMIT.to_vec();
     let limit = Tensor::<1>::from_floats(limit.as_slice(), &device).reshape([1, 1, j]);
