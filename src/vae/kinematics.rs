@@ -57,9 +57,9 @@ pub fn local_rotations(frames: Tensor<3>) -> Tensor<5> {
 /// at a knee bent 1.9 rad the sine halves a sideways component, and a model trained with that
 /// penalty bent its knees sideways where the penalty could not see. Zero within the range, so
 /// a loss on it leaves the data (which is within it) alone.
-pub fn limit_excess(frames: Tensor<3>) -> Tensor<2> {
+/// `local` is [`local_rotations`]' (or a [`Chain`]'s, which holds them).
+pub fn limit_excess(local: &Tensor<5>) -> Tensor<2> {
     use crate::motion::skeleton::{HINGE_SLACK, JOINT_LIMIT, joint};
-    let local = local_rotations(frames);
     let [b, t, j, _, _] = local.dims();
     let device = local.device();
     let at = |r: usize, c: usize| local.clone().slice(s![.., .., .., r..r + 1, c..c + 1]).reshape([b, t, j]);
@@ -95,6 +95,8 @@ pub fn limit_excess(frames: Tensor<3>) -> Tensor<2> {
 /// that look at joints on one skeleton and skin on another share it.
 #[derive(Clone)]
 pub struct Chain {
+    /// Local rotation matrices [B, T, 24, 3, 3] ([`local_rotations`]).
+    pub local: Tensor<5>,
     world: Vec<Tensor<4>>,
     trans: Tensor<3>,
 }
@@ -118,7 +120,7 @@ impl Chain {
             };
             world.push(w);
         }
-        Chain { world, trans }
+        Chain { local, world, trans }
     }
 
     /// World joint positions ([B, T, 3] a joint) on `rest`.
@@ -286,7 +288,7 @@ mod tests {
                 .collect();
             flat[j * 6..j * 6 + 6].copy_from_slice(&crate::motion::rotation::quat_to_6d(q));
             let x = Tensor::<3>::from_data(TensorData::new(flat, [1, 1, FEATURES]), &device);
-            limit_excess(x).into_scalar()
+            limit_excess(&local_rotations(x)).into_scalar()
         };
         let within = [
             (joint::LEFT_KNEE, Quat::from_rotation_x(1.8)),

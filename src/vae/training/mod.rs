@@ -261,18 +261,23 @@ pub fn batch_loss(
         phase.decoder.decode(z, &b.labels, initial, b.pad.clone())
     });
     let (mut limits, mut ending_loss) = (0.0, 0.0);
-    if let Some(sampled) = sampled.as_ref().filter(|_| cfg.limit_weight > 0.0) {
+    // One rotation chain for both terms.
+    let chain = sampled
+        .as_ref()
+        .filter(|_| cfg.limit_weight > 0.0 || ending.is_some())
+        .map(|s| super::kinematics::Chain::of(s.clone()));
+    if let Some(chain) = chain.as_ref().filter(|_| cfg.limit_weight > 0.0) {
         // Within the body's range: the data always is, and the label loss alone pushes some
         // joints past it to make a word read.
-        let l = (super::kinematics::limit_excess(sampled.clone()) * valid2.clone()).sum()
+        let l = (super::kinematics::limit_excess(&chain.local) * valid2.clone()).sum()
             / valid2.clone().sum().clamp_min(1.0);
         limits = l.clone().into_scalar();
         total = total + l.mul_scalar(cfg.limit_weight);
     }
-    if let (Some(sampled), Some(e)) = (sampled.as_ref(), ending) {
+    if let (Some(chain), Some(e)) = (chain.as_ref(), ending) {
         // Every trial ends lying still; the prior's falls should too, whatever their words.
         let rest = crate::motion::kinematics::RestSkeleton::reference();
-        let pos = Tensor::stack::<4>(super::kinematics::Chain::of(sampled.clone()).positions(&rest), 2);
+        let pos = Tensor::stack::<4>(chain.positions(&rest), 2);
         if pos.dims()[1] > 1 {
             let s = ending_speed(pos, &b.lengths, e);
             ending_loss = s.clone().into_scalar();
