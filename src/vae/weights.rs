@@ -241,14 +241,53 @@ pub fn load_into<M: Module>(
     meta_name: &str,
     bytes: Vec<u8>,
 ) -> Result<M, VaeError> {
-    let record = ModuleRecord::from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes))
-        .map_err(|e| VaeError::Record { file: bin_name.into(), reason: format!("{e:?}") })?
-        .cast_to_module_dtype();
+    // The record arrives in f32 and is loaded as it is: Burn's cast-to-the-module policy would
+    // first run every parameter's random initialisation (to read its dtype), then convert
+    // element by element, and on the page's first visit both were on the way to the first fall
+    // (README, where a first visit's time goes).
+    let record = ModuleRecord::from_bytes(widened(bin_name, bytes)?)
+        .map_err(|e| VaeError::Record { file: bin_name.into(), reason: format!("{e:?}") })?;
     model.try_load_record(record).map_err(|e| VaeError::Fit {
         bin: bin_name.into(),
         meta: meta_name.into(),
         reason: format!("{e:?}"),
     })
+}
+
+/// The burnpack `bytes` again with every tensor in f32: f16 ones ([`Precision::Half`]) widened
+/// in one pass over their slice, f32 ones as they were. Any other type is refused by the
+/// tensor's name, and so is a tensor whose bytes are not its shape's count of numbers (burnpack's
+/// reader checks that too; this does not lean on it before slicing).
+fn widened(bin_name: &str, bytes: Vec<u8>) -> Result<burn::tensor::Bytes, VaeError> {
+    use burn::tensor::{Bytes, DType, f16};
+    let refused = |reason: String| VaeError::Record { file: bin_name.into(), reason };
+    let tensors = burn_pack::Reader::from_bytes(Bytes::from_bytes_vec(bytes))
+        .and_then(burn_pack::Reader::into_tensors)
+        .map_err(|e| refused(e.to_string()))?;
+    let mut wide = Vec::with_capacity(tensors.len());
+    for t in tensors {
+        let (name, dtype, shape, id, data) = t.into_parts().map_err(|e| refused(e.to_string()))?;
+        let count = shape.iter().try_fold(1usize, |n, &d| n.checked_mul(d)).unwrap_or(usize::MAX);
+        let data = match dtype {
+            DType::F32 if Some(data.len()) == count.checked_mul(4) => data,
+            DType::F16 if Some(data.len()) == count.checked_mul(2) => Bytes::from_elems(
+                data.chunks_exact(2).map(|b| f16::from_le_bytes([b[0], b[1]]).to_f32()).collect::<Vec<f32>>(),
+            ),
+            DType::F32 | DType::F16 => {
+                return Err(refused(format!(
+                    "tensor {name}: {} bytes for {count} numbers of {dtype:?}",
+                    data.len()
+                )));
+            }
+            other => {
+                return Err(refused(format!(
+                    "tensor {name} holds {other:?} (fallgen's weights are f16 or f32)"
+                )));
+            }
+        };
+        wide.push(burn_pack::Tensor::new(name, DType::F32, shape, id, data));
+    }
+    burn_pack::Writer::new(wide).into_bytes().map_err(|e| refused(e.to_string()))
 }
 
 /// The decoders with the query and key of every cross-attention set to zero. With a memory of
@@ -309,4 +348,78 @@ pub fn with_ext(p: &std::path::Path, ext: &str) -> std::path::PathBuf {
     let mut s = p.as_os_str().to_owned();
     s.push(format!(".{ext}"));
     std::path::PathBuf::from(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use burn::tensor::{Bytes, DType};
+
+    fn pack(tensors: Vec<burn_pack::Tensor>) -> Vec<u8> {
+        burn_pack::Writer::new(tensors).into_bytes().unwrap().to_vec()
+    }
+
+    /// The shipped f16 decoders widened in one pass load into exactly the model Burn's own
+    /// cast (element by element, after each parameter's random initialisation) gives.
+    #[test]
+    fn widened_f16_loads_the_same_model_as_burns_cast() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(APP_MODEL);
+        let pair = Pair::read(&path).unwrap();
+        let device = Device::flex();
+        let meta: WeightsMeta = parse_meta(&pair.json_name, "fallgen weights", &pair.json).unwrap();
+        let cfg = meta.settings.vae_config(meta.groups.clone());
+        let ours = load_into(cfg.init_decoders(&device), "b", "m", pair.bin.clone()).unwrap();
+        let record =
+            ModuleRecord::from_bytes(Bytes::from_bytes_vec(pair.bin)).unwrap().cast_to_module_dtype();
+        let burns = cfg.init_decoders(&device).try_load_record(record).unwrap();
+        assert_eq!(model_bytes(&ours).unwrap(), model_bytes(&burns).unwrap());
+    }
+
+    /// A record whose tensors are not f16 or f32 is refused by the tensor's name before
+    /// anything is built from it; f32 passes as it was, f16 is widened exactly.
+    #[test]
+    fn a_record_of_other_types_is_refused_by_name() {
+        let refused = |bytes: Vec<u8>| match widened("w.bin", bytes) {
+            Err(VaeError::Record { file, reason }) if file == "w.bin" => reason,
+            other => panic!("{:?}", other.map(|b| b.len())),
+        };
+        let ints = pack(vec![burn_pack::Tensor::new(
+            "layer.weight".into(),
+            DType::I64,
+            [2],
+            None,
+            Bytes::from_elems(vec![1i64, 2]),
+        )]);
+        assert!(refused(ints).contains("tensor layer.weight holds I64"));
+        let wide = pack(vec![burn_pack::Tensor::new(
+            "a".into(),
+            DType::F32,
+            [3],
+            None,
+            Bytes::from_elems(vec![1.0f32, 2.0, 3.0]),
+        )]);
+        // f32 as it was, and f16 widened exactly.
+        assert_eq!(widened("w.bin", wide.clone()).unwrap().to_vec(), pack_again(&wide));
+        let half = pack(vec![burn_pack::Tensor::new(
+            "h".into(),
+            DType::F16,
+            [2],
+            None,
+            Bytes::from_elems(vec![burn::tensor::f16::from_f32(0.5), burn::tensor::f16::from_f32(-3.0)]),
+        )]);
+        let read =
+            burn_pack::Reader::from_bytes(widened("w.bin", half).unwrap()).unwrap().into_tensors().unwrap();
+        let (_, dtype, _, _, data) = read.into_iter().next().unwrap().into_parts().unwrap();
+        assert_eq!(dtype, DType::F32);
+        assert_eq!(bytemuck::cast_slice::<u8, f32>(&data), &[0.5, -3.0]);
+        assert!(refused(b"not a pack".to_vec()).len() > 0);
+    }
+
+    fn pack_again(bytes: &[u8]) -> Vec<u8> {
+        let tensors = burn_pack::Reader::from_bytes(Bytes::from_bytes_vec(bytes.to_vec()))
+            .unwrap()
+            .into_tensors()
+            .unwrap();
+        burn_pack::Writer::new(tensors).into_bytes().unwrap().to_vec()
+    }
 }
