@@ -11,6 +11,10 @@
   const inFlight = new Set();
   /** What the running instance last said is on screen (src/app/page.rs `keep`). */
   let kept = null;
+  /** What was on screen when the last instance stopped, for the next one to show again. It is
+   * taken when the restart begins: the new instance may make its link's fall (and say so) in
+   * its first frame, before it attaches. */
+  let restore = null;
   let restarts = 0;
   const startedAt = [];
   window.fallgenGeneration = 0;
@@ -26,8 +30,9 @@
       for (const call of calls) call();
       // After a restart, what was on screen comes back (a generated fall comes back by itself:
       // the address makes it again).
-      const show = kept;
-      if (restarts > 0 && show) {
+      const show = restore;
+      restore = null;
+      if (show) {
         if (show.kind === 'file') api.openFile({ name: show.name, bytes: show.bytes });
         else if (show.kind === 'trial') api.loadTrial(show.name);
         else if (show.kind === 'demo') api.showDemo();
@@ -58,6 +63,7 @@
   }
 
   async function restart(message) {
+    restore = kept;
     restarts += 1;
     window.fallgenGeneration = restarts;
     window.fallgenRestarted = message;

@@ -412,7 +412,7 @@ mod tests {
         let (_, dtype, _, _, data) = read.into_iter().next().unwrap().into_parts().unwrap();
         assert_eq!(dtype, DType::F32);
         assert_eq!(bytemuck::cast_slice::<u8, f32>(&data), &[0.5, -3.0]);
-        assert!(refused(b"not a pack".to_vec()).len() > 0);
+        assert!(!refused(b"not a pack".to_vec()).is_empty());
     }
 
     fn pack_again(bytes: &[u8]) -> Vec<u8> {
