@@ -416,10 +416,11 @@ mod tests {
     }
 
     fn pack_again(bytes: &[u8]) -> Vec<u8> {
-        let tensors = burn_pack::Reader::from_bytes(Bytes::from_bytes_vec(bytes.to_vec()))
-            .unwrap()
-            .into_tensors()
-            .unwrap();
-        burn_pack::Writer::new(tensors).into_bytes().unwrap().to_vec()
+        pack(
+            burn_pack::Reader::from_bytes(Bytes::from_bytes_vec(bytes.to_vec()))
+                .unwrap()
+                .into_tensors()
+                .unwrap(),
+        )
     }
 }
