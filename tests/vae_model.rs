@@ -68,6 +68,7 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         critic_ensemble: Vec::new(),
         limit_weight: 0.01,
         ending_weight: 0.01,
+        ending_low_weight: 0.01,
         checkpoint_every: 0,
         seed: 3,
         augment: false,
@@ -97,6 +98,8 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
     assert!(last.joints < first.joints, "joint loss {} -> {}", first.joints, last.joints);
     // The prior-sample terms are computed (the ending's only on the last phase) and logged.
     assert!(first.ending > 0.0 && first.limits >= 0.0, "ending {} limits {}", first.ending, first.limits);
+    // Untrained, the last frame continues the glitch's, the pelvis well above lying.
+    assert!(first.ending_low > 0.0, "lying term {}", first.ending_low);
     assert!(
         last.vertices < first.vertices && first.vertices > 0.0,
         "vertex loss {} -> {}",

@@ -82,7 +82,7 @@ pub fn measure(clip: &Clip, body: &Body, capsules: &Capsules) -> Plausibility {
         })
         .fold(0.0, f32::max);
     let tail = ((crate::motion::clip::ENDING_SECONDS * clip.fps) as usize).clamp(1, n.saturating_sub(1).max(1));
-    let pelvis_low = fk[n - 1].positions[0].y < 0.4 * body.rest.pelvis_height();
+    let pelvis_low = fk[n - 1].positions[0].y < crate::motion::clip::LYING_PELVIS_SHARE * body.rest.pelvis_height();
     let mut speed = 0.0f32;
     for f in n.saturating_sub(tail)..n.saturating_sub(1) {
         for j in 0..JOINT_COUNT {

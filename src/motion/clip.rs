@@ -5,6 +5,10 @@
 /// measure, and the training term that asks for it).
 pub const ENDING_SECONDS: f32 = 0.5;
 
+/// A fall ends lying when its last frame has the pelvis below this share of the body's rest
+/// pelvis height (the plausibility measure, and the training term that asks for it).
+pub const LYING_PELVIS_SHARE: f32 = 0.4;
+
 use glam::{Quat, Vec3};
 use serde::{Deserialize, Serialize};
 

@@ -166,6 +166,11 @@ pub struct TrainSettings {
     /// phase, on prior samples: every trial ends lying still.
     #[serde(default)]
     pub ending_weight: f32,
+    /// Weight of the squared height of the pelvis above lying (`clip::LYING_PELVIS_SHARE` of
+    /// the reference pelvis height) at the last frame of the fall, on prior samples: alone, the
+    /// ending term was met by falls that stop before they are down. Zero on every trial.
+    #[serde(default)]
+    pub ending_low_weight: f32,
     /// Epochs between checkpoints (0: none).
     #[serde(default)]
     pub checkpoint_every: usize,
@@ -218,5 +223,7 @@ pub struct LogRow {
     pub limits: f32,
     #[serde(default)]
     pub ending: f32,
+    #[serde(default)]
+    pub ending_low: f32,
     pub steps_per_s: f32,
 }

@@ -67,6 +67,7 @@ pub struct Losses {
     pub critic: f32,
     pub limits: f32,
     pub ending: f32,
+    pub ending_low: f32,
 }
 
 /// What a phase's losses look at beyond the frames: the skin sample and the critic.
@@ -121,6 +122,18 @@ fn ending_speed(pos: Tensor<4>, lengths: &[usize], e: Ending) -> Tensor<1> {
     let mask = Tensor::<2>::from_data(TensorData::new(mask, [b, t - 1]), &speed2.device());
     let count = mask.clone().sum().mul_scalar(j as f32).clamp_min(1.0);
     (speed2 * mask.unsqueeze_dim::<3>(2)).sum() / count
+}
+
+/// Mean squared height of the pelvis above lying (`clip::LYING_PELVIS_SHARE` of
+/// `pelvis_height`) at each sample's last frame (`lengths`): positions [B, T, 24, 3].
+fn ending_height(pos: Tensor<4>, lengths: &[usize], pelvis_height: f32) -> Tensor<1> {
+    let [b, t, _, _] = pos.dims();
+    let y = pos.slice(s![.., .., 0..1, 1..2]).reshape([b, t]);
+    let last: Vec<f32> =
+        lengths.iter().flat_map(|&n| (0..t).map(move |f| if f + 1 == n.clamp(1, t) { 1.0 } else { 0.0 })).collect();
+    let last = Tensor::<2>::from_data(TensorData::new(last, [b, t]), &y.device());
+    let top = crate::motion::clip::LYING_PELVIS_SHARE * pelvis_height;
+    (y * last).sum_dim(1).sub_scalar(top).clamp_min(0.0).powi_scalar(2).mean()
 }
 
 /// Orthonormal DFT bases [B, K, T] (cosine, sine) for K = T/2 + 1 bins.
@@ -251,7 +264,7 @@ pub fn batch_loss(
     }
     let mut critic_loss = 0.0;
     let reads = !critics.is_empty() && cfg.critic_weight > 0.0;
-    let ending = extras.ending.filter(|_| cfg.ending_weight > 0.0);
+    let ending = extras.ending.filter(|_| cfg.ending_weight > 0.0 || cfg.ending_low_weight > 0.0);
     // Falls drawn from the prior, as generation draws them: what the label, limit and ending
     // terms look at.
     let [bb, d] = latent.mu.dims();
@@ -260,7 +273,7 @@ pub fn batch_loss(
         let z = Tensor::<2>::from_data(TensorData::new(eps, [bb, d]), &b.frames.device());
         phase.decoder.decode(z, &b.labels, initial, b.pad.clone())
     });
-    let (mut limits, mut ending_loss) = (0.0, 0.0);
+    let (mut limits, mut ending_loss, mut ending_low) = (0.0, 0.0, 0.0);
     // One rotation chain for both terms.
     let chain = sampled
         .as_ref()
@@ -278,7 +291,13 @@ pub fn batch_loss(
         // Every trial ends lying still; the prior's falls should too, whatever their words.
         let rest = crate::motion::kinematics::RestSkeleton::reference();
         let pos = Tensor::stack::<4>(chain.positions(&rest), 2);
-        if pos.dims()[1] > 1 {
+        if cfg.ending_low_weight > 0.0 {
+            // And down: a fall that stops before it is down is still too.
+            let h = ending_height(pos.clone(), &b.lengths, rest.pelvis_height());
+            ending_low = h.clone().into_scalar();
+            total = total + h.mul_scalar(cfg.ending_low_weight);
+        }
+        if pos.dims()[1] > 1 && cfg.ending_weight > 0.0 {
             let s = ending_speed(pos, &b.lengths, e);
             ending_loss = s.clone().into_scalar();
             total = total + s.mul_scalar(cfg.ending_weight);
@@ -319,6 +338,7 @@ pub fn batch_loss(
         critic: critic_loss,
         limits,
         ending: ending_loss,
+        ending_low,
         total,
     }
 }
@@ -348,6 +368,7 @@ struct Sums {
     critic: f32,
     limits: f32,
     ending: f32,
+    ending_low: f32,
     steps: usize,
 }
 
@@ -365,6 +386,7 @@ impl Sums {
             critic: l.critic,
             limits: l.limits,
             ending: l.ending,
+            ending_low: l.ending_low,
             steps: 1,
         });
     }
@@ -381,6 +403,7 @@ impl Sums {
         self.critic += o.critic;
         self.limits += o.limits;
         self.ending += o.ending;
+        self.ending_low += o.ending_low;
         self.steps += o.steps;
     }
 }
@@ -501,6 +524,7 @@ pub fn train(
                 critic: total.critic / k,
                 limits: total.limits / k,
                 ending: total.ending / k,
+                ending_low: total.ending_low / k,
                 steps_per_s: total.steps as f32 / start.elapsed().as_secs_f32().max(1e-6),
             };
             start = std::time::Instant::now();
@@ -701,5 +725,30 @@ mod tests {
         let late = at(&[(1, 4..8)]);
         assert!(late > 0.0, "motion in sample 1's last stretch: {late}");
         assert!(at(&[(0, 8..12)]) > 0.0, "motion in sample 0's last stretch");
+    }
+
+    /// The lying term reads only each sample's last frame, and only the pelvis above lying.
+    #[test]
+    fn the_lying_term_reads_the_pelvis_at_each_samples_last_frame() {
+        let device = Device::flex();
+        let t = 6usize;
+        // Pelvis heights (joint 0's y) of two samples, 6 and 4 frames long; another joint high.
+        let at = |heights: [[f32; 6]; 2]| -> f32 {
+            let mut v = vec![0.0f32; 2 * t * 72];
+            for (b, h) in heights.iter().enumerate() {
+                for (f, &y) in h.iter().enumerate() {
+                    v[(b * t + f) * 72 + 1] = y;
+                    v[(b * t + f) * 72 + 3 * 15 + 1] = 1.6;
+                }
+            }
+            ending_height(Tensor::<4>::from_data(TensorData::new(v, [2, t, 24, 3]), &device), &[6, 4], 1.0)
+                .into_scalar()
+        };
+        let low = crate::motion::clip::LYING_PELVIS_SHARE - 0.1;
+        assert_eq!(at([[1.0, 1.0, 1.0, 1.0, 1.0, low], [1.0, 1.0, 1.0, low, 1.0, 1.0]]), 0.0, "down at the end");
+        let up = at([[1.0, 1.0, 1.0, 1.0, 1.0, 0.6], [low; 6]]);
+        let want = (0.6 - crate::motion::clip::LYING_PELVIS_SHARE).powi(2) / 2.0;
+        assert!((up - want).abs() < 1e-6, "sample 0 ends 0.2 above lying: {up}, not {want}");
+        assert!(at([[low; 6], [low, low, low, 0.9, low, low]]) > 0.0, "sample 1's last frame is its fourth");
     }
 }
