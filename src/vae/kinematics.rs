@@ -160,6 +160,11 @@ pub struct SkinSample {
 }
 
 impl SkinSample {
+    /// The skeleton of the body the sample is of.
+    pub fn rest(&self) -> &RestSkeleton {
+        &self.rest
+    }
+
     /// Every `stride`-th vertex of `body`.
     pub fn new(body: &crate::motion::body::Body, stride: usize, device: &Device) -> SkinSample {
         let picks: Vec<usize> = (0..body.positions.len()).step_by(stride.max(1)).collect();

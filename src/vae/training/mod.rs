@@ -125,15 +125,17 @@ fn ending_speed(pos: Tensor<4>, lengths: &[usize], e: Ending) -> Tensor<1> {
 }
 
 /// Mean squared height of the pelvis above lying (`clip::LYING_PELVIS_SHARE` of
-/// `pelvis_height`) at each sample's last frame (`lengths`): positions [B, T, 24, 3].
-fn ending_height(pos: Tensor<4>, lengths: &[usize], pelvis_height: f32) -> Tensor<1> {
-    let [b, t, _, _] = pos.dims();
-    let y = pos.slice(s![.., .., 0..1, 1..2]).reshape([b, t]);
+/// `pelvis_height`) at each sample's last frame (`lengths`), as the settling step would leave
+/// it: the pelvis's height [B, T] less the lowest vertex's [B, T] where that is below the floor
+/// (settling raises the body by that much, `inference::settle`).
+fn ending_height(pelvis: Tensor<2>, lowest: Tensor<2>, lengths: &[usize], pelvis_height: f32) -> Tensor<1> {
+    let [b, t] = pelvis.dims();
     let last: Vec<f32> =
         lengths.iter().flat_map(|&n| (0..t).map(move |f| if f + 1 == n.clamp(1, t) { 1.0 } else { 0.0 })).collect();
-    let last = Tensor::<2>::from_data(TensorData::new(last, [b, t]), &y.device());
+    let last = Tensor::<2>::from_data(TensorData::new(last, [b, t]), &pelvis.device());
+    let settled = pelvis - lowest.clamp_max(0.0);
     let top = crate::motion::clip::LYING_PELVIS_SHARE * pelvis_height;
-    (y * last).sum_dim(1).sub_scalar(top).clamp_min(0.0).powi_scalar(2).mean()
+    (settled * last).sum_dim(1).sub_scalar(top).clamp_min(0.0).powi_scalar(2).mean()
 }
 
 /// Orthonormal DFT bases [B, K, T] (cosine, sine) for K = T/2 + 1 bins.
@@ -291,9 +293,16 @@ pub fn batch_loss(
         // Every trial ends lying still; the prior's falls should too, whatever their words.
         let rest = crate::motion::kinematics::RestSkeleton::reference();
         let pos = Tensor::stack::<4>(chain.positions(&rest), 2);
-        if cfg.ending_low_weight > 0.0 {
-            // And down: a fall that stops before it is down is still too.
-            let h = ending_height(pos.clone(), &b.lengths, rest.pelvis_height());
+        if let (true, Some(skin)) = (cfg.ending_low_weight > 0.0, skin) {
+            // And down: a fall that stops before it is down is still too. The pelvis is taken
+            // on the skin's body, above its lowest vertex where that is below the floor: the
+            // settling step raises such a body, so sinking would not make it lie.
+            let root = chain.positions(skin.rest()).swap_remove(0);
+            let [bb, tt, _] = root.dims();
+            let pelvis = root.slice(s![.., .., 1..2]).reshape([bb, tt]);
+            let skinned = skin.skin_chain(chain);
+            let lowest = skinned.slice(s![.., .., .., 1..2]).min_dim(2).reshape([bb, tt]);
+            let h = ending_height(pelvis, lowest, &b.lengths, skin.rest().pelvis_height());
             ending_low = h.clone().into_scalar();
             total = total + h.mul_scalar(cfg.ending_low_weight);
         }
@@ -727,28 +736,30 @@ mod tests {
         assert!(at(&[(0, 8..12)]) > 0.0, "motion in sample 0's last stretch");
     }
 
-    /// The lying term reads only each sample's last frame, and only the pelvis above lying.
+    /// The lying term reads only each sample's last frame, and the pelvis above lying as the
+    /// settling step would leave it.
     #[test]
-    fn the_lying_term_reads_the_pelvis_at_each_samples_last_frame() {
+    fn the_lying_term_reads_the_settled_pelvis_at_each_samples_last_frame() {
         let device = Device::flex();
-        let t = 6usize;
-        // Pelvis heights (joint 0's y) of two samples, 6 and 4 frames long; another joint high.
-        let at = |heights: [[f32; 6]; 2]| -> f32 {
-            let mut v = vec![0.0f32; 2 * t * 72];
-            for (b, h) in heights.iter().enumerate() {
-                for (f, &y) in h.iter().enumerate() {
-                    v[(b * t + f) * 72 + 1] = y;
-                    v[(b * t + f) * 72 + 3 * 15 + 1] = 1.6;
-                }
-            }
-            ending_height(Tensor::<4>::from_data(TensorData::new(v, [2, t, 24, 3]), &device), &[6, 4], 1.0)
-                .into_scalar()
+        // Two samples, 6 and 4 frames long: pelvis heights and the lowest vertex's.
+        let at = |pelvis: [[f32; 6]; 2], lowest: [[f32; 6]; 2]| -> f32 {
+            let t = |v: [[f32; 6]; 2]| {
+                Tensor::<2>::from_data(TensorData::new(v.concat(), [2, 6]), &device)
+            };
+            ending_height(t(pelvis), t(lowest), &[6, 4], 1.0).into_scalar()
         };
-        let low = crate::motion::clip::LYING_PELVIS_SHARE - 0.1;
-        assert_eq!(at([[1.0, 1.0, 1.0, 1.0, 1.0, low], [1.0, 1.0, 1.0, low, 1.0, 1.0]]), 0.0, "down at the end");
-        let up = at([[1.0, 1.0, 1.0, 1.0, 1.0, 0.6], [low; 6]]);
-        let want = (0.6 - crate::motion::clip::LYING_PELVIS_SHARE).powi(2) / 2.0;
+        let lie = crate::motion::clip::LYING_PELVIS_SHARE;
+        let low = lie - 0.1;
+        let floor = [[0.0; 6]; 2];
+        assert_eq!(at([[1.0, 1.0, 1.0, 1.0, 1.0, low], [1.0, 1.0, 1.0, low, 1.0, 1.0]], floor), 0.0, "down at the end");
+        let up = at([[1.0, 1.0, 1.0, 1.0, 1.0, 0.6], [low; 6]], floor);
+        let want = (0.6 - lie).powi(2) / 2.0;
         assert!((up - want).abs() < 1e-6, "sample 0 ends 0.2 above lying: {up}, not {want}");
-        assert!(at([[low; 6], [low, low, low, 0.9, low, low]]) > 0.0, "sample 1's last frame is its fourth");
+        assert!(at([[low; 6], [low, low, low, 0.9, low, low]], floor) > 0.0, "sample 1's last frame is its fourth");
+        // Low only because it sank 0.3 through the floor: settled, it stands 0.2 above lying.
+        let sunk = at([[low, low, low, low, low, low], [low; 6]], [[0.0, 0.0, 0.0, 0.0, 0.0, -0.3], [0.0; 6]]);
+        assert!((sunk - 0.2f32.powi(2) / 2.0).abs() < 1e-6, "sunk: {sunk}");
+        // A body above the floor is not lowered by settling.
+        assert_eq!(at([[low; 6], [low; 6]], [[0.2; 6], [0.2; 6]]), 0.0, "above the floor");
     }
 }
