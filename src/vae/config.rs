@@ -167,8 +167,9 @@ pub struct TrainSettings {
     #[serde(default)]
     pub ending_weight: f32,
     /// Weight of the squared height of the pelvis above lying (`clip::LYING_PELVIS_SHARE` of
-    /// the reference pelvis height) at the last frame of the fall, on prior samples: alone, the
-    /// ending term was met by falls that stop before they are down. Zero on every trial.
+    /// the skin sample's body's pelvis height, above its lowest vertex where that is below the
+    /// floor) at the last frame of the fall, on prior samples: alone, the ending term was met by
+    /// falls that stop before they are down. Zero on every trial.
     #[serde(default)]
     pub ending_low_weight: f32,
     /// Epochs between checkpoints (0: none).

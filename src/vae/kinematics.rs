@@ -199,10 +199,15 @@ impl SkinSample {
 
     /// The same from a chain already computed.
     pub fn skin_chain(&self, chain: &Chain) -> Tensor<4> {
+        self.skin_posed(chain, &chain.positions(&self.rest))
+    }
+
+    /// The same with the joints' positions on this body (`chain.positions(self.rest())`)
+    /// already computed, for a loss that also reads them.
+    pub fn skin_posed(&self, chain: &Chain, pos: &[Tensor<3>]) -> Tensor<4> {
         let [b, t, _] = chain.trans.dims();
         let device = chain.trans.device();
         let rot = &chain.world;
-        let pos = chain.positions(&self.rest);
         let v = self.vertices;
         // A_j = [G_j | p_j - G_j J_j]: carries a rest vertex to its place as joint j moves.
         let transforms: Vec<Tensor<4>> = (0..JOINT_COUNT)

@@ -291,22 +291,22 @@ pub fn batch_loss(
     }
     if let (Some(chain), Some(e)) = (chain.as_ref(), ending) {
         // Every trial ends lying still; the prior's falls should too, whatever their words.
-        let rest = crate::motion::kinematics::RestSkeleton::reference();
-        let pos = Tensor::stack::<4>(chain.positions(&rest), 2);
         if let (true, Some(skin)) = (cfg.ending_low_weight > 0.0, skin) {
             // And down: a fall that stops before it is down is still too. The pelvis is taken
             // on the skin's body, above its lowest vertex where that is below the floor: the
             // settling step raises such a body, so sinking would not make it lie.
-            let root = chain.positions(skin.rest()).swap_remove(0);
-            let [bb, tt, _] = root.dims();
-            let pelvis = root.slice(s![.., .., 1..2]).reshape([bb, tt]);
-            let skinned = skin.skin_chain(chain);
+            let joints = chain.positions(skin.rest());
+            let skinned = skin.skin_posed(chain, &joints);
+            let [bb, tt, _] = joints[0].dims();
+            let pelvis = joints[0].clone().slice(s![.., .., 1..2]).reshape([bb, tt]);
             let lowest = skinned.slice(s![.., .., .., 1..2]).min_dim(2).reshape([bb, tt]);
             let h = ending_height(pelvis, lowest, &b.lengths, skin.rest().pelvis_height());
             ending_low = h.clone().into_scalar();
             total = total + h.mul_scalar(cfg.ending_low_weight);
         }
-        if pos.dims()[1] > 1 && cfg.ending_weight > 0.0 {
+        if cfg.ending_weight > 0.0 && chain.local.dims()[1] > 1 {
+            let rest = crate::motion::kinematics::RestSkeleton::reference();
+            let pos = Tensor::stack::<4>(chain.positions(&rest), 2);
             let s = ending_speed(pos, &b.lengths, e);
             ending_loss = s.clone().into_scalar();
             total = total + s.mul_scalar(cfg.ending_weight);
