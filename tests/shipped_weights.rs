@@ -315,3 +315,32 @@ fn cross_attention_scores_over_one_token_change_nothing() {
         }
     }
 }
+
+/// With a memory of one token a cross-attention adds `(m Wv + bv) Wo + bo` at every step:
+/// folding the output projection into the value leaves an identity (what the shipped files
+/// store) and moves no joint beyond the rounding of the product.
+#[test]
+fn folding_the_cross_attention_output_into_its_value_moves_no_joint() {
+    use fallgen::motion::kinematics::RestSkeleton;
+    let device = Device::flex();
+    let o = Ontology::falls();
+    let rest = RestSkeleton::reference();
+    for name in ["concat", "add"] {
+        let meta = std::fs::read_to_string(with_ext(&root().join("weights").join(name), "json")).unwrap();
+        let bin = std::fs::read(root().join("weights/f32").join(format!("{name}.bin"))).unwrap();
+        let full = Weights::from_bytes(name, &meta, "f32", bin, &device).unwrap();
+        let folded = Weights { meta: full.meta.clone(), model: full.model.with_cross_output_folded() };
+        let bytes = |m: &fallgen::vae::model::FallDecoder| fallgen::vae::weights::model_bytes(m).unwrap();
+        assert_ne!(bytes(&full.model), bytes(&folded.model), "{name}: nothing was folded");
+        let mut worst = 0.0f32;
+        for (k, l) in spread(&o, 6).into_iter().enumerate() {
+            let seeds = [k as u64 + 1, k as u64 + 2, k as u64 + 3];
+            let a = generate_fall(&full, &l, &seeds, &[], 1.0, &device);
+            let b = generate_fall(&folded, &l, &seeds, &[], 1.0, &device);
+            assert_eq!(a.frame_count(), b.frame_count());
+            worst = worst.max(a.largest_joint_gap(&b, &rest));
+        }
+        assert!(worst < 1e-4, "{name}: folding moved a joint {:.4} mm", worst * 1000.0);
+        eprintln!("{name}: folded within {:.5} mm", worst * 1000.0);
+    }
+}

@@ -201,6 +201,43 @@ impl FallVae {
     }
 }
 
+impl FallDecoder {
+    /// The same decoders with each cross-attention's output projection folded into its value
+    /// projection, where the memory is one token: every step then takes that token's value
+    /// (a softmax over one score is 1), so the layer adds `(m Wv + bv) Wo + bo`, which is
+    /// `m (Wv Wo) + (bv Wo + bo)` through an identity output. An identity and a zero bias cost
+    /// a file almost nothing; the frames move only by the rounding of the product.
+    pub fn with_cross_output_folded(&self) -> FallDecoder {
+        let mut folded = self.clone();
+        for phase in folded.phases.iter_mut().filter(|p| !p.memory_tokens) {
+            for layer in &mut phase.decoder.layers {
+                let attn = &mut layer.cross_attn;
+                fold_into(&mut attn.value, &mut attn.output);
+            }
+        }
+        folded
+    }
+}
+
+/// `value` becomes `value` then `output`, and `output` the identity. Both need their biases
+/// (Burn's default); without them nothing changes.
+fn fold_into(value: &mut Linear, output: &mut Linear) {
+    let (Some(bv), Some(bo)) = (value.bias.take(), output.bias.take()) else { return };
+    let wo = output.weight.val();
+    let [d_in, d_out] = wo.dims();
+    if d_in != d_out {
+        value.bias = Some(bv);
+        output.bias = Some(bo);
+        return;
+    }
+    let device = wo.device();
+    let bias = bv.val().unsqueeze_dim::<2>(0).matmul(wo.clone()).squeeze_dim::<1>(0) + bo.val();
+    value.weight = value.weight.clone().map(|w| w.matmul(wo));
+    value.bias = Some(bv.map(|_| bias));
+    output.weight = output.weight.clone().map(|_| Tensor::eye(d_out, &device));
+    output.bias = Some(bo.map(|b| b.zeros_like()));
+}
+
 /// What the encoder made of a batch: the latent distribution.
 pub struct Latent {
     pub mu: Tensor<2>,

@@ -127,12 +127,13 @@ impl Weights {
     }
 
     /// Writes `path.json` and `path.bin` (the decoders in f16: what the page downloads; with
-    /// a memory of one token, the cross-attention's scores stored as zeros).
+    /// a memory of one token, the cross-attention's scores stored as zeros and its output
+    /// projection folded into its value: [`FallDecoder::with_cross_output_folded`]).
     pub fn write(meta: &WeightsMeta, model: &FallDecoder, path: &std::path::Path) -> Result<(), VaeError> {
         if meta.settings.model.memory_tokens {
             Pair::write(path, meta, model, Precision::Half)
         } else {
-            Pair::write(path, meta, &without_cross_scores(model), Precision::Half)
+            Pair::write(path, meta, &without_cross_scores(model).with_cross_output_folded(), Precision::Half)
         }
     }
 }

@@ -119,8 +119,10 @@ pub enum Command {
         #[arg(long)]
         growth: bool,
     },
-    /// Rewrite shipped weights (decoders, or a critic) with their floats in f16, as training
-    /// now writes them: half the bytes the page downloads. Says how far a fall moved.
+    /// Rewrite shipped weights (decoders, or a critic) as training now writes them: floats in
+    /// f16 (from the f32 checkpoint `NAME.vae` where there is one), and decoders with a memory
+    /// of one token with their cross-attention's dead parts folded away. Says how far a fall
+    /// moved.
     Compact {
         /// Weights paths without extension (weights/concat, weights/critic, ...).
         #[arg(required = true)]
@@ -379,7 +381,15 @@ fn compact(path: &Path) -> anyhow::Result<()> {
             fallgen::vae::inference::generate_fall(w, &l, &[1, 2, 3], &[], 1.0, &device)
         };
         let was = fall(&w);
-        Weights::write(&w.meta, &w.model, path)?;
+        // From the f32 checkpoint where training left one: f16 is then rounded once, from the
+        // weights as trained, not again from an earlier rounding.
+        let checkpoint = with_ext(path, "vae");
+        let model = if with_ext(&checkpoint, "bin").exists() {
+            fallgen::vae::weights::read_checkpoint(&checkpoint, &device)?.1.decoders()
+        } else {
+            w.model.clone()
+        };
+        Weights::write(&w.meta, &model, path)?;
         let moved = was.largest_joint_gap(
             &fall(&Weights::read(path, &device)?),
             &fallgen::motion::kinematics::RestSkeleton::reference(),
