@@ -69,6 +69,7 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         limit_weight: 0.01,
         ending_weight: 0.01,
         ending_low_weight: 0.01,
+        ending_side_weight: 0.01,
         checkpoint_every: 0,
         seed: 3,
         augment: false,
@@ -84,7 +85,12 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         true,
         &device,
         &|_, _| None,
-        Extras { skin: Some(&skin), critics: &[], fps: 15.0 },
+        Extras {
+            skin: Some(&skin),
+            critics: &[],
+            fps: 15.0,
+            sides: fallgen::vae::training::EndSides::of(&Ontology::falls()),
+        },
         hooks,
     );
     assert!(
@@ -100,6 +106,7 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
     assert!(first.ending > 0.0 && first.limits >= 0.0, "ending {} limits {}", first.ending, first.limits);
     // Untrained, the last frame continues the glitch's, the pelvis well above lying.
     assert!(first.ending_low > 0.0, "lying term {}", first.ending_low);
+    assert!(first.ending_side > 0.0, "side term {}", first.ending_side);
     assert!(
         last.vertices < first.vertices && first.vertices > 0.0,
         "vertex loss {} -> {}",

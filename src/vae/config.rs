@@ -172,6 +172,12 @@ pub struct TrainSettings {
     /// falls that stop before they are down. Zero on every trial.
     #[serde(default)]
     pub ending_low_weight: f32,
+    /// Weight of the squared shortfall of the fall's last frame from the side its end
+    /// position asks for (`back`: the pelvis's forward axis at least half up, `front`: at least
+    /// half down, as `dataset::check` reads it), on prior samples: with the lying term alone every
+    /// fall lay on one side whatever its words. Zero on every trial.
+    #[serde(default)]
+    pub ending_side_weight: f32,
     /// Epochs between checkpoints (0: none).
     #[serde(default)]
     pub checkpoint_every: usize,
@@ -226,5 +232,7 @@ pub struct LogRow {
     pub ending: f32,
     #[serde(default)]
     pub ending_low: f32,
+    #[serde(default)]
+    pub ending_side: f32,
     pub steps_per_s: f32,
 }

@@ -68,6 +68,7 @@ pub struct Losses {
     pub limits: f32,
     pub ending: f32,
     pub ending_low: f32,
+    pub ending_side: f32,
 }
 
 /// What a phase's losses look at beyond the frames: the skin sample and the critic.
@@ -78,6 +79,39 @@ pub struct Extras<'a> {
     pub critics: &'a [super::critic::Critic],
     /// The model's frame rate (the ending term's stretch and speeds).
     pub fps: f32,
+    /// Where the end position is among the labels (the side term; none: no such word).
+    pub sides: Option<EndSides>,
+}
+
+/// Where the fall's end position is among the labels, and its values that end face up and
+/// face down.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct EndSides {
+    /// Its column among the last phase's labels (a cyclic model's last decoder).
+    pub in_phase: usize,
+    /// Its column among every label (the baseline's one decoder).
+    pub in_all: usize,
+    pub back: usize,
+    pub front: usize,
+}
+
+impl EndSides {
+    /// From the ontology's `fall.end_position` (`back`, `front`), where the fall is the last
+    /// phase.
+    pub fn of(o: &crate::score::ontology::Ontology) -> Option<EndSides> {
+        let (p, g, back) = o.find("fall", "end_position", "back").ok()?;
+        let (_, _, front) = o.find("fall", "end_position", "front").ok()?;
+        let in_all = o.groups().position(|(pp, gg, _)| pp == p && gg == g)?;
+        (p + 1 == o.phases.len()).then_some(EndSides { in_phase: g, in_all, back, front })
+    }
+}
+
+/// The label column and values the side term reads in one decoder's labels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Side {
+    pub column: usize,
+    pub back: usize,
+    pub front: usize,
 }
 
 impl<'a> Extras<'a> {
@@ -88,7 +122,15 @@ impl<'a> Extras<'a> {
         PhaseExtras {
             critics: self.critics.iter().map(|c| &c.phases[p]).collect(),
             skin: self.skin,
-            ending: (p + 1 == count).then_some(Ending { frames, fps: self.fps }),
+            ending: (p + 1 == count).then_some(Ending {
+                frames,
+                fps: self.fps,
+                side: self.sides.map(|s| Side {
+                    column: if count == 1 { s.in_all } else { s.in_phase },
+                    back: s.back,
+                    front: s.front,
+                }),
+            }),
         }
     }
 }
@@ -106,6 +148,8 @@ pub struct PhaseExtras<'a> {
 pub struct Ending {
     pub frames: usize,
     pub fps: f32,
+    /// Where this decoder's labels say which side the fall ends on.
+    pub side: Option<Side>,
 }
 
 /// Mean squared joint speed (m/s) over the last `e.frames` of each sample (`lengths`):
@@ -136,6 +180,23 @@ fn ending_height(pelvis: Tensor<2>, lowest: Tensor<2>, lengths: &[usize], pelvis
     let settled = pelvis - lowest.clamp_max(0.0);
     let top = crate::motion::clip::LYING_PELVIS_SHARE * pelvis_height;
     (settled * last).sum_dim(1).sub_scalar(top).clamp_min(0.0).powi_scalar(2).mean()
+}
+
+/// Mean squared shortfall of each sample's last frame (`lengths`) from the side its end
+/// position asks for: the pelvis's forward axis (the root's rotation [B, T, 3, 3] times +z) at
+/// least half up for `back` (`dataset::check`'s face up), at least half down for `front`; zero
+/// for any other value. labels [B, G].
+fn ending_side(root: Tensor<4>, labels: &Tensor<2, Int>, lengths: &[usize], side: Side) -> Tensor<1> {
+    let [b, t, _, _] = root.dims();
+    let last: Vec<f32> =
+        lengths.iter().flat_map(|&n| (0..t).map(move |f| if f + 1 == n.clamp(1, t) { 1.0 } else { 0.0 })).collect();
+    let last = Tensor::<2>::from_data(TensorData::new(last, [b, t]), &root.device());
+    let up = (root.slice(s![.., .., 1..2, 2..3]).reshape([b, t]) * last).sum_dim(1);
+    let asked = labels.clone().slice(s![.., side.column..side.column + 1]);
+    // +1 asks face up, -1 face down, 0 nothing.
+    let sign = asked.clone().equal_elem(side.back as i64).float() - asked.equal_elem(side.front as i64).float();
+    let short = (sign.clone() * up).neg().add_scalar(0.5).clamp_min(0.0) * sign.abs();
+    short.powi_scalar(2).mean()
 }
 
 /// Orthonormal DFT bases [B, K, T] (cosine, sine) for K = T/2 + 1 bins.
@@ -266,7 +327,9 @@ pub fn batch_loss(
     }
     let mut critic_loss = 0.0;
     let reads = !critics.is_empty() && cfg.critic_weight > 0.0;
-    let ending = extras.ending.filter(|_| cfg.ending_weight > 0.0 || cfg.ending_low_weight > 0.0);
+    let ending = extras
+        .ending
+        .filter(|_| cfg.ending_weight > 0.0 || cfg.ending_low_weight > 0.0 || cfg.ending_side_weight > 0.0);
     // Falls drawn from the prior, as generation draws them: what the label, limit and ending
     // terms look at.
     let [bb, d] = latent.mu.dims();
@@ -275,7 +338,7 @@ pub fn batch_loss(
         let z = Tensor::<2>::from_data(TensorData::new(eps, [bb, d]), &b.frames.device());
         phase.decoder.decode(z, &b.labels, initial, b.pad.clone())
     });
-    let (mut limits, mut ending_loss, mut ending_low) = (0.0, 0.0, 0.0);
+    let (mut limits, mut ending_loss, mut ending_low, mut ending_side_loss) = (0.0, 0.0, 0.0, 0.0);
     // One rotation chain for both terms.
     let chain = sampled
         .as_ref()
@@ -303,6 +366,14 @@ pub fn batch_loss(
             let h = ending_height(pelvis, lowest, &b.lengths, skin.rest().pelvis_height());
             ending_low = h.clone().into_scalar();
             total = total + h.mul_scalar(cfg.ending_low_weight);
+        }
+        if let (true, Some(side)) = (cfg.ending_side_weight > 0.0, e.side) {
+            // And on the side the words ask: the lying term alone laid every fall on one side.
+            let [bb, tt, _, _, _] = chain.local.dims();
+            let root = chain.local.clone().slice(s![.., .., 0..1, .., ..]).reshape([bb, tt, 3, 3]);
+            let h = ending_side(root, &b.labels, &b.lengths, side);
+            ending_side_loss = h.clone().into_scalar();
+            total = total + h.mul_scalar(cfg.ending_side_weight);
         }
         if cfg.ending_weight > 0.0 && chain.local.dims()[1] > 1 {
             let rest = crate::motion::kinematics::RestSkeleton::reference();
@@ -348,6 +419,7 @@ pub fn batch_loss(
         limits,
         ending: ending_loss,
         ending_low,
+        ending_side: ending_side_loss,
         total,
     }
 }
@@ -378,6 +450,7 @@ struct Sums {
     limits: f32,
     ending: f32,
     ending_low: f32,
+    ending_side: f32,
     steps: usize,
 }
 
@@ -396,6 +469,7 @@ impl Sums {
             limits: l.limits,
             ending: l.ending,
             ending_low: l.ending_low,
+            ending_side: l.ending_side,
             steps: 1,
         });
     }
@@ -413,6 +487,7 @@ impl Sums {
         self.limits += o.limits;
         self.ending += o.ending;
         self.ending_low += o.ending_low;
+        self.ending_side += o.ending_side;
         self.steps += o.steps;
     }
 }
@@ -534,6 +609,7 @@ pub fn train(
                 limits: total.limits / k,
                 ending: total.ending / k,
                 ending_low: total.ending_low / k,
+                ending_side: total.ending_side / k,
                 steps_per_s: total.steps as f32 / start.elapsed().as_secs_f32().max(1e-6),
             };
             start = std::time::Instant::now();
@@ -716,7 +792,7 @@ mod tests {
     #[test]
     fn the_ending_term_reads_each_samples_last_stretch() {
         let device = Device::flex();
-        let (t, e) = (12usize, Ending { frames: 4, fps: 10.0 });
+        let (t, e) = (12usize, Ending { frames: 4, fps: 10.0, side: None });
         // Sample 0 is 12 frames long, sample 1 is 8; joint 3 moves 1 cm a frame in `moving`.
         let at = |moving: &[(usize, std::ops::Range<usize>)]| -> f32 {
             let mut v = vec![0.0f32; 2 * t * 72];
@@ -761,5 +837,60 @@ mod tests {
         assert!((sunk - 0.2f32.powi(2) / 2.0).abs() < 1e-6, "sunk: {sunk}");
         // A body above the floor is not lowered by settling.
         assert_eq!(at([[low; 6], [low; 6]], [[0.2; 6], [0.2; 6]]), 0.0, "above the floor");
+    }
+
+    /// The side term asks, at each sample's last frame, the side its end position names (face
+    /// up for back, down for front, as `dataset::check` reads the pelvis's forward axis), and
+    /// nothing of any other value.
+    #[test]
+    fn the_side_term_asks_the_side_the_end_position_names() {
+        use crate::motion::rotation::quat_to_6d;
+        use crate::motion::skeleton::JOINT_COUNT;
+        use glam::{Quat, Vec3};
+        let device = Device::flex();
+        let up = Quat::from_rotation_x(-std::f32::consts::FRAC_PI_2);
+        let down = Quat::from_rotation_x(std::f32::consts::FRAC_PI_2);
+        let standing = Quat::IDENTITY;
+        assert!((up * Vec3::Z).y > 0.99 && (down * Vec3::Z).y < -0.99, "the test's own poses");
+        let side = Side { column: 1, back: 0, front: 1 };
+        let f = super::super::model::FEATURES;
+        // Two samples, 3 frames and 2 long: the root's rotation at each frame, and the labels.
+        let at = |roots: [[Quat; 3]; 2], ends: [i64; 2]| -> f32 {
+            let t = 3;
+            let mut v = vec![0.0f32; 2 * t * f];
+            for (b, frames) in roots.iter().enumerate() {
+                for (i, q) in frames.iter().enumerate() {
+                    for j in 0..JOINT_COUNT {
+                        let d = quat_to_6d(if j == 0 { *q } else { Quat::IDENTITY });
+                        v[(b * t + i) * f + j * 6..(b * t + i) * f + j * 6 + 6].copy_from_slice(&d);
+                    }
+                }
+            }
+            let chain = super::super::kinematics::Chain::of(Tensor::from_data(TensorData::new(v, [2, t, f]), &device));
+            let root = chain.local.slice(s![.., .., 0..1, .., ..]).reshape([2, t, 3, 3]);
+            let labels = Tensor::<2, Int>::from_data(TensorData::new(vec![3, ends[0], 3, ends[1]], [2, 2]), &device);
+            ending_side(root, &labels, &[3, 2], side).into_scalar()
+        };
+        let s = standing;
+        assert!(at([[s, s, up], [s, down, s]], [0, 1]) < 1e-10, "each on the side asked, at its last frame");
+        let wrong = at([[s, s, down], [s, down, s]], [0, 1]);
+        assert!((wrong - 1.5f32.powi(2) / 2.0).abs() < 1e-5, "sample 0 face down where back was asked: {wrong}");
+        let side_on = at([[s, s, standing], [s, down, s]], [0, 1]);
+        assert!((side_on - 0.25 / 2.0).abs() < 1e-5, "upright, half short of face up: {side_on}");
+        assert!(at([[s, s, down], [s, up, up]], [2, 2]) < 1e-10, "another value asks nothing");
+        assert!(at([[s, s, up], [s, down, up]], [0, 1]) < 1e-10, "sample 1's third frame is padding");
+        assert!(at([[s, s, up], [s, up, s]], [0, 1]) > 2.0 / 2.0, "sample 1 face up where front was asked");
+    }
+
+    /// The end position's column among a cyclic decoder's labels and among the baseline's.
+    #[test]
+    fn end_sides_are_where_the_ontology_keeps_the_end_position() {
+        let o = crate::score::ontology::Ontology::falls();
+        let e = EndSides::of(&o).expect("the falls' ontology has an end position");
+        let (p, g, back) = o.find("fall", "end_position", "back").unwrap();
+        assert_eq!((p + 1, e.in_phase, e.back), (o.phases.len(), g, back));
+        let all: Vec<_> = o.groups().collect();
+        assert_eq!(all[e.in_all].2.name, "end_position");
+        assert_eq!(o.phases[p].groups[g].values[e.front].name, "front");
     }
 }

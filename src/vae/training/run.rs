@@ -217,7 +217,12 @@ impl<'a> Run<'a> {
             !self.baseline,
             &self.device,
             &augment,
-            Extras { skin: Some(&skin), critics: &critics, fps: self.file.model.fps },
+            Extras {
+                skin: Some(&skin),
+                critics: &critics,
+                fps: self.file.model.fps,
+                sides: super::EndSides::of(&self.meta.ontology),
+            },
             Hooks {
                 first_epoch,
                 progress: &mut |row| {
@@ -278,7 +283,12 @@ impl<'a> Run<'a> {
             !self.baseline,
             &self.device,
             &augment,
-            Extras { skin: Some(&skin), critics: &critics, fps: self.file.model.fps },
+            Extras {
+                skin: Some(&skin),
+                critics: &critics,
+                fps: self.file.model.fps,
+                sides: super::EndSides::of(&self.meta.ontology),
+            },
             steps,
         );
         Ok(Profile {
