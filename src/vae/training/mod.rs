@@ -853,7 +853,7 @@ mod tests {
         let standing = Quat::IDENTITY;
         assert!((up * Vec3::Z).y > 0.99 && (down * Vec3::Z).y < -0.99, "the test's own poses");
         let side = Side { column: 1, back: 0, front: 1 };
-        let f = super::super::model::FEATURES;
+        let f = FEATURES;
         // Two samples, 3 frames and 2 long: the root's rotation at each frame, and the labels.
         let at = |roots: [[Quat; 3]; 2], ends: [i64; 2]| -> f32 {
             let t = 3;
