@@ -168,15 +168,20 @@ fn ending_speed(pos: Tensor<4>, lengths: &[usize], e: Ending) -> Tensor<1> {
     (speed2 * mask.unsqueeze_dim::<3>(2)).sum() / count
 }
 
+/// 1 at each sample's last frame (`lengths`, at least one frame), 0 elsewhere: [B, T].
+fn last_frames(lengths: &[usize], t: usize, device: &Device) -> Tensor<2> {
+    let last: Vec<f32> =
+        lengths.iter().flat_map(|&n| (0..t).map(move |f| if f + 1 == n.clamp(1, t) { 1.0 } else { 0.0 })).collect();
+    Tensor::<2>::from_data(TensorData::new(last, [lengths.len(), t]), device)
+}
+
 /// Mean squared height of the pelvis above lying (`clip::LYING_PELVIS_SHARE` of
 /// `pelvis_height`) at each sample's last frame (`lengths`), as the settling step would leave
 /// it: the pelvis's height [B, T] less the lowest vertex's [B, T] where that is below the floor
 /// (settling raises the body by that much, `inference::settle`).
 fn ending_height(pelvis: Tensor<2>, lowest: Tensor<2>, lengths: &[usize], pelvis_height: f32) -> Tensor<1> {
-    let [b, t] = pelvis.dims();
-    let last: Vec<f32> =
-        lengths.iter().flat_map(|&n| (0..t).map(move |f| if f + 1 == n.clamp(1, t) { 1.0 } else { 0.0 })).collect();
-    let last = Tensor::<2>::from_data(TensorData::new(last, [b, t]), &pelvis.device());
+    let [_, t] = pelvis.dims();
+    let last = last_frames(lengths, t, &pelvis.device());
     let settled = pelvis - lowest.clamp_max(0.0);
     let top = crate::motion::clip::LYING_PELVIS_SHARE * pelvis_height;
     (settled * last).sum_dim(1).sub_scalar(top).clamp_min(0.0).powi_scalar(2).mean()
@@ -188,9 +193,7 @@ fn ending_height(pelvis: Tensor<2>, lowest: Tensor<2>, lengths: &[usize], pelvis
 /// for any other value. labels [B, G].
 fn ending_side(root: Tensor<4>, labels: &Tensor<2, Int>, lengths: &[usize], side: Side) -> Tensor<1> {
     let [b, t, _, _] = root.dims();
-    let last: Vec<f32> =
-        lengths.iter().flat_map(|&n| (0..t).map(move |f| if f + 1 == n.clamp(1, t) { 1.0 } else { 0.0 })).collect();
-    let last = Tensor::<2>::from_data(TensorData::new(last, [b, t]), &root.device());
+    let last = last_frames(lengths, t, &root.device());
     let up = (root.slice(s![.., .., 1..2, 2..3]).reshape([b, t]) * last).sum_dim(1);
     let asked = labels.clone().slice(s![.., side.column..side.column + 1]);
     // +1 asks face up, -1 face down, 0 nothing.
