@@ -18,6 +18,13 @@ fn read(name: &str) -> Weights {
     Weights::read(&root().join("weights").join(name), &Device::flex()).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// `name`'s decoders in f32 as they were trained (`weights/f32/NAME.bin`, its shipped metadata).
+fn read_f32(name: &str, device: &Device) -> Weights {
+    let meta = std::fs::read_to_string(with_ext(&root().join("weights").join(name), "json")).unwrap();
+    let bin = std::fs::read(root().join("weights/f32").join(format!("{name}.bin"))).unwrap();
+    Weights::from_bytes(name, &meta, "f32", bin, device).unwrap()
+}
+
 /// `count` label sets spread over all combinations: a stride through the odometer of
 /// combinations that is prime to every group's size, so each value of each group comes up.
 fn spread(o: &Ontology, count: usize) -> Vec<fallgen::score::ontology::LabelSet> {
@@ -241,10 +248,8 @@ fn half_precision_decoders_generate_within_tolerance_of_f32() {
             "{name}.bin is not f16: {} bytes for {floats}+ weights",
             bin.len()
         );
-        let f32_bin = root().join("weights/f32").join(format!("{name}.bin"));
-        let full = if f32_bin.exists() {
-            let meta = std::fs::read_to_string(with_ext(&root().join("weights").join(name), "json")).unwrap();
-            Weights::from_bytes(name, &meta, "f32", std::fs::read(&f32_bin).unwrap(), &device).unwrap()
+        let full = if root().join("weights/f32").join(format!("{name}.bin")).exists() {
+            read_f32(name, &device)
         } else {
             let (meta, vae) =
                 read_checkpoint(&with_ext(&root().join("weights").join(name), "vae"), &device).unwrap();
@@ -299,9 +304,7 @@ fn cross_attention_scores_over_one_token_change_nothing() {
     let device = Device::flex();
     let o = Ontology::falls();
     for name in ["concat", "add"] {
-        let meta = std::fs::read_to_string(with_ext(&root().join("weights").join(name), "json")).unwrap();
-        let bin = std::fs::read(root().join("weights/f32").join(format!("{name}.bin"))).unwrap();
-        let full = Weights::from_bytes(name, &meta, "f32", bin, &device).unwrap();
+        let full = read_f32(name, &device);
         assert!(!full.meta.settings.model.memory_tokens);
         let zeroed = Weights { meta: full.meta.clone(), model: without_cross_scores(&full.model) };
         // The zeroing does reach the weights.
@@ -326,9 +329,7 @@ fn folding_the_cross_attention_output_into_its_value_moves_no_joint() {
     let o = Ontology::falls();
     let rest = RestSkeleton::reference();
     for name in ["concat", "add"] {
-        let meta = std::fs::read_to_string(with_ext(&root().join("weights").join(name), "json")).unwrap();
-        let bin = std::fs::read(root().join("weights/f32").join(format!("{name}.bin"))).unwrap();
-        let full = Weights::from_bytes(name, &meta, "f32", bin, &device).unwrap();
+        let full = read_f32(name, &device);
         let folded = Weights { meta: full.meta.clone(), model: full.model.with_cross_output_folded() };
         let bytes = |m: &fallgen::vae::model::FallDecoder| fallgen::vae::weights::model_bytes(m).unwrap();
         assert_ne!(bytes(&full.model), bytes(&folded.model), "{name}: nothing was folded");
