@@ -216,11 +216,19 @@ impl FallgenApp {
             && (self.run_awaits_critic || self.generator.as_ref().is_none_or(generator::Generator::busy))
     }
 
+    /// This frame is the first to draw a generated fall on its body.
+    fn first_fall_in_this_frame(&self) -> bool {
+        self.first_fall_frame.is_none() && self.raw_fall.is_some() && self.bodies.contains_key(&self.body)
+    }
+
     /// No generated fall waits to be settled on the body on screen (with the mirror asked for).
     pub(super) fn fall_settled(&self) -> bool {
         self.raw_fall.is_none() || self.settled_for == Some((self.body, self.preset.mirror))
     }
 }
+
+/// How long after navigation (ms) the side panel's words wait for the first fall at most.
+const WORDS_WAIT_MS: f64 = 2000.0;
 
 /// One typeface for all text, monospace too (its digits are all one width, which is what the
 /// timeline's numbers need), and egui's icons. The typeface is egui's Ubuntu Light cut to the
@@ -454,10 +462,20 @@ impl eframe::App for FallgenApp {
         self.recording_step();
         self.refresh_variations();
         let before = self.preset.clone();
-        egui::Panel::left("side")
-            .resizable(false)
-            .exact_size(320.0)
-            .show(ui, |ui| egui::ScrollArea::vertical().show(ui, |ui| self.side_panel(ui)));
+        // The panel's words wait for the first fall (for a while at most): a visit's first
+        // layout of them lays out and rasterises every glyph, about 40% of the first frame on
+        // two cores (docs/start-up.md), and the fall is what the visitor came for.
+        let waiting = self.first_fall_pending() && generator::now_ms() < WORDS_WAIT_MS;
+        let words_now = !self.first_fall_in_this_frame() && !waiting;
+        egui::Panel::left("side").resizable(false).exact_size(320.0).show(ui, |ui| {
+            if words_now {
+                egui::ScrollArea::vertical().show(ui, |ui| self.side_panel(ui));
+            } else {
+                ui.label(egui::RichText::new("making the first fall…").weak());
+                // Again when the wait is over, if no file arrives before it.
+                ui.ctx().request_repaint_after(std::time::Duration::from_millis(250));
+            }
+        });
         egui::Panel::bottom("timeline").resizable(false).show(ui, |ui| {
             ui.add_space(4.0);
             // The labelling's marks are on the timeline while its clip is one to label.
@@ -483,8 +501,7 @@ impl eframe::App for FallgenApp {
             ui.painter().rect_filled(ui.max_rect(), 0.0, bg);
             self.viewport(ui);
         });
-        if self.first_fall_frame.is_none() && self.raw_fall.is_some() && self.bodies.contains_key(&self.body)
-        {
+        if self.first_fall_in_this_frame() {
             self.first_fall_frame = Some(self.frames_drawn);
             // The next frame says when this one is on screen.
             ctx.request_repaint();
