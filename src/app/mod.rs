@@ -87,6 +87,8 @@ pub struct FallgenApp {
     first_fall_ms: Option<f64>,
     /// The frame (`frames_drawn`) that first drew a generated fall on its body.
     first_fall_frame: Option<u64>,
+    /// The first frame that laid out the side panel's words.
+    words_frame: Option<u64>,
     /// Whether a fall has been generated yet (the first one starts playing from its start).
     made_first_fall: bool,
     /// The run under way is the one made at start, not one the user asked for.
@@ -221,6 +223,16 @@ impl FallgenApp {
         self.first_fall_frame.is_none() && self.raw_fall.is_some() && self.bodies.contains_key(&self.body)
     }
 
+    /// The side panel's words still wait: no generated fall has been on screen yet, nothing
+    /// else was asked for, and the wait is not over. (Words not yet laid out also skip the frame
+    /// that first draws the fall, whenever it comes.)
+    fn words_wait(&self) -> bool {
+        self.first_fall_frame.is_none()
+            && !self.chosen_clip
+            && self.model_error.is_none()
+            && generator::now_ms() < WORDS_WAIT_MS
+    }
+
     /// No generated fall waits to be settled on the body on screen (with the mirror asked for).
     pub(super) fn fall_settled(&self) -> bool {
         self.raw_fall.is_none() || self.settled_for == Some((self.body, self.preset.mirror))
@@ -336,6 +348,7 @@ impl FallgenApp {
             waiting_tickets: Vec::new(),
             first_fall_ms: None,
             first_fall_frame: None,
+            words_frame: None,
             made_first_fall: false,
             auto_run: true,
             run_awaits_critic: false,
@@ -465,10 +478,11 @@ impl eframe::App for FallgenApp {
         // The panel's words wait for the first fall (for a while at most): a visit's first
         // layout of them lays out and rasterises every glyph, about 40% of the first frame on
         // two cores (docs/start-up.md), and the fall is what the visitor came for.
-        let waiting = self.first_fall_pending() && generator::now_ms() < WORDS_WAIT_MS;
-        let words_now = !self.first_fall_in_this_frame() && !waiting;
+        let on_first_fall = self.words_frame.is_none() && self.first_fall_in_this_frame();
+        let words_now = !(self.words_wait() || on_first_fall);
         egui::Panel::left("side").resizable(false).exact_size(320.0).show(ui, |ui| {
             if words_now {
+                self.words_frame.get_or_insert(self.frames_drawn);
                 egui::ScrollArea::vertical().show(ui, |ui| self.side_panel(ui));
             } else {
                 ui.label(egui::RichText::new("making the first fall…").weak());

@@ -45,6 +45,10 @@ pub struct State {
     pub pick: usize,
     pub reading: Vec<Reading>,
     pub first_fall_ms: Option<f64>,
+    /// The frame (`framesDrawn`) that first drew a generated fall on its body.
+    pub first_fall_frame: Option<u64>,
+    /// The first frame that laid out the side panel's words (they wait for the first fall).
+    pub words_frame: Option<u64>,
     pub locks: Vec<bool>,
     /// What an export of the clip on screen is called (without extension).
     pub file_name: String,
@@ -270,6 +274,8 @@ impl FallgenApp {
             pick: self.preset.pick,
             reading: self.readings_shown(),
             first_fall_ms: self.first_fall_ms,
+            first_fall_frame: self.first_fall_frame,
+            words_frame: self.words_frame,
             locks: self.locks.clone(),
             file_name: self.file_stem(),
             mirror: self.preset.mirror,

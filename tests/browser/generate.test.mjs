@@ -89,6 +89,12 @@ for (const mode of ['webgl', 'webgpu']) {
       assert.ok(s.clip.phases[0].labels.includes('location=head') && s.clip.phases[1].labels.includes('glitch=stumble'));
       assert.ok(s.preset.includes('seed=7.3.12'), s.preset);
       assert.ok(s.firstFallMs > 0);
+      // The side panel's words wait for the first fall (2 s at most after navigation:
+      // `WORDS_WAIT_MS` in src/app/mod.rs) and are never laid out in the frame that draws it.
+      await until(page, () => fallgen.state().wordsFrame != null, null, "the side panel's words");
+      const words = await page.evaluate(() => fallgen.state());
+      assert.notEqual(words.wordsFrame, words.firstFallFrame);
+      if (words.firstFallMs < 2000) assert.equal(words.wordsFrame, words.firstFallFrame + 1, JSON.stringify(words));
       // The body and the model were read before the first fall was drawn, while eframe
       // started (`loader::start_early`), the critic only once it was on screen.
       await until(page, () => performance.getEntriesByName('fallgen:critic-read').length > 0, null, 'the critic read');
