@@ -59,6 +59,7 @@ fn every_variant_generates_a_spread_of_combinations_cleanly() {
         ("concat-critic-alone", false),
         ("concat-critic-full-band", false),
         ("concat-critic-ensemble", false),
+        ("concat-critic-ensemble-long", false),
         ("add", false),
         ("baseline", true),
     ] {
@@ -239,6 +240,7 @@ fn half_precision_decoders_generate_within_tolerance_of_f32() {
         "concat-critic-alone",
         "concat-critic-full-band",
         "concat-critic-ensemble",
+        "concat-critic-ensemble-long",
     ] {
         let half = read(name);
         let bin = std::fs::read(with_ext(&root().join("weights").join(name), "bin")).unwrap();

@@ -12,7 +12,7 @@ use crate::vae::weights::{Weights, read_checkpoint, with_ext};
 
 /// The table's models: its row name, the weights' name, and whether it gets the diagnostic
 /// rows (temperature 0 and 0.5, reconstruction, best of k).
-pub const TABLE: [(&str, &str, bool); 10] = [
+pub const TABLE: [(&str, &str, bool); 11] = [
     ("ACTOR baseline", "baseline", false),
     ("Ours (addition)", "add", false),
     ("Ours (concatenation)", "concat", false),
@@ -32,6 +32,9 @@ pub const TABLE: [(&str, &str, bool); 10] = [
     ("Ours (concatenation), critic term alone, full-band time table", "concat-critic-full-band", false),
     // It with three critics of different seeds in the label loss (configs/concat-critic-ensemble.toml).
     ("Ours (concatenation), critic term with three critics", "concat-critic-ensemble", false),
+    // It trained half as long again (configs/concat-critic-ensemble-long.toml): the first model
+    // the README's rule passed on its first seed.
+    ("Ours (concatenation), three critics, 450 epochs", "concat-critic-ensemble-long", false),
 ];
 
 /// One model of the table with every seed found.
