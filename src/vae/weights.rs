@@ -15,10 +15,11 @@ use crate::error;
 use crate::score::ontology::Ontology;
 
 /// The model the page generates with, as a path from the repository's root and from the page's
-/// origin alike: the concatenation variant (the paper's better one) trained with the critic's
-/// label loss, chosen over the first concatenation model by `generate-check`'s label
-/// signatures on both training seeds (README, *The model*), not by the evaluation table.
-pub const APP_MODEL: &str = "weights/concat-critic-alone";
+/// origin alike: the concatenation variant (the paper's better one) trained with three critics'
+/// label loss for 450 epochs, chosen by the README's rule (`generate-check` on both training
+/// seeds: signatures, plausibility, a critic it never trained against), not by the evaluation
+/// table (README, *Choosing the page's model*).
+pub const APP_MODEL: &str = "weights/concat-critic-ensemble-long";
 
 /// The critic that reads each generated phase, likewise.
 pub const CRITIC: &str = "weights/critic";
