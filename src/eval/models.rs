@@ -33,7 +33,7 @@ pub const TABLE: [(&str, &str, bool); 11] = [
     // It with three critics of different seeds in the label loss (configs/concat-critic-ensemble.toml).
     ("Ours (concatenation), critic term with three critics", "concat-critic-ensemble", false),
     // It trained half as long again (configs/concat-critic-ensemble-long.toml): the first model
-    // the README's rule passed on its first seed.
+    // the README's rule passed, on both seeds; the page's since session 18.
     ("Ours (concatenation), three critics, 450 epochs", "concat-critic-ensemble-long", false),
 ];
 
