@@ -20,7 +20,7 @@ What has to match Burn 0.22.1 (src/vae/model.rs and burn-nn), and where the layo
   `residual` the output is a change from the initial pose.
 - With `memory_tokens` the memory is [joined, z, each label's embedding, pose] rather than the
   joined vector alone; with `query_condition` the joined vector is added to every query; with
-  `full_band` the queries' table is model::full_band_table (frequencies falling geometrically
+  `full_band` (or, per phase, `full_band_by_phase`) the queries' table is model::full_band_table (frequencies falling geometrically
   from `full_band_max` rad a frame to 2 pi / 200), computed in float32.
 """
 
@@ -63,7 +63,7 @@ def full_band(length: int, d: int, top: float) -> torch.Tensor:
 
 
 class PhaseDecoder(nn.Module):
-    def __init__(self, cfg: dict, groups: list[int]):
+    def __init__(self, cfg: dict, groups: list[int], full_band_here: bool):
         super().__init__()
         d, f = cfg["d_model"], cfg["features"]
         self.residual = cfg["residual"]
@@ -78,7 +78,7 @@ class PhaseDecoder(nn.Module):
         self.out = nn.Linear(d, f)
         self.memory_tokens = cfg.get("memory_tokens", False)
         self.query_condition = cfg.get("query_condition", False)
-        if cfg.get("full_band", False):
+        if full_band_here:
             table = full_band(cfg["max_frames"] + 2, d, cfg["full_band_max"])
         else:
             table = sinusoids(cfg["max_frames"] + 2, d)
@@ -118,7 +118,8 @@ def load(npz) -> tuple[list[PhaseDecoder], dict, str]:
         pre = f"phases.{p}."
         groups = sorted(int(k.split(".")[3]) for k in params if k.startswith(pre + "bias.") and k.endswith(".weight"))
         counts = [params[f"{pre}bias.{g}.weight"].shape[0] for g in groups]
-        m = PhaseDecoder(cfg, counts)
+        by_phase = cfg.get("full_band_by_phase") or [cfg.get("full_band", False)] * len(phases)
+        m = PhaseDecoder(cfg, counts, bool(by_phase[p]))
         state = {}
         for g in groups:
             state[f"bias.{g}.weight"] = params[f"{pre}bias.{g}.weight"]

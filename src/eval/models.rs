@@ -26,15 +26,17 @@ pub const TABLE: [(&str, &str, bool); 11] = [
     ("Ours (concatenation), critic and spectrum terms, Burn's time table", "concat-critic-band", false),
     // The first concatenation model with the critic's label loss alone
     // (configs/concat-critic-alone.toml): what the critic term does without the rest.
-    // The page's model: the diagnostic rows (temperatures, best of k, reconstruction) are its.
-    ("Ours (concatenation), critic term alone", "concat-critic-alone", true),
+    // The page's model until session 18; its diagnostic rows in docs/eval.* are from the
+    // evaluation of 2026-12-17 (a whole `fallgen eval` now gives them to the page's model only).
+    ("Ours (concatenation), critic term alone", "concat-critic-alone", false),
     // It with the full-band time table (configs/concat-critic-full-band.toml): its shakes.
     ("Ours (concatenation), critic term alone, full-band time table", "concat-critic-full-band", false),
     // It with three critics of different seeds in the label loss (configs/concat-critic-ensemble.toml).
     ("Ours (concatenation), critic term with three critics", "concat-critic-ensemble", false),
     // It trained half as long again (configs/concat-critic-ensemble-long.toml): the first model
-    // the README's rule passed, on both seeds; the page's since session 18.
-    ("Ours (concatenation), three critics, 450 epochs", "concat-critic-ensemble-long", false),
+    // the README's rule passed, on both seeds; the page's since session 18, so the diagnostic
+    // rows (temperatures, best of k, reconstruction) are its.
+    ("Ours (concatenation), three critics, 450 epochs", "concat-critic-ensemble-long", true),
 ];
 
 /// One model of the table with every seed found.

@@ -33,6 +33,11 @@ pub struct ModelSettings {
     /// The decoder's time queries reach 3 rad a frame (see `model::full_band_table`).
     #[serde(default)]
     pub full_band: bool,
+    /// The phases (by the ontology's names) whose decoders alone take the full-band table,
+    /// where `full_band` gives it to all: a shake is a glitch, and the full band everywhere
+    /// also jitters the impact and the fall's ending.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub full_band_phases: Vec<String>,
 }
 
 /// The largest model a weights file may describe: its sizes decide what is allocated before
@@ -63,6 +68,11 @@ impl ModelSettings {
         }
         if !(0.0..1.0).contains(&self.dropout) {
             return Err(format!("dropout = {}: it must be at least 0 and below 1", self.dropout));
+        }
+        let o = crate::score::ontology::Ontology::falls();
+        if let Some(bad) = self.full_band_phases.iter().find(|n| !o.phases.iter().any(|p| &p.name == *n)) {
+            let names: Vec<&str> = o.phases.iter().map(|p| p.name.as_str()).collect();
+            return Err(format!("full_band_phases: no phase {bad:?} (the phases: {})", names.join(", ")));
         }
         Ok(())
     }
@@ -97,6 +107,7 @@ impl Default for ModelSettings {
             memory_tokens: false,
             query_condition: false,
             full_band: false,
+            full_band_phases: Vec::new(),
         }
     }
 }
@@ -105,6 +116,15 @@ impl ModelSettings {
     /// The residual output applies only where there is an initial pose to add to.
     pub fn uses_residual(&self) -> bool {
         self.residual && self.combine != Combine::None
+    }
+
+    /// Whether the decoder of phase `p` of `phases` takes the full-band table. The baseline's
+    /// one pair (`phases` = 1) is the whole fall, no phase of the ontology's.
+    pub fn full_band_at(&self, p: usize, phases: usize) -> bool {
+        let o = crate::score::ontology::Ontology::falls();
+        self.full_band
+            || (phases == o.phases.len()
+                && o.phases.get(p).is_some_and(|ph| self.full_band_phases.contains(&ph.name)))
     }
 }
 
@@ -199,7 +219,10 @@ pub struct TrainFile {
 
 impl TrainFile {
     pub fn from_toml(file: &str, text: &str) -> Result<TrainFile, super::VaeError> {
-        toml::from_str(text).map_err(|source| super::VaeError::Config { file: file.into(), source })
+        let t: TrainFile =
+            toml::from_str(text).map_err(|source| super::VaeError::Config { file: file.into(), source })?;
+        t.model.check().map_err(|what| super::VaeError::Settings { file: file.into(), what })?;
+        Ok(t)
     }
 
     pub fn vae_config(&self, groups: Vec<Vec<usize>>) -> VaeConfig {

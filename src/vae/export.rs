@@ -16,7 +16,8 @@ pub const REFERENCE_SEEDS: [u64; 3] = [100, 200, 300];
 
 /// What the `.npz` holds, by entry name:
 /// - `config`: the decoder's config as JSON (d_model, d_ff, heads, layers, combine, residual,
-///   max_frames, memory_tokens, query_condition, full_band, full_band_max),
+///   max_frames, memory_tokens, query_condition, full_band, full_band_max, and
+///   `full_band_by_phase`: whether each phase's decoder takes the full-band table),
 ///   `variant`: "concat", "add" or "baseline";
 /// - `param/<path>`: each tensor, Burn's layout (a Linear's weight is [in, out]);
 /// - `start`: the pose the fall starts from, [25, 6];
@@ -30,6 +31,8 @@ pub fn decoder_npz(w: &Weights, temperature: f32, device: &Device) -> Result<Vec
     let mut config = serde_json::to_value(&cfg.model).expect("settings are plain data");
     config["residual"] = cfg.model.uses_residual().into();
     config["full_band_max"] = super::model::FULL_BAND_MAX.into();
+    let phases = cfg.groups.len();
+    config["full_band_by_phase"] = (0..phases).map(|p| cfg.model.full_band_at(p, phases)).collect::<Vec<_>>().into();
     config["features"] = FEATURES.into();
     entries.push(("config".into(), Array::string(&config.to_string())));
     entries.push(("variant".into(), Array::string(&w.meta.variant)));

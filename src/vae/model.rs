@@ -93,12 +93,16 @@ impl VaeConfig {
     }
 
     pub fn init(&self, device: &Device) -> FallVae {
-        FallVae { phases: self.groups.iter().map(|g| self.init_phase(g, device)).collect() }
+        FallVae {
+            phases: self.groups.iter().enumerate().map(|(p, g)| self.init_phase(p, g, device)).collect(),
+        }
     }
 
     /// The decoders alone (what generation needs and the weights files hold).
     pub fn init_decoders(&self, device: &Device) -> FallDecoder {
-        FallDecoder { phases: self.groups.iter().map(|g| self.init_decoder(g, device)).collect() }
+        FallDecoder {
+            phases: self.groups.iter().enumerate().map(|(p, g)| self.init_decoder(p, g, device)).collect(),
+        }
     }
 
     fn embeddings(&self, groups: &[usize], device: &Device) -> Vec<Embedding> {
@@ -111,7 +115,7 @@ impl VaeConfig {
             .init(device)
     }
 
-    fn init_phase(&self, groups: &[usize], device: &Device) -> PhaseVae {
+    fn init_phase(&self, p: usize, groups: &[usize], device: &Device) -> PhaseVae {
         let d = self.model.d_model;
         // The encoder first, then the decoder: Burn initialises parameters lazily in creation
         // order, so this order is part of what a seed reproduces.
@@ -124,10 +128,10 @@ impl VaeConfig {
                 .with_dropout(self.model.dropout)
                 .init(device),
         };
-        PhaseVae { encoder, decoder: self.init_decoder(groups, device) }
+        PhaseVae { encoder, decoder: self.init_decoder(p, groups, device) }
     }
 
-    fn init_decoder(&self, groups: &[usize], device: &Device) -> PhaseDecoder {
+    fn init_decoder(&self, p: usize, groups: &[usize], device: &Device) -> PhaseDecoder {
         let d = self.model.d_model;
         PhaseDecoder {
             bias: self.embeddings(groups, device),
@@ -143,7 +147,7 @@ impl VaeConfig {
             residual: self.model.uses_residual(),
             memory_tokens: self.model.memory_tokens,
             query_condition: self.model.query_condition,
-            full_band: self.model.full_band,
+            full_band: self.model.full_band_at(p, self.groups.len()),
         }
     }
 }
@@ -370,5 +374,24 @@ mod tests {
         assert!((v[d + 1] - FULL_BAND_MAX.cos()).abs() < 1e-6);
         let slow = std::f32::consts::TAU / 200.0;
         assert!((v[d + d - 2] - slow.sin()).abs() < 1e-6);
+    }
+
+    /// `full_band_phases` gives the table to the named phases' decoders alone, never to the
+    /// baseline's one pair, and a name that is not a phase is refused.
+    #[test]
+    fn the_full_band_goes_to_the_phases_named() {
+        let device = Device::flex();
+        let o = Ontology::falls();
+        let glitch = o.phases.iter().position(|p| p.name == "glitch").unwrap();
+        let mut cfg = VaeConfig::cyclic(&o, Combine::Concat);
+        cfg.model.full_band_phases = vec!["glitch".into()];
+        assert_eq!(cfg.model.check(), Ok(()));
+        let bands: Vec<bool> = cfg.init_decoders(&device).phases.iter().map(|d| d.full_band).collect();
+        assert_eq!(bands, (0..o.phases.len()).map(|p| p == glitch).collect::<Vec<_>>());
+        let mut base = VaeConfig::baseline(&o);
+        base.model.full_band_phases = vec!["glitch".into()];
+        assert!(!base.init_decoders(&device).phases[0].full_band);
+        cfg.model.full_band_phases = vec!["glitches".into()];
+        assert!(cfg.model.check().unwrap_err().contains("glitches"));
     }
 }
