@@ -259,3 +259,34 @@ pub struct LogRow {
     pub ending_side: f32,
     pub steps_per_s: f32,
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every config in `configs/` reads and passes the settings' check (a phase name in
+    /// `full_band_phases` that is not the ontology's would stop its training at the start).
+    #[test]
+    fn every_config_reads() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("configs");
+        let mut n = 0;
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|x| x == "toml") {
+                let text = std::fs::read_to_string(&path).unwrap();
+                let name = path.display().to_string();
+                if let Err(e) = TrainFile::from_toml(&name, &text) {
+                    panic!("{e}");
+                }
+                n += 1;
+            }
+        }
+        assert!(n >= 10, "only {n} configs in {}", dir.display());
+        let bad = "[model]\ncombine = \"concat\"\nd_model = 64\nd_ff = 128\nheads = 4\nlayers = 2\n\
+                   dropout = 0.1\nmax_frames = 200\nfull_band_phases = [\"glitches\"]\n\
+                   [train]\nepochs = 1\nbatch = 1\nlearning_rate = 0.1\nkl_weight = 0.1\n\
+                   initial_weight = 1.0\nseed = 1\naugment = false\n";
+        let e = TrainFile::from_toml("bad.toml", bad).unwrap_err().to_string();
+        assert!(e.contains("bad.toml") && e.contains("glitches"), "{e}");
+    }
+}
