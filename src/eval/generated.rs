@@ -28,6 +28,10 @@ pub struct GeneratedCheck {
     /// Per word of the last phase ("fall.let go", "end position.face up", ...): (settled falls
     /// asked for it that end lying still, falls asked for it). Where the ending is lost.
     pub endings: BTreeMap<String, (usize, usize)>,
+    /// Per phase ("impact", ...): (settled frames with a joint beyond its limits, frames); and
+    /// per joint, the frames it is beyond them. Where a joint-limit term would have to act.
+    pub limits_by_phase: BTreeMap<String, (usize, usize)>,
+    pub limits_by_joint: BTreeMap<&'static str, usize>,
     /// The stride through the combinations used (`every`, raised until it shares no factor
     /// with any group's size: a stride of 4 would ask every fall for the first of 4 locations).
     pub every: usize,
@@ -68,6 +72,8 @@ pub fn check(
         critic_reads: vec![BTreeMap::new(); critics.len()],
         plausibility: Default::default(),
         endings: BTreeMap::new(),
+        limits_by_phase: BTreeMap::new(),
+        limits_by_joint: BTreeMap::new(),
         every,
     };
     let capsules = crate::motion::contact::Capsules::fit_all(bodies);
@@ -111,6 +117,7 @@ pub fn check(
                 e.1 += 1;
             }
             measured.push(m);
+            count_limits(&clip, &mut c.limits_by_phase, &mut c.limits_by_joint);
             for (k, v) in super::signature_rates(std::iter::once((&clip, body))) {
                 let e = c.signatures.entry(k).or_default();
                 e.0 += usize::from(v >= 1.0);
@@ -132,6 +139,27 @@ pub fn check(
     c
 }
 
+/// Adds `clip`'s frames beyond a joint limit to the per-phase and per-joint counts.
+fn count_limits(
+    clip: &crate::motion::clip::Clip,
+    by_phase: &mut BTreeMap<String, (usize, usize)>,
+    by_joint: &mut BTreeMap<&'static str, usize>,
+) {
+    use crate::motion::skeleton::{JOINT_COUNT, JOINT_NAMES, within_limits};
+    let beyond = |f: usize| (0..JOINT_COUNT).filter(move |&j| !within_limits(j, clip.rotations[f][j]));
+    for span in &clip.phases {
+        let frames = span.start..span.end.min(clip.rotations.len());
+        let e = by_phase.entry(span.phase.clone()).or_default();
+        e.0 += frames.clone().filter(|&f| beyond(f).next().is_some()).count();
+        e.1 += frames.len();
+    }
+    for f in 0..clip.rotations.len() {
+        for j in beyond(f) {
+            *by_joint.entry(JOINT_NAMES[j]).or_default() += 1;
+        }
+    }
+}
+
 /// The same plausibility measures on the dataset's training trials at `fps` (the held-out
 /// trials are the evaluation's, so a model is not chosen by them).
 pub fn training_plausibility(
@@ -149,4 +177,37 @@ pub fn training_plausibility(
         measured.push(super::plausibility::measure(&clip, body, caps));
     }
     Ok(super::plausibility::summarise(&measured))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::motion::clip::{Clip, ClipSource, PhaseSpan};
+    use crate::motion::skeleton::{JOINT_COUNT, joint};
+    use glam::{Quat, Vec3};
+
+    #[test]
+    fn limits_are_counted_where_they_happen() {
+        let span = |phase: &str, start, end| PhaseSpan { phase: phase.into(), start, end, labels: Vec::new() };
+        let mut rotations = vec![[Quat::IDENTITY; JOINT_COUNT]; 6];
+        // The left elbow bent the wrong way (it flexes about -Y) in two of the last phase's frames.
+        for r in &mut rotations[4..6] {
+            r[joint::LEFT_ELBOW] = Quat::from_rotation_y(0.5);
+        }
+        let clip = Clip {
+            name: "t".into(),
+            source: ClipSource::Generated,
+            fps: 15.0,
+            trans: vec![Vec3::ZERO; 6],
+            rotations,
+            pelvis_height: 0.9,
+            phases: vec![span("impact", 0, 2), span("glitch", 2, 4), span("fall", 4, 6)],
+        };
+        let (mut by_phase, mut by_joint) = (BTreeMap::new(), BTreeMap::new());
+        count_limits(&clip, &mut by_phase, &mut by_joint);
+        assert_eq!(by_phase["fall"], (2, 2));
+        assert_eq!(by_phase["impact"], (0, 2));
+        assert_eq!(by_phase["glitch"], (0, 2));
+        assert_eq!(by_joint.into_iter().collect::<Vec<_>>(), vec![("left_elbow", 2)]);
+    }
 }

@@ -323,6 +323,19 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 .map(|(k, (still, n))| format!("{k} {:.2}", *still as f32 / (*n).max(1) as f32))
                 .collect();
             say!("ending lying still, by the last phase's words: {}", endings.join(", "));
+            let phases: Vec<String> = c
+                .limits_by_phase
+                .iter()
+                .map(|(k, (beyond, n))| format!("{k} {:.3}", *beyond as f32 / (*n).max(1) as f32))
+                .collect();
+            let mut joints: Vec<(&&str, &usize)> = c.limits_by_joint.iter().collect();
+            joints.sort_by(|a, b| b.1.cmp(a.1));
+            let joints: Vec<String> = joints.iter().take(6).map(|(j, n)| format!("{j} {n}")).collect();
+            say!(
+                "frames beyond joint limits, by phase: {}; the joints most often beyond (frames): {}",
+                phases.join(", "),
+                joints.join(", ")
+            );
             for (path, reads) in critics.iter().zip(&c.critic_reads) {
                 let heads: Vec<String> = reads
                     .iter()
