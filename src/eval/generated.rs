@@ -32,6 +32,8 @@ pub struct GeneratedCheck {
     /// per joint, the frames it is beyond them. Where a joint-limit term would have to act.
     pub limits_by_phase: BTreeMap<String, (usize, usize)>,
     pub limits_by_joint: BTreeMap<&'static str, usize>,
+    /// Per word of the last phase, as `endings`: (falls with a frame beyond a joint limit, falls).
+    pub limits_by_word: BTreeMap<String, (usize, usize)>,
     /// The stride through the combinations used (`every`, raised until it shares no factor
     /// with any group's size: a stride of 4 would ask every fall for the first of 4 locations).
     pub every: usize,
@@ -74,6 +76,7 @@ pub fn check(
         endings: BTreeMap::new(),
         limits_by_phase: BTreeMap::new(),
         limits_by_joint: BTreeMap::new(),
+        limits_by_word: BTreeMap::new(),
         every,
     };
     let capsules = crate::motion::contact::Capsules::fit_all(bodies);
@@ -112,6 +115,9 @@ pub fn check(
             let last = o.phases.len() - 1;
             for (g, group) in o.phases[last].groups.iter().enumerate() {
                 let key = format!("{}.{}", group.name, group.values[l.choices[last][g]].name);
+                let e = c.limits_by_word.entry(key.clone()).or_default();
+                e.0 += usize::from(m.limit_frames > 0.0);
+                e.1 += 1;
                 let e = c.endings.entry(key).or_default();
                 e.0 += usize::from(m.ends_lying_still);
                 e.1 += 1;

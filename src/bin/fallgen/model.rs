@@ -336,6 +336,12 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 phases.join(", "),
                 joints.join(", ")
             );
+            let words: Vec<String> = c
+                .limits_by_word
+                .iter()
+                .map(|(k, (beyond, n))| format!("{k} {:.2}", *beyond as f32 / (*n).max(1) as f32))
+                .collect();
+            say!("falls with a frame beyond a joint limit, by the last phase's words: {}", words.join(", "));
             for (path, reads) in critics.iter().zip(&c.critic_reads) {
                 let heads: Vec<String> = reads
                     .iter()
