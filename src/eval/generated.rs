@@ -32,6 +32,8 @@ pub struct GeneratedCheck {
     /// per joint, the frames it is beyond them. Where a joint-limit term would have to act.
     pub limits_by_phase: BTreeMap<String, (usize, usize)>,
     pub limits_by_joint: BTreeMap<&'static str, usize>,
+    /// Per phase: (the sum of weight-bearing feet's speeds, foot-frames): where the feet slide.
+    pub foot_slide_by_phase: Slides,
     /// Per word of the last phase, as `endings`: (falls with a frame beyond a joint limit, falls).
     pub limits_by_word: BTreeMap<String, (usize, usize)>,
     /// The stride through the combinations used (`every`, raised until it shares no factor
@@ -77,6 +79,7 @@ pub fn check(
         limits_by_phase: BTreeMap::new(),
         limits_by_joint: BTreeMap::new(),
         limits_by_word: BTreeMap::new(),
+        foot_slide_by_phase: BTreeMap::new(),
         every,
     };
     let capsules = crate::motion::contact::Capsules::fit_all(bodies);
@@ -124,6 +127,7 @@ pub fn check(
             }
             measured.push(m);
             count_limits(&clip, &mut c.limits_by_phase, &mut c.limits_by_joint);
+            add_slides(&mut c.foot_slide_by_phase, &clip, body);
             for (k, v) in super::signature_rates(std::iter::once((&clip, body))) {
                 let e = c.signatures.entry(k).or_default();
                 e.0 += usize::from(v >= 1.0);
@@ -143,6 +147,17 @@ pub fn check(
     }
     c.plausibility = super::plausibility::summarise(&measured);
     c
+}
+
+/// Per phase name: the sum of weight-bearing feet's speeds (m/s) and how many foot-frames.
+pub type Slides = BTreeMap<String, (f32, usize)>;
+
+fn add_slides(to: &mut Slides, clip: &crate::motion::clip::Clip, body: &Body) {
+    for (phase, sum, n) in super::plausibility::foot_slide_by_phase(clip, body) {
+        let e = to.entry(phase).or_default();
+        e.0 += sum;
+        e.1 += n;
+    }
 }
 
 /// Adds `clip`'s frames beyond a joint limit to the per-phase and per-joint counts.
@@ -168,21 +183,24 @@ fn count_limits(
 
 /// The same plausibility measures on the dataset's training trials at `fps` (the held-out
 /// trials are the evaluation's, so a model is not chosen by them).
+/// With it, the foot slide split by phase as [`GeneratedCheck::foot_slide_by_phase`].
 pub fn training_plausibility(
     o: &crate::score::ontology::Ontology,
     dir: &std::path::Path,
     bodies: &BTreeMap<BodyKind, Body>,
     fps: f32,
-) -> Result<super::plausibility::PlausibilitySummary, super::EvalError> {
+) -> Result<(super::plausibility::PlausibilitySummary, Slides), super::EvalError> {
     let m = crate::dataset::read_manifest(dir)?;
     let capsules = crate::motion::contact::Capsules::fit_all(bodies);
     let mut measured = Vec::new();
+    let mut slides = BTreeMap::new();
     for t in m.trials.iter().filter(|t| !crate::vae::data::held_out(&t.trial)) {
         let clip = crate::dataset::load_trial(o, dir, t)?.resample(fps);
         let (Some(body), Some(caps)) = (bodies.get(&t.body), capsules.get(&t.body)) else { continue };
         measured.push(super::plausibility::measure(&clip, body, caps));
+        add_slides(&mut slides, &clip, body);
     }
-    Ok(super::plausibility::summarise(&measured))
+    Ok((super::plausibility::summarise(&measured), slides))
 }
 
 #[cfg(test)]

@@ -40,21 +40,8 @@ pub fn measure(clip: &Clip, body: &Body, capsules: &Capsules) -> Plausibility {
     let dt = 1.0 / clip.fps;
     let floor_depth = fk.iter().map(|p| (-body.lowest_point(p, 3)).max(0.0)).fold(0.0, f32::max);
     let self_depth = capsules.deepest_in(&fk);
-    // Feet: the foot joints' heights stand for the soles (the joint is about 5 cm above).
-    let feet = [joint::LEFT_FOOT, joint::RIGHT_FOOT];
-    let rest_foot = feet.map(|f| body.rest.joints[f].y);
-    let (mut slide, mut contacts) = (0.0f32, 0usize);
-    for f in 1..n {
-        let h = feet.map(|j| fk[f].positions[j].y);
-        for (s, &j) in feet.iter().enumerate() {
-            let bearing = h[s] - rest_foot[s] < 0.03 && h[s] <= h[1 - s] + 0.01;
-            if bearing {
-                let d = fk[f].positions[j] - fk[f - 1].positions[j];
-                slide += (d.x * d.x + d.z * d.z).sqrt() / dt;
-                contacts += 1;
-            }
-        }
-    }
+    let (slide, contacts) =
+        bearing_steps(&fk, body, dt).into_iter().fold((0.0f32, 0usize), |(s, c), (ds, dc)| (s + ds, c + dc));
     let limit_frames =
         (0..n).filter(|&f| (0..JOINT_COUNT).any(|j| !within_limits(j, clip.rotations[f][j]))).count() as f32
             / n.max(1) as f32;
@@ -99,6 +86,42 @@ pub fn measure(clip: &Clip, body: &Body, capsules: &Capsules) -> Plausibility {
         boundary_jump,
         ends_lying_still: pelvis_low && speed < 0.15,
     }
+}
+
+/// Each frame's weight-bearing feet (within 3 cm of the floor and the lower foot): the sum of
+/// their horizontal speeds since the frame before, and how many there are (none on the first).
+fn bearing_steps(fk: &[crate::motion::kinematics::JointTransforms], body: &Body, dt: f32) -> Vec<(f32, usize)> {
+    // Feet: the foot joints' heights stand for the soles (the joint is about 5 cm above).
+    let feet = [joint::LEFT_FOOT, joint::RIGHT_FOOT];
+    let rest_foot = feet.map(|f| body.rest.joints[f].y);
+    let mut out = vec![(0.0, 0); fk.len()];
+    for f in 1..fk.len() {
+        let h = feet.map(|j| fk[f].positions[j].y);
+        for (s, &j) in feet.iter().enumerate() {
+            let bearing = h[s] - rest_foot[s] < 0.03 && h[s] <= h[1 - s] + 0.01;
+            if bearing {
+                let d = fk[f].positions[j] - fk[f - 1].positions[j];
+                out[f].0 += (d.x * d.x + d.z * d.z).sqrt() / dt;
+                out[f].1 += 1;
+            }
+        }
+    }
+    out
+}
+
+/// `measure`'s foot slide split by phase: per phase name, (the sum of the weight-bearing feet's
+/// speeds, m/s, how many foot-frames bear weight), so that sums over clips give each phase's mean.
+pub fn foot_slide_by_phase(clip: &Clip, body: &Body) -> Vec<(String, f32, usize)> {
+    let steps = bearing_steps(&body.poses(clip), body, 1.0 / clip.fps);
+    clip.phases
+        .iter()
+        .map(|p| {
+            let (s, c) = steps[p.start.min(steps.len())..p.end.min(steps.len())]
+                .iter()
+                .fold((0.0f32, 0usize), |(s, c), &(ds, dc)| (s + ds, c + dc));
+            (p.phase.clone(), s, c)
+        })
+        .collect()
 }
 
 /// The mean of each measure over clips (the share of clips for `ends_lying_still`).
@@ -193,5 +216,25 @@ mod tests {
         assert!(m.boundary_jump > 3.0 * good.boundary_jump.max(1.0), "{m:?} vs {good:?}");
         assert!(m.jerk > good.jerk, "{m:?}");
         assert!(!m.ends_lying_still);
+    }
+
+    #[test]
+    fn the_foot_slide_by_phase_adds_up_to_the_clips_and_shows_where_feet_slide() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/data/bodies/male.glb");
+        let body = Body::from_glb(path, &std::fs::read(path).unwrap()).unwrap();
+        let caps = Capsules::fit(&body);
+        let mut clip = crate::motion::demo::demo_clip();
+        // The whole body drifts sideways through the first phase, feet on the floor.
+        let first = clip.phases[0].clone();
+        for f in first.start..first.end {
+            clip.trans[f].x += 0.02 * f as f32;
+        }
+        let whole = measure(&clip, &body, &caps);
+        let by_phase = foot_slide_by_phase(&clip, &body);
+        assert_eq!(by_phase.len(), clip.phases.len());
+        let (sum, n) = by_phase.iter().fold((0.0, 0), |(s, c), (_, ds, dc)| (s + ds, c + dc));
+        assert!(n > 0 && (sum / n as f32 - whole.foot_slide).abs() < 1e-4, "{by_phase:?} vs {whole:?}");
+        let mean = |i: usize| by_phase[i].1 / by_phase[i].2.max(1) as f32;
+        assert!(mean(0) > 0.2, "the drifting phase slides: {by_phase:?}");
     }
 }

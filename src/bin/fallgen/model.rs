@@ -304,7 +304,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 w.meta.fps,
             )
             .unwrap_or_default();
-            let (g, r) = (&c.plausibility, &data_p);
+            let (g, r) = (&c.plausibility, &data_p.0);
             say!(
                 "plausibility (the training trials at {} fps beside): jerk {:.1} m/s^3 ({:.1}), ending lying still {:.2} ({:.2}), frames beyond joint limits {:.3} ({:.3}), foot slide {:.3} m/s ({:.3})",
                 w.meta.fps,
@@ -342,6 +342,16 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 .map(|(k, (beyond, n))| format!("{k} {:.2}", *beyond as f32 / (*n).max(1) as f32))
                 .collect();
             say!("falls with a frame beyond a joint limit, by the last phase's words: {}", words.join(", "));
+            let mean = |(s, n): &(f32, usize)| *s / (*n).max(1) as f32;
+            let slides: Vec<String> = c
+                .foot_slide_by_phase
+                .iter()
+                .map(|(k, v)| {
+                    let real = data_p.1.get(k).map_or("-".to_string(), |r| format!("{:.3}", mean(r)));
+                    format!("{k} {:.3} ({real})", mean(v))
+                })
+                .collect();
+            say!("foot slide by phase, m/s (the training trials beside): {}", slides.join(", "));
             for (path, reads) in critics.iter().zip(&c.critic_reads) {
                 let heads: Vec<String> = reads
                     .iter()
