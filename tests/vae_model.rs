@@ -70,6 +70,7 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         ending_weight: 0.01,
         ending_low_weight: 0.01,
         ending_side_weight: 0.01,
+        feet_weight: 0.01,
         checkpoint_every: 0,
         seed: 3,
         augment: false,
@@ -107,6 +108,8 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
     // Untrained, the last frame continues the glitch's, the pelvis well above lying.
     assert!(first.ending_low > 0.0, "lying term {}", first.ending_low);
     assert!(first.ending_side > 0.0, "side term {}", first.ending_side);
+    // The trials start standing, so some feet bear weight for the feet term.
+    assert!(first.feet > 0.0 && first.feet.is_finite(), "feet term {}", first.feet);
     assert!(
         last.vertices < first.vertices && first.vertices > 0.0,
         "vertex loss {} -> {}",
@@ -218,6 +221,7 @@ fn the_label_loss_is_the_mean_over_its_critics() {
         let extras = fallgen::vae::training::PhaseExtras {
             critics: critics.iter().map(|c| &c.phases[p]).collect(),
             skin: None,
+            fps: 15.0,
             ending: None,
         };
         let mut rng = fallgen::rng::Rng::new(9);

@@ -198,6 +198,12 @@ pub struct TrainSettings {
     /// fall lay on one side whatever its words. Zero on every trial.
     #[serde(default)]
     pub ending_side_weight: f32,
+    /// Weight of the mean squared difference (m/s) between the decoded and the trial's
+    /// horizontal foot velocities where the trial's foot bears weight, on the posterior path
+    /// (`training::planted_feet`): position L2 lets a planted foot drift a little every frame,
+    /// and the feet of generated falls skate in the standing phases (docs/choosing-the-model.md).
+    #[serde(default)]
+    pub feet_weight: f32,
     /// Epochs between checkpoints (0: none).
     #[serde(default)]
     pub checkpoint_every: usize,
@@ -257,6 +263,8 @@ pub struct LogRow {
     pub ending_low: f32,
     #[serde(default)]
     pub ending_side: f32,
+    #[serde(default)]
+    pub feet: f32,
     pub steps_per_s: f32,
 }
 

@@ -69,6 +69,7 @@ pub struct Losses {
     pub ending: f32,
     pub ending_low: f32,
     pub ending_side: f32,
+    pub feet: f32,
 }
 
 /// What a phase's losses look at beyond the frames: the skin sample and the critic.
@@ -122,6 +123,7 @@ impl<'a> Extras<'a> {
         PhaseExtras {
             critics: self.critics.iter().map(|c| &c.phases[p]).collect(),
             skin: self.skin,
+            fps: self.fps,
             ending: (p + 1 == count).then_some(Ending {
                 frames,
                 fps: self.fps,
@@ -139,6 +141,8 @@ impl<'a> Extras<'a> {
 pub struct PhaseExtras<'a> {
     pub critics: Vec<&'a super::critic::PhaseCritic>,
     pub skin: Option<&'a super::kinematics::SkinSample>,
+    /// The model's frame rate (speeds).
+    pub fps: f32,
     /// Set for the phase that ends the fall.
     pub ending: Option<Ending>,
 }
@@ -200,6 +204,49 @@ fn ending_side(root: Tensor<4>, labels: &Tensor<2, Int>, lengths: &[usize], side
     let sign = asked.clone().equal_elem(side.back as i64).float() - asked.equal_elem(side.front as i64).float();
     let short = (sign.clone() * up).neg().add_scalar(0.5).clamp_min(0.0) * sign.abs();
     short.powi_scalar(2).mean()
+}
+
+/// Mean squared difference (m/s)^2 between the decoded (`got`) and the trial's (`want`)
+/// horizontal foot velocities, over the frames where the trial's foot bears weight as
+/// `plausibility::measure` has it (within 3 cm of its height on `rest` and the lower foot, both
+/// frames of the step `valid`). Positions [B, T, 24, 3] on `rest`, valid [B, T] as floats.
+pub fn planted_feet(got: Tensor<4>, want: Tensor<4>, valid: &Tensor<2>, rest: &crate::motion::kinematics::RestSkeleton, fps: f32) -> Tensor<1> {
+    use crate::motion::skeleton::joint::{LEFT_FOOT, RIGHT_FOOT};
+    let [b, t, _, _] = got.dims();
+    let device = got.device();
+    if t < 2 {
+        return Tensor::<1>::zeros([1], &device);
+    }
+    let feet = |p: Tensor<4>| {
+        Tensor::cat(vec![p.clone().slice(s![.., .., LEFT_FOOT..LEFT_FOOT + 1, ..]), p.slice(s![.., .., RIGHT_FOOT..RIGHT_FOOT + 1, ..])], 2)
+    };
+    let (g, w) = (feet(got), feet(want));
+    let step = |p: Tensor<4>| (p.clone().slice(s![.., 1..t, .., ..]) - p.slice(s![.., 0..t - 1, .., ..])).mul_scalar(fps);
+    let dv = step(g) - step(w.clone());
+    let across = dv.clone().slice(s![.., .., .., 0..1]).powi_scalar(2) + dv.slice(s![.., .., .., 2..3]).powi_scalar(2);
+    let across = across.reshape([b, t - 1, 2]);
+    // Which feet bear weight is the trial's, read on the host: a mask, no gradient.
+    let heights: Vec<f32> = w.slice(s![.., .., .., 1..2]).into_data().convert::<f32>().try_into_vec::<f32>().unwrap_or_default();
+    let live: Vec<f32> = valid.clone().into_data().convert::<f32>().try_into_vec::<f32>().unwrap_or_default();
+    let rest_h = [rest.joints[LEFT_FOOT].y, rest.joints[RIGHT_FOOT].y];
+    let mut mask = vec![0.0f32; b * (t - 1) * 2];
+    if heights.len() == b * t * 2 && live.len() == b * t {
+        for i in 0..b {
+            for f in 1..t {
+                if live[i * t + f] < 0.5 || live[i * t + f - 1] < 0.5 {
+                    continue;
+                }
+                let h = |s: usize| heights[(i * t + f) * 2 + s];
+                for s in 0..2 {
+                    if h(s) - rest_h[s] < 0.03 && h(s) <= h(1 - s) + 0.01 {
+                        mask[(i * (t - 1) + f - 1) * 2 + s] = 1.0;
+                    }
+                }
+            }
+        }
+    }
+    let mask = Tensor::<3>::from_data(TensorData::new(mask, [b, t - 1, 2]), &device);
+    (across * mask.clone()).sum() / mask.sum().clamp_min(1.0)
 }
 
 /// Orthonormal DFT bases [B, K, T] (cosine, sine) for K = T/2 + 1 bins.
@@ -272,13 +319,13 @@ pub fn batch_loss(
     }
     // Forward kinematics once per sequence: the joints (on the reference skeleton) and the
     // skin (on the body) share the rotation chain.
-    let needs_chain = cfg.joint_weight > 0.0 || cfg.spectrum_weight > 0.0 || skin.is_some();
+    let needs_chain = cfg.joint_weight > 0.0 || cfg.spectrum_weight > 0.0 || cfg.feet_weight > 0.0 || skin.is_some();
     let chains = needs_chain.then(|| {
         (super::kinematics::Chain::of(recon.clone()), super::kinematics::Chain::of(b.frames.clone()))
     });
-    let (mut joints, mut spectrum) = (0.0, 0.0);
+    let (mut joints, mut spectrum, mut feet) = (0.0, 0.0, 0.0);
     if let Some((got_chain, want_chain)) =
-        chains.as_ref().filter(|_| cfg.joint_weight > 0.0 || cfg.spectrum_weight > 0.0)
+        chains.as_ref().filter(|_| cfg.joint_weight > 0.0 || cfg.spectrum_weight > 0.0 || cfg.feet_weight > 0.0)
     {
         // The body, not just its parameters: world joint positions of both sequences.
         let rest = crate::motion::kinematics::RestSkeleton::reference();
@@ -290,6 +337,11 @@ pub fn batch_loss(
                 / valid4.sum().mul_scalar((crate::motion::skeleton::JOINT_COUNT * 3) as f32);
             joints = j.clone().into_scalar();
             total = total + j.mul_scalar(cfg.joint_weight);
+        }
+        if cfg.feet_weight > 0.0 {
+            let f = planted_feet(got.clone(), want.clone(), &valid2, &rest, extras.fps);
+            feet = f.clone().into_scalar();
+            total = total + f.mul_scalar(cfg.feet_weight);
         }
         let [bb, tt, _, _] = got.dims();
         if cfg.spectrum_weight > 0.0 && tt > 2 {
@@ -423,6 +475,7 @@ pub fn batch_loss(
         ending: ending_loss,
         ending_low,
         ending_side: ending_side_loss,
+        feet,
         total,
     }
 }
@@ -454,6 +507,7 @@ struct Sums {
     ending: f32,
     ending_low: f32,
     ending_side: f32,
+    feet: f32,
     steps: usize,
 }
 
@@ -473,6 +527,7 @@ impl Sums {
             ending: l.ending,
             ending_low: l.ending_low,
             ending_side: l.ending_side,
+            feet: l.feet,
             steps: 1,
         });
     }
@@ -491,6 +546,7 @@ impl Sums {
         self.ending += o.ending;
         self.ending_low += o.ending_low;
         self.ending_side += o.ending_side;
+        self.feet += o.feet;
         self.steps += o.steps;
     }
 }
@@ -613,6 +669,7 @@ pub fn train(
                 ending: total.ending / k,
                 ending_low: total.ending_low / k,
                 ending_side: total.ending_side / k,
+                feet: total.feet / k,
                 steps_per_s: total.steps as f32 / start.elapsed().as_secs_f32().max(1e-6),
             };
             start = std::time::Instant::now();
@@ -788,6 +845,46 @@ mod tests {
         let shift: f32 = (a.clone() - b).abs().mean().into_scalar();
         let gone: f32 = (a - still).abs().mean().into_scalar();
         assert!(shift < 0.2 * gone, "timing moved the spectrum by {shift}, stillness by {gone}");
+    }
+
+    /// The feet term weighs only a foot the trial plants: a planted foot that the decoder
+    /// slides costs, the same slide of a raised foot, or in the padding, costs nothing.
+    #[test]
+    fn the_feet_term_weighs_only_planted_feet() {
+        use crate::motion::skeleton::joint::{LEFT_FOOT, RIGHT_FOOT};
+        let device = Device::flex();
+        let rest = crate::motion::kinematics::RestSkeleton::reference();
+        let t = 6usize;
+        // The trial: both feet at their rest height, the left raised 10 cm when `raised`.
+        let trial = |raised: bool| {
+            let mut v = vec![0.0f32; t * 72];
+            for f in 0..t {
+                for (foot, lift) in [(LEFT_FOOT, if raised { 0.1 } else { 0.0 }), (RIGHT_FOOT, 0.0)] {
+                    let p = rest.joints[foot];
+                    v[(f * 24 + foot) * 3..(f * 24 + foot) * 3 + 3].copy_from_slice(&[p.x, p.y + lift, p.z]);
+                }
+            }
+            v
+        };
+        // The decoder's: the trial, its left foot sliding 1 cm a frame along x.
+        let slid = |mut v: Vec<f32>| {
+            for f in 0..t {
+                v[(f * 24 + LEFT_FOOT) * 3] += 0.01 * f as f32;
+            }
+            v
+        };
+        let pos = |v: Vec<f32>| Tensor::<4>::from_data(TensorData::new(v, [1, t, 24, 3]), &device);
+        let all = Tensor::<2>::ones([1, t], &device);
+        let term = |got: Vec<f32>, want: Vec<f32>, valid: &Tensor<2>| -> f32 {
+            planted_feet(pos(got), pos(want), valid, &rest, 10.0).into_scalar()
+        };
+        assert_eq!(term(trial(false), trial(false), &all), 0.0);
+        // 0.1 m/s on the left foot's steps, none on the right's: half of the planted feet's mean.
+        let planted = term(slid(trial(false)), trial(false), &all);
+        assert!((planted - 0.01 / 2.0).abs() < 1e-6, "{planted}");
+        assert_eq!(term(slid(trial(true)), trial(true), &all), 0.0, "a raised foot may move");
+        let none = Tensor::<2>::zeros([1, t], &device);
+        assert_eq!(term(slid(trial(false)), trial(false), &none), 0.0, "padding");
     }
 
     /// The ending term reads only each sample's own last stretch: motion before it, or in
