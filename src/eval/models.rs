@@ -12,7 +12,7 @@ use crate::vae::weights::{Weights, read_checkpoint, with_ext};
 
 /// The table's models: its row name, the weights' name, and whether it gets the diagnostic
 /// rows (temperature 0 and 0.5, reconstruction, best of k).
-pub const TABLE: [(&str, &str, bool); 11] = [
+pub const TABLE: [(&str, &str, bool); 12] = [
     ("ACTOR baseline", "baseline", false),
     ("Ours (addition)", "add", false),
     ("Ours (concatenation)", "concat", false),
@@ -37,6 +37,10 @@ pub const TABLE: [(&str, &str, bool); 11] = [
     // the README's rule passed, on both seeds; the page's since session 18, so the diagnostic
     // rows (temperatures, best of k, reconstruction) are its.
     ("Ours (concatenation), three critics, 450 epochs", "concat-critic-ensemble-long", true),
+    // It trained longer still (configs/concat-critic-ensemble-longer.toml, 600 epochs; session
+    // 20): refused by the README's rule, third version (seed 8's signature share), before
+    // these rows were read; they chose nothing (docs/choosing-the-model.md).
+    ("Ours (concatenation), three critics, 600 epochs (refused by the rule)", "concat-critic-ensemble-longer", false),
 ];
 
 /// One model of the table with every seed found.
