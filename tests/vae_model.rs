@@ -70,7 +70,9 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         ending_weight: 0.01,
         ending_low_weight: 0.01,
         ending_side_weight: 0.01,
-        feet_weight: 0.01,
+        // Small: untrained, a planted foot is metres a second off, and the term would crowd out
+        // the parameters this test watches fall.
+        feet_weight: 1e-4,
         checkpoint_every: 0,
         seed: 3,
         augment: false,
