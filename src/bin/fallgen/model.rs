@@ -318,31 +318,19 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 g.foot_slide,
                 r.foot_slide
             );
-            let endings: Vec<String> = c
-                .endings
-                .iter()
-                .map(|(k, (still, n))| format!("{k} {:.2}", *still as f32 / (*n).max(1) as f32))
-                .collect();
-            say!("ending lying still, by the last phase's words: {}", endings.join(", "));
-            let phases: Vec<String> = c
-                .limits_by_phase
-                .iter()
-                .map(|(k, (beyond, n))| format!("{k} {:.3}", *beyond as f32 / (*n).max(1) as f32))
-                .collect();
+            say!("ending lying still, by the last phase's words: {}", share_list(&c.endings, 2));
             let mut joints: Vec<(&&str, &usize)> = c.limits_by_joint.iter().collect();
             joints.sort_by(|a, b| b.1.cmp(a.1));
             let joints: Vec<String> = joints.iter().take(6).map(|(j, n)| format!("{j} {n}")).collect();
             say!(
                 "frames beyond joint limits, by phase: {}; the joints most often beyond (frames): {}",
-                phases.join(", "),
+                share_list(&c.limits_by_phase, 3),
                 joints.join(", ")
             );
-            let words: Vec<String> = c
-                .limits_by_word
-                .iter()
-                .map(|(k, (beyond, n))| format!("{k} {:.2}", *beyond as f32 / (*n).max(1) as f32))
-                .collect();
-            say!("falls with a frame beyond a joint limit, by the last phase's words: {}", words.join(", "));
+            say!(
+                "falls with a frame beyond a joint limit, by the last phase's words: {}",
+                share_list(&c.limits_by_word, 2)
+            );
             let mean = |(s, n): &(f32, usize)| *s / (*n).max(1) as f32;
             let slides: Vec<String> = c
                 .foot_slide_by_phase
@@ -354,11 +342,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 .collect();
             say!("foot slide by phase, m/s (the training trials beside): {}", slides.join(", "));
             for (path, reads) in critics.iter().zip(&c.critic_reads) {
-                let heads: Vec<String> = reads
-                    .iter()
-                    .map(|(h, (ok, n))| format!("{h} {:.2}", *ok as f32 / (*n).max(1) as f32))
-                    .collect();
-                say!("read as asked by the critic {}: {}", path.display(), heads.join(", "));
+                say!("read as asked by the critic {}: {}", path.display(), share_list(reads, 2));
             }
             if !c.failed.is_empty() {
                 anyhow::bail!("{}", c.failed.into_iter().take(20).collect::<Vec<_>>().join("\n"));
@@ -508,4 +492,13 @@ fn generate(
     args::write(out, bytes)?;
     say!("{}: {} frames at {} fps -> {out_name}", clip.name, clip.frame_count(), clip.fps);
     Ok(())
+}
+
+/// "key share, ..." for counts of (those that pass, all), each share to `digits` decimals.
+fn share_list(counts: &std::collections::BTreeMap<String, (usize, usize)>, digits: usize) -> String {
+    let parts: Vec<String> = counts
+        .iter()
+        .map(|(k, (ok, n))| format!("{k} {:.digits$}", *ok as f32 / (*n).max(1) as f32))
+        .collect();
+    parts.join(", ")
 }
