@@ -73,6 +73,7 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         // Small: untrained, a planted foot is metres a second off, and the term would crowd out
         // the parameters this test watches fall.
         feet_weight: 1e-4,
+        floor_prior_weight: 0.01,
         checkpoint_every: 0,
         seed: 3,
         augment: false,
@@ -80,7 +81,7 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/data/bodies/male.glb");
     let body = fallgen::motion::body::Body::from_glb(path, &std::fs::read(path).unwrap()).unwrap();
     let skin = fallgen::vae::kinematics::SkinSample::new(&body, settings.vertex_stride, &device);
-    let hooks = Hooks { first_epoch: 0, progress: &mut |_| {}, checkpoint: &mut |_, _| {} };
+    let hooks = Hooks { first_epoch: 0, dropout: false, progress: &mut |_| {}, checkpoint: &mut |_, _| {} };
     let (model, log) = train(
         model,
         &phases,
@@ -112,6 +113,8 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
     assert!(first.ending_side > 0.0, "side term {}", first.ending_side);
     // The trials start standing, so some feet bear weight for the feet term.
     assert!(first.feet > 0.0 && first.feet.is_finite(), "feet term {}", first.feet);
+    // Computed on the prior's falls (untrained, some go through the floor or none do).
+    assert!(first.floor_prior >= 0.0 && first.floor_prior.is_finite(), "floor (prior) {}", first.floor_prior);
     assert!(
         last.vertices < first.vertices && first.vertices > 0.0,
         "vertex loss {} -> {}",
@@ -180,6 +183,78 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
     };
     // The first phase starts from the same pose in both, so its pick reads at least as well.
     assert!(score(&four, 0, &start) >= score(&a, 0, &start) - 1e-6);
+}
+
+/// With dropout, the phases' threads draw masks from Burn's one generator: a run must not
+/// depend on which thread drew first (each step re-seeds it under a lock). Two runs of the same
+/// seed give the same losses, epoch by epoch, and the same weights.
+#[test]
+fn training_with_dropout_does_not_depend_on_the_thread_order() {
+    let o = Ontology::falls();
+    let phases = samples(&o, 4);
+    let mut cfg = tiny(&o, Combine::Concat);
+    cfg.model.dropout = 0.1;
+    let settings = TrainSettings {
+        epochs: 3,
+        batch: 2,
+        learning_rate: 3e-3,
+        final_learning_rate: None,
+        kl_weight: 1e-3,
+        kl_sum: false,
+        initial_weight: 1.0,
+        initial_vertex_weight: 0.0,
+        joint_weight: 0.0,
+        vertex_weight: 0.0,
+        vertex_stride: 200,
+        floor_weight: 0.0,
+        spectrum_weight: 0.0,
+        critic_weight: 0.0,
+        critic: None,
+        critic_ensemble: Vec::new(),
+        limit_weight: 0.0,
+        ending_weight: 0.0,
+        ending_low_weight: 0.0,
+        ending_side_weight: 0.0,
+        feet_weight: 0.0,
+        floor_prior_weight: 0.0,
+        checkpoint_every: 0,
+        seed: 5,
+        augment: false,
+    };
+    let run = || {
+        let device = Device::flex().autodiff();
+        device.seed(1);
+        let model = cfg.init(&device);
+        let hooks =
+            Hooks { first_epoch: 0, dropout: true, progress: &mut |_| {}, checkpoint: &mut |_, _| {} };
+        let extras = Extras { skin: None, critics: &[], fps: 15.0, sides: None };
+        let (model, log) = train(model, &phases, &settings, true, &device, &|_, _| None, extras, hooks);
+        // The weights, through what they generate (the saved bytes also hold Burn's random
+        // parameter ids).
+        let req: Vec<PhaseRequest> = phases
+            .iter()
+            .map(|p| PhaseRequest { labels: p[0].labels.clone(), frames: p[0].frames.len(), seed: 11 })
+            .collect();
+        let frames =
+            generate(&model.valid().decoders(), &req, phases[0][0].initial, 1.0, true, &Device::flex());
+        (log.iter().map(|r| (r.params, r.kl, r.initial)).collect::<Vec<_>>(), frames)
+    };
+    let (log_a, frames_a) = run();
+    // Another thread keeps a core busy, so the phases' threads run in another order.
+    let busy = std::sync::atomic::AtomicBool::new(true);
+    let (log_b, frames_b) = std::thread::scope(|s| {
+        s.spawn(|| {
+            let mut x = 0u64;
+            while busy.load(std::sync::atomic::Ordering::Relaxed) {
+                x = std::hint::black_box(x.wrapping_mul(6364136223846793005).wrapping_add(1));
+            }
+        });
+        let r = run();
+        busy.store(false, std::sync::atomic::Ordering::Relaxed);
+        r
+    });
+    assert_eq!(log_a, log_b, "the same seed gives the same losses");
+    assert_eq!(frames_a, frames_b, "and weights that generate the same frames");
 }
 
 #[test]

@@ -15,6 +15,12 @@ pub struct GeneratedCheck {
     /// Falls that went more than 2 cm below the floor before settling, and the deepest.
     pub raw_below: usize,
     pub raw_worst: f32,
+    /// Where the floor is missed before settling: per phase, (frames more than 2 cm below the
+    /// floor, frames); per body and per word of the last phase, (falls with such a frame, falls).
+    /// A steady offset and a dip at a phase's start call for different cures.
+    pub below_by_phase: BTreeMap<String, (usize, usize)>,
+    pub below_by_body: BTreeMap<String, (usize, usize)>,
+    pub below_by_word: BTreeMap<String, (usize, usize)>,
     /// Per label signature: (falls that pass, falls asked for the value).
     pub signatures: BTreeMap<String, (usize, usize)>,
     /// Per critic given, per head ("impact.location", ...): (phases it reads as asked, phases
@@ -72,6 +78,9 @@ pub fn check(
         failed: Vec::new(),
         raw_below: 0,
         raw_worst: 0.0,
+        below_by_phase: BTreeMap::new(),
+        below_by_body: BTreeMap::new(),
+        below_by_word: BTreeMap::new(),
         signatures: BTreeMap::new(),
         critic_reads: vec![BTreeMap::new(); critics.len()],
         plausibility: Default::default(),
@@ -108,10 +117,15 @@ pub fn check(
             }
             // Alternate the bodies, so each sees half of the combinations.
             let (kind, body) = bodies[(n / every + seed as usize) % bodies.len()];
-            let deepest = crate::vae::inference::floor_depths(&raw, body).into_iter().fold(0.0, f32::max);
+            let depths = crate::vae::inference::floor_depths(&raw, body);
+            let deepest = depths.iter().copied().fold(0.0, f32::max);
             if deepest > 0.02 {
                 c.raw_below += 1;
             }
+            count_below(&raw, &depths, &mut c.below_by_phase);
+            let e = c.below_by_body.entry(kind.name().to_string()).or_default();
+            e.0 += usize::from(deepest > 0.02);
+            e.1 += 1;
             c.raw_worst = c.raw_worst.max(deepest);
             let clip = crate::vae::inference::settle(&raw, body);
             let m = super::plausibility::measure(&clip, body, &capsules[kind]);
@@ -120,6 +134,9 @@ pub fn check(
                 let key = format!("{}.{}", group.name, group.values[l.choices[last][g]].name);
                 let e = c.limits_by_word.entry(key.clone()).or_default();
                 e.0 += usize::from(m.limit_frames > 0.0);
+                e.1 += 1;
+                let e = c.below_by_word.entry(key.clone()).or_default();
+                e.0 += usize::from(deepest > 0.02);
                 e.1 += 1;
                 let e = c.endings.entry(key).or_default();
                 e.0 += usize::from(m.ends_lying_still);
@@ -157,6 +174,16 @@ fn add_slides(to: &mut Slides, clip: &crate::motion::clip::Clip, body: &Body) {
         let e = to.entry(phase).or_default();
         e.0 += sum;
         e.1 += n;
+    }
+}
+
+/// Adds the frames of each of `clip`'s phases whose depth below the floor is over 2 cm.
+fn count_below(clip: &crate::motion::clip::Clip, depths: &[f32], by_phase: &mut BTreeMap<String, (usize, usize)>) {
+    for span in &clip.phases {
+        let frames = &depths[span.start.min(depths.len())..span.end.min(depths.len())];
+        let e = by_phase.entry(span.phase.clone()).or_default();
+        e.0 += frames.iter().filter(|&&d| d > 0.02).count();
+        e.1 += frames.len();
     }
 }
 
@@ -233,5 +260,27 @@ mod tests {
         assert_eq!(by_phase["impact"], (0, 2));
         assert_eq!(by_phase["glitch"], (0, 2));
         assert_eq!(by_joint.into_iter().collect::<Vec<_>>(), vec![("left_elbow", 2)]);
+    }
+
+    #[test]
+    fn frames_below_the_floor_are_counted_in_their_phase() {
+        let span = |phase: &str, start, end| PhaseSpan { phase: phase.into(), start, end, labels: Vec::new() };
+        let clip = Clip {
+            name: "t".into(),
+            source: ClipSource::Generated,
+            fps: 15.0,
+            trans: vec![Vec3::ZERO; 6],
+            rotations: vec![[Quat::IDENTITY; JOINT_COUNT]; 6],
+            pelvis_height: 0.9,
+            phases: vec![span("impact", 0, 2), span("glitch", 2, 4), span("fall", 4, 6)],
+        };
+        // 2 cm is allowed; a frame 3 cm down in the glitch, two in the fall.
+        let depths = [0.0, 0.02, 0.03, 0.0, 0.05, 0.1];
+        let mut by_phase = BTreeMap::new();
+        count_below(&clip, &depths, &mut by_phase);
+        count_below(&clip, &depths, &mut by_phase);
+        assert_eq!(by_phase["impact"], (0, 4));
+        assert_eq!(by_phase["glitch"], (2, 4));
+        assert_eq!(by_phase["fall"], (4, 4));
     }
 }

@@ -204,6 +204,12 @@ pub struct TrainSettings {
     /// and the feet of generated falls skate in the standing phases (docs/choosing-the-model.md).
     #[serde(default)]
     pub feet_weight: f32,
+    /// Weight of the mean, over the frames of falls drawn from the prior, of how far the skin
+    /// sample's lowest vertex is more than 1 cm below the floor (linear, metres): the squared
+    /// floor term on the posterior path (`floor_weight`) all but vanishes a few centimetres
+    /// down, and before settling most generated falls go more than 2 cm below the floor.
+    #[serde(default)]
+    pub floor_prior_weight: f32,
     /// Epochs between checkpoints (0: none).
     #[serde(default)]
     pub checkpoint_every: usize,
@@ -265,6 +271,8 @@ pub struct LogRow {
     pub ending_side: f32,
     #[serde(default)]
     pub feet: f32,
+    #[serde(default)]
+    pub floor_prior: f32,
     pub steps_per_s: f32,
 }
 

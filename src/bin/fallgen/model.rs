@@ -150,7 +150,7 @@ impl Sink for Terminal {
     fn epoch(&mut self, row: &fallgen::vae::config::LogRow, p: &Progress) {
         let bar = (row.epoch * 20 / p.epochs.max(1)).min(20);
         eprintln!(
-            "[{}{}] epoch {:>4}/{}  params {:.5}  kl {:.3}  initial {:.5} ({:.5} on the skin)  joints {:.5}  vertices {:.5}  floor {:.6}  spectrum {:.5}  critic {:.4}  limits {:.5}  ending {:.4}  low {:.5}  side {:.5}  feet {:.5}  {:.1} steps/s ({} an epoch)  {:.0} s left",
+            "[{}{}] epoch {:>4}/{}  params {:.5}  kl {:.3}  initial {:.5} ({:.5} on the skin)  joints {:.5}  vertices {:.5}  floor {:.6}  spectrum {:.5}  critic {:.4}  limits {:.5}  ending {:.4}  low {:.5}  side {:.5}  feet {:.5}  floor (prior) {:.5}  {:.1} steps/s ({} an epoch)  {:.0} s left",
             "#".repeat(bar),
             " ".repeat(20 - bar),
             row.epoch,
@@ -169,6 +169,7 @@ impl Sink for Terminal {
             row.ending_low,
             row.ending_side,
             row.feet,
+            row.floor_prior,
             row.steps_per_s,
             p.steps_per_epoch,
             p.seconds_left
@@ -275,6 +276,12 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 c.failed.len(),
                 c.raw_below,
                 c.raw_worst
+            );
+            say!(
+                "more than 2 cm below the floor before settling: frames by phase {}; falls by body {}; falls by the last phase's words {}",
+                share_list(&c.below_by_phase, 3),
+                share_list(&c.below_by_body, 2),
+                share_list(&c.below_by_word, 2)
             );
             // Beside the real data's rates (the held-out and training trials at the model's rate).
             let real = fallgen::eval::real_signature_rates(&w.meta.ontology, data.dir(), &bodies, w.meta.fps)

@@ -70,6 +70,7 @@ pub struct Losses {
     pub ending_low: f32,
     pub ending_side: f32,
     pub feet: f32,
+    pub floor_prior: f32,
 }
 
 /// What a phase's losses look at beyond the frames: the skin sample and the critic.
@@ -204,6 +205,14 @@ fn ending_side(root: Tensor<4>, labels: &Tensor<2, Int>, lengths: &[usize], side
     let sign = asked.clone().equal_elem(side.back as i64).float() - asked.equal_elem(side.front as i64).float();
     let short = (sign.clone() * up).neg().add_scalar(0.5).clamp_min(0.0) * sign.abs();
     short.powi_scalar(2).mean()
+}
+
+/// The mean over valid frames of how far `lowest` (each frame's lowest vertex height, [B, T])
+/// is more than 1 cm below the floor: linear, so that a body a few centimetres down is pushed
+/// as hard as one far down (`generate-check` counts a fall more than 2 cm down).
+pub fn below_floor(lowest: Tensor<2>, valid: Tensor<2>) -> Tensor<1> {
+    let depth = lowest.neg().sub_scalar(0.01).clamp_min(0.0) * valid.clone();
+    depth.sum() / valid.sum().clamp_min(1.0)
 }
 
 /// Mean squared difference (m/s)^2 between the decoded (`got`) and the trial's (`want`)
@@ -388,17 +397,29 @@ pub fn batch_loss(
     // Falls drawn from the prior, as generation draws them: what the label, limit and ending
     // terms look at.
     let [bb, d] = latent.mu.dims();
-    let sampled = (reads || cfg.limit_weight > 0.0 || ending.is_some()).then(|| {
+    let sampled = (reads || cfg.limit_weight > 0.0 || ending.is_some() || cfg.floor_prior_weight > 0.0).then(|| {
         let eps: Vec<f32> = (0..bb * d).map(|_| rng.gauss()).collect();
         let z = Tensor::<2>::from_data(TensorData::new(eps, [bb, d]), &b.frames.device());
         phase.decoder.decode(z, &b.labels, initial, b.pad.clone())
     });
     let (mut limits, mut ending_loss, mut ending_low, mut ending_side_loss) = (0.0, 0.0, 0.0, 0.0);
-    // One rotation chain for both terms.
+    let mut floor_prior = 0.0;
+    // One rotation chain for all these terms.
     let chain = sampled
         .as_ref()
-        .filter(|_| cfg.limit_weight > 0.0 || ending.is_some())
+        .filter(|_| cfg.limit_weight > 0.0 || ending.is_some() || cfg.floor_prior_weight > 0.0)
         .map(|s| super::kinematics::Chain::of(s.clone()));
+    if let (Some(chain), Some(skin), true) = (chain.as_ref(), skin, cfg.floor_prior_weight > 0.0) {
+        // Nor do the prior's falls go through the floor: what generation draws, unlike the
+        // posterior path's floor term.
+        let joints = chain.positions(skin.rest());
+        let skinned = skin.skin_posed(chain, &joints);
+        let [bb, tt, _] = joints[0].dims();
+        let lowest = skinned.slice(s![.., .., .., 1..2]).min_dim(2).reshape([bb, tt]);
+        let f = below_floor(lowest, valid2.clone());
+        floor_prior = f.clone().into_scalar();
+        total = total + f.mul_scalar(cfg.floor_prior_weight);
+    }
     if let Some(chain) = chain.as_ref().filter(|_| cfg.limit_weight > 0.0) {
         // Within the body's range: the data always is, and the label loss alone pushes some
         // joints past it to make a word read.
@@ -476,14 +497,23 @@ pub fn batch_loss(
         ending_low,
         ending_side: ending_side_loss,
         feet,
+        floor_prior,
         total,
     }
 }
+
+/// Held by a training step while its forward pass draws from Burn's shared generator (see
+/// [`train`]).
+static DRAWS: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 /// Where a run starts and what it does between epochs.
 pub struct Hooks<'a> {
     /// The first epoch to run (0 for a fresh run; a checkpoint's epoch when resuming).
     pub first_epoch: usize,
+    /// Whether the model draws random numbers in its forward pass (dropout above 0): then each
+    /// step re-seeds Burn's generator under a lock, so that a run does not depend on the order
+    /// its phases' threads ran in.
+    pub dropout: bool,
     /// Sees each epoch's row.
     pub progress: &'a mut dyn FnMut(&LogRow),
     /// Called every `checkpoint_every` epochs with the model (off the autodiff device) and the
@@ -508,6 +538,7 @@ struct Sums {
     ending_low: f32,
     ending_side: f32,
     feet: f32,
+    floor_prior: f32,
     steps: usize,
 }
 
@@ -528,6 +559,7 @@ impl Sums {
             ending_low: l.ending_low,
             ending_side: l.ending_side,
             feet: l.feet,
+            floor_prior: l.floor_prior,
             steps: 1,
         });
     }
@@ -547,6 +579,7 @@ impl Sums {
         self.ending_low += o.ending_low;
         self.ending_side += o.ending_side;
         self.feet += o.feet;
+        self.floor_prior += o.floor_prior;
         self.steps += o.steps;
     }
 }
@@ -564,8 +597,12 @@ struct EpochReport {
 /// depend on each other, so each trains on a thread of its own (Burn's CPU backend keeps one
 /// core busy a thread at these sizes), with its own optimiser and its own random stream per
 /// epoch: a resumed run sees the same batches an uninterrupted one would (Adam's moments
-/// restart, though), and the thread order changes nothing as long as dropout is 0 (dropout
-/// draws from the device's shared generator).
+/// restart, though). Dropout draws its masks from Burn's one generator, shared by every
+/// thread, so the threads would take its numbers in whatever order they ran: with
+/// `hooks.dropout`, each step's forward pass holds [`DRAWS`] and first re-seeds the generator
+/// from the seed, the phase, the epoch and the step, so the masks, like the batches, do not
+/// depend on the thread order (the forward passes of the phases then take turns; the backward
+/// passes, about half a step, still run side by side).
 #[allow(clippy::too_many_arguments)]
 pub fn train(
     model: FallVae,
@@ -579,6 +616,7 @@ pub fn train(
 ) -> (FallVae, Vec<LogRow>) {
     let mut log = Vec::new();
     let epochs = hooks.first_epoch..cfg.epochs;
+    let dropout = hooks.dropout;
     device.seed(Rng::new(cfg.seed).fork("device").next_u64());
     let (tx, rx) = std::sync::mpsc::channel::<EpochReport>();
     let phase_count = model.phases.len();
@@ -598,7 +636,8 @@ pub fn train(
                         let mut rng = Rng::new(cfg.seed).fork(&format!("epoch {epoch} phase {p}"));
                         let mut sums = Sums::default();
                         let lr = learning_rate(cfg, epoch);
-                        for chunk in rng.permutation(samples.len()).chunks(cfg.batch.max(1)) {
+                        let draws = Rng::new(cfg.seed).fork(&format!("draws epoch {epoch} phase {p}"));
+                        for (step, chunk) in rng.permutation(samples.len()).chunks(cfg.batch.max(1)).enumerate() {
                             let owned: Vec<PhaseSample> = chunk
                                 .iter()
                                 .map(|&i| {
@@ -611,7 +650,15 @@ pub fn train(
                                 .collect();
                             let refs: Vec<&PhaseSample> = owned.iter().collect();
                             let b = batch(&refs, device);
-                            let losses = batch_loss(&pair, &phase_extras, &b, cfg, uses_initial, &mut rng);
+                            let losses = {
+                                // A poisoned lock only says another phase's thread panicked;
+                                // that panic ends the run where the threads are joined.
+                                let _turn = dropout.then(|| DRAWS.lock().unwrap_or_else(std::sync::PoisonError::into_inner));
+                                if dropout {
+                                    device.seed(draws.fork(&format!("step {step}")).next_u64());
+                                }
+                                batch_loss(&pair, &phase_extras, &b, cfg, uses_initial, &mut rng)
+                            };
                             let grads = GradientsParams::from_grads(losses.total.backward(), &pair);
                             pair = optim.step(lr, pair, grads);
                             sums.add(&losses);
@@ -670,6 +717,7 @@ pub fn train(
                 ending_low: total.ending_low / k,
                 ending_side: total.ending_side / k,
                 feet: total.feet / k,
+                floor_prior: total.floor_prior / k,
                 steps_per_s: total.steps as f32 / start.elapsed().as_secs_f32().max(1e-6),
             };
             start = std::time::Instant::now();
@@ -845,6 +893,17 @@ mod tests {
         let shift: f32 = (a.clone() - b).abs().mean().into_scalar();
         let gone: f32 = (a - still).abs().mean().into_scalar();
         assert!(shift < 0.2 * gone, "timing moved the spectrum by {shift}, stillness by {gone}");
+    }
+
+    /// The prior's floor term: the centimetre under the floor is free, deeper is linear, and
+    /// padded frames do not count.
+    #[test]
+    fn the_prior_floor_term_is_linear_past_a_centimetre() {
+        let device = Device::flex();
+        let lowest = Tensor::<2>::from_data(TensorData::new(vec![-0.005f32, -0.03, 0.1, -0.5], [1, 4]), &device);
+        let valid = Tensor::<2>::from_data(TensorData::new(vec![1.0f32, 1.0, 1.0, 0.0], [1, 4]), &device);
+        let f: f32 = below_floor(lowest, valid).into_scalar();
+        assert!((f - 0.02 / 3.0).abs() < 1e-6, "{f}");
     }
 
     /// The feet term weighs only a foot the trial plants: a planted foot that the decoder

@@ -225,6 +225,7 @@ impl<'a> Run<'a> {
             },
             Hooks {
                 first_epoch,
+                dropout: self.file.model.dropout > 0.0,
                 progress: &mut |row| {
                     let done = (row.epoch - first_epoch).max(1) as f32;
                     let seconds_left = started.elapsed().as_secs_f32() / done * (epochs - row.epoch) as f32;
