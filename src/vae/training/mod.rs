@@ -592,17 +592,113 @@ struct EpochReport {
     snapshot: Option<super::model::PhaseVae>,
 }
 
+/// One phase's training, a step at a time: whichever worker thread is free runs its next step.
+struct PhaseRun<'a> {
+    p: usize,
+    pair: Option<super::model::PhaseVae>,
+    optim: burn::optim::ModuleOptimizer,
+    samples: &'a [PhaseSample],
+    extras: PhaseExtras<'a>,
+    /// The epoch under way (`cfg.epochs`: done) and, within it, the batches' order, the next
+    /// batch, the epoch's streams and sums.
+    epoch: usize,
+    order: Vec<usize>,
+    step: usize,
+    rng: Rng,
+    draws: Rng,
+    sums: Sums,
+    /// Steps done and to do in the whole run: how far along it is, for choosing who runs next.
+    done: usize,
+    total: usize,
+}
+
+impl<'a> PhaseRun<'a> {
+    fn start_epoch(&mut self, cfg: &TrainSettings, epoch: usize) {
+        self.epoch = epoch;
+        self.step = 0;
+        self.sums = Sums::default();
+        if epoch < cfg.epochs {
+            let p = self.p;
+            self.rng = Rng::new(cfg.seed).fork(&format!("epoch {epoch} phase {p}"));
+            self.draws = Rng::new(cfg.seed).fork(&format!("draws epoch {epoch} phase {p}"));
+            self.order = self.rng.permutation(self.samples.len());
+        }
+    }
+
+    fn finished(&self, cfg: &TrainSettings) -> bool {
+        self.epoch >= cfg.epochs
+    }
+
+    /// How far along the run is, from 0 to 1.
+    fn progress(&self) -> f64 {
+        self.done as f64 / self.total.max(1) as f64
+    }
+
+    /// Runs the epoch's next batch; at the epoch's end, the report to send.
+    fn step(&mut self, ctx: &StepContext) -> Option<EpochReport> {
+        let cfg = ctx.cfg;
+        let batch_size = cfg.batch.max(1);
+        let chunk = &self.order[self.step * batch_size..((self.step + 1) * batch_size).min(self.order.len())];
+        let owned: Vec<PhaseSample> = chunk
+            .iter()
+            .map(|&i| {
+                let s = &self.samples[i];
+                if cfg.augment { (ctx.augment)(s, &mut self.rng).unwrap_or_else(|| s.clone()) } else { s.clone() }
+            })
+            .collect();
+        let refs: Vec<&PhaseSample> = owned.iter().collect();
+        let b = batch(&refs, ctx.device);
+        let pair = self.pair.take().expect("a phase's model is there between its steps");
+        let losses = {
+            // A poisoned lock only says another worker panicked; that panic ends the run
+            // where the workers are joined.
+            let _turn = ctx.dropout.then(|| DRAWS.lock().unwrap_or_else(std::sync::PoisonError::into_inner));
+            if ctx.dropout {
+                ctx.device.seed(self.draws.fork(&format!("step {}", self.step)).next_u64());
+            }
+            batch_loss(&pair, &self.extras, &b, cfg, ctx.uses_initial, &mut self.rng)
+        };
+        let grads = GradientsParams::from_grads(losses.total.backward(), &pair);
+        let pair = self.optim.step(learning_rate(cfg, self.epoch), pair, grads);
+        self.sums.add(&losses);
+        self.step += 1;
+        self.done += 1;
+        if self.step * batch_size < self.order.len() {
+            self.pair = Some(pair);
+            return None;
+        }
+        let epoch = self.epoch;
+        let due = cfg.checkpoint_every > 0 && (epoch + 1).is_multiple_of(cfg.checkpoint_every) && epoch + 1 < cfg.epochs;
+        let report = EpochReport { epoch, phase: self.p, sums: self.sums, snapshot: due.then(|| pair.valid()) };
+        self.pair = Some(pair);
+        self.start_epoch(cfg, epoch + 1);
+        Some(report)
+    }
+}
+
+/// What every phase's step reads.
+struct StepContext<'a> {
+    cfg: &'a TrainSettings,
+    device: &'a Device,
+    augment: &'a (dyn Fn(&PhaseSample, &mut Rng) -> Option<PhaseSample> + Sync),
+    uses_initial: bool,
+    dropout: bool,
+}
+
 /// Trains `model` on per-phase sample lists (`phases[p]` holds phase p's samples).
 /// `augment(sample, rng)` may give an augmented copy. Under teacher forcing the phases do not
-/// depend on each other, so each trains on a thread of its own (Burn's CPU backend keeps one
-/// core busy a thread at these sizes), with its own optimiser and its own random stream per
-/// epoch: a resumed run sees the same batches an uninterrupted one would (Adam's moments
-/// restart, though). Dropout draws its masks from Burn's one generator, shared by every
-/// thread, so the threads would take its numbers in whatever order they ran: with
-/// `hooks.dropout`, each step's forward pass holds [`DRAWS`] and first re-seeds the generator
-/// from the seed, the phase, the epoch and the step, so the masks, like the batches, do not
-/// depend on the thread order (the forward passes of the phases then take turns; the backward
-/// passes, about half a step, still run side by side).
+/// depend on each other, so they train side by side, each with its own optimiser and its own
+/// random streams per epoch: a resumed run sees the same batches an uninterrupted one would
+/// (Adam's moments restart, though). As many worker threads as there are cores (Burn's CPU
+/// backend keeps one core busy a thread at these sizes), at most one a phase, each taking the
+/// step of whichever free phase is least far along: a thread a phase left a core idle once
+/// the shorter phases had finished (a third of the page's run, docs/train-weights-cpu.svg of
+/// session 21), where this keeps every core busy until the last steps. Dropout draws its masks
+/// from Burn's one generator, shared by every thread: with `hooks.dropout`, each step's
+/// forward pass holds [`DRAWS`] and first re-seeds the generator from the seed, the phase, the
+/// epoch and the step, so the masks, like the batches, do not depend on which thread ran what
+/// when (the forward passes take turns; the backward passes, about half a step, run side by
+/// side).
 #[allow(clippy::too_many_arguments)]
 pub fn train(
     model: FallVae,
@@ -616,67 +712,84 @@ pub fn train(
 ) -> (FallVae, Vec<LogRow>) {
     let mut log = Vec::new();
     let epochs = hooks.first_epoch..cfg.epochs;
-    let dropout = hooks.dropout;
     device.seed(Rng::new(cfg.seed).fork("device").next_u64());
     let (tx, rx) = std::sync::mpsc::channel::<EpochReport>();
     let phase_count = model.phases.len();
-    let trained: Vec<super::model::PhaseVae> = std::thread::scope(|scope| {
-        let handles: Vec<_> = model
-            .phases
-            .into_iter()
-            .enumerate()
-            .map(|(p, mut pair)| {
+    let ctx = StepContext { cfg, device, augment, uses_initial, dropout: hooks.dropout };
+    let runs: Vec<PhaseRun> = model
+        .phases
+        .into_iter()
+        .enumerate()
+        .map(|(p, pair)| {
+            let samples = &phases[p];
+            let per_epoch = samples.len().div_ceil(cfg.batch.max(1));
+            let mut run = PhaseRun {
+                p,
+                pair: Some(pair),
+                optim: AdamConfig::new().with_epsilon(1e-8).init(),
+                samples,
+                extras: extras.phase(p, phase_count),
+                epoch: 0,
+                order: Vec::new(),
+                step: 0,
+                rng: Rng::new(0),
+                draws: Rng::new(0),
+                sums: Sums::default(),
+                done: 0,
+                total: per_epoch * epochs.len(),
+            };
+            // A phase without samples has nothing to train.
+            run.start_epoch(cfg, if per_epoch == 0 { cfg.epochs } else { epochs.start });
+            run
+        })
+        .collect();
+    // Each phase's run sits in its slot while no worker has it (None while one does).
+    let slots = std::sync::Mutex::new(runs.into_iter().map(Some).collect::<Vec<_>>());
+    let returned = std::sync::Condvar::new();
+    let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
+    let workers = cores.min(phase_count).max(1);
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..workers)
+            .map(|_| {
                 let tx = tx.clone();
-                let samples = &phases[p];
-                let epochs = epochs.clone();
-                let phase_extras = extras.phase(p, phase_count);
+                let (slots, returned, ctx) = (&slots, &returned, &ctx);
                 scope.spawn(move || {
-                    let mut optim = AdamConfig::new().with_epsilon(1e-8).init();
-                    for epoch in epochs {
-                        let mut rng = Rng::new(cfg.seed).fork(&format!("epoch {epoch} phase {p}"));
-                        let mut sums = Sums::default();
-                        let lr = learning_rate(cfg, epoch);
-                        let draws = Rng::new(cfg.seed).fork(&format!("draws epoch {epoch} phase {p}"));
-                        for (step, chunk) in rng.permutation(samples.len()).chunks(cfg.batch.max(1)).enumerate() {
-                            let owned: Vec<PhaseSample> = chunk
-                                .iter()
-                                .map(|&i| {
-                                    if cfg.augment {
-                                        augment(&samples[i], &mut rng).unwrap_or_else(|| samples[i].clone())
-                                    } else {
-                                        samples[i].clone()
-                                    }
-                                })
-                                .collect();
-                            let refs: Vec<&PhaseSample> = owned.iter().collect();
-                            let b = batch(&refs, device);
-                            let losses = {
-                                // A poisoned lock only says another phase's thread panicked;
-                                // that panic ends the run where the threads are joined.
-                                let _turn = dropout.then(|| DRAWS.lock().unwrap_or_else(std::sync::PoisonError::into_inner));
-                                if dropout {
-                                    device.seed(draws.fork(&format!("step {step}")).next_u64());
+                    let lock = || slots.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+                    loop {
+                        let mut run = {
+                            let mut held = lock();
+                            loop {
+                                let next = held
+                                    .iter()
+                                    .enumerate()
+                                    .filter_map(|(i, r)| r.as_ref().filter(|r| !r.finished(ctx.cfg)).map(|r| (i, r.progress())))
+                                    .min_by(|a, b| a.1.total_cmp(&b.1));
+                                if let Some((i, _)) = next {
+                                    break held[i].take().expect("a free slot holds its run");
                                 }
-                                batch_loss(&pair, &phase_extras, &b, cfg, uses_initial, &mut rng)
-                            };
-                            let grads = GradientsParams::from_grads(losses.total.backward(), &pair);
-                            pair = optim.step(lr, pair, grads);
-                            sums.add(&losses);
-                        }
-                        let due = cfg.checkpoint_every > 0
-                            && (epoch + 1) % cfg.checkpoint_every == 0
-                            && epoch + 1 < cfg.epochs;
-                        let snapshot = due.then(|| pair.valid());
-                        if tx.send(EpochReport { epoch, phase: p, sums, snapshot }).is_err() {
-                            break;
+                                // Nothing free: done when no phase is left to run anywhere.
+                                let busy = held.iter().any(Option::is_none);
+                                if !busy {
+                                    return;
+                                }
+                                held = returned.wait(held).unwrap_or_else(std::sync::PoisonError::into_inner);
+                            }
+                        };
+                        let report = run.step(ctx);
+                        let p = run.p;
+                        lock()[p] = Some(run);
+                        returned.notify_all();
+                        if let Some(r) = report
+                            && tx.send(r).is_err()
+                        {
+                            return;
                         }
                     }
-                    pair
                 })
             })
             .collect();
         drop(tx);
-        let count = handles.len();
+        let count = phase_count;
         // A short phase's thread runs ahead: its reports for later epochs wait here.
         let mut early: Vec<EpochReport> = Vec::new();
         let mut start = std::time::Instant::now();
@@ -728,8 +841,16 @@ pub fn train(
                 (hooks.checkpoint)(&m, epoch + 1);
             }
         }
-        handles.into_iter().map(|h| h.join().expect("a phase's training thread panicked")).collect()
+        for h in handles {
+            h.join().expect("a training worker panicked");
+        }
     });
+    let trained = slots
+        .into_inner()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+        .into_iter()
+        .map(|r| r.and_then(|r| r.pair).expect("every phase's model is back when the workers are done"))
+        .collect();
     (FallVae { phases: trained }, log)
 }
 
