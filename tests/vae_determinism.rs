@@ -2,29 +2,14 @@
 //! generator is one per process, and the other tests, run beside this one on other threads,
 //! seed it and draw from it.
 
-use std::path::Path;
-
 use burn::prelude::*;
-use fallgen::dataset;
 use fallgen::score::ontology::Ontology;
-use fallgen::vae::data::{self, PhaseSample};
 use fallgen::vae::inference::{PhaseRequest, generate};
 use fallgen::vae::model::{Combine, VaeConfig};
 use fallgen::vae::training::{Extras, Hooks, TrainSettings, train};
 
-fn samples(o: &Ontology, n: usize) -> Vec<Vec<PhaseSample>> {
-    let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/data/dataset"));
-    let m = dataset::read_manifest(dir).unwrap();
-    let mut phases = vec![Vec::new(); o.phases.len()];
-    for t in m.trials.iter().take(n) {
-        let clip = dataset::load_trial(o, dir, t).unwrap();
-        let labels = dataset::entry_labels(o, t).unwrap();
-        for s in data::phase_samples(o, &t.trial, &clip, &labels) {
-            phases[s.phase].push(s);
-        }
-    }
-    phases
-}
+mod common;
+use common::samples;
 
 /// A model 16 wide, one layer, two heads.
 fn tiny(o: &Ontology) -> VaeConfig {

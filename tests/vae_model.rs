@@ -1,31 +1,17 @@
 //! The VAE learns, saves and loads exactly, and generates deterministically (a tiny model on a
 //! few real samples, so the test stays fast).
 
-use std::path::Path;
-
 use burn::prelude::*;
 use burn::store::ModuleRecord;
 use burn::tensor::Bytes;
-use fallgen::dataset;
 use fallgen::score::ontology::Ontology;
 use fallgen::vae::data::{self, PhaseSample};
 use fallgen::vae::inference::{PhaseRequest, generate, generate_best_of, read_phase};
 use fallgen::vae::model::{Combine, VaeConfig};
 use fallgen::vae::training::{Extras, Hooks, TrainSettings, train};
 
-fn samples(o: &Ontology, n: usize) -> Vec<Vec<PhaseSample>> {
-    let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/data/dataset"));
-    let m = dataset::read_manifest(dir).unwrap();
-    let mut phases = vec![Vec::new(); o.phases.len()];
-    for t in m.trials.iter().take(n) {
-        let clip = dataset::load_trial(o, dir, t).unwrap();
-        let labels = dataset::entry_labels(o, t).unwrap();
-        for s in data::phase_samples(o, &t.trial, &clip, &labels) {
-            phases[s.phase].push(s);
-        }
-    }
-    phases
-}
+mod common;
+use common::samples;
 
 /// A model of `width` (the feed-forward twice that), one layer, two heads.
 fn small(o: &Ontology, combine: Combine, width: usize) -> VaeConfig {
