@@ -409,14 +409,21 @@ pub fn batch_loss(
         .as_ref()
         .filter(|_| cfg.limit_weight > 0.0 || ending.is_some() || cfg.floor_prior_weight > 0.0)
         .map(|s| super::kinematics::Chain::of(s.clone()));
-    if let (Some(chain), Some(skin), true) = (chain.as_ref(), skin, cfg.floor_prior_weight > 0.0) {
-        // Nor do the prior's falls go through the floor: what generation draws, unlike the
-        // posterior path's floor term.
+    // And one skinning of them, for the terms that look at the body's height: each frame's
+    // pelvis and lowest vertex [B, T], on the skin's body.
+    let lying = ending.is_some() && cfg.ending_low_weight > 0.0;
+    let heights = chain.as_ref().zip(skin).filter(|_| lying || cfg.floor_prior_weight > 0.0).map(|(chain, skin)| {
         let joints = chain.positions(skin.rest());
         let skinned = skin.skin_posed(chain, &joints);
         let [bb, tt, _] = joints[0].dims();
+        let pelvis = joints[0].clone().slice(s![.., .., 1..2]).reshape([bb, tt]);
         let lowest = skinned.slice(s![.., .., .., 1..2]).min_dim(2).reshape([bb, tt]);
-        let f = below_floor(lowest, valid2.clone());
+        (pelvis, lowest)
+    });
+    if let (Some((_, lowest)), true) = (heights.as_ref(), cfg.floor_prior_weight > 0.0) {
+        // Nor do the prior's falls go through the floor: what generation draws, unlike the
+        // posterior path's floor term.
+        let f = below_floor(lowest.clone(), valid2.clone());
         floor_prior = f.clone().into_scalar();
         total = total + f.mul_scalar(cfg.floor_prior_weight);
     }
@@ -430,15 +437,10 @@ pub fn batch_loss(
     }
     if let (Some(chain), Some(e)) = (chain.as_ref(), ending) {
         // Every trial ends lying still; the prior's falls should too, whatever their words.
-        if let (true, Some(skin)) = (cfg.ending_low_weight > 0.0, skin) {
+        if let (true, Some((pelvis, lowest)), Some(skin)) = (lying, heights, skin) {
             // And down: a fall that stops before it is down is still too. The pelvis is taken
             // on the skin's body, above its lowest vertex where that is below the floor: the
             // settling step raises such a body, so sinking would not make it lie.
-            let joints = chain.positions(skin.rest());
-            let skinned = skin.skin_posed(chain, &joints);
-            let [bb, tt, _] = joints[0].dims();
-            let pelvis = joints[0].clone().slice(s![.., .., 1..2]).reshape([bb, tt]);
-            let lowest = skinned.slice(s![.., .., .., 1..2]).min_dim(2).reshape([bb, tt]);
             let h = ending_height(pelvis, lowest, &b.lengths, skin.rest().pelvis_height());
             ending_low = h.clone().into_scalar();
             total = total + h.mul_scalar(cfg.ending_low_weight);
@@ -607,9 +609,6 @@ struct PhaseRun<'a> {
     rng: Rng,
     draws: Rng,
     sums: Sums,
-    /// Steps done and to do in the whole run: how far along it is, for choosing who runs next.
-    done: usize,
-    total: usize,
 }
 
 impl<'a> PhaseRun<'a> {
@@ -629,9 +628,9 @@ impl<'a> PhaseRun<'a> {
         self.epoch >= cfg.epochs
     }
 
-    /// How far along the run is, from 0 to 1.
-    fn progress(&self) -> f64 {
-        self.done as f64 / self.total.max(1) as f64
+    /// How far along the run is, in epochs (every phase runs the same ones): who runs next.
+    fn progress(&self, cfg: &TrainSettings) -> f64 {
+        self.epoch as f64 + (self.step * cfg.batch.max(1)) as f64 / self.order.len().max(1) as f64
     }
 
     /// Runs the epoch's next batch; at the epoch's end, the report to send.
@@ -662,7 +661,6 @@ impl<'a> PhaseRun<'a> {
         let pair = self.optim.step(learning_rate(cfg, self.epoch), pair, grads);
         self.sums.add(&losses);
         self.step += 1;
-        self.done += 1;
         if self.step * batch_size < self.order.len() {
             self.pair = Some(pair);
             return None;
@@ -692,13 +690,13 @@ struct StepContext<'a> {
 /// (Adam's moments restart, though). As many worker threads as there are cores (Burn's CPU
 /// backend keeps one core busy a thread at these sizes), at most one a phase, each taking the
 /// step of whichever free phase is least far along: a thread a phase left a core idle once
-/// the shorter phases had finished (a third of the page's run, docs/train-weights-cpu.svg of
-/// session 21), where this keeps every core busy until the last steps. Dropout draws its masks
+/// the shorter phases had finished (the last 13 minutes of the page's run,
+/// docs/train-weights-cpu-before.svg), where no phase is left to run alone. Dropout draws its masks
 /// from Burn's one generator, shared by every thread: with `hooks.dropout`, each step's
 /// forward pass holds [`DRAWS`] and first re-seeds the generator from the seed, the phase, the
 /// epoch and the step, so the masks, like the batches, do not depend on which thread ran what
-/// when (the forward passes take turns; the backward passes, about half a step, run side by
-/// side).
+/// when (the forward passes take turns, so the workers queue for the lock: about 80% of both
+/// cores in the page's run, docs/train-weights-cpu.svg; the backward passes run side by side).
 #[allow(clippy::too_many_arguments)]
 pub fn train(
     model: FallVae,
@@ -722,7 +720,6 @@ pub fn train(
         .enumerate()
         .map(|(p, pair)| {
             let samples = &phases[p];
-            let per_epoch = samples.len().div_ceil(cfg.batch.max(1));
             let mut run = PhaseRun {
                 p,
                 pair: Some(pair),
@@ -735,11 +732,9 @@ pub fn train(
                 rng: Rng::new(0),
                 draws: Rng::new(0),
                 sums: Sums::default(),
-                done: 0,
-                total: per_epoch * epochs.len(),
             };
             // A phase without samples has nothing to train.
-            run.start_epoch(cfg, if per_epoch == 0 { cfg.epochs } else { epochs.start });
+            run.start_epoch(cfg, if samples.is_empty() { cfg.epochs } else { epochs.start });
             run
         })
         .collect();
@@ -762,7 +757,7 @@ pub fn train(
                                 let next = held
                                     .iter()
                                     .enumerate()
-                                    .filter_map(|(i, r)| r.as_ref().filter(|r| !r.finished(ctx.cfg)).map(|r| (i, r.progress())))
+                                    .filter_map(|(i, r)| r.as_ref().filter(|r| !r.finished(ctx.cfg)).map(|r| (i, r.progress(ctx.cfg))))
                                     .min_by(|a, b| a.1.total_cmp(&b.1));
                                 if let Some((i, _)) = next {
                                     break held[i].take().expect("a free slot holds its run");
