@@ -216,7 +216,7 @@ fn the_label_loss_is_the_mean_over_its_critics() {
             ending: None,
         };
         let mut rng = fallgen::rng::Rng::new(9);
-        batch_loss(&model.phases[p], &extras, &b_, &settings, true, &mut rng).critic
+        batch_loss(&model.phases[p], &extras, &b_, &settings, true, &mut rng, None).critic
     };
     let (la, lb, both) = (loss(&[&a]), loss(&[&b]), loss(&[&a, &b]));
     assert!(la > 0.0 && lb > 0.0 && (la - lb).abs() > 1e-4, "two critics that read alike: {la} {lb}");

@@ -288,7 +288,40 @@ fn velocity_spectrum(pos: Tensor<4>, valid: Tensor<2>, bases: &(Tensor<3>, Tenso
     (re.powi_scalar(2) + im.powi_scalar(2)).add_scalar(1e-10).sqrt()
 }
 
-/// Reconstructs a batch through one phase's pair and scores it. `rng` draws the latent noise.
+/// Where a step's dropout masks come from: Burn's one generator, shared by every thread, so
+/// each transformer call that draws holds [`DRAWS`] and first re-seeds it from the step's own
+/// stream (see [`train`]).
+pub struct Draws<'a> {
+    device: &'a Device,
+    stream: Rng,
+}
+
+impl<'a> Draws<'a> {
+    pub fn new(device: &'a Device, stream: Rng) -> Self {
+        Self { device, stream }
+    }
+
+    /// Runs `f` (a call that draws) alone among the threads, from the stream's next seed.
+    fn hold<T>(&mut self, f: impl FnOnce() -> T) -> T {
+        // A poisoned lock only says another worker panicked; that panic ends the run where
+        // the workers are joined.
+        let _turn = DRAWS.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        self.device.seed(self.stream.next_u64());
+        f()
+    }
+}
+
+/// `f` under `draws`' turn where there is one (dropout above 0), else as it is.
+fn drawing<T>(draws: &mut Option<&mut Draws>, f: impl FnOnce() -> T) -> T {
+    match draws {
+        Some(d) => d.hold(f),
+        None => f(),
+    }
+}
+
+/// Reconstructs a batch through one phase's pair and scores it. `rng` draws the latent noise;
+/// `draws`, where the model has dropout, orders its masks.
+#[allow(clippy::too_many_arguments)]
 pub fn batch_loss(
     phase: &super::model::PhaseVae,
     extras: &PhaseExtras,
@@ -296,12 +329,13 @@ pub fn batch_loss(
     cfg: &TrainSettings,
     uses_initial: bool,
     rng: &mut Rng,
+    mut draws: Option<&mut Draws>,
 ) -> Losses {
     let (critics, skin) = (&extras.critics, extras.skin);
-    let latent = phase.encoder.encode(b.frames.clone(), b.pad.clone(), &b.labels);
+    let latent = drawing(&mut draws, || phase.encoder.encode(b.frames.clone(), b.pad.clone(), &b.labels));
     let z = reparameterise_with(&latent, rng);
     let initial = uses_initial.then(|| b.initial.clone());
-    let recon = phase.decoder.decode(z, &b.labels, initial.clone(), b.pad.clone());
+    let recon = drawing(&mut draws, || phase.decoder.decode(z, &b.labels, initial.clone(), b.pad.clone()));
     let valid2 = b.pad.clone().bool_not().float();
     let valid = valid2.clone().unsqueeze_dim::<3>(2);
     let params = ((recon.clone() - b.frames.clone()).powi_scalar(2) * valid.clone()).sum()
@@ -400,7 +434,7 @@ pub fn batch_loss(
     let sampled = (reads || cfg.limit_weight > 0.0 || ending.is_some() || cfg.floor_prior_weight > 0.0).then(|| {
         let eps: Vec<f32> = (0..bb * d).map(|_| rng.gauss()).collect();
         let z = Tensor::<2>::from_data(TensorData::new(eps, [bb, d]), &b.frames.device());
-        phase.decoder.decode(z, &b.labels, initial, b.pad.clone())
+        drawing(&mut draws, || phase.decoder.decode(z, &b.labels, initial, b.pad.clone()))
     });
     let (mut limits, mut ending_loss, mut ending_low, mut ending_side_loss) = (0.0, 0.0, 0.0, 0.0);
     let mut floor_prior = 0.0;
@@ -504,8 +538,8 @@ pub fn batch_loss(
     }
 }
 
-/// Held by a training step while its forward pass draws from Burn's shared generator (see
-/// [`train`]).
+/// Held by a transformer call of a training step while it draws from Burn's shared generator
+/// (see [`train`]).
 static DRAWS: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 /// Where a run starts and what it does between epochs.
@@ -513,8 +547,8 @@ pub struct Hooks<'a> {
     /// The first epoch to run (0 for a fresh run; a checkpoint's epoch when resuming).
     pub first_epoch: usize,
     /// Whether the model draws random numbers in its forward pass (dropout above 0): then each
-    /// step re-seeds Burn's generator under a lock, so that a run does not depend on the order
-    /// its phases' threads ran in.
+    /// step's transformer calls re-seed Burn's generator under a lock, so that a run does not
+    /// depend on the order its phases' threads ran in.
     pub dropout: bool,
     /// Sees each epoch's row.
     pub progress: &'a mut dyn FnMut(&LogRow),
@@ -648,15 +682,9 @@ impl<'a> PhaseRun<'a> {
         let refs: Vec<&PhaseSample> = owned.iter().collect();
         let b = batch(&refs, ctx.device);
         let pair = self.pair.take().expect("a phase's model is there between its steps");
-        let losses = {
-            // A poisoned lock only says another worker panicked; that panic ends the run
-            // where the workers are joined.
-            let _turn = ctx.dropout.then(|| DRAWS.lock().unwrap_or_else(std::sync::PoisonError::into_inner));
-            if ctx.dropout {
-                ctx.device.seed(self.draws.fork(&format!("step {}", self.step)).next_u64());
-            }
-            batch_loss(&pair, &self.extras, &b, cfg, ctx.uses_initial, &mut self.rng)
-        };
+        let mut draws =
+            ctx.dropout.then(|| Draws::new(ctx.device, self.draws.fork(&format!("step {}", self.step))));
+        let losses = batch_loss(&pair, &self.extras, &b, cfg, ctx.uses_initial, &mut self.rng, draws.as_mut());
         let grads = GradientsParams::from_grads(losses.total.backward(), &pair);
         let pair = self.optim.step(learning_rate(cfg, self.epoch), pair, grads);
         self.sums.add(&losses);
@@ -692,11 +720,12 @@ struct StepContext<'a> {
 /// step of whichever free phase is least far along: a thread a phase left a core idle once
 /// the shorter phases had finished (the last 13 minutes of the page's run,
 /// docs/train-weights-cpu-before.svg), where no phase is left to run alone. Dropout draws its masks
-/// from Burn's one generator, shared by every thread: with `hooks.dropout`, each step's
-/// forward pass holds [`DRAWS`] and first re-seeds the generator from the seed, the phase, the
-/// epoch and the step, so the masks, like the batches, do not depend on which thread ran what
-/// when (the forward passes take turns, so the workers queue for the lock: about 80% of both
-/// cores in the page's run, docs/train-weights-cpu.svg; the backward passes run side by side).
+/// from Burn's one generator, shared by every thread: with `hooks.dropout`, each transformer
+/// call of a step (the encoder, the decoder on the posterior's latent and on the prior's) holds
+/// [`DRAWS`] and first re-seeds the generator from the seed, the phase, the epoch, the step and
+/// the call, so the masks, like the batches, do not depend on which thread ran what when. Only
+/// those calls take turns: a lock over the whole forward pass (kinematics and skinning too)
+/// kept the workers queueing, about 80% of both cores (the page's run of 2026-12-18, 3,139 s).
 #[allow(clippy::too_many_arguments)]
 pub fn train(
     model: FallVae,
@@ -888,7 +917,7 @@ pub fn profile(
         let b = batch(&refs, device);
         let bt = ms(s);
         let s = std::time::Instant::now();
-        let losses = batch_loss(&pair, &phase_extras, &b, cfg, uses_initial, &mut rng);
+        let losses = batch_loss(&pair, &phase_extras, &b, cfg, uses_initial, &mut rng, None);
         let f = ms(s);
         let s = std::time::Instant::now();
         let grads = GradientsParams::from_grads(losses.total.backward(), &pair);
@@ -897,10 +926,10 @@ pub fn profile(
         pair = optim.step(cfg.learning_rate, pair, grads);
         let o = ms(s);
         let s = std::time::Instant::now();
-        let _ = batch_loss(&pair, &phase_extras, &b, &no_critic, uses_initial, &mut rng);
+        let _ = batch_loss(&pair, &phase_extras, &b, &no_critic, uses_initial, &mut rng, None);
         let fc = ms(s);
         let s = std::time::Instant::now();
-        let _ = batch_loss(&pair, &phase_extras, &b, &no_spectrum, uses_initial, &mut rng);
+        let _ = batch_loss(&pair, &phase_extras, &b, &no_spectrum, uses_initial, &mut rng, None);
         let fs = ms(s);
         // The first step warms caches and allocators: left out.
         if step > 0 {
