@@ -1,12 +1,14 @@
-//! Training does not depend on the order its threads run in. A file of its own: Burn's random
-//! generator is one per process, and the other tests, run beside this one on other threads,
-//! seed it and draw from it.
+//! Training does not depend on the order its threads run in, and goes on from a checkpoint. A
+//! file of its own: Burn's random generator is one per process, and the other tests, run beside
+//! these on other threads, seed it and draw from it; these two take turns ([`ALONE`]).
 
 use burn::prelude::*;
 use fallgen::score::ontology::Ontology;
 use fallgen::vae::inference::{PhaseRequest, generate};
+use fallgen::vae::model::FallVae;
 use fallgen::vae::model::{Combine, VaeConfig};
 use fallgen::vae::training::{Extras, Hooks, TrainSettings, train};
+use fallgen::vae::weights::{load_into, model_bytes};
 
 mod common;
 use common::samples;
@@ -18,17 +20,12 @@ fn tiny(o: &Ontology) -> VaeConfig {
     c
 }
 
-/// With dropout, the phases' threads draw masks from Burn's one generator: a run must not
-/// depend on which thread drew first (each step re-seeds it under a lock). Two runs of the same
-/// seed give the same losses, epoch by epoch, and the same weights.
-#[test]
-fn training_with_dropout_does_not_depend_on_the_thread_order() {
-    let o = Ontology::falls();
-    let phases = samples(&o, 4);
-    let mut cfg = tiny(&o);
-    cfg.model.dropout = 0.1;
-    let settings = TrainSettings {
-        epochs: 3,
+/// Both tests seed and draw from Burn's one generator.
+static ALONE: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn settings(epochs: usize, checkpoint_every: usize) -> TrainSettings {
+    TrainSettings {
+        epochs,
         batch: 2,
         learning_rate: 3e-3,
         final_learning_rate: None,
@@ -50,10 +47,23 @@ fn training_with_dropout_does_not_depend_on_the_thread_order() {
         ending_side_weight: 0.0,
         feet_weight: 0.0,
         floor_prior_weight: 0.0,
-        checkpoint_every: 0,
+        checkpoint_every,
         seed: 5,
         augment: false,
-    };
+    }
+}
+
+/// With dropout, the phases' threads draw masks from Burn's one generator: a run must not
+/// depend on which thread drew first (each step re-seeds it under a lock). Two runs of the same
+/// seed give the same losses, epoch by epoch, and the same weights.
+#[test]
+fn training_with_dropout_does_not_depend_on_the_thread_order() {
+    let o = Ontology::falls();
+    let phases = samples(&o, 4);
+    let mut cfg = tiny(&o);
+    cfg.model.dropout = 0.1;
+    let settings = settings(3, 0);
+    let _alone = ALONE.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
     let run = || {
         let device = Device::flex().autodiff();
         device.seed(1);
@@ -88,4 +98,69 @@ fn training_with_dropout_does_not_depend_on_the_thread_order() {
     });
     assert_eq!(log_a, log_b, "the same seed gives the same losses");
     assert_eq!(frames_a, frames_b, "and weights that generate the same frames");
+}
+
+/// A run resumed from its checkpoint (as `fallgen train --resume` does: the model's record
+/// through bytes, into a freshly made model) goes on from the checkpoint's epoch with the
+/// checkpoint's weights: its log numbers the epochs after the checkpoint, and it starts where
+/// the uninterrupted run was, not where a fresh model starts.
+#[test]
+fn a_run_resumed_from_its_checkpoint_goes_on_from_it() {
+    let o = Ontology::falls();
+    let phases = samples(&o, 4);
+    let mut cfg = tiny(&o);
+    cfg.model.dropout = 0.1;
+    let settings = settings(8, 4);
+    let _alone = ALONE.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    let device = Device::flex().autodiff();
+    let extras = || Extras { skin: None, critics: &[], fps: 15.0, sides: None };
+    let params =
+        |log: &[fallgen::vae::config::LogRow]| log.iter().map(|r| (r.epoch, r.params)).collect::<Vec<_>>();
+    let fresh = || {
+        device.seed(1);
+        cfg.init(&device)
+    };
+    let mut checkpoints: Vec<(usize, Vec<u8>)> = Vec::new();
+    let (_, whole) = train(
+        fresh(),
+        &phases,
+        &settings,
+        true,
+        &device,
+        &|_, _| None,
+        extras(),
+        Hooks {
+            first_epoch: 0,
+            dropout: true,
+            progress: &mut |_| {},
+            checkpoint: &mut |m: &FallVae, epoch| {
+                checkpoints.push((epoch, model_bytes(m).expect("a record in memory")))
+            },
+        },
+    );
+    let [(at, bytes)] = &checkpoints[..] else {
+        panic!("one checkpoint, at epoch 4: {:?}", checkpoints.iter().map(|c| c.0).collect::<Vec<_>>())
+    };
+    assert_eq!(*at, 4);
+    let resume = |model: FallVae| {
+        let hooks =
+            Hooks { first_epoch: *at, dropout: true, progress: &mut |_| {}, checkpoint: &mut |_, _| {} };
+        train(model, &phases, &settings, true, &device, &|_, _| None, extras(), hooks).1
+    };
+    let resumed = resume(
+        load_into(fresh(), "checkpoint.bin", "checkpoint.json", bytes.clone()).expect("the checkpoint loads"),
+    );
+    let restarted = resume(fresh());
+    let (whole, resumed, restarted) = (params(&whole), params(&resumed), params(&restarted));
+    assert_eq!(
+        resumed.iter().map(|r| r.0).collect::<Vec<_>>(),
+        vec![5, 6, 7, 8],
+        "the epochs after the checkpoint"
+    );
+    // Adam's moments restart, so the losses are close to the uninterrupted run's, not equal.
+    let (w, r, f) = (whole[4].1, resumed[0].1, restarted[0].1);
+    assert!(
+        (r - w).abs() < (f - w).abs() / 2.0,
+        "epoch 5: resumed {r}, uninterrupted {w}, from a fresh model {f}"
+    );
 }
