@@ -134,7 +134,7 @@ fn a_run_resumed_from_its_checkpoint_goes_on_from_it() {
             dropout: true,
             progress: &mut |_| {},
             checkpoint: &mut |m: &FallVae, epoch| {
-                checkpoints.push((epoch, model_bytes(m).expect("a record in memory")))
+                checkpoints.push((epoch, model_bytes(m).expect("a record in memory")));
             },
         },
     );
