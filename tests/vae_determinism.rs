@@ -7,8 +7,8 @@ use fallgen::score::ontology::Ontology;
 use fallgen::vae::inference::{PhaseRequest, generate};
 use fallgen::vae::model::FallVae;
 use fallgen::vae::model::{Combine, VaeConfig};
-use fallgen::vae::training::{Extras, Hooks, TrainSettings, train};
-use fallgen::vae::weights::{load_into, model_bytes};
+use fallgen::vae::training::{Extras, Hooks, TrainSettings, optimizer, train};
+use fallgen::vae::weights::{load_into, model_bytes, optimizer_states_bytes, read_optimizer_states};
 
 mod common;
 use common::samples;
@@ -68,8 +68,13 @@ fn training_with_dropout_does_not_depend_on_the_thread_order() {
         let device = Device::flex().autodiff();
         device.seed(1);
         let model = cfg.init(&device);
-        let hooks =
-            Hooks { first_epoch: 0, dropout: true, progress: &mut |_| {}, checkpoint: &mut |_, _| {} };
+        let hooks = Hooks {
+            first_epoch: 0,
+            optimizers: Vec::new(),
+            dropout: true,
+            progress: &mut |_| {},
+            checkpoint: &mut |_, _, _| {},
+        };
         let extras = Extras { skin: None, critics: &[], fps: 15.0, sides: None };
         let (model, log) = train(model, &phases, &settings, true, &device, &|_, _| None, extras, hooks);
         // The weights, through what they generate (the saved bytes also hold Burn's random
@@ -100,12 +105,13 @@ fn training_with_dropout_does_not_depend_on_the_thread_order() {
     assert_eq!(frames_a, frames_b, "and weights that generate the same frames");
 }
 
-/// A run resumed from its checkpoint (as `fallgen train --resume` does: the model's record
-/// through bytes, into a freshly made model) goes on from the checkpoint's epoch with the
-/// checkpoint's weights: its log numbers the epochs after the checkpoint, and it starts where
-/// the uninterrupted run was, not where a fresh model starts.
+/// A run resumed from its checkpoint (as `fallgen train --resume` does: the model's record and
+/// the optimisers' states through the checkpoint's bytes, into a freshly made model) goes on
+/// exactly as the uninterrupted run did: the same losses in the epochs after the checkpoint.
+/// Without the optimisers' states (an older checkpoint) it goes on from the weights with fresh
+/// moments: close to the uninterrupted run, nearer it than a fresh model.
 #[test]
-fn a_run_resumed_from_its_checkpoint_goes_on_from_it() {
+fn a_run_resumed_from_its_checkpoint_goes_on_as_if_never_stopped() {
     let o = Ontology::falls();
     let phases = samples(&o, 4);
     let mut cfg = tiny(&o);
@@ -114,13 +120,14 @@ fn a_run_resumed_from_its_checkpoint_goes_on_from_it() {
     let _alone = ALONE.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
     let device = Device::flex().autodiff();
     let extras = || Extras { skin: None, critics: &[], fps: 15.0, sides: None };
-    let params =
-        |log: &[fallgen::vae::config::LogRow]| log.iter().map(|r| (r.epoch, r.params)).collect::<Vec<_>>();
+    let params = |log: &[fallgen::vae::config::LogRow]| {
+        log.iter().map(|r| (r.epoch, r.params, r.kl)).collect::<Vec<_>>()
+    };
     let fresh = || {
         device.seed(1);
         cfg.init(&device)
     };
-    let mut checkpoints: Vec<(usize, Vec<u8>)> = Vec::new();
+    let mut checkpoints: Vec<(usize, Vec<u8>, Vec<u8>)> = Vec::new();
     let (_, whole) = train(
         fresh(),
         &phases,
@@ -131,36 +138,80 @@ fn a_run_resumed_from_its_checkpoint_goes_on_from_it() {
         extras(),
         Hooks {
             first_epoch: 0,
+            optimizers: Vec::new(),
             dropout: true,
             progress: &mut |_| {},
-            checkpoint: &mut |m: &FallVae, epoch| {
-                checkpoints.push((epoch, model_bytes(m).expect("a record in memory")));
+            checkpoint: &mut |m: &FallVae, epoch, states| {
+                let adam = optimizer_states_bytes(epoch, &states);
+                checkpoints.push((epoch, model_bytes(m).expect("a record in memory"), adam));
             },
         },
     );
-    let [(at, bytes)] = &checkpoints[..] else {
+    let [(at, bytes, adam)] = &checkpoints[..] else {
         panic!("one checkpoint, at epoch 4: {:?}", checkpoints.iter().map(|c| c.0).collect::<Vec<_>>())
     };
     assert_eq!(*at, 4);
-    let resume = |model: FallVae| {
-        let hooks =
-            Hooks { first_epoch: *at, dropout: true, progress: &mut |_| {}, checkpoint: &mut |_, _| {} };
-        train(model, &phases, &settings, true, &device, &|_, _| None, extras(), hooks).1
+    let resume = |model: FallVae, optimizers| {
+        let hooks = Hooks {
+            first_epoch: *at,
+            optimizers,
+            dropout: true,
+            progress: &mut |_| {},
+            checkpoint: &mut |_, _, _| {},
+        };
+        params(&train(model, &phases, &settings, true, &device, &|_, _| None, extras(), hooks).1)
     };
-    let resumed = resume(
-        load_into(fresh(), "checkpoint.bin", "checkpoint.json", bytes.clone()).expect("the checkpoint loads"),
-    );
-    let restarted = resume(fresh());
-    let (whole, resumed, restarted) = (params(&whole), params(&resumed), params(&restarted));
+    let loaded = || {
+        load_into(fresh(), "checkpoint.bin", "checkpoint.json", bytes.clone()).expect("the checkpoint loads")
+    };
+    let states = read_optimizer_states("checkpoint.adam", adam, *at, phases.len())
+        .expect("the optimisers' file reads");
+    let optimizers = states
+        .into_iter()
+        .map(|s| optimizer().from_bytes(burn::tensor::Bytes::from_bytes_vec(s)).expect("a state loads"))
+        .collect();
+    let exact = resume(loaded(), optimizers);
+    let whole = params(&whole);
+    assert_eq!(exact, whole[4..], "resumed with its optimisers, the run is the uninterrupted one");
+    let moments_lost = resume(loaded(), Vec::new());
+    let restarted = resume(fresh(), Vec::new());
     assert_eq!(
-        resumed.iter().map(|r| r.0).collect::<Vec<_>>(),
+        moments_lost.iter().map(|r| r.0).collect::<Vec<_>>(),
         vec![5, 6, 7, 8],
         "the epochs after the checkpoint"
     );
-    // Adam's moments restart, so the losses are close to the uninterrupted run's, not equal.
-    let (w, r, f) = (whole[4].1, resumed[0].1, restarted[0].1);
+    let (w, r, f) = (whole[4].1, moments_lost[0].1, restarted[0].1);
     assert!(
         (r - w).abs() < (f - w).abs() / 2.0,
         "epoch 5: resumed {r}, uninterrupted {w}, from a fresh model {f}"
     );
+}
+
+/// The optimisers' file is checked before any length in it is trusted: cut short, changed, of
+/// another epoch or another model, it is an error with the file's name, never a panic.
+#[test]
+fn a_damaged_optimisers_file_is_an_error() {
+    let states = vec![vec![1u8, 2, 3], Vec::new(), vec![9; 40]];
+    let good = optimizer_states_bytes(25, &states);
+    assert_eq!(read_optimizer_states("a.adam", &good, 25, 3).expect("it reads back"), states);
+    let refused = |bytes: &[u8], epoch, phases| {
+        let e = read_optimizer_states("a.adam", bytes, epoch, phases).expect_err("refused");
+        let text = e.to_string();
+        assert!(text.starts_with("a.adam"), "{text}");
+        text
+    };
+    assert!(refused(&good, 50, 3).contains("epoch 25"));
+    assert!(refused(&good, 25, 2).contains("3 phases"));
+    for cut in [0, 7, 20, good.len() - 1] {
+        refused(&good[..cut], 25, 3);
+    }
+    let mut flipped = good.clone();
+    flipped[30] ^= 1;
+    assert!(refused(&flipped, 25, 3).contains("hash"));
+    // A length that points past the end, with a hash that fits it (as a hostile file would).
+    let mut long = good[..good.len() - 8].to_vec();
+    long[20..28].copy_from_slice(&u64::MAX.to_le_bytes());
+    let hash = fallgen::rng::fnv1a(&long);
+    long.extend_from_slice(&hash.to_le_bytes());
+    assert!(refused(&long, 25, 3).contains("past the end"));
 }

@@ -67,7 +67,13 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/data/bodies/male.glb");
     let body = fallgen::motion::body::Body::from_glb(path, &std::fs::read(path).unwrap()).unwrap();
     let skin = fallgen::vae::kinematics::SkinSample::new(&body, settings.vertex_stride, &device);
-    let hooks = Hooks { first_epoch: 0, dropout: false, progress: &mut |_| {}, checkpoint: &mut |_, _| {} };
+    let hooks = Hooks {
+        first_epoch: 0,
+        optimizers: Vec::new(),
+        dropout: false,
+        progress: &mut |_| {},
+        checkpoint: &mut |_, _, _| {},
+    };
     let (model, log) = train(
         model,
         &phases,

@@ -145,6 +145,71 @@ pub fn write_checkpoint(meta: &WeightsMeta, model: &FallVae, path: &std::path::P
     Pair::write(path, meta, model, Precision::Full)
 }
 
+/// The start of a checkpoint's optimiser file (`OUT.ckpt.adam`), with its format's version.
+const ADAM_MAGIC: &[u8; 8] = b"FGADAM01";
+
+/// A checkpoint's optimiser states in one file: [`ADAM_MAGIC`], the epochs done (u64), the
+/// phase count (u32), each phase's burn-pack record (u64 length, the bytes), then an FNV-1a
+/// hash of everything before it (u64), all little-endian. The epoch ties it to its
+/// checkpoint; the hash makes a file cut short by a killed run an error, not a wrong load.
+pub fn optimizer_states_bytes(epoch: usize, states: &[Vec<u8>]) -> Vec<u8> {
+    let mut out = ADAM_MAGIC.to_vec();
+    out.extend_from_slice(&(epoch as u64).to_le_bytes());
+    out.extend_from_slice(&(states.len() as u32).to_le_bytes());
+    for s in states {
+        out.extend_from_slice(&(s.len() as u64).to_le_bytes());
+        out.extend_from_slice(s);
+    }
+    let hash = crate::rng::fnv1a(&out);
+    out.extend_from_slice(&hash.to_le_bytes());
+    out
+}
+
+/// Reads [`optimizer_states_bytes`]' file (`name` in errors), checking it before trusting any
+/// length in it: its hash, that it is for `epoch` and has `phases` states.
+pub fn read_optimizer_states(
+    name: &str,
+    bytes: &[u8],
+    epoch: usize,
+    phases: usize,
+) -> Result<Vec<Vec<u8>>, VaeError> {
+    let bad = |reason: String| VaeError::Record { file: name.into(), reason };
+    let head = ADAM_MAGIC.len() + 8 + 4;
+    if bytes.len() < head + 8 || &bytes[..ADAM_MAGIC.len()] != ADAM_MAGIC {
+        return Err(bad("not a checkpoint's optimiser states".into()));
+    }
+    let (body, tail) = bytes.split_at(bytes.len() - 8);
+    let u64_at = |b: &[u8], at: usize| u64::from_le_bytes(b[at..at + 8].try_into().expect("8 bytes"));
+    if u64_at(tail, 0) != crate::rng::fnv1a(body) {
+        return Err(bad("its hash does not match: cut short or changed since it was written".into()));
+    }
+    let written = u64_at(body, ADAM_MAGIC.len());
+    if written != epoch as u64 {
+        return Err(bad(format!("written at epoch {written}, but the checkpoint is of epoch {epoch}")));
+    }
+    let count = u32::from_le_bytes(body[ADAM_MAGIC.len() + 8..head].try_into().expect("4 bytes")) as usize;
+    if count != phases {
+        return Err(bad(format!("{count} phases' states for a model of {phases} phases")));
+    }
+    let mut at = head;
+    let mut states = Vec::with_capacity(count);
+    for p in 0..count {
+        let len = (at + 8 <= body.len())
+            .then(|| u64_at(body, at))
+            .ok_or_else(|| bad(format!("phase {p}'s state is missing")))?;
+        at += 8;
+        let end = usize::try_from(len).ok().and_then(|l| at.checked_add(l)).filter(|&e| e <= body.len());
+        let end =
+            end.ok_or_else(|| bad(format!("phase {p}'s state runs past the end of the file ({len} bytes)")))?;
+        states.push(body[at..end].to_vec());
+        at = end;
+    }
+    if at != body.len() {
+        return Err(bad(format!("{} bytes after the last phase's state", body.len() - at)));
+    }
+    Ok(states)
+}
+
 /// How a record keeps its float weights. Every reader takes either: a record's tensors are
 /// cast to the model's f32 as they load.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

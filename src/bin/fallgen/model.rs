@@ -143,8 +143,15 @@ pub enum Command {
 struct Terminal;
 
 impl Sink for Terminal {
-    fn resumed(&mut self, epoch: usize, checkpoint: &Path) {
-        say!("resuming at epoch {epoch} from {}", checkpoint.display());
+    fn resumed(&mut self, epoch: usize, checkpoint: &Path, exactly: bool) {
+        if exactly {
+            say!("resuming at epoch {epoch} from {}, its optimisers' states too", checkpoint.display());
+        } else {
+            say!(
+                "resuming at epoch {epoch} from {} (it keeps no optimisers' states: Adam's moments start again)",
+                checkpoint.display()
+            );
+        }
     }
 
     fn epoch(&mut self, row: &fallgen::vae::config::LogRow, p: &Progress) {

@@ -542,19 +542,32 @@ pub fn batch_loss(
 /// (see [`train`]).
 static DRAWS: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
+/// The phases' optimiser states at a checkpoint: Burn's burn-pack record of each, in phase
+/// order (`weights::optimizer_states_bytes` keeps them in a file).
+pub type OptimizerStates = Vec<Vec<u8>>;
+
+/// The optimiser every phase trains with.
+pub fn optimizer() -> burn::optim::ModuleOptimizer {
+    AdamConfig::new().with_epsilon(1e-8).init()
+}
+
 /// Where a run starts and what it does between epochs.
 pub struct Hooks<'a> {
     /// The first epoch to run (0 for a fresh run; a checkpoint's epoch when resuming).
     pub first_epoch: usize,
+    /// The phases' optimisers to go on with, one a phase (a checkpoint's states, loaded into
+    /// [`optimizer`]s); empty: fresh ones.
+    pub optimizers: Vec<burn::optim::ModuleOptimizer>,
     /// Whether the model draws random numbers in its forward pass (dropout above 0): then each
     /// step's transformer calls re-seed Burn's generator under a lock, so that a run does not
     /// depend on the order its phases' threads ran in.
     pub dropout: bool,
     /// Sees each epoch's row.
     pub progress: &'a mut dyn FnMut(&LogRow),
-    /// Called every `checkpoint_every` epochs with the model (off the autodiff device) and the
-    /// epochs done.
-    pub checkpoint: &'a mut dyn FnMut(&FallVae, usize),
+    /// Called every `checkpoint_every` epochs with the model (off the autodiff device), the
+    /// epochs done and the phases' optimiser states (burn-pack records, one a phase; empty
+    /// where one could not be saved: a run resumed from it restarts Adam's moments).
+    pub checkpoint: &'a mut dyn FnMut(&FallVae, usize, OptimizerStates),
 }
 
 /// Sums of one phase's loss terms over an epoch.
@@ -620,12 +633,13 @@ impl Sums {
     }
 }
 
-/// What a phase's thread reports after each epoch: its sums and, at checkpoints, its pair.
+/// What a phase's thread reports after each epoch: its sums and, at checkpoints, its pair and
+/// its optimiser's state (None if it could not be saved).
 struct EpochReport {
     epoch: usize,
     phase: usize,
     sums: Sums,
-    snapshot: Option<super::model::PhaseVae>,
+    snapshot: Option<(super::model::PhaseVae, Option<Vec<u8>>)>,
 }
 
 /// One phase's training, a step at a time: whichever worker thread is free runs its next step.
@@ -695,7 +709,7 @@ impl<'a> PhaseRun<'a> {
         }
         let epoch = self.epoch;
         let due = cfg.checkpoint_every > 0 && (epoch + 1).is_multiple_of(cfg.checkpoint_every) && epoch + 1 < cfg.epochs;
-        let report = EpochReport { epoch, phase: self.p, sums: self.sums, snapshot: due.then(|| pair.valid()) };
+        let report = EpochReport { epoch, phase: self.p, sums: self.sums, snapshot: due.then(|| (pair.valid(), self.optim.into_bytes().ok().map(|b| b.to_vec()))) };
         self.pair = Some(pair);
         self.start_epoch(cfg, epoch + 1);
         Some(report)
@@ -714,8 +728,8 @@ struct StepContext<'a> {
 /// Trains `model` on per-phase sample lists (`phases[p]` holds phase p's samples).
 /// `augment(sample, rng)` may give an augmented copy. Under teacher forcing the phases do not
 /// depend on each other, so they train side by side, each with its own optimiser and its own
-/// random streams per epoch: a resumed run sees the same batches an uninterrupted one would
-/// (Adam's moments restart, though). As many worker threads as there are cores (Burn's CPU
+/// random streams per epoch, and a resumed run given its checkpoint's optimisers
+/// (`hooks.optimizers`) goes on exactly as an uninterrupted one would. As many worker threads as there are cores (Burn's CPU
 /// backend keeps one core busy a thread at these sizes), at most one a phase, each taking the
 /// step of whichever free phase is least far along: a thread a phase left a core idle once
 /// the shorter phases had finished (the last 13 minutes of the page's run,
@@ -743,6 +757,7 @@ pub fn train(
     let (tx, rx) = std::sync::mpsc::channel::<EpochReport>();
     let phase_count = model.phases.len();
     let ctx = StepContext { cfg, device, augment, uses_initial, dropout: hooks.dropout };
+    let mut optimizers = hooks.optimizers.into_iter();
     let runs: Vec<PhaseRun> = model
         .phases
         .into_iter()
@@ -752,7 +767,7 @@ pub fn train(
             let mut run = PhaseRun {
                 p,
                 pair: Some(pair),
-                optim: AdamConfig::new().with_epsilon(1e-8).init(),
+                optim: optimizers.next().unwrap_or_else(optimizer),
                 samples,
                 extras: extras.phase(p, phase_count),
                 epoch: 0,
@@ -819,7 +834,8 @@ pub fn train(
         let mut start = std::time::Instant::now();
         for epoch in epochs.clone() {
             let mut total = Sums::default();
-            let mut snapshots: Vec<Option<super::model::PhaseVae>> = (0..count).map(|_| None).collect();
+            let mut snapshots: Vec<Option<(super::model::PhaseVae, Option<Vec<u8>>)>> =
+                (0..count).map(|_| None).collect();
             let mut heard = 0;
             while heard < count {
                 let r = match early.iter().position(|r| r.epoch == epoch) {
@@ -861,8 +877,9 @@ pub fn train(
             (hooks.progress)(&row);
             log.push(row);
             if snapshots.iter().all(Option::is_some) {
-                let m = FallVae { phases: snapshots.into_iter().flatten().collect() };
-                (hooks.checkpoint)(&m, epoch + 1);
+                let (phases, states): (Vec<_>, Vec<_>) = snapshots.into_iter().flatten().unzip();
+                let states = states.into_iter().collect::<Option<Vec<_>>>().unwrap_or_default();
+                (hooks.checkpoint)(&FallVae { phases }, epoch + 1, states);
             }
         }
         for h in handles {
@@ -897,7 +914,7 @@ pub fn profile(
     let phase_count = model.phases.len();
     let mut pair = model.phases.into_iter().nth(p).expect("the phase exists");
     let phase_extras = extras.phase(p, phase_count);
-    let mut optim = AdamConfig::new().with_epsilon(1e-8).init();
+    let mut optim = optimizer();
     let mut rng = Rng::new(cfg.seed).fork("profile");
     let mut t = [0.0f64; 7];
     let ms = |s: std::time::Instant| s.elapsed().as_secs_f64() * 1000.0;

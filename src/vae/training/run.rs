@@ -18,8 +18,9 @@ use crate::vae::weights::{self, Weights, WeightsMeta, with_ext};
 
 /// What a run tells whoever started it.
 pub trait Sink {
-    /// The run goes on from a checkpoint.
-    fn resumed(&mut self, _epoch: usize, _checkpoint: &Path) {}
+    /// The run goes on from a checkpoint; `exactly`: with its optimisers' states too (else
+    /// Adam's moments restart).
+    fn resumed(&mut self, _epoch: usize, _checkpoint: &Path, _exactly: bool) {}
     /// An epoch is done.
     fn epoch(&mut self, _row: &LogRow, _progress: &Progress) {}
     /// A checkpoint was written, or could not be (the run goes on either way).
@@ -166,6 +167,7 @@ impl<'a> Run<'a> {
         let mut first_epoch = 0;
         let mut seconds_before = 0.0;
         let mut last_row = None;
+        let mut optimizers = Vec::new();
         if resume {
             let (m, full) = weights::read_checkpoint(&ckpt, &self.device).map_err(|e| match e {
                 // The one failure worth its own words: there is nothing to go on from.
@@ -197,7 +199,20 @@ impl<'a> Run<'a> {
                 csv_row(&mut log, &row);
                 last_row = Some(row);
             }
-            sink.resumed(first_epoch, &ckpt);
+            // The optimisers' states: a checkpoint from before they were kept has none, and the
+            // run then goes on with fresh moments (the sink says so).
+            let adam = with_ext(&ckpt, "adam");
+            if adam.exists() {
+                let name = adam.display().to_string();
+                let states = weights::read_optimizer_states(&name, &error::read(&adam)?, first_epoch, model.phases.len())?;
+                for state in states {
+                    let optim = super::optimizer()
+                        .from_bytes(burn::tensor::Bytes::from_bytes_vec(state))
+                        .map_err(|e| VaeError::Record { file: name.clone(), reason: format!("{e:?}") })?;
+                    optimizers.push(optim);
+                }
+            }
+            sink.resumed(first_epoch, &ckpt, !optimizers.is_empty());
         }
         let augmenter = self.augmenter();
         let augment = |s: &data::PhaseSample, r: &mut crate::rng::Rng| augmenter.augment(s, r);
@@ -225,6 +240,7 @@ impl<'a> Run<'a> {
             },
             Hooks {
                 first_epoch,
+                optimizers,
                 dropout: self.file.model.dropout > 0.0,
                 progress: &mut |row| {
                     let done = (row.epoch - first_epoch).max(1) as f32;
@@ -233,12 +249,29 @@ impl<'a> Run<'a> {
                     *last_row.borrow_mut() = Some(row.clone());
                     sink.borrow_mut().epoch(row, &Progress { epochs, steps_per_epoch, seconds_left });
                 },
-                checkpoint: &mut |m, epoch| {
+                checkpoint: &mut |m, epoch, states| {
                     let mut meta = self.meta.clone();
                     meta.final_losses = last_row.borrow().clone();
                     meta.training_seconds = seconds_before + started.elapsed().as_secs_f32();
-                    let written = weights::write_checkpoint(&meta, m, &ckpt).and_then(|()| {
-                        let bytes = log.borrow_mut().get_ref().clone();
+                    // The optimisers' file first and the model's last but the log: a run killed
+                    // between them leaves an optimisers' file of another epoch, which resuming
+                    // refuses, never one that loads as if it were this checkpoint's.
+                    let adam = with_ext(&ckpt, "adam");
+                    let written = if states.is_empty() {
+                        match std::fs::remove_file(&adam) {
+                            Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(error::IoError::new(&adam, e).into()),
+                            _ => Ok(()),
+                        }
+                    } else {
+                        error::write(&adam, weights::optimizer_states_bytes(epoch, &states)).map_err(VaeError::from)
+                    }
+                    .and_then(|()| weights::write_checkpoint(&meta, m, &ckpt))
+                    .and_then(|()| {
+                        // The csv writer keeps rows in its own buffer until flushed: the log
+                        // so far, not what happened to reach the Vec.
+                        let mut log = log.borrow_mut();
+                        log.flush().map_err(|e| error::IoError::new(&with_ext(&ckpt, "csv"), e))?;
+                        let bytes = log.get_ref().clone();
                         Ok(error::write(&with_ext(&ckpt, "csv"), bytes)?)
                     });
                     sink.borrow_mut().checkpoint(epoch, &ckpt, written.as_ref().map(|_| ()));
@@ -258,7 +291,7 @@ impl<'a> Run<'a> {
         weights::write_checkpoint(&meta, &model, &with_ext(&self.out, "vae"))?;
         let log = log.into_inner().into_inner().expect("writing to memory cannot fail");
         error::write(&with_ext(&self.out, "csv"), log)?;
-        for ext in ["ckpt.bin", "ckpt.json", "ckpt.csv"] {
+        for ext in ["ckpt.bin", "ckpt.json", "ckpt.csv", "ckpt.adam"] {
             let _ = std::fs::remove_file(with_ext(&self.out, ext));
         }
         Ok(Trained { meta, out: self.out })
