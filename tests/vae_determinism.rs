@@ -3,12 +3,17 @@
 //! these on other threads, seed it and draw from it; these two take turns ([`ALONE`]).
 
 use burn::prelude::*;
+use fallgen::rng::fnv1a;
 use fallgen::score::ontology::Ontology;
 use fallgen::vae::inference::{PhaseRequest, generate};
 use fallgen::vae::model::FallVae;
 use fallgen::vae::model::{Combine, VaeConfig};
+use fallgen::vae::training::run::{Run, Sink};
 use fallgen::vae::training::{Extras, Hooks, TrainSettings, optimizer, train};
-use fallgen::vae::weights::{load_into, model_bytes, optimizer_states_bytes, read_optimizer_states};
+use fallgen::vae::weights::{
+    load_into, model_bytes, optimizer_states_bytes, read_optimizer_states, with_ext,
+};
+use std::path::Path;
 
 mod common;
 use common::samples;
@@ -41,7 +46,8 @@ fn settings(epochs: usize, checkpoint_every: usize) -> TrainSettings {
         critic_weight: 0.0,
         critic: None,
         critic_ensemble: Vec::new(),
-        limit_weight: 0.0,
+        // Above 0, so that the decoder also runs on the prior's latents (its own turn).
+        limit_weight: 0.1,
         ending_weight: 0.0,
         ending_low_weight: 0.0,
         ending_side_weight: 0.0,
@@ -53,56 +59,49 @@ fn settings(epochs: usize, checkpoint_every: usize) -> TrainSettings {
     }
 }
 
-/// With dropout, the phases' threads draw masks from Burn's one generator: a run must not
-/// depend on which thread drew first (each step re-seeds it under a lock). Two runs of the same
-/// seed give the same losses, epoch by epoch, and the same weights.
+/// The phases' threads draw from Burn's one generator (dropout's masks, and every parameter's
+/// first values, made when it is first used): a run must not depend on which thread drew first
+/// (each transformer call re-seeds it under a lock). One worker and three run the phases' steps
+/// in other orders; with dropout and without, they give the same losses, epoch by epoch, and
+/// the same weights.
 #[test]
-fn training_with_dropout_does_not_depend_on_the_thread_order() {
+fn training_does_not_depend_on_the_thread_order() {
     let o = Ontology::falls();
     let phases = samples(&o, 4);
-    let mut cfg = tiny(&o);
-    cfg.model.dropout = 0.1;
     let settings = settings(3, 0);
     let _alone = ALONE.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-    let run = || {
-        let device = Device::flex().autodiff();
-        device.seed(1);
-        let model = cfg.init(&device);
-        let hooks = Hooks {
-            first_epoch: 0,
-            optimizers: Vec::new(),
-            dropout: true,
-            progress: &mut |_| {},
-            checkpoint: &mut |_, _, _| {},
+    for dropout in [0.1, 0.0] {
+        let mut cfg = tiny(&o);
+        cfg.model.dropout = dropout;
+        let run = |workers| {
+            let device = Device::flex().autodiff();
+            device.seed(1);
+            let model = cfg.init(&device);
+            let hooks = Hooks {
+                first_epoch: 0,
+                optimizers: Vec::new(),
+                workers: Some(workers),
+                dropout: dropout > 0.0,
+                progress: &mut |_| {},
+                checkpoint: &mut |_, _, _| {},
+            };
+            let extras = Extras { skin: None, critics: &[], fps: 15.0, sides: None };
+            let (model, log) = train(model, &phases, &settings, true, &device, &|_, _| None, extras, hooks);
+            // The weights, through what they generate (the saved bytes also hold Burn's random
+            // parameter ids).
+            let req: Vec<PhaseRequest> = phases
+                .iter()
+                .map(|p| PhaseRequest { labels: p[0].labels.clone(), frames: p[0].frames.len(), seed: 11 })
+                .collect();
+            let frames =
+                generate(&model.valid().decoders(), &req, phases[0][0].initial, 1.0, true, &Device::flex());
+            (log.iter().map(|r| (r.params, r.kl, r.initial, r.limits)).collect::<Vec<_>>(), frames)
         };
-        let extras = Extras { skin: None, critics: &[], fps: 15.0, sides: None };
-        let (model, log) = train(model, &phases, &settings, true, &device, &|_, _| None, extras, hooks);
-        // The weights, through what they generate (the saved bytes also hold Burn's random
-        // parameter ids).
-        let req: Vec<PhaseRequest> = phases
-            .iter()
-            .map(|p| PhaseRequest { labels: p[0].labels.clone(), frames: p[0].frames.len(), seed: 11 })
-            .collect();
-        let frames =
-            generate(&model.valid().decoders(), &req, phases[0][0].initial, 1.0, true, &Device::flex());
-        (log.iter().map(|r| (r.params, r.kl, r.initial)).collect::<Vec<_>>(), frames)
-    };
-    let (log_a, frames_a) = run();
-    // Another thread keeps a core busy, so the phases' threads run in another order.
-    let busy = std::sync::atomic::AtomicBool::new(true);
-    let (log_b, frames_b) = std::thread::scope(|s| {
-        s.spawn(|| {
-            let mut x = 0u64;
-            while busy.load(std::sync::atomic::Ordering::Relaxed) {
-                x = std::hint::black_box(x.wrapping_mul(6364136223846793005).wrapping_add(1));
-            }
-        });
-        let r = run();
-        busy.store(false, std::sync::atomic::Ordering::Relaxed);
-        r
-    });
-    assert_eq!(log_a, log_b, "the same seed gives the same losses");
-    assert_eq!(frames_a, frames_b, "and weights that generate the same frames");
+        let (log_a, frames_a) = run(1);
+        let (log_b, frames_b) = run(3);
+        assert_eq!(log_a, log_b, "dropout {dropout}: the same seed gives the same losses");
+        assert_eq!(frames_a, frames_b, "dropout {dropout}: and weights that generate the same frames");
+    }
 }
 
 /// A run resumed from its checkpoint (as `fallgen train --resume` does: the model's record and
@@ -139,11 +138,13 @@ fn a_run_resumed_from_its_checkpoint_goes_on_as_if_never_stopped() {
         Hooks {
             first_epoch: 0,
             optimizers: Vec::new(),
+            workers: None,
             dropout: true,
             progress: &mut |_| {},
             checkpoint: &mut |m: &FallVae, epoch, states| {
-                let adam = optimizer_states_bytes(epoch, &states);
-                checkpoints.push((epoch, model_bytes(m).expect("a record in memory"), adam));
+                let bytes = model_bytes(m).expect("a record in memory");
+                let adam = optimizer_states_bytes(epoch, fnv1a(&bytes), &states);
+                checkpoints.push((epoch, bytes, adam));
             },
         },
     );
@@ -155,6 +156,7 @@ fn a_run_resumed_from_its_checkpoint_goes_on_as_if_never_stopped() {
         let hooks = Hooks {
             first_epoch: *at,
             optimizers,
+            workers: None,
             dropout: true,
             progress: &mut |_| {},
             checkpoint: &mut |_, _, _| {},
@@ -164,7 +166,7 @@ fn a_run_resumed_from_its_checkpoint_goes_on_as_if_never_stopped() {
     let loaded = || {
         load_into(fresh(), "checkpoint.bin", "checkpoint.json", bytes.clone()).expect("the checkpoint loads")
     };
-    let states = read_optimizer_states("checkpoint.adam", adam, *at, phases.len())
+    let states = read_optimizer_states("checkpoint.adam", adam, *at, fnv1a(bytes), phases.len())
         .expect("the optimisers' file reads");
     let optimizers = states
         .into_iter()
@@ -192,26 +194,124 @@ fn a_run_resumed_from_its_checkpoint_goes_on_as_if_never_stopped() {
 #[test]
 fn a_damaged_optimisers_file_is_an_error() {
     let states = vec![vec![1u8, 2, 3], Vec::new(), vec![9; 40]];
-    let good = optimizer_states_bytes(25, &states);
-    assert_eq!(read_optimizer_states("a.adam", &good, 25, 3).expect("it reads back"), states);
-    let refused = |bytes: &[u8], epoch, phases| {
-        let e = read_optimizer_states("a.adam", bytes, epoch, phases).expect_err("refused");
+    let good = optimizer_states_bytes(25, 77, &states);
+    assert_eq!(read_optimizer_states("a.adam", &good, 25, 77, 3).expect("it reads back"), states);
+    let refused = |bytes: &[u8], epoch, model, phases| {
+        let e = read_optimizer_states("a.adam", bytes, epoch, model, phases).expect_err("refused");
         let text = e.to_string();
         assert!(text.starts_with("a.adam"), "{text}");
         text
     };
-    assert!(refused(&good, 50, 3).contains("epoch 25"));
-    assert!(refused(&good, 25, 2).contains("3 phases"));
-    for cut in [0, 7, 20, good.len() - 1] {
-        refused(&good[..cut], 25, 3);
+    assert!(refused(&good, 50, 77, 3).contains("epoch 25"));
+    assert!(refused(&good, 25, 78, 3).contains("another model"));
+    assert!(refused(&good, 25, 77, 2).contains("3 phases"));
+    for cut in [0, 7, 20, 35, good.len() - 1] {
+        refused(&good[..cut], 25, 77, 3);
     }
     let mut flipped = good.clone();
-    flipped[30] ^= 1;
-    assert!(refused(&flipped, 25, 3).contains("hash"));
-    // A length that points past the end, with a hash that fits it (as a hostile file would).
+    flipped[40] ^= 1;
+    assert!(refused(&flipped, 25, 77, 3).contains("hash"));
+    // A length that points past the end, with a hash that fits it (as a forged file would).
     let mut long = good[..good.len() - 8].to_vec();
-    long[20..28].copy_from_slice(&u64::MAX.to_le_bytes());
-    let hash = fallgen::rng::fnv1a(&long);
+    long[28..36].copy_from_slice(&u64::MAX.to_le_bytes());
+    let hash = fnv1a(&long);
     long.extend_from_slice(&hash.to_le_bytes());
-    assert!(refused(&long, 25, 3).contains("past the end"));
+    assert!(refused(&long, 25, 77, 3).contains("past the end"));
+}
+
+/// What a run tells its caller, kept for the test; at `keep`, the checkpoint's files copied
+/// aside, as a run killed just after it would have left them.
+struct Watch {
+    keep: usize,
+    aside: std::path::PathBuf,
+    resumed: Option<Result<(), String>>,
+}
+
+impl Sink for Watch {
+    fn resumed(
+        &mut self,
+        _epoch: usize,
+        _checkpoint: &Path,
+        optimisers: Result<(), &fallgen::vae::VaeError>,
+    ) {
+        self.resumed = Some(optimisers.map_err(ToString::to_string));
+    }
+
+    fn checkpoint(&mut self, epoch: usize, path: &Path, written: Result<(), &fallgen::vae::VaeError>) {
+        written.expect("the checkpoint is written");
+        if epoch == self.keep {
+            for ext in ["bin", "json", "csv", "adam"] {
+                std::fs::copy(with_ext(path, ext), self.aside.join(format!("ckpt.{ext}")))
+                    .expect("copied aside");
+            }
+        }
+    }
+}
+
+/// `fallgen train` killed after a checkpoint and run again with `--resume` (through
+/// `training::run`, its files on disk: the model, the optimisers' file, the loss log) writes the
+/// uninterrupted run's loss log, every epoch's losses to the last bit. With its optimisers'
+/// file damaged, it says so and goes on from the weights with fresh moments.
+#[test]
+fn a_killed_run_resumed_from_its_files_writes_the_uninterrupted_log() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = std::env::temp_dir().join(format!("fallgen-resume-{}", std::process::id()));
+    let aside = dir.join("aside");
+    std::fs::create_dir_all(&aside).unwrap();
+    let config = dir.join("tiny.toml");
+    std::fs::write(
+        &config,
+        "[model]\ncombine = \"concat\"\nd_model = 16\nd_ff = 32\nheads = 2\nlayers = 1\ndropout = 0.1\n\
+         max_frames = 200\nfps = 15.0\nresidual = true\n\n[train]\nepochs = 3\nbatch = 64\n\
+         learning_rate = 0.003\nkl_weight = 0.01\ninitial_weight = 1.0\njoint_weight = 1.0\n\
+         limit_weight = 0.1\ncheckpoint_every = 1\nseed = 7\naugment = false\n",
+    )
+    .unwrap();
+    let bodies = fallgen::dataset::load_bodies(&root.join("data/bodies")).unwrap();
+    let _alone = ALONE.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    let train_into = |out: &Path, resume: bool, watch: &mut Watch| {
+        let run = Run::new(
+            &config,
+            out,
+            false,
+            &root.join("data/dataset"),
+            &bodies,
+            None,
+            Device::flex().autodiff(),
+        )
+        .expect("the tiny config reads");
+        run.train(resume, watch).expect("the run trains");
+        // Every column but the last (the speed).
+        let log = std::fs::read_to_string(with_ext(out, "csv")).unwrap();
+        log.lines().map(|l| l.rsplit_once(',').map_or(l, |(a, _)| a).to_string()).collect::<Vec<_>>()
+    };
+    let mut watch = Watch { keep: 1, aside: aside.clone(), resumed: None };
+    let whole = train_into(&dir.join("whole"), false, &mut watch);
+    assert_eq!(whole.len(), 4, "a header and three epochs: {whole:?}");
+    let put_back = |out: &Path| {
+        for ext in ["bin", "json", "csv", "adam"] {
+            std::fs::copy(aside.join(format!("ckpt.{ext}")), with_ext(out, &format!("ckpt.{ext}"))).unwrap();
+        }
+    };
+    let out = dir.join("killed");
+    put_back(&out);
+    let mut watch = Watch { keep: 0, aside: aside.clone(), resumed: None };
+    let resumed = train_into(&out, true, &mut watch);
+    assert_eq!(watch.resumed, Some(Ok(())), "resumed with its optimisers");
+    assert_eq!(resumed, whole, "the resumed run's log is the uninterrupted one's");
+    assert!(!with_ext(&out, "ckpt.adam").exists(), "a finished run leaves no checkpoint");
+
+    // The optimisers' file cut short: said, and the run goes on from the weights.
+    let out = dir.join("damaged");
+    put_back(&out);
+    let adam = with_ext(&out, "ckpt.adam");
+    let bytes = std::fs::read(&adam).unwrap();
+    std::fs::write(&adam, &bytes[..bytes.len() / 2]).unwrap();
+    let mut watch = Watch { keep: 0, aside: aside.clone(), resumed: None };
+    let fresh = train_into(&out, true, &mut watch);
+    let said = watch.resumed.expect("the run says how it resumed").expect_err("not exactly");
+    assert!(said.contains("ckpt.adam") && said.contains("hash"), "{said}");
+    assert_eq!(fresh[..2], whole[..2], "the log up to the checkpoint is kept");
+    assert_ne!(fresh[2..], whole[2..], "fresh moments: another run from there");
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -70,6 +70,7 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
     let hooks = Hooks {
         first_epoch: 0,
         optimizers: Vec::new(),
+        workers: None,
         dropout: false,
         progress: &mut |_| {},
         checkpoint: &mut |_, _, _| {},

@@ -117,8 +117,8 @@ impl VaeConfig {
 
     fn init_phase(&self, p: usize, groups: &[usize], device: &Device) -> PhaseVae {
         let d = self.model.d_model;
-        // The encoder first, then the decoder: Burn initialises parameters lazily in creation
-        // order, so this order is part of what a seed reproduces.
+        // Burn makes a parameter's first values lazily, when it is first used, from its one
+        // generator: training makes them inside its first step's seeded turns (training::train).
         let encoder = PhaseEncoder {
             skel_embedding: LinearConfig::new(FEATURES, d).init(device),
             mu_tokens: self.embeddings(groups, device),

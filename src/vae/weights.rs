@@ -149,12 +149,15 @@ pub fn write_checkpoint(meta: &WeightsMeta, model: &FallVae, path: &std::path::P
 const ADAM_MAGIC: &[u8; 8] = b"FGADAM01";
 
 /// A checkpoint's optimiser states in one file: [`ADAM_MAGIC`], the epochs done (u64), the
-/// phase count (u32), each phase's burn-pack record (u64 length, the bytes), then an FNV-1a
-/// hash of everything before it (u64), all little-endian. The epoch ties it to its
-/// checkpoint; the hash makes a file cut short by a killed run an error, not a wrong load.
-pub fn optimizer_states_bytes(epoch: usize, states: &[Vec<u8>]) -> Vec<u8> {
+/// FNV-1a hash of the checkpoint's model record (`OUT.ckpt.bin`, u64), the phase count (u32),
+/// each phase's burn-pack record (u64 length, the bytes), then an FNV-1a hash of everything
+/// before it (u64), all little-endian. The epoch and the model's hash tie it to its checkpoint
+/// (the states are keyed by that model's parameter ids); the last hash makes a file cut short
+/// by a killed run an error, not a wrong load.
+pub fn optimizer_states_bytes(epoch: usize, model_hash: u64, states: &[Vec<u8>]) -> Vec<u8> {
     let mut out = ADAM_MAGIC.to_vec();
     out.extend_from_slice(&(epoch as u64).to_le_bytes());
+    out.extend_from_slice(&model_hash.to_le_bytes());
     out.extend_from_slice(&(states.len() as u32).to_le_bytes());
     for s in states {
         out.extend_from_slice(&(s.len() as u64).to_le_bytes());
@@ -166,15 +169,17 @@ pub fn optimizer_states_bytes(epoch: usize, states: &[Vec<u8>]) -> Vec<u8> {
 }
 
 /// Reads [`optimizer_states_bytes`]' file (`name` in errors), checking it before trusting any
-/// length in it: its hash, that it is for `epoch` and has `phases` states.
+/// length in it: its hash, that it is of the checkpoint at `epoch` whose model record hashes to
+/// `model_hash`, and that it has `phases` states.
 pub fn read_optimizer_states(
     name: &str,
     bytes: &[u8],
     epoch: usize,
+    model_hash: u64,
     phases: usize,
 ) -> Result<Vec<Vec<u8>>, VaeError> {
     let bad = |reason: String| VaeError::Record { file: name.into(), reason };
-    let head = ADAM_MAGIC.len() + 8 + 4;
+    let head = ADAM_MAGIC.len() + 8 + 8 + 4;
     if bytes.len() < head + 8 || &bytes[..ADAM_MAGIC.len()] != ADAM_MAGIC {
         return Err(bad("not a checkpoint's optimiser states".into()));
     }
@@ -187,7 +192,10 @@ pub fn read_optimizer_states(
     if written != epoch as u64 {
         return Err(bad(format!("written at epoch {written}, but the checkpoint is of epoch {epoch}")));
     }
-    let count = u32::from_le_bytes(body[ADAM_MAGIC.len() + 8..head].try_into().expect("4 bytes")) as usize;
+    if u64_at(body, ADAM_MAGIC.len() + 8) != model_hash {
+        return Err(bad("written beside another model than the checkpoint's".into()));
+    }
+    let count = u32::from_le_bytes(body[ADAM_MAGIC.len() + 16..head].try_into().expect("4 bytes")) as usize;
     if count != phases {
         return Err(bad(format!("{count} phases' states for a model of {phases} phases")));
     }

@@ -143,14 +143,18 @@ pub enum Command {
 struct Terminal;
 
 impl Sink for Terminal {
-    fn resumed(&mut self, epoch: usize, checkpoint: &Path, exactly: bool) {
-        if exactly {
-            say!("resuming at epoch {epoch} from {}, its optimisers' states too", checkpoint.display());
-        } else {
-            say!(
-                "resuming at epoch {epoch} from {} (it keeps no optimisers' states: Adam's moments start again)",
-                checkpoint.display()
-            );
+    fn resumed(&mut self, epoch: usize, checkpoint: &Path, optimisers: Result<(), &fallgen::vae::VaeError>) {
+        match optimisers {
+            Ok(()) => {
+                say!("resuming at epoch {epoch} from {}, its optimisers' states too", checkpoint.display());
+            }
+            Err(e) => {
+                say!(
+                    "resuming at epoch {epoch} from {} with fresh optimisers, so not as the uninterrupted run would (their states: {})",
+                    checkpoint.display(),
+                    fallgen::error::report(e)
+                );
+            }
         }
     }
 

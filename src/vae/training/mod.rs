@@ -562,6 +562,8 @@ pub struct Hooks<'a> {
     /// step's transformer calls re-seed Burn's generator under a lock, so that a run does not
     /// depend on the order its phases' threads ran in.
     pub dropout: bool,
+    /// How many worker threads share the phases (at most one a phase); None: as many as cores.
+    pub workers: Option<usize>,
     /// Sees each epoch's row.
     pub progress: &'a mut dyn FnMut(&LogRow),
     /// Called every `checkpoint_every` epochs with the model (off the autodiff device), the
@@ -657,6 +659,9 @@ struct PhaseRun<'a> {
     rng: Rng,
     draws: Rng,
     sums: Sums,
+    /// Whether a step has run: Burn makes a parameter's first values when it is first used,
+    /// from its one generator, so the first step takes its turns even without dropout.
+    stepped: bool,
 }
 
 impl<'a> PhaseRun<'a> {
@@ -696,8 +701,9 @@ impl<'a> PhaseRun<'a> {
         let refs: Vec<&PhaseSample> = owned.iter().collect();
         let b = batch(&refs, ctx.device);
         let pair = self.pair.take().expect("a phase's model is there between its steps");
-        let mut draws =
-            ctx.dropout.then(|| Draws::new(ctx.device, self.draws.fork(&format!("step {}", self.step))));
+        let mut draws = (ctx.dropout || !self.stepped)
+            .then(|| Draws::new(ctx.device, self.draws.fork(&format!("step {}", self.step))));
+        self.stepped = true;
         let losses = batch_loss(&pair, &self.extras, &b, cfg, ctx.uses_initial, &mut self.rng, draws.as_mut());
         let grads = GradientsParams::from_grads(losses.total.backward(), &pair);
         let pair = self.optim.step(learning_rate(cfg, self.epoch), pair, grads);
@@ -740,6 +746,9 @@ struct StepContext<'a> {
 /// the call, so the masks, like the batches, do not depend on which thread ran what when. Only
 /// those calls take turns: a lock over the whole forward pass (kinematics and skinning too)
 /// kept the workers queueing, about 80% of both cores (the page's run of 2026-12-18, 3,139 s).
+/// A phase's first step takes them turns even without dropout: Burn makes each parameter's
+/// first values from that generator when the parameter is first used, inside those calls.
+/// (Checked on Burn's CPU backend, burn-flex, where a random tensor is drawn when asked for.)
 #[allow(clippy::too_many_arguments)]
 pub fn train(
     model: FallVae,
@@ -776,6 +785,7 @@ pub fn train(
                 rng: Rng::new(0),
                 draws: Rng::new(0),
                 sums: Sums::default(),
+                stepped: false,
             };
             // A phase without samples has nothing to train.
             run.start_epoch(cfg, if samples.is_empty() { cfg.epochs } else { epochs.start });
@@ -786,7 +796,7 @@ pub fn train(
     let slots = std::sync::Mutex::new(runs.into_iter().map(Some).collect::<Vec<_>>());
     let returned = std::sync::Condvar::new();
     let cores = std::thread::available_parallelism().map_or(1, std::num::NonZero::get);
-    let workers = cores.min(phase_count).max(1);
+    let workers = hooks.workers.unwrap_or(cores).min(phase_count).max(1);
     std::thread::scope(|scope| {
         let handles: Vec<_> = (0..workers)
             .map(|_| {
@@ -833,7 +843,7 @@ pub fn train(
         let mut early: Vec<EpochReport> = Vec::new();
         let mut start = std::time::Instant::now();
         for epoch in epochs.clone() {
-            let mut total = Sums::default();
+            let mut sums = vec![Sums::default(); count];
             let mut snapshots: Vec<Option<(super::model::PhaseVae, Option<Vec<u8>>)>> =
                 (0..count).map(|_| None).collect();
             let mut heard = 0;
@@ -849,9 +859,15 @@ pub fn train(
                         Err(_) => break,
                     },
                 };
-                total.merge(&r.sums);
+                sums[r.phase] = r.sums;
                 snapshots[r.phase] = r.snapshot;
                 heard += 1;
+            }
+            // Summed in phase order, not in the order the reports came: floating-point sums
+            // differ in their last bits with the order, and the log is compared bit for bit.
+            let mut total = Sums::default();
+            for s in &sums {
+                total.merge(s);
             }
             let k = total.steps.max(1) as f32;
             let row = LogRow {

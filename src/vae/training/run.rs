@@ -18,9 +18,9 @@ use crate::vae::weights::{self, Weights, WeightsMeta, with_ext};
 
 /// What a run tells whoever started it.
 pub trait Sink {
-    /// The run goes on from a checkpoint; `exactly`: with its optimisers' states too (else
-    /// Adam's moments restart).
-    fn resumed(&mut self, _epoch: usize, _checkpoint: &Path, _exactly: bool) {}
+    /// The run goes on from a checkpoint: with its optimisers' states too (`optimisers` Ok, so
+    /// exactly as if it had not stopped), or with fresh Adam moments, and why.
+    fn resumed(&mut self, _epoch: usize, _checkpoint: &Path, _optimisers: Result<(), &VaeError>) {}
     /// An epoch is done.
     fn epoch(&mut self, _row: &LogRow, _progress: &Progress) {}
     /// A checkpoint was written, or could not be (the run goes on either way).
@@ -199,20 +199,11 @@ impl<'a> Run<'a> {
                 csv_row(&mut log, &row);
                 last_row = Some(row);
             }
-            // The optimisers' states: a checkpoint from before they were kept has none, and the
-            // run then goes on with fresh moments (the sink says so).
-            let adam = with_ext(&ckpt, "adam");
-            if adam.exists() {
-                let name = adam.display().to_string();
-                let states = weights::read_optimizer_states(&name, &error::read(&adam)?, first_epoch, model.phases.len())?;
-                for state in states {
-                    let optim = super::optimizer()
-                        .from_bytes(burn::tensor::Bytes::from_bytes_vec(state))
-                        .map_err(|e| VaeError::Record { file: name.clone(), reason: format!("{e:?}") })?;
-                    optimizers.push(optim);
-                }
-            }
-            sink.resumed(first_epoch, &ckpt, !optimizers.is_empty());
+            // The optimisers' states, where the checkpoint has them and they are its; else the
+            // run goes on from its weights with fresh moments, and says why: the checkpoint is
+            // still worth going on from.
+            let read = read_optimizers(&ckpt, first_epoch, model.phases.len()).map(|o| optimizers = o);
+            sink.resumed(first_epoch, &ckpt, read.as_ref().copied());
         }
         let augmenter = self.augmenter();
         let augment = |s: &data::PhaseSample, r: &mut crate::rng::Rng| augmenter.augment(s, r);
@@ -241,6 +232,7 @@ impl<'a> Run<'a> {
             Hooks {
                 first_epoch,
                 optimizers,
+                workers: None,
                 dropout: self.file.model.dropout > 0.0,
                 progress: &mut |row| {
                     let done = (row.epoch - first_epoch).max(1) as f32;
@@ -253,20 +245,12 @@ impl<'a> Run<'a> {
                     let mut meta = self.meta.clone();
                     meta.final_losses = last_row.borrow().clone();
                     meta.training_seconds = seconds_before + started.elapsed().as_secs_f32();
-                    // The optimisers' file first and the model's last but the log: a run killed
-                    // between them leaves an optimisers' file of another epoch, which resuming
-                    // refuses, never one that loads as if it were this checkpoint's.
-                    let adam = with_ext(&ckpt, "adam");
-                    let written = if states.is_empty() {
-                        match std::fs::remove_file(&adam) {
-                            Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(error::IoError::new(&adam, e).into()),
-                            _ => Ok(()),
-                        }
-                    } else {
-                        error::write(&adam, weights::optimizer_states_bytes(epoch, &states)).map_err(VaeError::from)
-                    }
-                    .and_then(|()| weights::write_checkpoint(&meta, m, &ckpt))
-                    .and_then(|()| {
+                    // The model first, then its optimisers' file, which names the model's bytes
+                    // by their hash: a run killed between the two leaves an optimisers' file
+                    // that resuming sets aside, never one that loads as if it were this one's.
+                    let written = weights::write_checkpoint(&meta, m, &ckpt)
+                        .and_then(|()| write_optimizers(&ckpt, epoch, &states))
+                        .and_then(|()| {
                         // The csv writer keeps rows in its own buffer until flushed: the log
                         // so far, not what happened to reach the Vec.
                         let mut log = log.borrow_mut();
@@ -291,7 +275,7 @@ impl<'a> Run<'a> {
         weights::write_checkpoint(&meta, &model, &with_ext(&self.out, "vae"))?;
         let log = log.into_inner().into_inner().expect("writing to memory cannot fail");
         error::write(&with_ext(&self.out, "csv"), log)?;
-        for ext in ["ckpt.bin", "ckpt.json", "ckpt.csv", "ckpt.adam"] {
+        for ext in ["ckpt.bin", "ckpt.json", "ckpt.csv", "ckpt.adam", "ckpt.adam.part"] {
             let _ = std::fs::remove_file(with_ext(&self.out, ext));
         }
         Ok(Trained { meta, out: self.out })
@@ -372,4 +356,51 @@ impl Profile {
         let _ = write!(s, "\n(profiled in {:.0} s)", self.seconds);
         s
     }
+}
+
+/// The FNV-1a hash of a checkpoint's model record, which its optimisers' file names.
+fn model_hash(ckpt: &Path) -> Result<u64, VaeError> {
+    Ok(crate::rng::fnv1a(&error::read(&with_ext(ckpt, "bin"))?))
+}
+
+/// Writes (or, with no states, removes) the checkpoint's optimisers' file, by way of a
+/// temporary file, so that a run killed while writing leaves the last whole file or none.
+fn write_optimizers(ckpt: &Path, epoch: usize, states: &[Vec<u8>]) -> Result<(), VaeError> {
+    let adam = with_ext(ckpt, "adam");
+    if states.is_empty() {
+        return match std::fs::remove_file(&adam) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(error::IoError::new(&adam, e).into()),
+            _ => Ok(()),
+        };
+    }
+    let part = with_ext(ckpt, "adam.part");
+    error::write(&part, weights::optimizer_states_bytes(epoch, model_hash(ckpt)?, states))?;
+    std::fs::rename(&part, &adam).map_err(|e| error::IoError::new(&adam, e))?;
+    Ok(())
+}
+
+/// The checkpoint's optimisers, one a phase, if its file is there, whole, and of this
+/// checkpoint's model.
+fn read_optimizers(ckpt: &Path, epoch: usize, phases: usize) -> Result<Vec<burn::optim::ModuleOptimizer>, VaeError> {
+    let adam = with_ext(ckpt, "adam");
+    let name = adam.display().to_string();
+    if !adam.exists() {
+        return Err(VaeError::Settings { file: name, what: "not there (a checkpoint from before they were kept)".into() });
+    }
+    let states = weights::read_optimizer_states(&name, &error::read(&adam)?, epoch, model_hash(ckpt)?, phases)?;
+    states
+        .into_iter()
+        .map(|state| {
+            // Burn's reader panics on some records it cannot use (a tensor without its
+            // parameter's id): the file's hash has been checked, so only a forged one gets here.
+            let loaded = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                super::optimizer().from_bytes(burn::tensor::Bytes::from_bytes_vec(state))
+            }));
+            match loaded {
+                Ok(Ok(o)) => Ok(o),
+                Ok(Err(e)) => Err(VaeError::Record { file: name.clone(), reason: format!("{e:?}") }),
+                Err(_) => Err(VaeError::Record { file: name.clone(), reason: "Burn could not read a state in it".into() }),
+            }
+        })
+        .collect()
 }
