@@ -48,10 +48,12 @@ fn settings(epochs: usize, checkpoint_every: usize) -> TrainSettings {
         critic_ensemble: Vec::new(),
         // Above 0, so that the decoder also runs on the prior's latents (its own turn).
         limit_weight: 0.1,
+        limit_phases: Vec::new(),
         ending_weight: 0.0,
         ending_low_weight: 0.0,
         ending_side_weight: 0.0,
         feet_weight: 0.0,
+        feet_phases: Vec::new(),
         floor_prior_weight: 0.0,
         checkpoint_every,
         seed: 5,
@@ -85,7 +87,7 @@ fn training_does_not_depend_on_the_thread_order() {
                 progress: &mut |_| {},
                 checkpoint: &mut |_, _, _| {},
             };
-            let extras = Extras { skin: None, critics: &[], fps: 15.0, sides: None };
+            let extras = Extras { skin: None, critics: &[], fps: 15.0, sides: None, phase_names: &[] };
             let (model, log) = train(model, &phases, &settings, true, &device, &|_, _| None, extras, hooks);
             // The weights, through what they generate (the saved bytes also hold Burn's random
             // parameter ids).
@@ -118,7 +120,7 @@ fn a_run_resumed_from_its_checkpoint_goes_on_as_if_never_stopped() {
     let settings = settings(8, 4);
     let _alone = ALONE.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
     let device = Device::flex().autodiff();
-    let extras = || Extras { skin: None, critics: &[], fps: 15.0, sides: None };
+    let extras = || Extras { skin: None, critics: &[], fps: 15.0, sides: None, phase_names: &[] };
     let params = |log: &[fallgen::vae::config::LogRow]| {
         log.iter().map(|r| (r.epoch, r.params, r.kl)).collect::<Vec<_>>()
     };

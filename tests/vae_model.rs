@@ -53,12 +53,14 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         critic: None,
         critic_ensemble: Vec::new(),
         limit_weight: 0.01,
+        limit_phases: Vec::new(),
         ending_weight: 0.01,
         ending_low_weight: 0.01,
         ending_side_weight: 0.01,
         // Small: untrained, a planted foot is metres a second off, and the term would crowd out
         // the parameters this test watches fall.
         feet_weight: 1e-4,
+        feet_phases: Vec::new(),
         floor_prior_weight: 0.01,
         checkpoint_every: 0,
         seed: 3,
@@ -87,6 +89,7 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
             critics: &[],
             fps: 15.0,
             sides: fallgen::vae::training::EndSides::of(&Ontology::falls()),
+            phase_names: &[],
         },
         hooks,
     );

@@ -182,6 +182,9 @@ pub struct TrainSettings {
     /// (`kinematics::limit_excess`).
     #[serde(default)]
     pub limit_weight: f32,
+    /// The phases (by name) whose decoders the limit term trains; empty: every phase.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub limit_phases: Vec<String>,
     /// Weight of the mean squared joint speed over the last half second of the fall's last
     /// phase, on prior samples: every trial ends lying still.
     #[serde(default)]
@@ -204,6 +207,9 @@ pub struct TrainSettings {
     /// and the feet of generated falls skate in the standing phases (docs/choosing-the-model.md).
     #[serde(default)]
     pub feet_weight: f32,
+    /// The phases (by name) whose decoders the feet term trains; empty: every phase.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub feet_phases: Vec<String>,
     /// Weight of the mean, over the frames of falls drawn from the prior, of how far the skin
     /// sample's lowest vertex is more than 1 cm below the floor (linear, metres): the squared
     /// floor term on the posterior path (`floor_weight`) all but vanishes a few centimetres
@@ -216,6 +222,36 @@ pub struct TrainSettings {
     pub seed: u64,
     /// Replace each sample by an augmented copy each epoch (the original when rejected).
     pub augment: bool,
+}
+
+impl TrainSettings {
+    /// The phase names the terms are limited to are the ontology's.
+    pub fn check(&self) -> Result<(), String> {
+        let o = crate::score::ontology::Ontology::falls();
+        let names: Vec<&str> = o.phases.iter().map(|p| p.name.as_str()).collect();
+        for (key, list) in [("feet_phases", &self.feet_phases), ("limit_phases", &self.limit_phases)] {
+            if let Some(bad) = list.iter().find(|n| !names.contains(&n.as_str())) {
+                return Err(format!("{key}: no phase {bad:?} (the phases: {})", names.join(", ")));
+            }
+        }
+        Ok(())
+    }
+
+    /// The settings one phase's decoder trains with (`phase`: its name; None for the baseline's
+    /// one pair over the whole fall, which every term trains): the terms limited to other
+    /// phases weigh 0 in it.
+    pub fn in_phase(&self, phase: Option<&str>) -> TrainSettings {
+        let mut s = self.clone();
+        let outside =
+            |list: &[String]| phase.is_some_and(|p| !list.is_empty() && !list.iter().any(|n| n == p));
+        if outside(&self.feet_phases) {
+            s.feet_weight = 0.0;
+        }
+        if outside(&self.limit_phases) {
+            s.limit_weight = 0.0;
+        }
+        s
+    }
 }
 
 fn default_vertex_stride() -> usize {
@@ -234,6 +270,7 @@ impl TrainFile {
         let t: TrainFile =
             toml::from_str(text).map_err(|source| super::VaeError::Config { file: file.into(), source })?;
         t.model.check().map_err(|what| super::VaeError::Settings { file: file.into(), what })?;
+        t.train.check().map_err(|what| super::VaeError::Settings { file: file.into(), what })?;
         Ok(t)
     }
 
@@ -304,5 +341,34 @@ mod tests {
                    initial_weight = 1.0\nseed = 1\naugment = false\n";
         let e = TrainFile::from_toml("bad.toml", bad).unwrap_err().to_string();
         assert!(e.contains("bad.toml") && e.contains("glitches"), "{e}");
+    }
+
+    /// A term limited to some phases weighs 0 in the others, and a phase name the ontology does
+    /// not have stops the config at its reading.
+    #[test]
+    fn terms_limited_to_phases() {
+        let base = "[model]\ncombine = \"concat\"\nd_model = 16\nd_ff = 32\nheads = 2\nlayers = 1\ndropout = 0.0\n\
+                    max_frames = 200\n\n[train]\nepochs = 1\nbatch = 4\nlearning_rate = 0.001\n\
+                    kl_weight = 0.01\ninitial_weight = 1.0\nseed = 1\naugment = false\nfeet_weight = 0.1\n\
+                    limit_weight = 0.2\n";
+        let t = TrainFile::from_toml("a.toml", &format!("{base}feet_phases = [\"impact\", \"glitch\"]\n"))
+            .unwrap();
+        let w = |p: Option<&str>| {
+            let s = t.train.in_phase(p);
+            (s.feet_weight, s.limit_weight)
+        };
+        assert_eq!(w(Some("impact")), (0.1, 0.2));
+        assert_eq!(w(Some("glitch")), (0.1, 0.2));
+        assert_eq!(w(Some("fall")), (0.0, 0.2));
+        assert_eq!(w(None), (0.1, 0.2), "the baseline's one pair: every term");
+        let t = TrainFile::from_toml("a.toml", &format!("{base}limit_phases = [\"fall\"]\n")).unwrap();
+        assert_eq!(
+            (t.train.in_phase(Some("impact")).limit_weight, t.train.in_phase(Some("fall")).limit_weight),
+            (0.0, 0.2)
+        );
+        let e = TrainFile::from_toml("a.toml", &format!("{base}limit_phases = [\"falls\"]\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("limit_phases") && e.contains("\"falls\""), "{e}");
     }
 }

@@ -83,6 +83,9 @@ pub struct Extras<'a> {
     pub fps: f32,
     /// Where the end position is among the labels (the side term; none: no such word).
     pub sides: Option<EndSides>,
+    /// The phases' names in the model's order, for the terms limited to some phases
+    /// (`feet_phases`, `limit_phases`); empty: the baseline's one pair, which every term trains.
+    pub phase_names: &'a [String],
 }
 
 /// Where the fall's end position is among the labels, and its values that end face up and
@@ -650,6 +653,8 @@ struct PhaseRun<'a> {
     pair: Option<super::model::PhaseVae>,
     optim: burn::optim::ModuleOptimizer,
     samples: &'a [PhaseSample],
+    /// The run's settings as this phase trains with them (`TrainSettings::in_phase`).
+    settings: TrainSettings,
     extras: PhaseExtras<'a>,
     /// The epoch under way (`cfg.epochs`: done) and, within it, the batches' order, the next
     /// batch, the epoch's streams and sums.
@@ -704,7 +709,8 @@ impl<'a> PhaseRun<'a> {
         let mut draws = (ctx.dropout || !self.stepped)
             .then(|| Draws::new(ctx.device, self.draws.fork(&format!("step {}", self.step))));
         self.stepped = true;
-        let losses = batch_loss(&pair, &self.extras, &b, cfg, ctx.uses_initial, &mut self.rng, draws.as_mut());
+        let losses =
+            batch_loss(&pair, &self.extras, &b, &self.settings, ctx.uses_initial, &mut self.rng, draws.as_mut());
         let grads = GradientsParams::from_grads(losses.total.backward(), &pair);
         let pair = self.optim.step(learning_rate(cfg, self.epoch), pair, grads);
         self.sums.add(&losses);
@@ -779,6 +785,7 @@ pub fn train(
                 optim: optimizers.next().unwrap_or_else(optimizer),
                 samples,
                 extras: extras.phase(p, phase_count),
+                settings: cfg.in_phase(extras.phase_names.get(p).map(String::as_str)),
                 epoch: 0,
                 order: Vec::new(),
                 step: 0,

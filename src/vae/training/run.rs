@@ -149,6 +149,11 @@ impl<'a> Run<'a> {
         )
     }
 
+    /// The model's phases by name (none for the baseline's one pair).
+    fn phase_names(&self) -> Vec<String> {
+        if self.baseline { Vec::new() } else { self.meta.ontology.phases.iter().map(|p| p.name.clone()).collect() }
+    }
+
     /// The skin losses look at a sample of the male body's vertices (the reference's size).
     fn skin(&self) -> crate::vae::kinematics::SkinSample {
         crate::vae::kinematics::SkinSample::new(
@@ -216,6 +221,7 @@ impl<'a> Run<'a> {
         let last_row = std::cell::RefCell::new(last_row);
         let log = std::cell::RefCell::new(log);
         let sink = std::cell::RefCell::new(sink);
+        let phase_names = self.phase_names();
         let (model, _) = super::train(
             model,
             &self.split.train,
@@ -228,6 +234,7 @@ impl<'a> Run<'a> {
                 critics: &critics,
                 fps: self.file.model.fps,
                 sides: super::EndSides::of(&self.meta.ontology),
+                phase_names: &phase_names,
             },
             Hooks {
                 first_epoch,
@@ -293,11 +300,12 @@ impl<'a> Run<'a> {
         let phase = self.split.train.len().min(2) - 1;
         let started = std::time::Instant::now();
         let steps = steps.max(2);
+        let phase_names = self.phase_names();
         let parts = super::profile(
             model,
             &self.split.train[phase],
             phase,
-            &self.file.train,
+            &self.file.train.in_phase(phase_names.get(phase).map(String::as_str)),
             !self.baseline,
             &self.device,
             &augment,
@@ -306,6 +314,7 @@ impl<'a> Run<'a> {
                 critics: &critics,
                 fps: self.file.model.fps,
                 sides: super::EndSides::of(&self.meta.ontology),
+                phase_names: &phase_names,
             },
             steps,
         );
