@@ -149,3 +149,63 @@ fn default_lengths_follow_the_labels_that_set_them() {
         assert!((asked - want).abs() <= 0.15 * want, "{value}: asked {asked}, the data's mean {want}");
     }
 }
+
+/// A freeze stays frozen in its augmented copies when they keep the still frames: the plain
+/// frequency-domain perturbation rings a move's energy through the held pose after it (the
+/// mean joint speed mid-glitch, as `dataset check`'s freeze signature reads it, over 1 cm/s),
+/// which a model trained on the copies learns as a trembling freeze.
+#[test]
+fn augmentation_can_keep_a_freeze_still() {
+    let o = Ontology::falls();
+    let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/data/dataset"));
+    let bodies =
+        dataset::load_bodies(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/data/bodies"))).unwrap();
+    let split = data::Split::load(&o, dir, false, 15.0).unwrap();
+    let p = o.phases.iter().position(|p| p.name == "glitch").unwrap();
+    let g = o.phases[p].groups.iter().position(|g| g.name == "glitch").unwrap();
+    let freeze = o.phases[p].groups[g].values.iter().position(|v| v.name == "freeze").unwrap();
+    let mid_speed = |frames: &[data::Frame], body: &fallgen::motion::body::Body| {
+        let fk: Vec<_> = data::decode(frames)
+            .iter()
+            .map(|q| fallgen::motion::kinematics::forward(&body.rest, q))
+            .collect();
+        let n = fk.len();
+        let (s, e) = (n / 5, n - n / 5);
+        let j = fallgen::motion::skeleton::JOINT_COUNT;
+        let mut sum = 0.0;
+        for f in s..e {
+            for k in 0..j {
+                sum += (fk[f + 1].positions[k] - fk[f].positions[k]).length() * 15.0;
+            }
+        }
+        sum / ((e - s) * j) as f32
+    };
+    let plain = AugmentConfig::default();
+    let keep = AugmentConfig { keep_still: true, ..plain };
+    let mut r = Rng::new(11);
+    let (mut plain_speeds, mut kept_speeds) = (Vec::new(), Vec::new());
+    for s in split.train[p].iter().filter(|s| s.labels[g] == freeze).take(12) {
+        let body = &bodies[&split.bodies[&s.trial]];
+        let caps = Capsules::fit(body);
+        let depth = augment::contact(body, &caps, &s.frames, 1).1;
+        assert!(mid_speed(&s.frames, body) < 0.01, "{}: the trial's own freeze moves", s.trial);
+        for (cfg, out) in [(&plain, &mut plain_speeds), (&keep, &mut kept_speeds)] {
+            // The first copy the floor and contact checks keep.
+            let a = (0..20).find_map(|_| augment::augment(s, cfg, body, &caps, depth, &mut r));
+            if let Some(a) = a {
+                assert_ne!(a.frames, s.frames);
+                out.push(mid_speed(&a.frames, body));
+            }
+        }
+    }
+    let median = |v: &mut Vec<f32>| {
+        v.sort_by(f32::total_cmp);
+        v[v.len() / 2]
+    };
+    eprintln!(
+        "mid-glitch joint speed of augmented freezes: plain {plain_speeds:?}, keeping still {kept_speeds:?}"
+    );
+    assert!(plain_speeds.len() >= 6 && kept_speeds.len() >= 6);
+    assert!(median(&mut plain_speeds) > 0.01, "plain copies: {plain_speeds:?}");
+    assert!(kept_speeds.iter().all(|&v| v < 0.01), "copies that keep still: {kept_speeds:?}");
+}

@@ -58,6 +58,7 @@ fn settings(epochs: usize, checkpoint_every: usize) -> TrainSettings {
         checkpoint_every,
         seed: 5,
         augment: false,
+        augment_keeps_still: false,
     }
 }
 

@@ -65,6 +65,7 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         checkpoint_every: 0,
         seed: 3,
         augment: false,
+        augment_keeps_still: false,
     };
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/data/bodies/male.glb");
     let body = fallgen::motion::body::Body::from_glb(path, &std::fs::read(path).unwrap()).unwrap();

@@ -21,8 +21,8 @@ pub struct GeneratedCheck {
     pub below_by_phase: BTreeMap<String, (usize, usize)>,
     pub below_by_body: BTreeMap<String, (usize, usize)>,
     pub below_by_word: BTreeMap<String, (usize, usize)>,
-    /// Per label signature: (falls that pass, falls asked for the value).
-    pub signatures: BTreeMap<String, (usize, usize)>,
+    /// Per label signature: the falls asked for the value, how many pass and what each measured.
+    pub signatures: BTreeMap<String, super::SignatureTally>,
     /// Per critic given, per head ("impact.location", ...): (phases it reads as asked, phases
     /// read). A diagnostic of what the label loss learnt: the critic a model trained against
     /// beside one it never saw (another seed) says whether the falls read as their words to
@@ -145,10 +145,10 @@ pub fn check(
             measured.push(m);
             count_limits(&clip, &mut c.limits_by_phase, &mut c.limits_by_joint);
             add_slides(&mut c.foot_slide_by_phase, &clip, body);
-            for (k, v) in super::signature_rates(std::iter::once((&clip, body))) {
+            for (k, t) in super::signature_tally(std::iter::once((&clip, body))) {
                 let e = c.signatures.entry(k).or_default();
-                e.0 += usize::from(v >= 1.0);
-                e.1 += 1;
+                e.passed += t.passed;
+                e.values.extend(t.values);
             }
             let problems = crate::vae::inference::problems(&clip, body);
             c.checked += 1;

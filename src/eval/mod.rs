@@ -152,30 +152,65 @@ fn signature_key(m: &crate::dataset::check::Measure, clip: &crate::motion::clip:
 pub fn signature_rates<'c>(
     clips: impl Iterator<Item = (&'c crate::motion::clip::Clip, &'c Body)>,
 ) -> BTreeMap<String, f32> {
-    let mut tally: BTreeMap<String, (usize, usize)> = BTreeMap::new();
+    signature_tally(clips).into_iter().map(|(k, t)| (k, t.share())).collect()
+}
+
+/// One label signature over many clips: how many pass and what each measured, so that a
+/// reader sees how far a failing value is from its threshold, not only that it fails.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SignatureTally {
+    pub passed: usize,
+    pub values: Vec<f32>,
+}
+
+impl SignatureTally {
+    pub fn add(&mut self, m: &crate::dataset::check::Measure) {
+        self.passed += usize::from(m.pass);
+        self.values.push(m.value);
+    }
+
+    pub fn count(&self) -> usize {
+        self.values.len()
+    }
+
+    pub fn share(&self) -> f32 {
+        self.passed as f32 / self.count().max(1) as f32
+    }
+
+    /// The median measured value (NaN with none; a value that never came out stays infinite).
+    pub fn median(&self) -> f32 {
+        let mut v = self.values.clone();
+        v.sort_by(f32::total_cmp);
+        v.get(v.len() / 2).copied().unwrap_or(f32::NAN)
+    }
+}
+
+/// Each label signature's tally over `clips`, by its key (`signature_key`).
+pub fn signature_tally<'c>(
+    clips: impl Iterator<Item = (&'c crate::motion::clip::Clip, &'c Body)>,
+) -> BTreeMap<String, SignatureTally> {
+    let mut tally: BTreeMap<String, SignatureTally> = BTreeMap::new();
     for (clip, body) in clips {
         for m in crate::dataset::check::signature_measures(body, clip) {
-            let e = tally.entry(signature_key(&m, clip)).or_default();
-            e.0 += usize::from(m.pass);
-            e.1 += 1;
+            tally.entry(signature_key(&m, clip)).or_default().add(&m);
         }
     }
-    tally.into_iter().map(|(k, (p, n))| (k, p as f32 / n.max(1) as f32)).collect()
+    tally
 }
 
 /// The label signatures of every dataset trial at `fps` (the rate falls are generated at).
-pub fn real_signature_rates(
+pub fn real_signature_tally(
     o: &Ontology,
     dir: &Path,
     bodies: &BTreeMap<BodyKind, Body>,
     fps: f32,
-) -> Result<BTreeMap<String, f32>, EvalError> {
+) -> Result<BTreeMap<String, SignatureTally>, EvalError> {
     let m = crate::dataset::read_manifest(dir)?;
     let mut clips = Vec::new();
     for t in &m.trials {
         clips.push((crate::dataset::load_trial(o, dir, t)?.resample(fps), t.body));
     }
-    Ok(signature_rates(clips.iter().map(|(c, k)| (c, &bodies[k]))))
+    Ok(signature_tally(clips.iter().map(|(c, k)| (c, &bodies[k]))))
 }
 
 impl Evaluation<'_> {

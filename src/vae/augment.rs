@@ -28,12 +28,71 @@ pub struct AugmentConfig {
     /// same way and every generated fall starts from one pose, so a moderate turn teaches
     /// robustness without spending the model on headings nobody asks for.
     pub yaw: f32,
+    /// Leave the frames where the trial holds still as they are (`keep_still`): a frequency's
+    /// gain and phase act on the whole sample, so a move's energy rings through a freeze that
+    /// follows it, and a model trained on the copies learns that a freeze trembles.
+    #[serde(default)]
+    pub keep_still: bool,
 }
 
 impl Default for AugmentConfig {
     fn default() -> Self {
-        AugmentConfig { fft_magnitude: 0.1, fft_phase: 0.3, yaw: std::f32::consts::FRAC_PI_6 }
+        AugmentConfig { fft_magnitude: 0.1, fft_phase: 0.3, yaw: std::f32::consts::FRAC_PI_6, keep_still: false }
     }
+}
+
+/// Largest change of any feature between two frames (6D rotation entries, metres of root
+/// travel) under which the body holds still: a still trial repeats its frame exactly.
+const STILL_STEP: f32 = 1e-3;
+/// Frames over which a perturbation fades in after the body has held still, and out before.
+const STILL_FADE: usize = 4;
+
+/// `perturbed` where `original` moves and `original` where it holds still, with a raised-cosine
+/// fade over the moving frames next to a still one: still frames stay exactly still, and the
+/// fade, inside motion, adds no step.
+pub fn keep_still(original: &[Frame], perturbed: &[Frame]) -> Vec<Frame> {
+    let n = original.len();
+    let step = |a: &Frame, b: &Frame| {
+        a.iter().zip(b).flat_map(|(x, y)| x.iter().zip(y).map(|(u, v)| (u - v).abs())).fold(0.0f32, f32::max)
+    };
+    // A frame is still when it does not move to or from a neighbour.
+    let still: Vec<bool> = (0..n)
+        .map(|t| {
+            let before = t > 0 && step(&original[t - 1], &original[t]) < STILL_STEP;
+            let after = t + 1 < n && step(&original[t], &original[t + 1]) < STILL_STEP;
+            before || after
+        })
+        .collect();
+    // Distance in frames to the nearest still frame (n where there is none).
+    let mut near = vec![n; n];
+    let mut last = None;
+    for t in 0..n {
+        if still[t] {
+            last = Some(t);
+        }
+        if let Some(s) = last {
+            near[t] = t - s;
+        }
+    }
+    last = None;
+    for t in (0..n).rev() {
+        if still[t] {
+            last = Some(t);
+        }
+        if let Some(s) = last {
+            near[t] = near[t].min(s - t);
+        }
+    }
+    original
+        .iter()
+        .zip(perturbed)
+        .zip(&near)
+        .map(|((o, p), &d)| {
+            let x = d.min(STILL_FADE) as f32 / STILL_FADE as f32;
+            let w = 0.5 - 0.5 * (std::f32::consts::PI * x).cos();
+            std::array::from_fn(|r| std::array::from_fn(|c| o[r][c] + w * (p[r][c] - o[r][c])))
+        })
+        .collect()
 }
 
 /// Perturbs every feature channel in the frequency domain: magnitudes scaled, phases shifted,
@@ -128,7 +187,10 @@ pub fn augment(
     let angle = r.range(-cfg.yaw, cfg.yaw);
     let mut with_initial = vec![s.initial];
     with_initial.extend_from_slice(&s.frames);
-    let perturbed = fft_perturb(&with_initial, cfg.fft_magnitude, cfg.fft_phase, r);
+    let mut perturbed = fft_perturb(&with_initial, cfg.fft_magnitude, cfg.fft_phase, r);
+    if cfg.keep_still {
+        perturbed = keep_still(&with_initial, &perturbed);
+    }
     let turned = yaw_rotate(&perturbed, angle);
     if !plausible(body, capsules, &turned[1..], original_depth) {
         return None;

@@ -222,6 +222,10 @@ pub struct TrainSettings {
     pub seed: u64,
     /// Replace each sample by an augmented copy each epoch (the original when rejected).
     pub augment: bool,
+    /// The augmented copies keep the trial's still frames still (`augment::keep_still`); the
+    /// critics and the evaluation's recognizer train on plain copies either way.
+    #[serde(default)]
+    pub augment_keeps_still: bool,
 }
 
 impl TrainSettings {

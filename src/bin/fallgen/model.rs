@@ -294,23 +294,26 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 share_list(&c.below_by_body, 2),
                 share_list(&c.below_by_word, 2)
             );
-            // Beside the real data's rates (the held-out and training trials at the model's rate).
-            let real = fallgen::eval::real_signature_rates(&w.meta.ontology, data.dir(), &bodies, w.meta.fps)
+            // Beside the real data's (the held-out and training trials at the model's rate).
+            let real = fallgen::eval::real_signature_tally(&w.meta.ontology, data.dir(), &bodies, w.meta.fps)
                 .unwrap_or_default();
             say!(
-                "label signatures (share of falls asked for the value that pass; real trials at {} fps beside):",
+                "label signatures (share of falls asked for the value that pass, and the median measured; real trials at {} fps beside):",
                 w.meta.fps
             );
-            for (k, (p, n)) in &c.signatures {
+            for (k, t) in &c.signatures {
+                let r = real.get(k);
                 say!(
-                    "  {k:<24} {:.2} of {n:>5}   real {}",
-                    *p as f32 / (*n).max(1) as f32,
-                    real.get(k).map_or("-".to_string(), |r| format!("{r:.2}"))
+                    "  {k:<24} {:.2} of {:>5}   real {}   median {:.3} (real {})",
+                    t.share(),
+                    t.count(),
+                    r.map_or("-".to_string(), |r| format!("{:.2}", r.share())),
+                    t.median(),
+                    r.map_or("-".to_string(), |r| format!("{:.3}", r.median()))
                 );
             }
             // One number a model: how the page's model is chosen (README, *The model*).
-            let shares: Vec<f32> =
-                c.signatures.values().map(|(p, n)| *p as f32 / (*n).max(1) as f32).collect();
+            let shares: Vec<f32> = c.signatures.values().map(fallgen::eval::SignatureTally::share).collect();
             say!(
                 "mean share that pass, over the {} signatures: {:.3}",
                 shares.len(),

@@ -142,7 +142,10 @@ impl<'a> Run<'a> {
 
     fn augmenter(&self) -> crate::vae::augment::Augmenter<'_> {
         crate::vae::augment::Augmenter::new(
-            crate::vae::augment::AugmentConfig::default(),
+            crate::vae::augment::AugmentConfig {
+                keep_still: self.file.train.augment_keeps_still,
+                ..Default::default()
+            },
             self.bodies,
             &self.split.bodies,
             self.split.train.iter().flatten(),
