@@ -209,3 +209,73 @@ fn augmentation_can_keep_a_freeze_still() {
     assert!(median(&mut plain_speeds) > 0.01, "plain copies: {plain_speeds:?}");
     assert!(kept_speeds.iter().all(|&v| v < 0.01), "copies that keep still: {kept_speeds:?}");
 }
+
+/// What the model is trained on, read as the dataset check reads a trial: every training
+/// phase sample, its plain augmented copy and its copy that keeps still frames still, each as a
+/// one-phase clip, through the label signatures of its phase. The copies that keep still lose
+/// no signature the plain ones keep, and their freezes freeze.
+#[test]
+fn augmented_copies_that_keep_still_read_as_their_words() {
+    use fallgen::motion::clip::{Label, PhaseSpan};
+    let o = Ontology::falls();
+    let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/data/dataset"));
+    let bodies =
+        dataset::load_bodies(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/data/bodies"))).unwrap();
+    let split = data::Split::load(&o, dir, false, 15.0).unwrap();
+    let plain = AugmentConfig::default();
+    let keep = AugmentConfig { keep_still: true, ..plain };
+    let as_clip = |s: &data::PhaseSample, frames: &[data::Frame]| {
+        let mut clip = data::decode_clip(&s.trial, frames, 15.0);
+        let ph = &o.phases[s.phase];
+        let labels = ph
+            .groups
+            .iter()
+            .zip(&s.labels)
+            .map(|(g, &v)| Label { group: g.name.clone(), value: g.values[v].name.clone() })
+            .collect();
+        clip.phases = vec![PhaseSpan { phase: ph.name.clone(), start: 0, end: frames.len(), labels }];
+        clip
+    };
+    let mut r = Rng::new(13);
+    let mut clips: [Vec<(fallgen::motion::clip::Clip, fallgen::motion::body::BodyKind)>; 3] =
+        Default::default();
+    for s in split.train.iter().flatten() {
+        let kind = split.bodies[&s.trial];
+        let body = &bodies[&kind];
+        let caps = Capsules::fit(body);
+        let depth = augment::contact(body, &caps, &s.frames, 4).1;
+        let copies: Vec<_> = [&plain, &keep]
+            .iter()
+            .map(|cfg| (0..10).find_map(|_| augment::augment(s, cfg, body, &caps, depth, &mut r)))
+            .collect();
+        // Compare like with like: the samples both kinds of copy were found for.
+        if let [Some(a), Some(b)] = &copies[..] {
+            clips[0].push((as_clip(s, &s.frames), kind));
+            clips[1].push((as_clip(s, &a.frames), kind));
+            clips[2].push((as_clip(s, &b.frames), kind));
+        }
+    }
+    let rates: Vec<_> = clips
+        .iter()
+        .map(|c| fallgen::eval::signature_tally(c.iter().map(|(clip, k)| (clip, &bodies[k]))))
+        .collect();
+    eprintln!("signature | samples | trials | plain copies | copies keeping still");
+    for (k, t) in &rates[0] {
+        eprintln!(
+            "{k} | {} | {:.2} | {:.2} | {:.2}",
+            t.count(),
+            t.share(),
+            rates[1][k].share(),
+            rates[2][k].share()
+        );
+    }
+    for (k, t) in &rates[2] {
+        assert!(
+            t.share() >= rates[1][k].share() - 0.05,
+            "{k}: {} keeping still, {} plain",
+            t.share(),
+            rates[1][k].share()
+        );
+    }
+    assert!(rates[2]["freeze_speed"].share() >= 0.9, "freezes kept: {}", rates[2]["freeze_speed"].share());
+}
