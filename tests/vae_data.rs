@@ -211,7 +211,7 @@ fn augmentation_can_keep_a_freeze_still() {
 }
 
 /// What the model is trained on, read as the dataset check reads a trial: every training
-/// phase sample, its plain augmented copy and its copy that keeps still frames still, each as a
+/// impact and glitch sample, its plain augmented copy and its copy that keeps still frames still, each as a
 /// one-phase clip, through the label signatures of its phase. The copies that keep still lose
 /// no signature the plain ones keep, and their freezes freeze.
 #[test]
@@ -239,7 +239,10 @@ fn augmented_copies_that_keep_still_read_as_their_words() {
     let mut r = Rng::new(13);
     let mut clips: [Vec<(fallgen::motion::clip::Clip, fallgen::motion::body::BodyKind)>; 3] =
         Default::default();
-    for s in split.train.iter().flatten() {
+    // The impact and the glitch: the fall phase's copies are mostly refused by the floor check.
+    let standing: Vec<usize> =
+        ["impact", "glitch"].iter().map(|n| o.phases.iter().position(|p| p.name == *n).unwrap()).collect();
+    for s in standing.iter().flat_map(|&p| &split.train[p]) {
         let kind = split.bodies[&s.trial];
         let body = &bodies[&kind];
         let caps = Capsules::fit(body);
