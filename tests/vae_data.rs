@@ -150,20 +150,49 @@ fn default_lengths_follow_the_labels_that_set_them() {
     }
 }
 
+/// The dataset, its bodies and its split at the models' 15 fps.
+fn split_at_15_fps() -> (
+    Ontology,
+    std::collections::BTreeMap<fallgen::motion::body::BodyKind, fallgen::motion::body::Body>,
+    data::Split,
+) {
+    let o = Ontology::falls();
+    let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/data/dataset"));
+    let bodies =
+        dataset::load_bodies(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/data/bodies"))).unwrap();
+    let split = data::Split::load(&o, dir, false, 15.0).unwrap();
+    (o, bodies, split)
+}
+
+/// A phase sample's `frames` (its own or a copy's) as a one-phase clip with its labels, for the
+/// dataset check's signatures.
+fn phase_clip(o: &Ontology, s: &data::PhaseSample, frames: &[data::Frame]) -> fallgen::motion::clip::Clip {
+    use fallgen::motion::clip::{Label, PhaseSpan};
+    let mut clip = data::decode_clip(&s.trial, frames, 15.0);
+    let ph = &o.phases[s.phase];
+    let labels = ph
+        .groups
+        .iter()
+        .zip(&s.labels)
+        .map(|(g, &v)| Label { group: g.name.clone(), value: g.values[v].name.clone() })
+        .collect();
+    clip.phases = vec![PhaseSpan { phase: ph.name.clone(), start: 0, end: frames.len(), labels }];
+    clip
+}
+
 /// A freeze stays frozen in its augmented copies when they keep the still frames: the plain
 /// frequency-domain perturbation rings a move's energy through the held pose after it (the
 /// mean joint speed mid-glitch, as `dataset check`'s freeze signature reads it, over 1 cm/s),
 /// which a model trained on the copies learns as a trembling freeze.
 #[test]
 fn augmentation_can_keep_a_freeze_still() {
-    let o = Ontology::falls();
-    let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/data/dataset"));
-    let bodies =
-        dataset::load_bodies(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/data/bodies"))).unwrap();
-    let split = data::Split::load(&o, dir, false, 15.0).unwrap();
+    let (o, bodies, split) = split_at_15_fps();
     let p = o.phases.iter().position(|p| p.name == "glitch").unwrap();
     let g = o.phases[p].groups.iter().position(|g| g.name == "glitch").unwrap();
     let freeze = o.phases[p].groups[g].values.iter().position(|v| v.name == "freeze").unwrap();
+    // The freeze signature's measure on the sample's own frames at the rest skeleton's size:
+    // read through `signature_measures` on a one-phase clip (the body's pelvis height applied),
+    // one training trial's own freeze (trial_022) comes out over 0.01, not looked into.
     let mid_speed = |frames: &[data::Frame], body: &fallgen::motion::body::Body| {
         let fk: Vec<_> = data::decode(frames)
             .iter()
@@ -216,26 +245,9 @@ fn augmentation_can_keep_a_freeze_still() {
 /// no signature the plain ones keep, and their freezes freeze.
 #[test]
 fn augmented_copies_that_keep_still_read_as_their_words() {
-    use fallgen::motion::clip::{Label, PhaseSpan};
-    let o = Ontology::falls();
-    let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/data/dataset"));
-    let bodies =
-        dataset::load_bodies(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/data/bodies"))).unwrap();
-    let split = data::Split::load(&o, dir, false, 15.0).unwrap();
+    let (o, bodies, split) = split_at_15_fps();
     let plain = AugmentConfig::default();
     let keep = AugmentConfig { keep_still: true, ..plain };
-    let as_clip = |s: &data::PhaseSample, frames: &[data::Frame]| {
-        let mut clip = data::decode_clip(&s.trial, frames, 15.0);
-        let ph = &o.phases[s.phase];
-        let labels = ph
-            .groups
-            .iter()
-            .zip(&s.labels)
-            .map(|(g, &v)| Label { group: g.name.clone(), value: g.values[v].name.clone() })
-            .collect();
-        clip.phases = vec![PhaseSpan { phase: ph.name.clone(), start: 0, end: frames.len(), labels }];
-        clip
-    };
     let mut r = Rng::new(13);
     let mut clips: [Vec<(fallgen::motion::clip::Clip, fallgen::motion::body::BodyKind)>; 3] =
         Default::default();
@@ -253,9 +265,9 @@ fn augmented_copies_that_keep_still_read_as_their_words() {
             .collect();
         // Compare like with like: the samples both kinds of copy were found for.
         if let [Some(a), Some(b)] = &copies[..] {
-            clips[0].push((as_clip(s, &s.frames), kind));
-            clips[1].push((as_clip(s, &a.frames), kind));
-            clips[2].push((as_clip(s, &b.frames), kind));
+            clips[0].push((phase_clip(&o, s, &s.frames), kind));
+            clips[1].push((phase_clip(&o, s, &a.frames), kind));
+            clips[2].push((phase_clip(&o, s, &b.frames), kind));
         }
     }
     let rates: Vec<_> = clips
