@@ -22,6 +22,8 @@ What has to match Burn 0.22.1 (src/vae/model.rs and burn-nn), and where the layo
   joined vector alone; with `query_condition` the joined vector is added to every query; with
   `full_band` (or, per phase, `full_band_by_phase`) the queries' table is model::full_band_table (frequencies falling geometrically
   from `full_band_max` rad a frame to 2 pi / 200), computed in float32.
+- With `stop_gate` each row's change from the initial pose (six numbers a row) is scaled by
+  sigmoid(gate(h) + stop_gate_open), a gate a row a frame.
 """
 
 import argparse
@@ -76,6 +78,8 @@ class PhaseDecoder(nn.Module):
         )
         self.decoder = nn.TransformerDecoder(layer, cfg["layers"])
         self.out = nn.Linear(d, f)
+        self.gate = nn.Linear(d, f // 6) if cfg.get("stop_gate", False) and self.residual else None
+        self.gate_open = cfg.get("stop_gate_open", 0.0)
         self.memory_tokens = cfg.get("memory_tokens", False)
         self.query_condition = cfg.get("query_condition", False)
         if full_band_here:
@@ -104,7 +108,10 @@ class PhaseDecoder(nn.Module):
         queries = self.positions[:frames].unsqueeze(0).expand(z.shape[0], -1, -1)
         if self.query_condition:
             queries = queries + joined.unsqueeze(1)
-        out = self.out(self.decoder(queries, memory))
+        h = self.decoder(queries, memory)
+        out = self.out(h)
+        if self.gate is not None:
+            out = out * torch.sigmoid(self.gate(h) + self.gate_open).repeat_interleave(6, dim=-1)
         return out + base if base is not None else out
 
 
@@ -123,7 +130,7 @@ def load(npz) -> tuple[list[PhaseDecoder], dict, str]:
         state = {}
         for g in groups:
             state[f"bias.{g}.weight"] = params[f"{pre}bias.{g}.weight"]
-        for name in ("initial", "join", "out"):
+        for name in ("initial", "join", "out", "gate"):
             if f"{pre}{name}.weight" in params:
                 state[f"{name}.weight"] = params[f"{pre}{name}.weight"].T
                 state[f"{name}.bias"] = params[f"{pre}{name}.bias"]

@@ -38,6 +38,12 @@ pub struct ModelSettings {
     /// also jitters the impact and the fall's ending.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub full_band_phases: Vec<String>,
+    /// Each joint's change from the initial pose passes a gate of its own each frame (a
+    /// sigmoid, `model::STOP_GATE_OPEN` open at the start), so a decoder can hold a joint
+    /// outright: a smooth output layer only nears zero, a saturated gate reaches it (residual
+    /// models only: the gate needs a pose to hold).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub stop_gate: bool,
 }
 
 /// The largest model a weights file may describe: its sizes decide what is allocated before
@@ -74,6 +80,9 @@ impl ModelSettings {
             let names: Vec<&str> = o.phases.iter().map(|p| p.name.as_str()).collect();
             return Err(format!("full_band_phases: no phase {bad:?} (the phases: {})", names.join(", ")));
         }
+        if self.stop_gate && !self.uses_residual() {
+            return Err("stop_gate needs residual = true and an initial pose (combine add or concat)".into());
+        }
         Ok(())
     }
 
@@ -108,6 +117,7 @@ impl Default for ModelSettings {
             query_condition: false,
             full_band: false,
             full_band_phases: Vec::new(),
+            stop_gate: false,
         }
     }
 }

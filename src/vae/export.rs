@@ -16,7 +16,8 @@ pub const REFERENCE_SEEDS: [u64; 3] = [100, 200, 300];
 
 /// What the `.npz` holds, by entry name:
 /// - `config`: the decoder's config as JSON (d_model, d_ff, heads, layers, combine, residual,
-///   max_frames, memory_tokens, query_condition, full_band, full_band_max, and
+///   max_frames, memory_tokens, query_condition, full_band, full_band_max, stop_gate,
+///   stop_gate_open (what the gate adds before its sigmoid), and
 ///   `full_band_by_phase`: whether each phase's decoder takes the full-band table),
 ///   `variant`: "concat", "add" or "baseline";
 /// - `param/<path>`: each tensor, Burn's layout (a Linear's weight is [in, out]);
@@ -31,6 +32,8 @@ pub fn decoder_npz(w: &Weights, temperature: f32, device: &Device) -> Result<Vec
     let mut config = serde_json::to_value(&cfg.model).expect("settings are plain data");
     config["residual"] = cfg.model.uses_residual().into();
     config["full_band_max"] = super::model::FULL_BAND_MAX.into();
+    config["stop_gate"] = cfg.model.stop_gate.into();
+    config["stop_gate_open"] = super::model::STOP_GATE_OPEN.into();
     let phases = cfg.groups.len();
     config["full_band_by_phase"] = (0..phases).map(|p| cfg.model.full_band_at(p, phases)).collect::<Vec<_>>().into();
     config["features"] = FEATURES.into();

@@ -45,6 +45,10 @@ pub struct VaeConfig {
     pub model: ModelSettings,
 }
 
+/// What a stop gate adds to its pre-activation, so that a new decoder starts as the ungated
+/// one nearly does (sigmoid(2) = 0.88 of each change passes) and learns where to close.
+pub const STOP_GATE_OPEN: f32 = 2.0;
+
 /// The fastest sinusoid of the full-band time table, rad a frame: a 7 Hz shake at 15 fps is
 /// 2.9 rad a frame, just under Nyquist's pi.
 pub const FULL_BAND_MAX: f32 = 3.0;
@@ -143,6 +147,7 @@ impl VaeConfig {
                 .with_dropout(self.model.dropout)
                 .init(device),
             out: LinearConfig::new(d, FEATURES).init(device),
+            gate: (self.model.stop_gate && self.model.uses_residual()).then(|| LinearConfig::new(d, ROWS).init(device)),
             d_model: d,
             residual: self.model.uses_residual(),
             memory_tokens: self.model.memory_tokens,
@@ -174,6 +179,8 @@ pub struct PhaseDecoder {
     positions: PositionalEncoding,
     decoder: TransformerDecoder,
     out: Linear,
+    /// A gate a row (joint) a frame on the change from the initial pose (`stop_gate`).
+    gate: Option<Linear>,
     d_model: usize,
     residual: bool,
     memory_tokens: bool,
@@ -334,7 +341,15 @@ impl PhaseDecoder {
         let dec =
             self.decoder.forward(TransformerDecoderInput::new(queries, memory).target_mask_pad(pad.clone()));
         let valid = pad.bool_not().float().unsqueeze_dim::<3>(2);
-        let out = self.out.forward(dec);
+        let out = match &self.gate {
+            Some(gate) => {
+                let open = burn::tensor::activation::sigmoid(gate.forward(dec.clone()).add_scalar(STOP_GATE_OPEN));
+                // Each row's gate over its six numbers: [B, T, ROWS] to [B, T, ROWS * 6].
+                let open = open.unsqueeze_dim::<4>(3).repeat_dim(3, 6).reshape([b, t, FEATURES]);
+                self.out.forward(dec) * open
+            }
+            None => self.out.forward(dec),
+        };
         let out = match base {
             Some(b) => out + b,
             None => out,
@@ -393,5 +408,37 @@ mod tests {
         assert!(!base.init_decoders(&device).phases[0].full_band);
         cfg.model.full_band_phases = vec!["glitches".into()];
         assert!(cfg.model.check().unwrap_err().contains("glitches"));
+    }
+
+    /// A closed gate holds every joint at the initial pose in every frame, which the output
+    /// layer alone only nears; the gate as made (open) lets the decoder move; a gate without
+    /// a pose to hold is refused.
+    #[test]
+    fn a_closed_stop_gate_holds_the_initial_pose() {
+        let device = Device::flex();
+        let o = Ontology::falls();
+        let mut cfg = VaeConfig::cyclic(&o, Combine::Concat);
+        (cfg.model.residual, cfg.model.stop_gate) = (true, true);
+        assert_eq!(cfg.model.check(), Ok(()));
+        let mut decoders = cfg.init_decoders(&device);
+        let (b, t) = (2, 12);
+        let groups = cfg.groups[0].len();
+        let labels = Tensor::<2, Int>::zeros([b, groups], &device);
+        let z = Tensor::<2>::random([b, cfg.model.d_model], Distribution::Normal(0.0, 1.0), &device);
+        let initial = Tensor::<2>::random([b, FEATURES], Distribution::Normal(0.0, 1.0), &device);
+        let pad = Tensor::<2, Bool>::from_data(TensorData::new(vec![false; b * t], [b, t]), &device);
+        let off = |d: &PhaseDecoder| -> f32 {
+            let frames = d.decode(z.clone(), &labels, Some(initial.clone()), pad.clone());
+            (frames - initial.clone().unsqueeze_dim::<3>(1)).abs().max().into_scalar()
+        };
+        assert!(off(&decoders.phases[0]) > 1e-2, "an open gate lets the frames move");
+        let gate = decoders.phases[0].gate.as_mut().expect("the config asks for a gate");
+        gate.bias = gate.bias.take().map(|p| p.map(|v| v.full_like(-200.0)));
+        assert!(off(&decoders.phases[0]) < 1e-6, "a closed gate holds the pose");
+
+        let mut base = VaeConfig::baseline(&o);
+        base.model.stop_gate = true;
+        assert!(base.model.check().unwrap_err().contains("stop_gate"));
+        assert!(base.init_decoders(&device).phases[0].gate.is_none());
     }
 }
