@@ -147,7 +147,8 @@ impl VaeConfig {
                 .with_dropout(self.model.dropout)
                 .init(device),
             out: LinearConfig::new(d, FEATURES).init(device),
-            gate: (self.model.stop_gate && self.model.uses_residual()).then(|| LinearConfig::new(d, ROWS).init(device)),
+            gate: (self.model.stop_gate && self.model.uses_residual())
+                .then(|| LinearConfig::new(d, ROWS).init(device)),
             d_model: d,
             residual: self.model.uses_residual(),
             memory_tokens: self.model.memory_tokens,
@@ -343,7 +344,8 @@ impl PhaseDecoder {
         let valid = pad.bool_not().float().unsqueeze_dim::<3>(2);
         let out = match &self.gate {
             Some(gate) => {
-                let open = burn::tensor::activation::sigmoid(gate.forward(dec.clone()).add_scalar(STOP_GATE_OPEN));
+                let open =
+                    burn::tensor::activation::sigmoid(gate.forward(dec.clone()).add_scalar(STOP_GATE_OPEN));
                 // Each row's gate over its six numbers: [B, T, ROWS] to [B, T, ROWS * 6].
                 let open = open.unsqueeze_dim::<4>(3).repeat_dim(3, 6).reshape([b, t, FEATURES]);
                 self.out.forward(dec) * open
