@@ -196,6 +196,29 @@ fn the_critic_reads_held_out_phases_as_its_file_says() {
     for ((h, got), want) in c.meta.heads.iter().zip(&acc).zip(&c.meta.held_out_accuracy) {
         assert!((got - want).abs() < 1e-6, "{h}: {got} now, {want} recorded");
     }
+    // Read one phase at a time, as the app and generate-check read, the same: a critic whose
+    // reading rests on how a batch was padded reads a phase alone at chance.
+    let mut alone = Vec::new();
+    for (p, samples) in split.test.iter().enumerate() {
+        let groups = samples.first().map_or(0, |s| s.labels.len());
+        let mut right = vec![0usize; groups];
+        for s in samples {
+            let flat: Vec<f32> =
+                s.frames.iter().flat_map(|f| f.iter().flat_map(|r| r.iter().copied())).collect();
+            let x = Tensor::<3>::from_data(
+                TensorData::new(flat, [1, s.frames.len(), fallgen::vae::model::FEATURES]),
+                &Device::flex(),
+            );
+            let (_, read, _) = fallgen::vae::inference::critic_reading(&c.model, p, x, &s.labels);
+            for g in 0..groups {
+                right[g] += usize::from(read[g] == s.labels[g]);
+            }
+        }
+        alone.extend(right.iter().map(|&r| r as f32 / samples.len().max(1) as f32));
+    }
+    for ((h, one), batched) in c.meta.heads.iter().zip(&alone).zip(&acc) {
+        assert!((one - batched).abs() < 1e-6, "{h}: {one} a phase at a time, {batched} in batches");
+    }
     for ((h, a), (_, _, g)) in c.meta.heads.iter().zip(&acc).zip(o.groups()) {
         let chance = 1.0 / g.values.len() as f32;
         assert!(*a > chance + 0.25, "{h}: {a} (chance {chance})");

@@ -230,6 +230,62 @@ pub fn training_plausibility(
     Ok((super::plausibility::summarise(&measured), slides))
 }
 
+/// Per head ("glitch.glitch_speed", ...): (phases read as asked, phases read) by one critic.
+pub type Reads = BTreeMap<String, (usize, usize)>;
+
+/// Where a head's reading is lost between training and generation: each training trial's
+/// phases drawn from the prior as the label loss draws them in training (from the trial's own
+/// initial pose, at its own length), and again from its own initial pose at the length
+/// generation asks for ([`crate::vae::data::DurationStats::default_frames`]). Beside
+/// [`GeneratedCheck::critic_reads`], whose phases also start where the generated phase before
+/// ended, the three say what the lengths and the chaining cost; the trials' own frames, read
+/// the same way, are the ceiling. `(own frames, own length, asked length)` per critic; nothing
+/// for the baseline (no phases).
+pub fn reads_from_trials(
+    w: &Weights,
+    split: &crate::vae::data::Split,
+    critics: &[&crate::vae::critic::Critic],
+    temperature: f32,
+) -> Vec<[Reads; 3]> {
+    let mut out = vec![[Reads::new(), Reads::new(), Reads::new()]; critics.len()];
+    if w.meta.baseline {
+        return out;
+    }
+    let o = &w.meta.ontology;
+    let device = burn::prelude::Device::flex();
+    let max = w.meta.settings.model.max_frames;
+    for s in split.train.iter().flatten() {
+        let seed = crate::rng::fnv1a(format!("{} {}", s.trial, s.phase).as_bytes()) % 1_000_000_007;
+        let own = s.frames.len().clamp(1, max);
+        let asked = w.meta.durations.default_frames(o, s.phase, &s.labels).clamp(1, max);
+        let real: Vec<f32> = s.frames.iter().flat_map(|f| f.iter().flat_map(|r| r.iter().copied())).collect();
+        let real = burn::prelude::Tensor::<3>::from_data(
+            burn::tensor::TensorData::new(real, [1, s.frames.len(), crate::vae::model::FEATURES]),
+            &device,
+        );
+        for (pick, frames) in [(0, None), (1, Some(own)), (2, Some(asked))] {
+            let decoded = match frames {
+                None => real.clone(),
+                Some(frames) => {
+                    let req = crate::vae::inference::PhaseRequest { labels: s.labels.clone(), frames, seed };
+                    crate::vae::inference::decode_phase(&w.model, s.phase, &req, &s.initial, temperature, true, &device)
+                }
+            };
+            for (critic, reads) in critics.iter().zip(&mut out) {
+                let (_, read, _) = crate::vae::inference::critic_reading(critic, s.phase, decoded.clone(), &s.labels);
+                let reads = &mut reads[pick];
+                for (g, (asked, read)) in s.labels.iter().zip(&read).enumerate() {
+                    let head = format!("{}.{}", o.phases[s.phase].name, o.phases[s.phase].groups[g].name);
+                    let e = reads.entry(head).or_default();
+                    e.0 += usize::from(asked == read);
+                    e.1 += 1;
+                }
+            }
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -84,10 +84,14 @@ impl PhaseCritic {
             Tensor::zeros([b, t, f], &device)
         };
         let mut h = Tensor::cat(vec![x, vel.mul_scalar(4.0)], 2).swap_dims(1, 2);
-        for conv in &self.convs {
-            h = gelu(conv.forward(h));
-        }
         let m = valid.swap_dims(1, 2); // [B, 1, T]
+        for conv in &self.convs {
+            // Zero past the phase's end after every layer, as the convolution's own padding is:
+            // otherwise a padded phase's last frames see what the layers make of the padding, and
+            // the critic reads which phases a batch padded (the shorter: fast glitches) instead of
+            // their motion, then reads a phase alone, as generation does, at chance.
+            h = gelu(conv.forward(h)) * m.clone();
+        }
         let count = m.clone().sum_dim(2).clamp_min(1.0);
         let mean = (h.clone() * m.clone()).sum_dim(2) / count;
         let max = (h + (m - 1.0).mul_scalar(1e4)).max_dim(2);
@@ -306,6 +310,47 @@ native! {
                 },
                 model,
             })
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A phase reads the same in a padded batch as alone: what the label loss and the critic's
+    /// training see (batches) is what the app and generate-check see (one phase at a time).
+    #[test]
+    fn a_phase_reads_the_same_padded_in_a_batch_as_alone() {
+        let device = Device::flex();
+        let critic = CriticConfig::new(vec![vec![3, 2]]).init(&device);
+        let mut r = crate::rng::Rng::new(5);
+        let (short, long) = (9, 40);
+        let rows = |n: usize, r: &mut crate::rng::Rng| -> Vec<f32> {
+            (0..n * FEATURES).map(|_| r.gauss()).collect()
+        };
+        let (a, b) = (rows(short, &mut r), rows(long, &mut r));
+        let alone = |v: &[f32], n: usize| {
+            let x = Tensor::<3>::from_data(TensorData::new(v.to_vec(), [1, n, FEATURES]), &device);
+            let pad = Tensor::<2, Bool>::from_data(TensorData::new(vec![false; n], [1, n]), &device);
+            critic.phases[0].logits(x, pad)
+        };
+        let mut both = a.clone();
+        both.extend(std::iter::repeat_n(0.0, (long - short) * FEATURES));
+        both.extend(&b);
+        let x = Tensor::<3>::from_data(TensorData::new(both, [2, long, FEATURES]), &device);
+        let pad: Vec<bool> = (0..long).map(|t| t >= short).chain(std::iter::repeat_n(false, long)).collect();
+        let pad = Tensor::<2, Bool>::from_data(TensorData::new(pad, [2, long]), &device);
+        let batched = critic.phases[0].logits(x, pad);
+        for (g, l) in batched.into_iter().enumerate() {
+            let l: Vec<f32> = l.into_data().try_to_vec().unwrap();
+            let n = l.len() / 2;
+            for (i, one) in [alone(&a, short), alone(&b, long)].into_iter().enumerate() {
+                let one: Vec<f32> = one[g].clone().into_data().try_to_vec().unwrap();
+                for (x, y) in l[i * n..(i + 1) * n].iter().zip(&one) {
+                    assert!((x - y).abs() < 1e-4, "group {g}, phase {i}: {x} in the batch, {y} alone");
+                }
+            }
         }
     }
 }

@@ -365,6 +365,21 @@ pub fn run(command: Command) -> anyhow::Result<()> {
             for (path, reads) in critics.iter().zip(&c.critic_reads) {
                 say!("read as asked by the critic {}: {}", path.display(), share_list(reads, 2));
             }
+            if !critics.is_empty() && !w.meta.baseline {
+                // Where a head is lost: the training trials' phases drawn from the prior from
+                // their own initial poses, at their own lengths and at the asked ones.
+                let split = fallgen::vae::data::Split::load(&w.meta.ontology, data.dir(), false, w.meta.fps)?;
+                let from = fallgen::eval::generated::reads_from_trials(&w, &split, &models, temperature);
+                for (path, [real, own, asked]) in critics.iter().zip(&from) {
+                    say!(
+                        "the training trials' phases, {}: their own frames {}; drawn from their initial poses at their own lengths {}; at the asked lengths {}",
+                        path.display(),
+                        share_list(real, 2),
+                        share_list(own, 2),
+                        share_list(asked, 2)
+                    );
+                }
+            }
             if !c.failed.is_empty() {
                 anyhow::bail!("{}", c.failed.into_iter().take(20).collect::<Vec<_>>().join("\n"));
             }
