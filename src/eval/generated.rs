@@ -27,7 +27,7 @@ pub struct GeneratedCheck {
     /// read). A diagnostic of what the label loss learnt: the critic a model trained against
     /// beside one it never saw (another seed) says whether the falls read as their words to
     /// such a network or only to the one they were pushed towards.
-    pub critic_reads: Vec<BTreeMap<String, (usize, usize)>>,
+    pub critic_reads: Vec<Reads>,
     /// The settled falls' plausibility (jerk, ending lying still, joint limits, foot slide):
     /// signatures alone would choose a model that shakes by jittering everywhere.
     pub plausibility: super::plausibility::PlausibilitySummary,
@@ -107,12 +107,7 @@ pub fn check(
                 crate::vae::inference::generate_fall_phases(w, &l, &seeds, &[], temperature, &device);
             for (critic, reads) in critics.iter().zip(&mut c.critic_reads) {
                 for r in crate::vae::inference::read_fall(critic, &w.meta, &phases, &l.choices, &device) {
-                    for (g, (asked, read)) in r.asked.iter().zip(&r.read).enumerate() {
-                        let head = format!("{}.{}", o.phases[r.phase].name, o.phases[r.phase].groups[g].name);
-                        let e = reads.entry(head).or_default();
-                        e.0 += usize::from(asked == read);
-                        e.1 += 1;
-                    }
+                    add_reads(reads, o, r.phase, &r.asked, &r.read);
                 }
             }
             // Alternate the bodies, so each sees half of the combinations.
@@ -233,6 +228,16 @@ pub fn training_plausibility(
 /// Per head ("glitch.glitch_speed", ...): (phases read as asked, phases read) by one critic.
 pub type Reads = BTreeMap<String, (usize, usize)>;
 
+/// Adds one phase's reading (`read` beside `asked`, a value per group) to `reads`.
+fn add_reads(reads: &mut Reads, o: &crate::score::ontology::Ontology, phase: usize, asked: &[usize], read: &[usize]) {
+    for (g, (asked, read)) in asked.iter().zip(read).enumerate() {
+        let head = format!("{}.{}", o.phases[phase].name, o.phases[phase].groups[g].name);
+        let e = reads.entry(head).or_default();
+        e.0 += usize::from(asked == read);
+        e.1 += 1;
+    }
+}
+
 /// Where a head's reading is lost between training and generation: each training trial's
 /// phases drawn from the prior as the label loss draws them in training (from the trial's own
 /// initial pose, at its own length), and again from its own initial pose at the length
@@ -273,13 +278,7 @@ pub fn reads_from_trials(
             };
             for (critic, reads) in critics.iter().zip(&mut out) {
                 let (_, read, _) = crate::vae::inference::critic_reading(critic, s.phase, decoded.clone(), &s.labels);
-                let reads = &mut reads[pick];
-                for (g, (asked, read)) in s.labels.iter().zip(&read).enumerate() {
-                    let head = format!("{}.{}", o.phases[s.phase].name, o.phases[s.phase].groups[g].name);
-                    let e = reads.entry(head).or_default();
-                    e.0 += usize::from(asked == read);
-                    e.1 += 1;
-                }
+                add_reads(&mut reads[pick], o, s.phase, &s.labels, &read);
             }
         }
     }
