@@ -28,6 +28,9 @@ pub struct GeneratedCheck {
     /// beside one it never saw (another seed) says whether the falls read as their words to
     /// such a network or only to the one they were pushed towards.
     pub critic_reads: Vec<Reads>,
+    /// Per critic, per head and value asked ("impact.location torso"): how often it read each
+    /// value. Where a head's share is lost: which words read as which.
+    pub critic_confusion: Vec<Confusion>,
     /// The settled falls' plausibility (jerk, ending lying still, joint limits, foot slide):
     /// signatures alone would choose a model that shakes by jittering everywhere.
     pub plausibility: super::plausibility::PlausibilitySummary,
@@ -83,6 +86,7 @@ pub fn check(
         below_by_word: BTreeMap::new(),
         signatures: BTreeMap::new(),
         critic_reads: vec![BTreeMap::new(); critics.len()],
+        critic_confusion: vec![BTreeMap::new(); critics.len()],
         plausibility: Default::default(),
         endings: BTreeMap::new(),
         limits_by_phase: BTreeMap::new(),
@@ -105,9 +109,17 @@ pub fn check(
             let seeds: Vec<u64> = (0..o.phases.len() as u64).map(|p| seed * 1000 + p).collect();
             let (phases, raw) =
                 crate::vae::inference::generate_fall_phases(w, &l, &seeds, &[], temperature, &device);
-            for (critic, reads) in critics.iter().zip(&mut c.critic_reads) {
+            for ((critic, reads), confusion) in
+                critics.iter().zip(&mut c.critic_reads).zip(&mut c.critic_confusion)
+            {
                 for r in crate::vae::inference::read_fall(critic, &w.meta, &phases, &l.choices, &device) {
                     add_reads(reads, o, r.phase, &r.asked, &r.read);
+                    for (g, (&asked, &read)) in r.asked.iter().zip(&r.read).enumerate() {
+                        let group = &o.phases[r.phase].groups[g];
+                        let (Some(a), Some(b)) = (group.values.get(asked), group.values.get(read)) else { continue };
+                        let key = format!("{}.{} {}", o.phases[r.phase].name, group.name, a.name);
+                        *confusion.entry(key).or_default().entry(b.name.clone()).or_default() += 1;
+                    }
                 }
             }
             // Alternate the bodies, so each sees half of the combinations.
@@ -227,6 +239,9 @@ pub fn training_plausibility(
 
 /// Per head ("glitch.glitch_speed", ...): (phases read as asked, phases read) by one critic.
 pub type Reads = BTreeMap<String, (usize, usize)>;
+
+/// Per "phase.group value asked": how often each value was read.
+pub type Confusion = BTreeMap<String, BTreeMap<String, usize>>;
 
 /// Adds one phase's reading (`read` beside `asked`, a value per group) to `reads`.
 fn add_reads(reads: &mut Reads, o: &crate::score::ontology::Ontology, phase: usize, asked: &[usize], read: &[usize]) {

@@ -365,6 +365,26 @@ pub fn run(command: Command) -> anyhow::Result<()> {
             for (path, reads) in critics.iter().zip(&c.critic_reads) {
                 say!("read as asked by the critic {}: {}", path.display(), share_list(reads, 2));
             }
+            for (path, confusion) in critics.iter().zip(&c.critic_confusion) {
+                // Only the words read otherwise in some fall, each with what it was read as.
+                let lost: Vec<String> = confusion
+                    .iter()
+                    .filter_map(|(asked, reads)| {
+                        let word = asked.rsplit(' ').next().unwrap_or("");
+                        let n: usize = reads.values().sum();
+                        let right = reads.get(word).copied().unwrap_or(0);
+                        (right < n).then(|| {
+                            let instead: Vec<String> = reads
+                                .iter()
+                                .filter(|(v, _)| v.as_str() != word)
+                                .map(|(v, k)| format!("{v} {k}"))
+                                .collect();
+                            format!("{asked} {right}/{n} (else {})", instead.join(", "))
+                        })
+                    })
+                    .collect();
+                say!("words the critic {} reads otherwise: {}", path.display(), lost.join("; "));
+            }
             if !critics.is_empty() && !w.meta.baseline {
                 // Where a head is lost: the training trials' phases drawn from the prior from
                 // their own initial poses, at their own lengths and at the asked ones.
