@@ -231,7 +231,10 @@ print(json.dumps({k: list(d[k].shape) for k in d.files} | {"fps": float(d["mocap
       t.diagnostic(`recording: ${v.duration.toFixed(2)} s (fall ${expected.toFixed(2)} s at 2x, frames of ${(frameS * 1000).toFixed(0)} ms), ${v.frames} frames decoded, ${v.width}x${v.height}`);
       const longest = expected + 6 * frameS + 0.5;
       assert.ok(v.duration > expected * 0.75 && v.duration < longest, `${v.duration} s for a fall of ${expected} s (at most ${longest.toFixed(2)} s with frames of ${frameS.toFixed(2)} s)`);
-      assert.ok(v.frames >= 5, `${v.frames} frames decoded`);
+      // Five frames at least, or as many as the measured frame time lets the fall's length
+      // hold (a software renderer on a busy machine draws one in over half a second).
+      const fewest = Math.max(2, Math.min(5, Math.floor(expected / frameS)));
+      assert.ok(v.frames >= fewest, `${v.frames} frames decoded (at least ${fewest})`);
       assert.ok(v.busiest > 1000, 'the decoded frames show the view, not a blank');
       await mkdir(path.join(here, 'out'), { recursive: true });
       await writeFile(path.join(here, 'out', 'recording-frames.png'), Buffer.from(v.strip.split(',')[1], 'base64'));
