@@ -203,15 +203,16 @@ fn the_critic_reads_held_out_phases_as_its_file_says() {
         let groups = samples.first().map_or(0, |s| s.labels.len());
         let mut right = vec![0usize; groups];
         for s in samples {
-            let flat: Vec<f32> =
-                s.frames.iter().flat_map(|f| f.iter().flat_map(|r| r.iter().copied())).collect();
-            let x = Tensor::<3>::from_data(
-                TensorData::new(flat, [1, s.frames.len(), fallgen::vae::model::FEATURES]),
+            let r = fallgen::vae::inference::read_phase(
+                &c.model,
+                p,
+                &s.frames,
+                &s.initial,
+                &s.labels,
                 &Device::flex(),
             );
-            let (_, read, _) = fallgen::vae::inference::critic_reading(&c.model, p, x, &s.labels);
             for g in 0..groups {
-                right[g] += usize::from(read[g] == s.labels[g]);
+                right[g] += usize::from(r.read[g] == s.labels[g]);
             }
         }
         alone.extend(right.iter().map(|&r| r as f32 / samples.len().max(1) as f32));

@@ -278,19 +278,14 @@ pub fn reads_from_trials(
         let seed = crate::rng::fnv1a(format!("{} {}", s.trial, s.phase).as_bytes()) % 1_000_000_007;
         let own = s.frames.len().clamp(1, max);
         let asked = w.meta.durations.default_frames(o, s.phase, &s.labels).clamp(1, max);
-        let real: Vec<f32> = s.frames.iter().flat_map(|f| f.iter().flat_map(|r| r.iter().copied())).collect();
-        let real = burn::prelude::Tensor::<3>::from_data(
-            burn::tensor::TensorData::new(real, [1, s.frames.len(), crate::vae::model::FEATURES]),
-            &device,
-        );
-        for (pick, frames) in [(0, None), (1, Some(own)), (2, Some(asked))] {
-            let decoded = match frames {
-                None => real.clone(),
-                Some(frames) => {
-                    let req = crate::vae::inference::PhaseRequest { labels: s.labels.clone(), frames, seed };
-                    crate::vae::inference::decode_phase(&w.model, s.phase, &req, &s.initial, temperature, true, &device)
-                }
-            };
+        for (critic, reads) in critics.iter().zip(&mut out) {
+            let r = crate::vae::inference::read_phase(critic, s.phase, &s.frames, &s.initial, &s.labels, &device);
+            add_reads(&mut reads[0], o, s.phase, &s.labels, &r.read);
+        }
+        for (pick, frames) in [(1, own), (2, asked)] {
+            let req = crate::vae::inference::PhaseRequest { labels: s.labels.clone(), frames, seed };
+            let decoded =
+                crate::vae::inference::decode_phase(&w.model, s.phase, &req, &s.initial, temperature, true, &device);
             for (critic, reads) in critics.iter().zip(&mut out) {
                 let (_, read, _) = crate::vae::inference::critic_reading(critic, s.phase, decoded.clone(), &s.labels);
                 add_reads(&mut reads[pick], o, s.phase, &s.labels, &read);
