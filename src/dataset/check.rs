@@ -266,6 +266,15 @@ fn signatures(clip: &Clip, fks: &[JointTransforms], ph: f32, out: &mut Vec<Measu
 /// The site of initiation (the paper's definition of the impact): the body area whose chain
 /// starts turning first (one side at a time for arms and legs), ties going to the faster.
 fn impact_region(clip: &Clip, a: usize, b: usize) -> &'static str {
+    impact_chains(clip, a, b)
+        .into_iter()
+        .min_by(|x, y| x.1.cmp(&y.1).then(y.2.total_cmp(&x.2)))
+        .map_or("torso", |c| c.0)
+}
+
+/// Each body area's chain over frames a..b: (area, the first frame it turns faster than
+/// [`MOVING`], `usize::MAX` if never; its summed turn over the three frames from there).
+fn impact_chains(clip: &Clip, a: usize, b: usize) -> [(&'static str, usize, f32); 4] {
     let chains: [(&str, &[&[usize]]); 4] = [
         ("head", &[&[NECK, HEAD]]),
         ("torso", &[&[PELVIS, SPINE1, SPINE2, SPINE3]]),
@@ -279,30 +288,51 @@ fn impact_region(clip: &Clip, a: usize, b: usize) -> &'static str {
         // Hips are left out: a planted leg turns at the hip whenever the pelvis tilts.
         ("legs", &[&[LEFT_KNEE, LEFT_ANKLE], &[RIGHT_KNEE, RIGHT_ANKLE]]),
     ];
-    // Turning faster than this (radians a frame, summed over a chain) is moving.
-    const MOVING: f32 = 0.03;
     let ang = |f: usize, j: usize| clip.rotations[f + 1][j].angle_between(clip.rotations[f][j]);
-    chains
-        .iter()
-        .map(|(name, sides)| {
-            let start = sides
-                .iter()
-                .filter_map(|chain| (a..b).find(|&f| chain.iter().map(|&j| ang(f, j)).sum::<f32>() > MOVING))
-                .min()
-                .unwrap_or(usize::MAX);
-            let speed = sides
-                .iter()
-                .map(|chain| {
-                    (start..start.saturating_add(3).min(b))
-                        .map(|f| chain.iter().map(|&j| ang(f, j)).sum::<f32>())
-                        .sum::<f32>()
-                })
-                .fold(0.0, f32::max);
-            (*name, start, speed)
-        })
-        .min_by(|x, y| x.1.cmp(&y.1).then(y.2.total_cmp(&x.2)))
-        .unwrap()
-        .0
+    chains.map(|(name, sides)| {
+        let start = sides
+            .iter()
+            .filter_map(|chain| (a..b).find(|&f| chain.iter().map(|&j| ang(f, j)).sum::<f32>() > MOVING))
+            .min()
+            .unwrap_or(usize::MAX);
+        let speed = sides
+            .iter()
+            .map(|chain| {
+                (start..start.saturating_add(3).min(b))
+                    .map(|f| chain.iter().map(|&j| ang(f, j)).sum::<f32>())
+                    .sum::<f32>()
+            })
+            .fold(0.0, f32::max);
+        (name, start, speed)
+    })
+}
+
+/// Turning faster than this (radians a frame, summed over a chain) is moving.
+const MOVING: f32 = 0.03;
+
+/// How a clip's impact begins: the location asked, the area that moved first, and each
+/// area's first moving frame after the impact's start (`None`: it never moved in the impact).
+/// What the `impact_region_ok` signature reads, spelt out: whether a lost impact moved its
+/// area late or another early.
+pub struct ImpactOnset {
+    pub asked: String,
+    pub first: &'static str,
+    pub starts: [(&'static str, Option<usize>); 4],
+}
+
+/// [`ImpactOnset`] of a clip with an impact phase and a location label.
+pub fn impact_onset(clip: &Clip) -> Option<ImpactOnset> {
+    let n = clip.rotations.len();
+    let (imp, loc) = (phase(clip, "impact")?, label(clip, "location")?);
+    if n < 2 {
+        return None;
+    }
+    let (a, b) = (imp.start, imp.end.min(n - 1));
+    Some(ImpactOnset {
+        asked: loc.to_string(),
+        first: impact_region(clip, a, b),
+        starts: impact_chains(clip, a, b).map(|(name, start, _)| (name, (start != usize::MAX).then(|| start - a))),
+    })
 }
 
 /// Fraction of the spectral energy of joint velocities above `hz`, over frames a..b.
@@ -426,4 +456,53 @@ pub fn markdown(reports: &[TrialReport]) -> String {
         );
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::motion::clip::{ClipSource, Label, PhaseSpan};
+    use glam::Quat;
+
+    /// A standing clip whose torso starts bending at frame `torso` and right arm at `arm`
+    /// (0.1 rad a frame at each joint of the chain), its impact asked at the torso.
+    fn clip(torso: usize, arm: usize) -> Clip {
+        let n = 12;
+        let rotations = (0..n)
+            .map(|f: usize| {
+                let mut r = [Quat::IDENTITY; JOINT_COUNT];
+                for j in [PELVIS, SPINE1, SPINE2, SPINE3] {
+                    r[j] = Quat::from_rotation_x(0.1 * f.saturating_sub(torso) as f32);
+                }
+                r[RIGHT_SHOULDER] = Quat::from_rotation_z(0.1 * f.saturating_sub(arm) as f32);
+                r
+            })
+            .collect();
+        Clip {
+            name: "t".into(),
+            source: ClipSource::Generated,
+            fps: 15.0,
+            trans: vec![Vec3::ZERO; n],
+            rotations,
+            pelvis_height: 0.9,
+            phases: vec![PhaseSpan {
+                phase: "impact".into(),
+                start: 2,
+                end: n,
+                labels: vec![Label { group: "location".into(), value: "torso".into() }],
+            }],
+        }
+    }
+
+    #[test]
+    fn an_impact_onset_names_the_first_area_and_when_each_began() {
+        let o = impact_onset(&clip(4, 7)).unwrap();
+        assert_eq!((o.asked.as_str(), o.first), ("torso", "torso"));
+        // Frames after the impact's start (2): the torso turns from frame 4 to 5, the arm
+        // from 7 to 8; the head and legs never move.
+        assert_eq!(o.starts, [("head", None), ("torso", Some(2)), ("arms", Some(5)), ("legs", None)]);
+        let late = impact_onset(&clip(8, 5)).unwrap();
+        assert_eq!(late.first, "arms");
+        assert_eq!(late.starts[1], ("torso", Some(6)));
+    }
 }

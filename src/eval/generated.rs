@@ -45,6 +45,9 @@ pub struct GeneratedCheck {
     pub foot_slide_by_phase: Slides,
     /// Per word of the last phase, as `endings`: (falls with a frame beyond a joint limit, falls).
     pub limits_by_word: BTreeMap<String, (usize, usize)>,
+    /// Per location asked: which area moved first and when each area began to move (settled
+    /// falls). Where `impact_region_ok` is lost: the asked area late, or another early.
+    pub impact_onsets: Onsets,
     /// The stride through the combinations used (`every`, raised until it shares no factor
     /// with any group's size: a stride of 4 would ask every fall for the first of 4 locations).
     pub every: usize,
@@ -93,6 +96,7 @@ pub fn check(
         limits_by_joint: BTreeMap::new(),
         limits_by_word: BTreeMap::new(),
         foot_slide_by_phase: BTreeMap::new(),
+        impact_onsets: BTreeMap::new(),
         every,
     };
     let capsules = crate::motion::contact::Capsules::fit_all(bodies);
@@ -152,6 +156,7 @@ pub fn check(
             measured.push(m);
             count_limits(&clip, &mut c.limits_by_phase, &mut c.limits_by_joint);
             add_slides(&mut c.foot_slide_by_phase, &clip, body);
+            add_onset(&mut c.impact_onsets, &clip);
             for (k, t) in super::signature_tally(std::iter::once((&clip, body))) {
                 let e = c.signatures.entry(k).or_default();
                 e.passed += t.passed;
@@ -171,6 +176,61 @@ pub fn check(
     }
     c.plausibility = super::plausibility::summarise(&measured);
     c
+}
+
+/// How impacts began, per location asked.
+pub type Onsets = BTreeMap<String, OnsetTally>;
+
+/// The impacts asked for one location: how often each area moved first, and each area's
+/// first moving frame (summed over the impacts in which it moved, and how many those were).
+#[derive(Default, Clone)]
+pub struct OnsetTally {
+    pub impacts: usize,
+    pub firsts: BTreeMap<&'static str, usize>,
+    pub starts: BTreeMap<&'static str, (usize, usize)>,
+}
+
+impl OnsetTally {
+    /// The share of impacts whose first area was `area`.
+    pub fn first_share(&self, area: &str) -> f32 {
+        self.firsts.get(area).copied().unwrap_or(0) as f32 / self.impacts.max(1) as f32
+    }
+
+    /// The mean first moving frame of `area` (after the impact's start), over the impacts in
+    /// which it moved; `None` if it never did.
+    pub fn mean_start(&self, area: &str) -> Option<f32> {
+        self.starts.get(area).filter(|s| s.1 > 0).map(|&(sum, n)| sum as f32 / n as f32)
+    }
+}
+
+/// Adds a clip's impact onset to `to` (nothing for a clip without an impact or location).
+pub fn add_onset(to: &mut Onsets, clip: &crate::motion::clip::Clip) {
+    let Some(onset) = crate::dataset::check::impact_onset(clip) else { return };
+    let t = to.entry(onset.asked).or_default();
+    t.impacts += 1;
+    *t.firsts.entry(onset.first).or_default() += 1;
+    for (area, start) in onset.starts {
+        let e = t.starts.entry(area).or_default();
+        if let Some(f) = start {
+            e.0 += f;
+            e.1 += 1;
+        }
+    }
+}
+
+/// [`Onsets`] of every dataset trial at `fps`, as the real signatures beside a model's are
+/// read ([`super::real_signature_tally`]).
+pub fn real_impact_onsets(
+    o: &crate::score::ontology::Ontology,
+    dir: &std::path::Path,
+    fps: f32,
+) -> Result<Onsets, super::EvalError> {
+    let m = crate::dataset::read_manifest(dir)?;
+    let mut out = Onsets::new();
+    for t in &m.trials {
+        add_onset(&mut out, &crate::dataset::load_trial(o, dir, t)?.resample(fps));
+    }
+    Ok(out)
 }
 
 /// Per phase name: the sum of weight-bearing feet's speeds (m/s) and how many foot-frames.

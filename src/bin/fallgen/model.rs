@@ -362,6 +362,39 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 })
                 .collect();
             say!("foot slide by phase, m/s (the training trials beside): {}", slides.join(", "));
+            // Which area an impact moved first, and when each began (frames after the
+            // impact's start), beside every trial's: the asked area late, or another early.
+            let real_onsets =
+                fallgen::eval::generated::real_impact_onsets(&w.meta.ontology, data.dir(), w.meta.fps)
+                    .unwrap_or_default();
+            let areas = ["head", "torso", "arms", "legs"];
+            let onsets: Vec<String> = c
+                .impact_onsets
+                .iter()
+                .map(|(asked, t)| {
+                    let r = real_onsets.get(asked).cloned().unwrap_or_default();
+                    let firsts: Vec<String> = areas
+                        .iter()
+                        .filter(|a| t.first_share(a) > 0.0 || r.first_share(a) > 0.0)
+                        .map(|a| format!("{a} {:.2} ({:.2})", t.first_share(a), r.first_share(a)))
+                        .collect();
+                    let frame = |s: Option<f32>| s.map_or("-".to_string(), |f| format!("{f:.1}"));
+                    let starts: Vec<String> = areas
+                        .iter()
+                        .map(|a| format!("{a} {} ({})", frame(t.mean_start(a)), frame(r.mean_start(a))))
+                        .collect();
+                    format!(
+                        "{asked} asked, {} impacts: first {}; moving from frame {}",
+                        t.impacts,
+                        firsts.join(", "),
+                        starts.join(", ")
+                    )
+                })
+                .collect();
+            say!(
+                "impacts, the area that moved first and when each began (the trials beside): {}",
+                onsets.join("; ")
+            );
             for (path, reads) in critics.iter().zip(&c.critic_reads) {
                 say!("read as asked by the critic {}: {}", path.display(), share_list(reads, 2));
             }
