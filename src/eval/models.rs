@@ -12,7 +12,7 @@ use crate::vae::weights::{Weights, read_checkpoint, with_ext};
 
 /// The table's models: its row name, the weights' name, and whether it gets the diagnostic
 /// rows (temperature 0 and 0.5, reconstruction, best of k).
-pub const TABLE: [(&str, &str, bool); 12] = [
+pub const TABLE: [(&str, &str, bool); 13] = [
     ("ACTOR baseline", "baseline", false),
     ("Ours (addition)", "add", false),
     ("Ours (concatenation)", "concat", false),
@@ -41,6 +41,11 @@ pub const TABLE: [(&str, &str, bool); 12] = [
     // 20): refused by the README's rule, third version (seed 8's signature share), before
     // these rows were read; they chose nothing (docs/choosing-the-model.md).
     ("Ours (concatenation), three critics, 600 epochs (refused by the rule)", "concat-critic-ensemble-longer", false),
+    // The stop gate with five critics in the label loss (configs/concat-critic-ensemble5-long-gate.toml;
+    // session 28): every per-seed gate of the rule's fourth version passed on both seeds, its
+    // critic-29 mean over the two did not (0.9886 under 0.990), before these rows were read;
+    // they chose nothing (docs/choosing-the-model.md).
+    ("Ours (concatenation), five critics, stop gate (refused by the rule)", "concat-critic-ensemble5-long-gate", false),
 ];
 
 /// One model of the table with every seed found.
