@@ -15,9 +15,17 @@ const COLORS: [&str; 6] = ["#c4544a", "#3c7dc0", "#5aa05a", "#d09a30", "#8e5fb5"
 pub fn log_chart(title: &str, x_label: &str, series: &[Series]) -> String {
     let (w, h, left, right, top, bottom) = (720.0f32, 420.0f32, 70.0f32, 170.0f32, 40.0f32, 50.0f32);
     let pts = || series.iter().flat_map(|s| s.points.iter()).filter(|p| p.1 > 0.0 && p.1.is_finite());
-    let xmax = pts().map(|p| p.0).fold(1.0f32, f32::max);
-    let ymin = pts().map(|p| p.1).fold(f32::MAX, f32::min).max(1e-12);
-    let ymax = pts().map(|p| p.1).fold(f32::MIN, f32::max).max(ymin * 10.0);
+    let xmax = pts().map(|p| p.0).filter(|x| x.is_finite()).fold(1.0f32, f32::max);
+    // With no positive value to draw (no logs, or every loss 0), one decade of empty axes; the
+    // decades drawn stay finite and few whatever a log holds.
+    let (ymin, ymax) = match pts()
+        .map(|p| p.1)
+        .fold(None, |r: Option<(f32, f32)>, y| Some(r.map_or((y, y), |(a, b)| (a.min(y), b.max(y)))))
+    {
+        Some((a, b)) => (a.max(1e-12), b.min(f32::MAX / 10.0)),
+        None => (0.1, 1.0),
+    };
+    let ymax = ymax.max(ymin * 10.0);
     let (lo, hi) = (ymin.log10().floor(), ymax.log10().ceil());
     let px = |x: f32| left + (w - left - right) * x / xmax;
     let py = |y: f32| top + (h - top - bottom) * (1.0 - (y.log10() - lo) / (hi - lo).max(1e-6));
@@ -207,6 +215,17 @@ fn short(v: f32) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// No log, or a log whose every loss is 0, draws empty axes: before, the decades ran from
+    /// f32::MAX's to infinity and the chart grew until the process was killed.
+    #[test]
+    fn a_chart_with_nothing_to_draw_is_small() {
+        for series in [vec![], vec![Series { name: "zero".into(), points: vec![(0.0, 0.0), (1.0, 0.0)] }]] {
+            let svg = log_chart("t", "epoch", &series);
+            assert!(svg.len() < 10_000, "{} bytes", svg.len());
+            assert!(svg.ends_with("</svg>\n") || svg.ends_with("</svg>"), "{svg}");
+        }
+    }
 
     #[test]
     fn charts_read_the_training_log() {

@@ -57,6 +57,7 @@ pub enum Command {
     },
     /// Draw the loss curves of one or more training logs (CSV) as an SVG chart.
     PlotLosses {
+        #[arg(required = true)]
         logs: Vec<PathBuf>,
         #[arg(long, default_value = "docs/losses.svg")]
         out: PathBuf,
