@@ -266,10 +266,12 @@ fn signatures(clip: &Clip, fks: &[JointTransforms], ph: f32, out: &mut Vec<Measu
 /// The site of initiation (the paper's definition of the impact): the body area whose chain
 /// starts turning first (one side at a time for arms and legs), ties going to the faster.
 fn impact_region(clip: &Clip, a: usize, b: usize) -> &'static str {
-    impact_chains(clip, a, b)
-        .into_iter()
-        .min_by(|x, y| x.1.cmp(&y.1).then(y.2.total_cmp(&x.2)))
-        .map_or("torso", |c| c.0)
+    first_area(&impact_chains(clip, a, b))
+}
+
+/// Of [`impact_chains`]' areas, the one that began first, ties going to the faster.
+fn first_area(chains: &[(&'static str, usize, f32); 4]) -> &'static str {
+    chains.iter().min_by(|x, y| x.1.cmp(&y.1).then(y.2.total_cmp(&x.2))).map_or("torso", |c| c.0)
 }
 
 /// Each body area's chain over frames a..b: (area, the first frame it turns faster than
@@ -328,10 +330,11 @@ pub fn impact_onset(clip: &Clip) -> Option<ImpactOnset> {
         return None;
     }
     let (a, b) = (imp.start, imp.end.min(n - 1));
+    let chains = impact_chains(clip, a, b);
     Some(ImpactOnset {
         asked: loc.to_string(),
-        first: impact_region(clip, a, b),
-        starts: impact_chains(clip, a, b).map(|(name, start, _)| (name, (start != usize::MAX).then(|| start - a))),
+        first: first_area(&chains),
+        starts: chains.map(|(name, start, _)| (name, (start != usize::MAX).then(|| start - a))),
     })
 }
 

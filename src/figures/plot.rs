@@ -18,12 +18,13 @@ pub fn log_chart(title: &str, x_label: &str, series: &[Series]) -> String {
     let xmax = pts().map(|p| p.0).filter(|x| x.is_finite()).fold(1.0f32, f32::max);
     // With no positive value to draw (no logs, or every loss 0), one decade of empty axes; the
     // decades drawn stay finite and few whatever a log holds.
-    let (ymin, ymax) = match pts()
-        .map(|p| p.1)
-        .fold(None, |r: Option<(f32, f32)>, y| Some(r.map_or((y, y), |(a, b)| (a.min(y), b.max(y)))))
-    {
-        Some((a, b)) => (a.max(1e-12), b.min(f32::MAX / 10.0)),
-        None => (0.1, 1.0),
+    let (ymin, ymax) = if pts().next().is_none() {
+        (0.1, 1.0)
+    } else {
+        (
+            pts().map(|p| p.1).fold(f32::MAX, f32::min).max(1e-12),
+            pts().map(|p| p.1).fold(0.0, f32::max).min(f32::MAX / 10.0),
+        )
     };
     let ymax = ymax.max(ymin * 10.0);
     let (lo, hi) = (ymin.log10().floor(), ymax.log10().ceil());

@@ -367,12 +367,13 @@ pub fn run(command: Command) -> anyhow::Result<()> {
             let real_onsets =
                 fallgen::eval::generated::real_impact_onsets(&w.meta.ontology, data.dir(), w.meta.fps)
                     .unwrap_or_default();
-            let areas = ["head", "torso", "arms", "legs"];
             let onsets: Vec<String> = c
                 .impact_onsets
                 .iter()
                 .map(|(asked, t)| {
                     let r = real_onsets.get(asked).cloned().unwrap_or_default();
+                    // Every impact tallies every area (moving or not), so these are all four.
+                    let areas: Vec<&str> = t.starts.keys().copied().collect();
                     let firsts: Vec<String> = areas
                         .iter()
                         .filter(|a| t.first_share(a) > 0.0 || r.first_share(a) > 0.0)
