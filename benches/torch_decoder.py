@@ -24,6 +24,9 @@ What has to match Burn 0.22.1 (src/vae/model.rs and burn-nn), and where the layo
   from `full_band_max` rad a frame to 2 pi / 200), computed in float32.
 - With `stop_gate` each row's change from the initial pose (six numbers a row) is scaled by
   sigmoid(gate(h) + stop_gate_open), a gate a row a frame.
+- With `onset_by_phase` a phase's decoder reads each body area's onset off the joined vector,
+  onset_scale * onset(joined) - onset_lead frames, and scales each row's change by
+  sigmoid((frame - its area's onset) / onset_width) (`area_of_row` names each row's area).
 """
 
 import argparse
@@ -65,7 +68,7 @@ def full_band(length: int, d: int, top: float) -> torch.Tensor:
 
 
 class PhaseDecoder(nn.Module):
-    def __init__(self, cfg: dict, groups: list[int], full_band_here: bool):
+    def __init__(self, cfg: dict, groups: list[int], full_band_here: bool, onset_here: bool = False):
         super().__init__()
         d, f = cfg["d_model"], cfg["features"]
         self.residual = cfg["residual"]
@@ -80,6 +83,12 @@ class PhaseDecoder(nn.Module):
         self.out = nn.Linear(d, f)
         self.gate = nn.Linear(d, f // 6) if cfg.get("stop_gate", False) and self.residual else None
         self.gate_open = cfg.get("stop_gate_open", 0.0)
+        areas = cfg.get("area_of_row", [])
+        self.onset = nn.Linear(d, max(areas) + 1) if onset_here else None
+        if onset_here:
+            self.register_buffer("area_of_row", torch.tensor(areas, dtype=torch.long))
+            self.onset_lead, self.onset_scale = cfg["onset_lead"], cfg["onset_scale"]
+            self.onset_width = cfg["onset_width"]
         self.memory_tokens = cfg.get("memory_tokens", False)
         self.query_condition = cfg.get("query_condition", False)
         if full_band_here:
@@ -112,6 +121,11 @@ class PhaseDecoder(nn.Module):
         out = self.out(h)
         if self.gate is not None:
             out = out * torch.sigmoid(self.gate(h) + self.gate_open).repeat_interleave(6, dim=-1)
+        if self.onset is not None:
+            at = self.onset(joined) * self.onset_scale - self.onset_lead
+            rows = at[:, self.area_of_row].unsqueeze(1)
+            t = torch.arange(frames, dtype=torch.float32).view(1, -1, 1)
+            out = out * torch.sigmoid((t - rows) / self.onset_width).repeat_interleave(6, dim=-1)
         return out + base if base is not None else out
 
 
@@ -126,11 +140,12 @@ def load(npz) -> tuple[list[PhaseDecoder], dict, str]:
         groups = sorted(int(k.split(".")[3]) for k in params if k.startswith(pre + "bias.") and k.endswith(".weight"))
         counts = [params[f"{pre}bias.{g}.weight"].shape[0] for g in groups]
         by_phase = cfg.get("full_band_by_phase") or [cfg.get("full_band", False)] * len(phases)
-        m = PhaseDecoder(cfg, counts, bool(by_phase[p]))
+        onsets = cfg.get("onset_by_phase") or [False] * len(phases)
+        m = PhaseDecoder(cfg, counts, bool(by_phase[p]), bool(onsets[p]))
         state = {}
         for g in groups:
             state[f"bias.{g}.weight"] = params[f"{pre}bias.{g}.weight"]
-        for name in ("initial", "join", "out", "gate"):
+        for name in ("initial", "join", "out", "gate", "onset"):
             if f"{pre}{name}.weight" in params:
                 state[f"{name}.weight"] = params[f"{pre}{name}.weight"].T
                 state[f"{name}.bias"] = params[f"{pre}{name}.bias"]
@@ -150,6 +165,8 @@ def load(npz) -> tuple[list[PhaseDecoder], dict, str]:
                 state[f"{t}norm{n}.weight"] = params[f"{b}norm_{n}.gamma"]
                 state[f"{t}norm{n}.bias"] = params[f"{b}norm_{n}.beta"]
         state["positions"] = m.positions
+        if m.onset is not None:
+            state["area_of_row"] = m.area_of_row
         # strict: a tensor left over or missing means the port is not the model.
         m.load_state_dict({k: v.contiguous() for k, v in state.items()}, strict=True)
         decoders.append(m.eval())

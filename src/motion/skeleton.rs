@@ -88,6 +88,28 @@ pub mod joint {
     pub const RIGHT_HAND: usize = 23;
 }
 
+/// The body's areas, in the order of the impact's locations (the ontology's `location`).
+pub const AREAS: [&str; 4] = ["head", "torso", "arms", "legs"];
+
+/// Each joint's area (an index into [`AREAS`]): the neck with the head, the collars with the
+/// arms, the hips with the legs.
+pub const AREA_OF_JOINT: [usize; JOINT_COUNT] = {
+    use joint::*;
+    let mut a = [1; JOINT_COUNT];
+    let mut j = 0;
+    while j < JOINT_COUNT {
+        a[j] = match j {
+            NECK | HEAD => 0,
+            PELVIS | SPINE1 | SPINE2 | SPINE3 => 1,
+            LEFT_COLLAR | RIGHT_COLLAR | LEFT_SHOULDER | RIGHT_SHOULDER | LEFT_ELBOW | RIGHT_ELBOW
+            | LEFT_WRIST | RIGHT_WRIST | LEFT_HAND | RIGHT_HAND => 2,
+            _ => 3,
+        };
+        j += 1;
+    }
+    a
+};
+
 /// Index of a joint by its SMPL name.
 pub fn joint_index(name: &str) -> Option<usize> {
     JOINT_NAMES.iter().position(|n| *n == name)

@@ -328,6 +328,8 @@ mod tests {
             o.phases[pi].groups[gi].values.iter().map(|v| v.name.clone()).collect()
         };
         assert_eq!(values("impact", "location"), ["head", "torso", "arms", "legs"]);
+        // The decoders' onset gates (vae::model) hold the skeleton's areas in this order.
+        assert_eq!(values("impact", "location"), crate::motion::skeleton::AREAS);
         assert_eq!(values("impact", "quality"), ["push", "prick", "shot", "contraction", "explosion"]);
         assert_eq!(
             values("glitch", "glitch"),

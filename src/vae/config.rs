@@ -44,6 +44,13 @@ pub struct ModelSettings {
     /// models only: the gate needs a pose to hold).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub stop_gate: bool,
+    /// The phases (by the ontology's names) whose decoders hold each body area
+    /// (`skeleton::AREAS`) at the initial pose until an onset of its own, a frame the decoder
+    /// reads off its condition (`model::ONSET_LEAD`): in the data the area hit moves first and
+    /// the rest follow frames later, which one gate a joint a frame did not learn for a torso
+    /// impact (docs/choosing-the-model.md). Residual models only.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub onset_phases: Vec<String>,
 }
 
 /// The largest model a weights file may describe: its sizes decide what is allocated before
@@ -76,9 +83,18 @@ impl ModelSettings {
             return Err(format!("dropout = {}: it must be at least 0 and below 1", self.dropout));
         }
         let o = crate::score::ontology::Ontology::falls();
-        if let Some(bad) = self.full_band_phases.iter().find(|n| !o.phases.iter().any(|p| &p.name == *n)) {
-            let names: Vec<&str> = o.phases.iter().map(|p| p.name.as_str()).collect();
-            return Err(format!("full_band_phases: no phase {bad:?} (the phases: {})", names.join(", ")));
+        for (setting, named) in
+            [("full_band_phases", &self.full_band_phases), ("onset_phases", &self.onset_phases)]
+        {
+            if let Some(bad) = named.iter().find(|n| !o.phases.iter().any(|p| &p.name == *n)) {
+                let names: Vec<&str> = o.phases.iter().map(|p| p.name.as_str()).collect();
+                return Err(format!("{setting}: no phase {bad:?} (the phases: {})", names.join(", ")));
+            }
+        }
+        if !self.onset_phases.is_empty() && !self.uses_residual() {
+            return Err(
+                "onset_phases needs residual = true and an initial pose (combine add or concat)".into()
+            );
         }
         if self.stop_gate && !self.uses_residual() {
             return Err("stop_gate needs residual = true and an initial pose (combine add or concat)".into());
@@ -118,6 +134,7 @@ impl Default for ModelSettings {
             full_band: false,
             full_band_phases: Vec::new(),
             stop_gate: false,
+            onset_phases: Vec::new(),
         }
     }
 }
@@ -135,6 +152,15 @@ impl ModelSettings {
         self.full_band
             || (phases == o.phases.len()
                 && o.phases.get(p).is_some_and(|ph| self.full_band_phases.contains(&ph.name)))
+    }
+
+    /// Whether phase `p` of `phases` holds each area until its onset (`onset_phases`; never
+    /// the baseline's one pair, which has no initial pose).
+    pub fn onset_at(&self, p: usize, phases: usize) -> bool {
+        let o = crate::score::ontology::Ontology::falls();
+        self.uses_residual()
+            && phases == o.phases.len()
+            && o.phases.get(p).is_some_and(|ph| self.onset_phases.contains(&ph.name))
     }
 }
 

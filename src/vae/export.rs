@@ -17,7 +17,9 @@ pub const REFERENCE_SEEDS: [u64; 3] = [100, 200, 300];
 /// What the `.npz` holds, by entry name:
 /// - `config`: the decoder's config as JSON (d_model, d_ff, heads, layers, combine, residual,
 ///   max_frames, memory_tokens, query_condition, full_band, full_band_max, stop_gate,
-///   stop_gate_open (what the gate adds before its sigmoid), and
+///   stop_gate_open (what the gate adds before its sigmoid), `onset_by_phase` (whether each
+///   phase's decoder holds each body area until its onset), onset_lead, onset_scale,
+///   onset_width, `area_of_row` (each row's body area), and
 ///   `full_band_by_phase`: whether each phase's decoder takes the full-band table),
 ///   `variant`: "concat", "add" or "baseline";
 /// - `param/<path>`: each tensor, Burn's layout (a Linear's weight is [in, out]);
@@ -36,6 +38,11 @@ pub fn decoder_npz(w: &Weights, temperature: f32, device: &Device) -> Result<Vec
     config["stop_gate_open"] = super::model::STOP_GATE_OPEN.into();
     let phases = cfg.groups.len();
     config["full_band_by_phase"] = (0..phases).map(|p| cfg.model.full_band_at(p, phases)).collect::<Vec<_>>().into();
+    config["onset_by_phase"] = (0..phases).map(|p| cfg.model.onset_at(p, phases)).collect::<Vec<_>>().into();
+    config["onset_lead"] = super::model::ONSET_LEAD.into();
+    config["onset_scale"] = super::model::ONSET_SCALE.into();
+    config["onset_width"] = super::model::ONSET_WIDTH.into();
+    config["area_of_row"] = super::model::area_of_row().to_vec().into();
     config["features"] = FEATURES.into();
     entries.push(("config".into(), Array::string(&config.to_string())));
     entries.push(("variant".into(), Array::string(&w.meta.variant)));

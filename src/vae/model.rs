@@ -49,6 +49,36 @@ pub struct VaeConfig {
 /// one nearly does (sigmoid(2) = 0.88 of each change passes) and learns where to close.
 pub const STOP_GATE_OPEN: f32 = 2.0;
 
+/// An onset gate (`onset_phases`) holds an area at the initial pose until its onset, a frame of
+/// the phase read off the decoder's condition as `ONSET_SCALE * head - ONSET_LEAD`: the head
+/// starts at zero, so a new decoder's areas all start `ONSET_LEAD` frames before the phase
+/// (sigmoid(3) = 0.95 of each change passes at its first frame) and each learns its own.
+pub const ONSET_LEAD: f32 = 3.0;
+/// Frames an onset moves for a unit of its head: the data's areas begin 5 to 25 frames into
+/// an impact at 15 fps.
+pub const ONSET_SCALE: f32 = 10.0;
+/// Frames over which an onset gate opens (its sigmoid's scale): one frame, as sharp as the
+/// data's starts.
+pub const ONSET_WIDTH: f32 = 1.0;
+
+/// Each row's body area (an index into `skeleton::AREAS`): the translation row goes with the
+/// torso, which carries it.
+pub fn area_of_row() -> [usize; ROWS] {
+    use crate::motion::skeleton::{AREA_OF_JOINT, AREAS, JOINT_COUNT};
+    let torso = AREAS.iter().position(|a| *a == "torso").expect("the torso is an area");
+    std::array::from_fn(|r| if r < JOINT_COUNT { AREA_OF_JOINT[r] } else { torso })
+}
+
+/// [AREAS, ROWS]: 1 where a row belongs to an area.
+fn area_rows(device: &Device) -> Tensor<2> {
+    let areas = crate::motion::skeleton::AREAS.len();
+    let mut v = vec![0.0f32; areas * ROWS];
+    for (r, a) in area_of_row().into_iter().enumerate() {
+        v[a * ROWS + r] = 1.0;
+    }
+    Tensor::from_data(TensorData::new(v, [areas, ROWS]), device)
+}
+
 /// The fastest sinusoid of the full-band time table, rad a frame: a 7 Hz shake at 15 fps is
 /// 2.9 rad a frame, just under Nyquist's pi.
 pub const FULL_BAND_MAX: f32 = 3.0;
@@ -149,6 +179,11 @@ impl VaeConfig {
             out: LinearConfig::new(d, FEATURES).init(device),
             gate: (self.model.stop_gate && self.model.uses_residual())
                 .then(|| LinearConfig::new(d, ROWS).init(device)),
+            onset: self.model.onset_at(p, self.groups.len()).then(|| {
+                LinearConfig::new(d, crate::motion::skeleton::AREAS.len())
+                    .with_initializer(nn::Initializer::Zeros)
+                    .init(device)
+            }),
             d_model: d,
             residual: self.model.uses_residual(),
             memory_tokens: self.model.memory_tokens,
@@ -182,6 +217,8 @@ pub struct PhaseDecoder {
     out: Linear,
     /// A gate a row (joint) a frame on the change from the initial pose (`stop_gate`).
     gate: Option<Linear>,
+    /// Each body area's onset from the joined condition (`onset_phases`).
+    onset: Option<Linear>,
     d_model: usize,
     residual: bool,
     memory_tokens: bool,
@@ -337,15 +374,27 @@ impl PhaseDecoder {
             self.positions.forward(Tensor::<3>::zeros([b, t, self.d_model], &device))
         };
         if self.query_condition {
-            queries = queries + joined.unsqueeze_dim::<3>(1).repeat_dim(1, t);
+            queries = queries + joined.clone().unsqueeze_dim::<3>(1).repeat_dim(1, t);
         }
         let dec =
             self.decoder.forward(TransformerDecoderInput::new(queries, memory).target_mask_pad(pad.clone()));
         let valid = pad.bool_not().float().unsqueeze_dim::<3>(2);
-        let out = match &self.gate {
-            Some(gate) => {
-                let open =
-                    burn::tensor::activation::sigmoid(gate.forward(dec.clone()).add_scalar(STOP_GATE_OPEN));
+        let stop = self.gate.as_ref().map(|gate| {
+            burn::tensor::activation::sigmoid(gate.forward(dec.clone()).add_scalar(STOP_GATE_OPEN))
+        });
+        let onset = self.onset.as_ref().map(|head| {
+            // Each row's onset [B, 1, ROWS] against each frame [1, T, 1].
+            let at = head.forward(joined).mul_scalar(ONSET_SCALE).sub_scalar(ONSET_LEAD);
+            let rows = at.matmul(area_rows(&device)).unsqueeze_dim::<3>(1);
+            let frames = Tensor::<1, Int>::arange(0..t as i64, &device).float().reshape([1, t, 1]);
+            burn::tensor::activation::sigmoid((frames - rows).div_scalar(ONSET_WIDTH))
+        });
+        let open = match (stop, onset) {
+            (Some(s), Some(o)) => Some(s * o),
+            (s, o) => s.or(o),
+        };
+        let out = match open {
+            Some(open) => {
                 // Each row's gate over its six numbers: [B, T, ROWS] to [B, T, ROWS * 6].
                 let open = open.unsqueeze_dim::<4>(3).repeat_dim(3, 6).reshape([b, t, FEATURES]);
                 self.out.forward(dec) * open
@@ -442,5 +491,61 @@ mod tests {
         base.model.stop_gate = true;
         assert!(base.model.check().unwrap_err().contains("stop_gate"));
         assert!(base.init_decoders(&device).phases[0].gate.is_none());
+    }
+    /// An onset gate holds its area at the initial pose until the onset and lets it move after:
+    /// with the arms' onset set 6 frames in, the arms' rows are still through frame 3 and move
+    /// by frame 9, while the other areas move from the start. Only the phases named get one.
+    #[test]
+    fn an_onset_gate_holds_an_area_until_its_onset() {
+        use crate::motion::skeleton::{AREA_OF_JOINT, AREAS};
+        let device = Device::flex();
+        let o = Ontology::falls();
+        let mut cfg = VaeConfig::cyclic(&o, Combine::Concat);
+        cfg.model.residual = true;
+        cfg.model.onset_phases = vec!["impact".into()];
+        assert_eq!(cfg.model.check(), Ok(()));
+        let mut decoders = cfg.init_decoders(&device);
+        let impact = o.phases.iter().position(|p| p.name == "impact").unwrap();
+        let present: Vec<bool> = decoders.phases.iter().map(|d| d.onset.is_some()).collect();
+        assert_eq!(present, (0..o.phases.len()).map(|p| p == impact).collect::<Vec<_>>());
+        let arms = AREAS.iter().position(|a| *a == "arms").unwrap();
+        let head = decoders.phases[impact].onset.as_mut().unwrap();
+        let at = (6.0 + ONSET_LEAD) / ONSET_SCALE;
+        head.bias = head.bias.take().map(|p| {
+            p.map(|v| {
+                let mut b = vec![0.0; AREAS.len()];
+                b[arms] = at;
+                Tensor::from_data(TensorData::new(b, [AREAS.len()]), &v.device())
+            })
+        });
+        let (b, t) = (2, 12);
+        let labels = Tensor::<2, Int>::zeros([b, cfg.groups[impact].len()], &device);
+        let z = Tensor::<2>::random([b, cfg.model.d_model], Distribution::Normal(0.0, 1.0), &device);
+        let initial = Tensor::<2>::random([b, FEATURES], Distribution::Normal(0.0, 1.0), &device);
+        let pad = Tensor::<2, Bool>::from_data(TensorData::new(vec![false; b * t], [b, t]), &device);
+        let change = |d: &PhaseDecoder| {
+            let frames = d.decode(z.clone(), &labels, Some(initial.clone()), pad.clone());
+            (frames - initial.clone().unsqueeze_dim::<3>(1)).abs().reshape([b, t, ROWS, 6])
+        };
+        let gated = change(&decoders.phases[impact]);
+        decoders.phases[impact].onset = None;
+        let free = change(&decoders.phases[impact]);
+        // What passes of an area's change at frame f: the gate, the same for each of its rows.
+        let passed = |area: usize, f: usize| -> f32 {
+            let r = (0..AREA_OF_JOINT.len()).find(|&j| AREA_OF_JOINT[j] == area).unwrap();
+            let at =
+                |c: &Tensor<4>| c.clone().slice(s![.., f..f + 1, r..r + 1, ..]).max().into_scalar::<f32>();
+            at(&gated) / at(&free)
+        };
+        assert!(passed(arms, 3) < 0.06, "the arms wait for their onset: {}", passed(arms, 3));
+        assert!(passed(arms, 9) > 0.9, "and move after it: {}", passed(arms, 9));
+        let torso = AREAS.iter().position(|a| *a == "torso").unwrap();
+        assert!(passed(torso, 0) > 0.9, "an area whose onset is before the phase moves at once");
+
+        let mut base = VaeConfig::baseline(&o);
+        base.model.onset_phases = vec!["impact".into()];
+        assert!(base.model.check().unwrap_err().contains("onset_phases"));
+        cfg.model.onset_phases = vec!["impacts".into()];
+        assert!(cfg.model.check().unwrap_err().contains("impacts"));
     }
 }
