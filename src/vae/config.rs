@@ -148,20 +148,21 @@ impl ModelSettings {
     /// Whether the decoder of phase `p` of `phases` takes the full-band table. The baseline's
     /// one pair (`phases` = 1) is the whole fall, no phase of the ontology's.
     pub fn full_band_at(&self, p: usize, phases: usize) -> bool {
-        let o = crate::score::ontology::Ontology::falls();
-        self.full_band
-            || (phases == o.phases.len()
-                && o.phases.get(p).is_some_and(|ph| self.full_band_phases.contains(&ph.name)))
+        self.full_band || named_phase(&self.full_band_phases, p, phases)
     }
 
     /// Whether phase `p` of `phases` holds each area until its onset (`onset_phases`; never
     /// the baseline's one pair, which has no initial pose).
     pub fn onset_at(&self, p: usize, phases: usize) -> bool {
-        let o = crate::score::ontology::Ontology::falls();
-        self.uses_residual()
-            && phases == o.phases.len()
-            && o.phases.get(p).is_some_and(|ph| self.onset_phases.contains(&ph.name))
+        self.uses_residual() && named_phase(&self.onset_phases, p, phases)
     }
+}
+
+/// Whether phase `p` of a model of `phases` phases is one of the ontology's phases `names`
+/// (a cyclic model's; the baseline's one pair is no phase of the score).
+fn named_phase(names: &[String], p: usize, phases: usize) -> bool {
+    let o = crate::score::ontology::Ontology::falls();
+    phases == o.phases.len() && o.phases.get(p).is_some_and(|ph| names.contains(&ph.name))
 }
 
 /// The `[train]` table.

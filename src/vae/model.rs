@@ -492,6 +492,7 @@ mod tests {
         assert!(base.model.check().unwrap_err().contains("stop_gate"));
         assert!(base.init_decoders(&device).phases[0].gate.is_none());
     }
+
     /// An onset gate holds its area at the initial pose until the onset and lets it move after:
     /// with the arms' onset set 6 frames in, the arms' rows are still through frame 3 and move
     /// by frame 9, while the other areas move from the start. Only the phases named get one.
