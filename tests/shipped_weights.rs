@@ -60,6 +60,7 @@ fn every_variant_generates_a_spread_of_combinations_cleanly() {
         ("concat-critic-full-band", false),
         ("concat-critic-ensemble", false),
         ("concat-critic-ensemble-long", false),
+        ("concat-critic-ensemble5-long-gate-onset", false),
         ("add", false),
         ("baseline", true),
     ] {
@@ -265,6 +266,7 @@ fn half_precision_decoders_generate_within_tolerance_of_f32() {
         "concat-critic-full-band",
         "concat-critic-ensemble",
         "concat-critic-ensemble-long",
+        "concat-critic-ensemble5-long-gate-onset",
     ] {
         let half = read(name);
         let bin = std::fs::read(with_ext(&root().join("weights").join(name), "bin")).unwrap();

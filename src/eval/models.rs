@@ -12,7 +12,7 @@ use crate::vae::weights::{Weights, read_checkpoint, with_ext};
 
 /// The table's models: its row name, the weights' name, and whether it gets the diagnostic
 /// rows (temperature 0 and 0.5, reconstruction, best of k).
-pub const TABLE: [(&str, &str, bool); 13] = [
+pub const TABLE: [(&str, &str, bool); 14] = [
     ("ACTOR baseline", "baseline", false),
     ("Ours (addition)", "add", false),
     ("Ours (concatenation)", "concat", false),
@@ -34,9 +34,9 @@ pub const TABLE: [(&str, &str, bool); 13] = [
     // It with three critics of different seeds in the label loss (configs/concat-critic-ensemble.toml).
     ("Ours (concatenation), critic term with three critics", "concat-critic-ensemble", false),
     // It trained half as long again (configs/concat-critic-ensemble-long.toml): the first model
-    // the README's rule passed, on both seeds; the page's since session 18, so the diagnostic
-    // rows (temperatures, best of k, reconstruction) are its.
-    ("Ours (concatenation), three critics, 450 epochs", "concat-critic-ensemble-long", true),
+    // the README's rule passed, on both seeds; the page's from session 18 to 29, so its
+    // diagnostic rows in docs/eval.* are from its evaluation of session 18.
+    ("Ours (concatenation), three critics, 450 epochs", "concat-critic-ensemble-long", false),
     // It trained longer still (configs/concat-critic-ensemble-longer.toml, 600 epochs; session
     // 20): refused by the README's rule, third version (seed 8's signature share), before
     // these rows were read; they chose nothing (docs/choosing-the-model.md).
@@ -46,6 +46,10 @@ pub const TABLE: [(&str, &str, bool); 13] = [
     // critic-29 mean over the two did not (0.9886 under 0.990), before these rows were read;
     // they chose nothing (docs/choosing-the-model.md).
     ("Ours (concatenation), five critics, stop gate (refused by the rule)", "concat-critic-ensemble5-long-gate", false),
+    // It with an onset gate per body area on the impact (configs/concat-critic-ensemble5-long-gate-onset.toml;
+    // session 29): the rule's fourth version passed it on both seeds; the page's since session
+    // 30, so the diagnostic rows (temperatures, best of k, reconstruction) are its.
+    ("Ours (concatenation), five critics, stop and onset gates", "concat-critic-ensemble5-long-gate-onset", true),
 ];
 
 /// One model of the table with every seed found.
