@@ -184,18 +184,26 @@ fn broken_and_mismatched_weights_say_what_is_wrong() {
     }
 }
 
-/// The shipped critic reproduces the held-out accuracy its file records, reads the phases far
-/// above chance, and is not the evaluation's recognizer (another architecture and seed).
+/// The shipped critic, and the positions reader of another family, reproduce the held-out
+/// accuracy their files record, read the phases far above chance, and are not the evaluation's
+/// recognizer (another architecture and seed).
 #[test]
 fn the_critic_reads_held_out_phases_as_its_file_says() {
+    for (name, positions) in [("weights/critic", false), ("weights/reader-31", true)] {
+        reads_held_out_phases_as_its_file_says(name, positions);
+    }
+}
+
+fn reads_held_out_phases_as_its_file_says(name: &str, positions: bool) {
     let o = Ontology::falls();
-    let c = fallgen::vae::critic::CriticWeights::read(&root().join("weights/critic"), &Device::flex())
+    let c = fallgen::vae::critic::CriticWeights::read(&root().join(name), &Device::flex())
         .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(c.meta.positions, positions, "{name}");
     let split = fallgen::vae::data::Split::load(&o, &root().join("data/dataset"), false, c.meta.fps).unwrap();
     let acc = fallgen::vae::critic::training::accuracy(&c.model, &split.test);
     assert_eq!(acc.len(), c.meta.heads.len());
     for ((h, got), want) in c.meta.heads.iter().zip(&acc).zip(&c.meta.held_out_accuracy) {
-        assert!((got - want).abs() < 1e-6, "{h}: {got} now, {want} recorded");
+        assert!((got - want).abs() < 1e-6, "{name} {h}: {got} now, {want} recorded");
     }
     // Read one phase at a time, as the app and generate-check read, the same: a critic whose
     // reading rests on how a batch was padded reads a phase alone at chance.
@@ -219,11 +227,11 @@ fn the_critic_reads_held_out_phases_as_its_file_says() {
         alone.extend(right.iter().map(|&r| r as f32 / samples.len().max(1) as f32));
     }
     for ((h, one), batched) in c.meta.heads.iter().zip(&alone).zip(&acc) {
-        assert!((one - batched).abs() < 1e-6, "{h}: {one} a phase at a time, {batched} in batches");
+        assert!((one - batched).abs() < 1e-6, "{name} {h}: {one} a phase at a time, {batched} in batches");
     }
     for ((h, a), (_, _, g)) in c.meta.heads.iter().zip(&acc).zip(o.groups()) {
         let chance = 1.0 / g.values.len() as f32;
-        assert!(*a > chance + 0.25, "{h}: {a} (chance {chance})");
+        assert!(*a > chance + 0.25, "{name} {h}: {a} (chance {chance})");
     }
     let rec = fallgen::eval::RecognizerWeights::read(&root().join("weights/recognizer")).unwrap();
     assert_ne!(rec.meta.training.seed, c.meta.seed, "the critic and the recognizer share a seed");

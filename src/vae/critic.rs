@@ -4,6 +4,8 @@
 //! velocities of the whole fall, `eval::recognizer`): the critic is a dilated temporal CNN over
 //! one phase's 6D rotation rows and root path (and their frame-to-frame change), trained on its
 //! own seed, so the table's instrument stays independent of what the model was pushed towards.
+//! The same network may read world joint positions instead of rotation rows (`positions`): a
+//! reader of another family than the critics a model trains against, for judging models.
 
 use burn::module::Module;
 use burn::nn::conv::{Conv1d, Conv1dConfig};
@@ -18,6 +20,9 @@ use super::model::FEATURES;
 pub const MAX_CHANNELS: usize = 1024;
 pub const MAX_KERNEL: usize = 31;
 
+/// Numbers a frame for a positions reader: the 24 joints' world positions.
+pub const POSITION_FEATURES: usize = crate::motion::skeleton::JOINT_COUNT * 3;
+
 #[derive(Config, Debug)]
 pub struct CriticConfig {
     /// Value counts of each attribute group, per phase.
@@ -26,6 +31,10 @@ pub struct CriticConfig {
     pub channels: usize,
     #[config(default = 5)]
     pub kernel: usize,
+    /// Read world joint positions (forward kinematics on the reference skeleton) instead of the
+    /// rotation rows.
+    #[config(default = false)]
+    pub positions: bool,
 }
 
 /// One phase's critic: three dilated temporal convolutions, masked mean and max over time, a
@@ -45,12 +54,13 @@ impl CriticConfig {
     pub fn init(&self, device: &Device) -> Critic {
         let c = self.channels;
         let k = self.kernel;
+        let features = if self.positions { POSITION_FEATURES } else { FEATURES };
         Critic {
             phases: self
                 .groups
                 .iter()
                 .map(|groups| PhaseCritic {
-                    convs: [(2 * FEATURES, 1), (c, 2), (c, 4)]
+                    convs: [(2 * features, 1), (c, 2), (c, 4)]
                         .into_iter()
                         .map(|(input, dilation)| {
                             let pad = dilation * (k / 2);
@@ -71,6 +81,13 @@ impl PhaseCritic {
     /// Logits per attribute group ([B, values] each) for frames [B, T, F] with padding [B, T]
     /// (true = padding). Frames are as the decoders make them (relative to the initial pose).
     pub fn logits(&self, frames: Tensor<3>, pad: Tensor<2, Bool>) -> Vec<Tensor<2>> {
+        // The first convolution's input says which inputs this critic reads.
+        let frames = if self.convs.first().is_some_and(|c| c.weight.val().dims()[1] == 2 * POSITION_FEATURES)
+        {
+            positions_of(frames, pad.clone())
+        } else {
+            frames
+        };
         let [b, t, f] = frames.dims();
         let device = frames.device();
         let valid = pad.bool_not().float().unsqueeze_dim::<3>(2);
@@ -124,6 +141,23 @@ impl PhaseCritic {
     }
 }
 
+/// World joint positions [B, T, 72] of feature rows [B, T, 150] on the reference skeleton; padded
+/// frames first take the phase's first frame, so that no empty row reaches the kinematics.
+#[cfg(not(target_arch = "wasm32"))]
+fn positions_of(frames: Tensor<3>, pad: Tensor<2, Bool>) -> Tensor<3> {
+    let [b, t, f] = frames.dims();
+    let first = frames.clone().slice(s![.., 0..1, ..]).repeat_dim(1, t);
+    let safe = frames.mask_where(pad.unsqueeze_dim::<3>(2).repeat_dim(2, f), first);
+    let rest = crate::motion::kinematics::RestSkeleton::reference();
+    super::kinematics::joint_positions(safe, &rest).reshape([b, t, POSITION_FEATURES])
+}
+
+/// The page never loads a positions reader (`CriticWeights::from_bytes` refuses one there).
+#[cfg(target_arch = "wasm32")]
+fn positions_of(frames: Tensor<3>, _pad: Tensor<2, Bool>) -> Tensor<3> {
+    frames
+}
+
 /// How the critic was trained, and how well it reads held-out trials.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct CriticMeta {
@@ -139,6 +173,9 @@ pub struct CriticMeta {
     pub held_out_accuracy: Vec<f32>,
     pub data_hash: String,
     pub training_seconds: f32,
+    /// A reader of world joint positions (`CriticConfig::positions`); absent in older files.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub positions: bool,
 }
 
 pub struct CriticWeights {
@@ -148,7 +185,10 @@ pub struct CriticWeights {
 
 impl CriticWeights {
     pub fn config(meta: &CriticMeta) -> CriticConfig {
-        CriticConfig::new(meta.groups.clone()).with_channels(meta.channels).with_kernel(meta.kernel)
+        CriticConfig::new(meta.groups.clone())
+            .with_channels(meta.channels)
+            .with_kernel(meta.kernel)
+            .with_positions(meta.positions)
     }
 
     pub fn from_bytes(
@@ -172,8 +212,15 @@ impl CriticWeights {
                 ),
             });
         }
+        if meta.positions && cfg!(target_arch = "wasm32") {
+            return Err(super::VaeError::Settings {
+                file: meta_name.into(),
+                what: "a positions reader judges models natively; the page reads with the critic".into(),
+            });
+        }
         let (c, k) = (meta.channels as u64, meta.kernel as u64);
-        let at_least = meta.groups.len() as u64 * (2 * FEATURES as u64 * c * k + 2 * c * c * k);
+        let features = if meta.positions { POSITION_FEATURES } else { FEATURES } as u64;
+        let at_least = meta.groups.len() as u64 * (2 * features * c * k + 2 * c * c * k);
         super::weights::check_holds(bin_name, at_least, bin.len())?;
         let model = super::weights::load_into(Self::config(&meta).init(device), bin_name, meta_name, bin)?;
         Ok(CriticWeights { meta, model })
@@ -228,6 +275,7 @@ native! {
 
         /// Trains a critic on the training split's phases (with the models' augmentation) and
         /// measures it on the held-out ones. `progress` hears (epoch, mean loss).
+        #[allow(clippy::too_many_arguments)]
         pub fn train(
             o: &Ontology,
             dir: &std::path::Path,
@@ -235,12 +283,13 @@ native! {
             fps: f32,
             epochs: usize,
             seed: u64,
+            positions: bool,
             progress: &mut dyn FnMut(usize, f32),
         ) -> Result<CriticWeights, crate::vae::VaeError> {
             let started = std::time::Instant::now();
             let split = Split::load(o, dir, false, fps)?;
             let groups = crate::vae::model::VaeConfig::groups_for(o, false);
-            let config = CriticConfig::new(groups.clone());
+            let config = CriticConfig::new(groups.clone()).with_positions(positions);
             let device = Device::flex().autodiff();
             device.seed(seed);
             let mut model = config.init(&device);
@@ -307,6 +356,7 @@ native! {
                     held_out_accuracy,
                     data_hash: crate::vae::weights::fnv(&manifest),
                     training_seconds: started.elapsed().as_secs_f32(),
+                    positions,
                 },
                 model,
             })
@@ -322,8 +372,14 @@ mod tests {
     /// training see (batches) is what the app and generate-check see (one phase at a time).
     #[test]
     fn a_phase_reads_the_same_padded_in_a_batch_as_alone() {
+        for positions in [false, true] {
+            reads_the_same_padded_as_alone(CriticConfig::new(vec![vec![3, 2]]).with_positions(positions));
+        }
+    }
+
+    fn reads_the_same_padded_as_alone(config: CriticConfig) {
         let device = Device::flex();
-        let critic = CriticConfig::new(vec![vec![3, 2]]).init(&device);
+        let critic = config.init(&device);
         let mut r = crate::rng::Rng::new(5);
         let (short, long) = (9, 40);
         let rows = |n: usize, r: &mut crate::rng::Rng| -> Vec<f32> {
@@ -348,7 +404,11 @@ mod tests {
             for (i, one) in [alone(&a, short), alone(&b, long)].into_iter().enumerate() {
                 let one: Vec<f32> = one[g].clone().into_data().try_to_vec().unwrap();
                 for (x, y) in l[i * n..(i + 1) * n].iter().zip(&one) {
-                    assert!((x - y).abs() < 1e-4, "group {g}, phase {i}: {x} in the batch, {y} alone");
+                    assert!(
+                        (x - y).abs() < 1e-4,
+                        "positions {}, group {g}, phase {i}: {x} in the batch, {y} alone",
+                        config.positions
+                    );
                 }
             }
         }

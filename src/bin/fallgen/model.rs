@@ -49,6 +49,10 @@ pub enum Command {
         seed: u64,
         #[arg(long, default_value_t = 15.0)]
         fps: f32,
+        /// Read world joint positions instead of rotation rows: a reader of another family than
+        /// the critics a model trains against, for judging models (`generate-check --critic`).
+        #[arg(long)]
+        positions: bool,
         #[command(flatten)]
         data: Data,
     },
@@ -223,7 +227,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 trained.out.display()
             );
         }
-        Command::TrainCritic { out, epochs, seed, fps, data } => {
+        Command::TrainCritic { out, epochs, seed, fps, positions, data } => {
             let o = Ontology::falls();
             let bodies = data.bodies.load_all()?;
             let w = fallgen::vae::critic::training::train(
@@ -233,6 +237,7 @@ pub fn run(command: Command) -> anyhow::Result<()> {
                 fps,
                 epochs,
                 seed,
+                positions,
                 &mut |e, loss| eprintln!("critic epoch {e:>3}/{epochs}  loss {loss:.4}"),
             )?;
             w.write(&out)?;
