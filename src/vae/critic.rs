@@ -51,10 +51,15 @@ pub struct Critic {
 }
 
 impl CriticConfig {
+    /// Numbers a frame that the first convolution reads (twice: the frame and its change).
+    pub fn features(&self) -> usize {
+        if self.positions { POSITION_FEATURES } else { FEATURES }
+    }
+
     pub fn init(&self, device: &Device) -> Critic {
         let c = self.channels;
         let k = self.kernel;
-        let features = if self.positions { POSITION_FEATURES } else { FEATURES };
+        let features = self.features();
         Critic {
             phases: self
                 .groups
@@ -84,7 +89,7 @@ impl PhaseCritic {
         // The first convolution's input says which inputs this critic reads.
         let frames = if self.convs.first().is_some_and(|c| c.weight.val().dims()[1] == 2 * POSITION_FEATURES)
         {
-            positions_of(frames, pad.clone())
+            positions_of(frames)
         } else {
             frames
         };
@@ -141,20 +146,19 @@ impl PhaseCritic {
     }
 }
 
-/// World joint positions [B, T, 72] of feature rows [B, T, 150] on the reference skeleton; padded
-/// frames first take the phase's first frame, so that no empty row reaches the kinematics.
+/// World joint positions [B, T, 72] of feature rows [B, T, 150] on the reference skeleton. A
+/// padded (empty) row stays finite through the kinematics' normalisation, as the training's
+/// joint loss on padded batches relies on; `logits` zeroes it after.
 #[cfg(not(target_arch = "wasm32"))]
-fn positions_of(frames: Tensor<3>, pad: Tensor<2, Bool>) -> Tensor<3> {
-    let [b, t, f] = frames.dims();
-    let first = frames.clone().slice(s![.., 0..1, ..]).repeat_dim(1, t);
-    let safe = frames.mask_where(pad.unsqueeze_dim::<3>(2).repeat_dim(2, f), first);
+fn positions_of(frames: Tensor<3>) -> Tensor<3> {
+    let [b, t, _] = frames.dims();
     let rest = crate::motion::kinematics::RestSkeleton::reference();
-    super::kinematics::joint_positions(safe, &rest).reshape([b, t, POSITION_FEATURES])
+    super::kinematics::joint_positions(frames, &rest).reshape([b, t, POSITION_FEATURES])
 }
 
 /// The page never loads a positions reader (`CriticWeights::from_bytes` refuses one there).
 #[cfg(target_arch = "wasm32")]
-fn positions_of(frames: Tensor<3>, _pad: Tensor<2, Bool>) -> Tensor<3> {
+fn positions_of(frames: Tensor<3>) -> Tensor<3> {
     frames
 }
 
@@ -219,7 +223,7 @@ impl CriticWeights {
             });
         }
         let (c, k) = (meta.channels as u64, meta.kernel as u64);
-        let features = if meta.positions { POSITION_FEATURES } else { FEATURES } as u64;
+        let features = Self::config(&meta).features() as u64;
         let at_least = meta.groups.len() as u64 * (2 * features * c * k + 2 * c * c * k);
         super::weights::check_holds(bin_name, at_least, bin.len())?;
         let model = super::weights::load_into(Self::config(&meta).init(device), bin_name, meta_name, bin)?;
