@@ -184,12 +184,16 @@ fn broken_and_mismatched_weights_say_what_is_wrong() {
     }
 }
 
-/// The shipped critic, and the positions reader of another family, reproduce the held-out
+/// The shipped critic, and the positions readers of another family, reproduce the held-out
 /// accuracy their files record, read the phases far above chance, and are not the evaluation's
 /// recognizer (another architecture and seed).
 #[test]
 fn the_critic_reads_held_out_phases_as_its_file_says() {
-    for (name, positions) in [("weights/critic", false), ("weights/reader-31", true)] {
+    for (name, positions) in [
+        ("weights/critic", false),
+        ("weights/reader-31", true),
+        ("weights/reader-33", true),
+    ] {
         reads_held_out_phases_as_its_file_says(name, positions);
     }
 }
