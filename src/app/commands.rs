@@ -74,7 +74,7 @@ impl FallgenApp {
                             let e = report(&e);
                             log::warn!("{e}");
                             self.notices.push(format!(
-                                "The critic could not be loaded, so the page cannot say how each phase reads: {e}."
+                                "The reader could not be loaded, so the page cannot say how each phase reads: {e}."
                             ));
                         }
                     }

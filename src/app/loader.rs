@@ -11,7 +11,7 @@ use wasm_bindgen_futures::JsFuture;
 use crate::dataset::{DatasetError, Manifest, TrialEntry};
 use crate::motion::body::{Body, BodyKind};
 use crate::motion::formats::Opened;
-use crate::vae::weights::{APP_MODEL, CRITIC};
+use crate::vae::weights::{APP_MODEL, READER};
 
 /// What can go wrong loading: the request, or what came back. The page shows it with its
 /// causes (`crate::error::report`).
@@ -229,7 +229,7 @@ async fn fetch_model<T>(fetch: PairFetch, read: ReadPair<T>) -> Result<T, LoadEr
 /// wait for it.
 pub fn load_weights(inbox: Inbox, wake: Wake) -> PendingCritic {
     let model = PairFetch::start(APP_MODEL);
-    let critic = PendingCritic(PairFetch::start(CRITIC));
+    let critic = PendingCritic(PairFetch::start(READER));
     wasm_bindgen_futures::spawn_local(async move {
         read_model(model, &inbox, &wake).await;
     });
@@ -240,7 +240,7 @@ pub fn load_weights(inbox: Inbox, wake: Wake) -> PendingCritic {
 /// app's critic slot is only filled over a model).
 pub fn load_weights_then_critic(inbox: Inbox, wake: Wake) {
     let model = PairFetch::start(APP_MODEL);
-    let critic = PendingCritic(PairFetch::start(CRITIC));
+    let critic = PendingCritic(PairFetch::start(READER));
     wasm_bindgen_futures::spawn_local(async move {
         if read_model(model, &inbox, &wake).await {
             critic.read(inbox, wake);

@@ -192,7 +192,7 @@ fn show(ui: &mut Ui, panel: ScorePanel<'_>) -> Asked {
     asked
 }
 
-/// "reads as asked", or what the critic reads instead, for one phase.
+/// "reads as asked", or what the reader reads instead, for one phase.
 fn reading_line(ui: &mut Ui, phase: &crate::score::ontology::Phase, r: &crate::vae::inference::PhaseReading) {
     let misread: Vec<String> = r
         .asked
@@ -216,8 +216,9 @@ fn reading_line(ui: &mut Ui, phase: &crate::score::ontology::Phase, r: &crate::v
             RichText::new(misread.join(", ")).small().color(egui::Color32::from_rgb(255, 190, 120))
         };
         ui.label(text).on_hover_text(
-            "what the critic (a small network trained on the dataset's phases) reads in this phase of the \
-             generated fall; the percentage is its confidence in the least sure of the asked words",
+            "what a small network trained on the dataset's phases, one the model never learnt from, reads \
+             in this phase of the generated fall from its joints' paths; the percentage is its confidence in \
+             the least sure of the asked words",
         );
     });
 }

@@ -289,7 +289,11 @@ impl Evaluation<'_> {
                 vec![(m.name.clone(), Draw::Prior { temperature: 1.0 }, reps, false)];
             if let Some((k, critic)) = m.best_of {
                 variants.push((
-                    format!("{}, best of {k} by the critic", m.name),
+                    format!(
+                        "{}, best of {k} by the {}",
+                        m.name,
+                        if critic.reads_positions() { "positions reader" } else { "critic" }
+                    ),
                     Draw::BestOf { k, critic },
                     // Half the repetitions: each costs k times the decoding.
                     (reps / 2).max(1),

@@ -82,17 +82,23 @@ impl CriticConfig {
     }
 }
 
+impl Critic {
+    /// A positions reader (`CriticConfig::positions`), not a critic over rotation rows.
+    pub fn reads_positions(&self) -> bool {
+        self.phases.first().is_some_and(PhaseCritic::reads_positions)
+    }
+}
+
 impl PhaseCritic {
+    /// The first convolution's input says which inputs this network reads.
+    fn reads_positions(&self) -> bool {
+        self.convs.first().is_some_and(|c| c.weight.val().dims()[1] == 2 * POSITION_FEATURES)
+    }
+
     /// Logits per attribute group ([B, values] each) for frames [B, T, F] with padding [B, T]
     /// (true = padding). Frames are as the decoders make them (relative to the initial pose).
     pub fn logits(&self, frames: Tensor<3>, pad: Tensor<2, Bool>) -> Vec<Tensor<2>> {
-        // The first convolution's input says which inputs this critic reads.
-        let frames = if self.convs.first().is_some_and(|c| c.weight.val().dims()[1] == 2 * POSITION_FEATURES)
-        {
-            positions_of(frames)
-        } else {
-            frames
-        };
+        let frames = if self.reads_positions() { positions_of(frames) } else { frames };
         let [b, t, f] = frames.dims();
         let device = frames.device();
         let valid = pad.bool_not().float().unsqueeze_dim::<3>(2);
@@ -146,9 +152,10 @@ impl PhaseCritic {
     }
 }
 
-/// World joint positions [B, T, 72] of feature rows [B, T, 150] on the reference skeleton. A
-/// padded (empty) row stays finite through the kinematics' normalisation, as the training's
-/// joint loss on padded batches relies on; `logits` zeroes it after.
+/// World joint positions [B, T, 72] of feature rows [B, T, 150] on the reference skeleton,
+/// natively by the tensors' kinematics the readers were trained on. A padded (empty) row stays
+/// finite through its normalisation, as the training's joint loss on padded batches relies on;
+/// `logits` zeroes it after.
 #[cfg(not(target_arch = "wasm32"))]
 fn positions_of(frames: Tensor<3>) -> Tensor<3> {
     let [b, t, _] = frames.dims();
@@ -156,10 +163,35 @@ fn positions_of(frames: Tensor<3>) -> Tensor<3> {
     super::kinematics::joint_positions(frames, &rest).reshape([b, t, POSITION_FEATURES])
 }
 
-/// The page never loads a positions reader (`CriticWeights::from_bytes` refuses one there).
+/// In the page, [`positions_on_cpu`]: the tensors' chain of small products costs the page's
+/// reading several milliseconds a fall, the CPU's a few microseconds.
 #[cfg(target_arch = "wasm32")]
 fn positions_of(frames: Tensor<3>) -> Tensor<3> {
-    frames
+    positions_on_cpu(frames)
+}
+
+/// [`positions_of`] by the app's own forward kinematics (`motion::kinematics::forward`, what
+/// poses the bodies), frame by frame: the same positions as the tensors' to float rounding
+/// (a test holds them within 0.1 mm). A row Gram-Schmidt cannot orthonormalise (padding) gets
+/// a rotation all the same, so it stays finite.
+pub fn positions_on_cpu(frames: Tensor<3>) -> Tensor<3> {
+    use crate::motion::skeleton::JOINT_COUNT;
+    let [b, t, f] = frames.dims();
+    let device = frames.device();
+    let values = frames.into_data().try_to_vec::<f32>().unwrap_or_default();
+    let rest = crate::motion::kinematics::RestSkeleton::reference();
+    let mut out = vec![0.0f32; b * t * POSITION_FEATURES];
+    if f == FEATURES && values.len() == b * t * f {
+        for (row, o) in values.chunks_exact(FEATURES).zip(out.chunks_exact_mut(POSITION_FEATURES)) {
+            let frame: super::data::Frame = std::array::from_fn(|r| std::array::from_fn(|c| row[r * 6 + c]));
+            let Some(pose) = super::data::decode(&[frame]).pop() else { continue };
+            let joints = crate::motion::kinematics::forward(&rest, &pose).positions;
+            for (j, p) in joints.iter().enumerate().take(JOINT_COUNT) {
+                o[j * 3..j * 3 + 3].copy_from_slice(&p.to_array());
+            }
+        }
+    }
+    Tensor::<3>::from_data(TensorData::new(out, [b, t, POSITION_FEATURES]), &device)
 }
 
 /// How the critic was trained, and how well it reads held-out trials.
@@ -214,12 +246,6 @@ impl CriticWeights {
                     "channels = {}, kernel = {}: they must be 1 to {MAX_CHANNELS} and 1 to {MAX_KERNEL}",
                     meta.channels, meta.kernel
                 ),
-            });
-        }
-        if meta.positions && cfg!(target_arch = "wasm32") {
-            return Err(super::VaeError::Settings {
-                file: meta_name.into(),
-                what: "a positions reader judges models natively; the page reads with the critic".into(),
             });
         }
         let (c, k) = (meta.channels as u64, meta.kernel as u64);
@@ -379,6 +405,30 @@ mod tests {
         for positions in [false, true] {
             reads_the_same_padded_as_alone(CriticConfig::new(vec![vec![3, 2]]).with_positions(positions));
         }
+    }
+
+    /// The page's positions (the CPU's kinematics) are the tensors' the readers trained on.
+    #[test]
+    fn the_pages_positions_are_the_tensors() {
+        let device = Device::flex();
+        let mut r = crate::rng::Rng::new(11);
+        let (b, t) = (3, 17);
+        let rows: Vec<f32> = (0..b * t * FEATURES).map(|_| r.gauss()).collect();
+        let x = || Tensor::<3>::from_data(TensorData::new(rows.clone(), [b, t, FEATURES]), &device);
+        let cpu: Vec<f32> = positions_on_cpu(x()).into_data().try_to_vec().unwrap();
+        let rest = crate::motion::kinematics::RestSkeleton::reference();
+        let tensors: Vec<f32> = super::super::kinematics::joint_positions(x(), &rest)
+            .reshape([b, t, POSITION_FEATURES])
+            .into_data()
+            .try_to_vec()
+            .unwrap();
+        assert_eq!(cpu.len(), b * t * POSITION_FEATURES);
+        let worst = cpu.iter().zip(&tensors).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+        assert!(worst < 1e-4, "the CPU's positions differ from the tensors' by {worst} m");
+        // An empty (padded) row stays finite.
+        let zero = Tensor::<3>::zeros([1, 2, FEATURES], &device);
+        let z: Vec<f32> = positions_on_cpu(zero).into_data().try_to_vec().unwrap();
+        assert!(z.iter().all(|v| v.is_finite()));
     }
 
     fn reads_the_same_padded_as_alone(config: CriticConfig) {

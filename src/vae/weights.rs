@@ -22,8 +22,15 @@ use crate::score::ontology::Ontology;
 /// *Choosing the page's model*).
 pub const APP_MODEL: &str = "weights/concat-critic-ensemble5-long-gate-onset";
 
-/// The critic that reads each generated phase, likewise.
+/// The first critic, the one every critic-trained model's label loss reads (`fallgen
+/// train-critic`'s default).
 pub const CRITIC: &str = "weights/critic";
+
+/// What reads each generated phase in the page and the CLI, and picks the best of several
+/// candidates, likewise: a positions reader (the critic's network over world joint
+/// positions), a network of another family than the critics no model trained against, so
+/// that its reading is not one a model learnt to show (README, *Does it read?*).
+pub const READER: &str = "weights/reader-31";
 
 /// The evaluation's recognizer.
 pub const RECOGNIZER: &str = "weights/recognizer";

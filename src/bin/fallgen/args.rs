@@ -57,11 +57,12 @@ pub struct Model {
     pub weights: PathBuf,
 }
 
-/// The critic's weights pair.
+/// The weights pair that reads each phase, as the page's does.
 #[derive(Args)]
 pub struct Critic {
-    /// The critic (`train-critic`): it reads each phase, and picks the best of candidates.
-    #[arg(long, default_value = fallgen::vae::weights::CRITIC)]
+    /// The reader (`train-critic`, by default the page's positions reader): it reads each
+    /// phase, and picks the best of candidates.
+    #[arg(long, default_value = fallgen::vae::weights::READER)]
     pub critic: PathBuf,
 }
 
