@@ -10,7 +10,7 @@ import { mkdir, mkdtemp, readFile, writeFile } from 'node:fs/promises';
 import os from 'node:os';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
-import { serve, launch, launchProfile, MODES, APP_MODEL, until as waitUntil } from './lib.mjs';
+import { serve, launch, launchProfile, MODES, APP_MODEL, READER, until as waitUntil } from './lib.mjs';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 const root = path.resolve(here, '..', '..');
@@ -101,6 +101,9 @@ for (const mode of ['webgl', 'webgpu']) {
       const at = await page.evaluate(() => Object.fromEntries(performance.getEntriesByType('mark').map((m) => [m.name, m.startTime])));
       for (const m of ['body-read', 'model-read']) assert.ok(at[`fallgen:${m}`] < at['fallgen:first-fall'], JSON.stringify(at));
       assert.ok(at['fallgen:critic-read'] >= at['fallgen:first-fall'], JSON.stringify(at));
+      // What reads the phases is the positions reader, not a critic the model trained against.
+      const fetched = await page.evaluate(() => performance.getEntriesByType('resource').map((e) => new URL(e.name).pathname));
+      assert.ok(fetched.includes(`/${READER}.bin`) && !fetched.includes('/weights/critic.bin'), fetched.join(' '));
       const b = await page.evaluate(() => fallgen.backend());
       // SwiftShader is a software adapter: the model runs on the CPU either way.
       assert.equal(b.inference, 'CPU (burn-flex)');

@@ -9,13 +9,19 @@ import { fileURLToPath } from 'node:url';
 import { PNG } from 'pngjs';
 import { chromium } from 'playwright-core';
 
-/** The page's model (`weights/NAME`), as `src/vae/weights.rs` defines it: one source of truth. */
-export const APP_MODEL = (() => {
+/** A path `src/vae/weights.rs` defines (`weights/NAME`): one source of truth. */
+const weightsConst = (name) => {
   const rs = readFileSync(path.join(path.dirname(fileURLToPath(import.meta.url)), '../../src/vae/weights.rs'), 'utf8');
-  const m = rs.match(/pub const APP_MODEL: &str = "([^"]+)";/);
-  if (!m) throw new Error('src/vae/weights.rs: no APP_MODEL');
+  const m = rs.match(new RegExp(`pub const ${name}: &str = "([^"]+)";`));
+  if (!m) throw new Error(`src/vae/weights.rs: no ${name}`);
   return m[1];
-})();
+};
+
+/** The page's model. */
+export const APP_MODEL = weightsConst('APP_MODEL');
+
+/** What the page reads each phase with: the positions reader. */
+export const READER = weightsConst('READER');
 
 const TYPES = {
   '.html': 'text/html; charset=utf-8', '.js': 'text/javascript', '.wasm': 'application/wasm',
