@@ -189,9 +189,12 @@ fn broken_and_mismatched_weights_say_what_is_wrong() {
 /// recognizer (another architecture and seed).
 #[test]
 fn the_critic_reads_held_out_phases_as_its_file_says() {
-    for (name, positions) in
-        [("weights/critic", false), ("weights/reader-31", true), ("weights/reader-33", true)]
-    {
+    for (name, positions) in [
+        ("weights/critic", false),
+        ("weights/reader-31", true),
+        ("weights/reader-33", true),
+        ("weights/reader-35", true),
+    ] {
         reads_held_out_phases_as_its_file_says(name, positions);
     }
 }
