@@ -12,7 +12,7 @@ use crate::vae::weights::{Weights, read_checkpoint, with_ext};
 
 /// The table's models: its row name, the weights' name, and whether it gets the diagnostic
 /// rows (temperature 0 and 0.5, reconstruction, best of k).
-pub const TABLE: [(&str, &str, bool); 14] = [
+pub const TABLE: [(&str, &str, bool); 15] = [
     ("ACTOR baseline", "baseline", false),
     ("Ours (addition)", "add", false),
     ("Ours (concatenation)", "concat", false),
@@ -47,9 +47,14 @@ pub const TABLE: [(&str, &str, bool); 14] = [
     // they chose nothing (docs/choosing-the-model.md).
     ("Ours (concatenation), five critics, stop gate (refused by the rule)", "concat-critic-ensemble5-long-gate", false),
     // It with an onset gate per body area on the impact (configs/concat-critic-ensemble5-long-gate-onset.toml;
-    // session 29): the rule's fourth version passed it on both seeds; the page's since session
-    // 30, so the diagnostic rows (temperatures, best of k, reconstruction) are its.
-    ("Ours (concatenation), five critics, stop and onset gates", "concat-critic-ensemble5-long-gate-onset", true),
+    // session 29): the rule's fourth version passed it on both seeds; the page's in sessions 30
+    // to 32, so its diagnostic rows in docs/eval.* are from its evaluation of session 31.
+    ("Ours (concatenation), five critics, stop and onset gates", "concat-critic-ensemble5-long-gate-onset", false),
+    // The 600-epoch three-critic model with the stop gate, the full band in the glitch decoder
+    // and the limit term on the fall phase (configs/concat-critic-ensemble-longer-gate-band-limit.toml; session 32): the rule's sixth
+    // version passed it on both seeds; the page's since session 32, so the diagnostic rows
+    // (temperatures, best of k, reconstruction) are its.
+    ("Ours (concatenation), three critics, 600 epochs, stop gate, glitch band, fall limits", "concat-critic-ensemble-longer-gate-band-limit", true),
 ];
 
 /// One model of the table with every seed found.
