@@ -55,6 +55,8 @@ fn settings(epochs: usize, checkpoint_every: usize) -> TrainSettings {
         feet_weight: 0.0,
         feet_phases: Vec::new(),
         floor_prior_weight: 0.0,
+        spectrum_prior_weight: 0.0,
+        spectrum_prior_phases: Vec::new(),
         checkpoint_every,
         seed: 5,
         augment: false,

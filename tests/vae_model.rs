@@ -62,6 +62,8 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         feet_weight: 1e-4,
         feet_phases: Vec::new(),
         floor_prior_weight: 0.01,
+        spectrum_prior_weight: 0.01,
+        spectrum_prior_phases: Vec::new(),
         checkpoint_every: 0,
         seed: 3,
         augment: false,
@@ -112,6 +114,12 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
     assert!(first.feet > 0.0 && first.feet.is_finite(), "feet term {}", first.feet);
     // Computed on the prior's falls (untrained, some go through the floor or none do).
     assert!(first.floor_prior >= 0.0 && first.floor_prior.is_finite(), "floor (prior) {}", first.floor_prior);
+    // An untrained decoder's draws move at other frequencies than the trials.
+    assert!(
+        first.spectrum_prior > 0.0 && first.spectrum_prior.is_finite(),
+        "spectrum (prior) {}",
+        first.spectrum_prior
+    );
     assert!(
         last.vertices < first.vertices && first.vertices > 0.0,
         "vertex loss {} -> {}",

@@ -253,6 +253,16 @@ pub struct TrainSettings {
     /// down, and before settling most generated falls go more than 2 cm below the floor.
     #[serde(default)]
     pub floor_prior_weight: f32,
+    /// Weight of the L1 between the magnitude spectra (over time) of the joints' velocities of
+    /// falls drawn from the prior and of the trials whose words and lengths they were drawn
+    /// with: the posterior path's spectrum term (`spectrum_weight`) teaches a tremor only from
+    /// a latent that holds it, and generation draws its latent from the prior, where a seed's
+    /// glitch may come out still. The spectrum ignores the phase, so no timing is asked for.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub spectrum_prior_weight: f32,
+    /// The phases (by name) whose decoders the prior's spectrum term trains; empty: every phase.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub spectrum_prior_phases: Vec<String>,
     /// Epochs between checkpoints (0: none).
     #[serde(default)]
     pub checkpoint_every: usize,
@@ -270,7 +280,11 @@ impl TrainSettings {
     pub fn check(&self) -> Result<(), String> {
         let o = crate::score::ontology::Ontology::falls();
         let names: Vec<&str> = o.phases.iter().map(|p| p.name.as_str()).collect();
-        for (key, list) in [("feet_phases", &self.feet_phases), ("limit_phases", &self.limit_phases)] {
+        for (key, list) in [
+            ("feet_phases", &self.feet_phases),
+            ("limit_phases", &self.limit_phases),
+            ("spectrum_prior_phases", &self.spectrum_prior_phases),
+        ] {
             if let Some(bad) = list.iter().find(|n| !names.contains(&n.as_str())) {
                 return Err(format!("{key}: no phase {bad:?} (the phases: {})", names.join(", ")));
             }
@@ -291,8 +305,16 @@ impl TrainSettings {
         if outside(&self.limit_phases) {
             s.limit_weight = 0.0;
         }
+        if outside(&self.spectrum_prior_phases) {
+            s.spectrum_prior_weight = 0.0;
+        }
         s
     }
+}
+
+/// A weight left out of a file: the term is off (files written before it existed read the same).
+fn is_zero(w: &f32) -> bool {
+    w.to_bits() == 0
 }
 
 fn default_vertex_stride() -> usize {
@@ -351,6 +373,8 @@ pub struct LogRow {
     pub feet: f32,
     #[serde(default)]
     pub floor_prior: f32,
+    #[serde(default)]
+    pub spectrum_prior: f32,
     pub steps_per_s: f32,
 }
 
@@ -411,5 +435,19 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("limit_phases") && e.contains("\"falls\""), "{e}");
+        let t = TrainFile::from_toml(
+            "a.toml",
+            &format!("{base}spectrum_prior_weight = 0.5\nspectrum_prior_phases = [\"glitch\"]\n"),
+        )
+        .unwrap();
+        let spectrum = |p| t.train.in_phase(Some(p)).spectrum_prior_weight;
+        assert_eq!((spectrum("impact"), spectrum("glitch"), spectrum("fall")), (0.0, 0.5, 0.0));
+        let e = TrainFile::from_toml("a.toml", &format!("{base}spectrum_prior_phases = [\"shake\"]\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("spectrum_prior_phases") && e.contains("\"shake\""), "{e}");
+        // Off, the term stays out of a model's settings as written, as before it existed.
+        let written = serde_json::to_string(&TrainFile::from_toml("a.toml", base).unwrap()).unwrap();
+        assert!(!written.contains("spectrum_prior"), "{written}");
     }
 }

@@ -71,6 +71,7 @@ pub struct Losses {
     pub ending_side: f32,
     pub feet: f32,
     pub floor_prior: f32,
+    pub spectrum_prior: f32,
 }
 
 /// What a phase's losses look at beyond the frames: the skin sample and the critic.
@@ -365,18 +366,24 @@ pub fn batch_loss(
     }
     // Forward kinematics once per sequence: the joints (on the reference skeleton) and the
     // skin (on the body) share the rotation chain.
-    let needs_chain = cfg.joint_weight > 0.0 || cfg.spectrum_weight > 0.0 || cfg.feet_weight > 0.0 || skin.is_some();
+    let spectrum_prior = cfg.spectrum_prior_weight > 0.0;
+    let needs_positions =
+        cfg.joint_weight > 0.0 || cfg.spectrum_weight > 0.0 || cfg.feet_weight > 0.0 || spectrum_prior;
+    let needs_chain = needs_positions || skin.is_some();
     let chains = needs_chain.then(|| {
         (super::kinematics::Chain::of(recon.clone()), super::kinematics::Chain::of(b.frames.clone()))
     });
     let (mut joints, mut spectrum, mut feet) = (0.0, 0.0, 0.0);
-    if let Some((got_chain, want_chain)) =
-        chains.as_ref().filter(|_| cfg.joint_weight > 0.0 || cfg.spectrum_weight > 0.0 || cfg.feet_weight > 0.0)
-    {
+    // The trials' joints, for the prior's spectrum term below.
+    let mut trial_joints = None;
+    if let Some((got_chain, want_chain)) = chains.as_ref().filter(|_| needs_positions) {
         // The body, not just its parameters: world joint positions of both sequences.
         let rest = crate::motion::kinematics::RestSkeleton::reference();
         let got = Tensor::stack::<4>(got_chain.positions(&rest), 2);
         let want = Tensor::stack::<4>(want_chain.positions(&rest), 2);
+        if spectrum_prior {
+            trial_joints = Some(want.clone());
+        }
         if cfg.joint_weight > 0.0 {
             let valid4 = valid.clone().unsqueeze_dim::<4>(3);
             let j = ((got.clone() - want.clone()).powi_scalar(2) * valid4.clone()).sum()
@@ -434,7 +441,8 @@ pub fn batch_loss(
     // Falls drawn from the prior, as generation draws them: what the label, limit and ending
     // terms look at.
     let [bb, d] = latent.mu.dims();
-    let sampled = (reads || cfg.limit_weight > 0.0 || ending.is_some() || cfg.floor_prior_weight > 0.0).then(|| {
+    let sampled = (reads || cfg.limit_weight > 0.0 || ending.is_some() || cfg.floor_prior_weight > 0.0 || spectrum_prior)
+        .then(|| {
         let eps: Vec<f32> = (0..bb * d).map(|_| rng.gauss()).collect();
         let z = Tensor::<2>::from_data(TensorData::new(eps, [bb, d]), &b.frames.device());
         drawing(&mut draws, || phase.decoder.decode(z, &b.labels, initial, b.pad.clone()))
@@ -444,8 +452,27 @@ pub fn batch_loss(
     // One rotation chain for all these terms.
     let chain = sampled
         .as_ref()
-        .filter(|_| cfg.limit_weight > 0.0 || ending.is_some() || cfg.floor_prior_weight > 0.0)
+        .filter(|_| cfg.limit_weight > 0.0 || ending.is_some() || cfg.floor_prior_weight > 0.0 || spectrum_prior)
         .map(|s| super::kinematics::Chain::of(s.clone()));
+    // Their joints on the reference skeleton, once, for the ending's speed and the spectrum.
+    let speed_ending = ending.is_some() && cfg.ending_weight > 0.0;
+    let prior_joints = chain
+        .as_ref()
+        .filter(|c| (speed_ending && c.local.dims()[1] > 1) || spectrum_prior)
+        .map(|c| Tensor::stack::<4>(c.positions(&crate::motion::kinematics::RestSkeleton::reference()), 2));
+    let mut spectrum_prior_loss = 0.0;
+    if let (Some(got), Some(want)) = (prior_joints.as_ref().filter(|_| spectrum_prior), trial_joints) {
+        let [bb, tt, _, _] = want.dims();
+        if tt > 2 {
+            // A fall drawn for a shake should tremble as the trial did, whenever it does.
+            let bases = dft_bases(bb, tt - 1, &want.device());
+            let sg = velocity_spectrum(got.clone(), valid2.clone(), &bases);
+            let sw = velocity_spectrum(want, valid2.clone(), &bases);
+            let sp = (sg - sw).abs().mean();
+            spectrum_prior_loss = sp.clone().into_scalar();
+            total = total + sp.mul_scalar(cfg.spectrum_prior_weight);
+        }
+    }
     // And one skinning of them, for the terms that look at the body's height: each frame's
     // pelvis and lowest vertex [B, T], on the skin's body.
     let lying = ending.is_some() && cfg.ending_low_weight > 0.0;
@@ -490,9 +517,7 @@ pub fn batch_loss(
             ending_side_loss = h.clone().into_scalar();
             total = total + h.mul_scalar(cfg.ending_side_weight);
         }
-        if cfg.ending_weight > 0.0 && chain.local.dims()[1] > 1 {
-            let rest = crate::motion::kinematics::RestSkeleton::reference();
-            let pos = Tensor::stack::<4>(chain.positions(&rest), 2);
+        if let Some(pos) = prior_joints.filter(|_| cfg.ending_weight > 0.0 && chain.local.dims()[1] > 1) {
             let s = ending_speed(pos, &b.lengths, e);
             ending_loss = s.clone().into_scalar();
             total = total + s.mul_scalar(cfg.ending_weight);
@@ -537,6 +562,7 @@ pub fn batch_loss(
         ending_side: ending_side_loss,
         feet,
         floor_prior,
+        spectrum_prior: spectrum_prior_loss,
         total,
     }
 }
@@ -593,6 +619,7 @@ struct Sums {
     ending_side: f32,
     feet: f32,
     floor_prior: f32,
+    spectrum_prior: f32,
     steps: usize,
 }
 
@@ -614,6 +641,7 @@ impl Sums {
             ending_side: l.ending_side,
             feet: l.feet,
             floor_prior: l.floor_prior,
+            spectrum_prior: l.spectrum_prior,
             steps: 1,
         });
     }
@@ -634,6 +662,7 @@ impl Sums {
         self.ending_side += o.ending_side;
         self.feet += o.feet;
         self.floor_prior += o.floor_prior;
+        self.spectrum_prior += o.spectrum_prior;
         self.steps += o.steps;
     }
 }
@@ -894,6 +923,7 @@ pub fn train(
                 ending_side: total.ending_side / k,
                 feet: total.feet / k,
                 floor_prior: total.floor_prior / k,
+                spectrum_prior: total.spectrum_prior / k,
                 steps_per_s: total.steps as f32 / start.elapsed().as_secs_f32().max(1e-6),
             };
             start = std::time::Instant::now();
