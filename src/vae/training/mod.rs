@@ -292,6 +292,12 @@ fn velocity_spectrum(pos: Tensor<4>, valid: Tensor<2>, bases: &(Tensor<3>, Tenso
     (re.powi_scalar(2) + im.powi_scalar(2)).add_scalar(1e-10).sqrt()
 }
 
+/// The mean L1 between the velocity spectrum of positions [B, T, 24, 3] and the trials' (with
+/// the DFT bases it was taken with).
+fn spectrum_distance(pos: Tensor<4>, valid: Tensor<2>, trials: &((Tensor<3>, Tensor<3>), Tensor<3>)) -> Tensor<1> {
+    (velocity_spectrum(pos, valid, &trials.0) - trials.1.clone()).abs().mean()
+}
+
 /// Where a step's dropout masks come from: Burn's one generator, shared by every thread, so
 /// each transformer call that draws holds [`DRAWS`] and first re-seeds it from the step's own
 /// stream (see [`train`]).
@@ -374,16 +380,13 @@ pub fn batch_loss(
         (super::kinematics::Chain::of(recon.clone()), super::kinematics::Chain::of(b.frames.clone()))
     });
     let (mut joints, mut spectrum, mut feet) = (0.0, 0.0, 0.0);
-    // The trials' joints, for the prior's spectrum term below.
-    let mut trial_joints = None;
+    // The trials' spectrum (and its bases), for the prior's spectrum term below.
+    let mut trial_spectrum = None;
     if let Some((got_chain, want_chain)) = chains.as_ref().filter(|_| needs_positions) {
         // The body, not just its parameters: world joint positions of both sequences.
         let rest = crate::motion::kinematics::RestSkeleton::reference();
         let got = Tensor::stack::<4>(got_chain.positions(&rest), 2);
         let want = Tensor::stack::<4>(want_chain.positions(&rest), 2);
-        if spectrum_prior {
-            trial_joints = Some(want.clone());
-        }
         if cfg.joint_weight > 0.0 {
             let valid4 = valid.clone().unsqueeze_dim::<4>(3);
             let j = ((got.clone() - want.clone()).powi_scalar(2) * valid4.clone()).sum()
@@ -397,17 +400,21 @@ pub fn batch_loss(
             total = total + f.mul_scalar(cfg.feet_weight);
         }
         let [bb, tt, _, _] = got.dims();
-        if cfg.spectrum_weight > 0.0 && tt > 2 {
+        // Once for both spectrum terms.
+        let trials = ((cfg.spectrum_weight > 0.0 || spectrum_prior) && tt > 2).then(|| {
+            let bases = dft_bases(bb, tt - 1, &got.device());
+            let of_trials = velocity_spectrum(want, valid2.clone(), &bases);
+            (bases, of_trials)
+        });
+        if let Some(trials) = trials.as_ref().filter(|_| cfg.spectrum_weight > 0.0) {
             // How much each joint moves at each frequency, whatever the timing: L2 alone is
             // best served by the mean of takes whose tremors and stings fall at different
             // times, which is no tremor and no sting.
-            let bases = dft_bases(bb, tt - 1, &got.device());
-            let sg = velocity_spectrum(got, valid2.clone(), &bases);
-            let sw = velocity_spectrum(want, valid2.clone(), &bases);
-            let sp = (sg - sw).abs().mean();
+            let sp = spectrum_distance(got, valid2.clone(), trials);
             spectrum = sp.clone().into_scalar();
             total = total + sp.mul_scalar(cfg.spectrum_weight);
         }
+        trial_spectrum = trials.filter(|_| spectrum_prior);
     }
     let (mut vertices, mut floor) = (0.0, 0.0);
     if let (Some(skin), Some((got_chain, want_chain)), true) =
@@ -461,17 +468,11 @@ pub fn batch_loss(
         .filter(|c| (speed_ending && c.local.dims()[1] > 1) || spectrum_prior)
         .map(|c| Tensor::stack::<4>(c.positions(&crate::motion::kinematics::RestSkeleton::reference()), 2));
     let mut spectrum_prior_loss = 0.0;
-    if let (Some(got), Some(want)) = (prior_joints.as_ref().filter(|_| spectrum_prior), trial_joints) {
-        let [bb, tt, _, _] = want.dims();
-        if tt > 2 {
-            // A fall drawn for a shake should tremble as the trial did, whenever it does.
-            let bases = dft_bases(bb, tt - 1, &want.device());
-            let sg = velocity_spectrum(got.clone(), valid2.clone(), &bases);
-            let sw = velocity_spectrum(want, valid2.clone(), &bases);
-            let sp = (sg - sw).abs().mean();
-            spectrum_prior_loss = sp.clone().into_scalar();
-            total = total + sp.mul_scalar(cfg.spectrum_prior_weight);
-        }
+    if let (Some(got), Some(trials)) = (prior_joints.as_ref().filter(|_| spectrum_prior), trial_spectrum.as_ref()) {
+        // A fall drawn for a shake should tremble as the trial did, whenever it does.
+        let sp = spectrum_distance(got.clone(), valid2.clone(), trials);
+        spectrum_prior_loss = sp.clone().into_scalar();
+        total = total + sp.mul_scalar(cfg.spectrum_prior_weight);
     }
     // And one skinning of them, for the terms that look at the body's height: each frame's
     // pelvis and lowest vertex [B, T], on the skin's body.
