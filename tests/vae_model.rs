@@ -63,6 +63,7 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         feet_phases: Vec::new(),
         floor_prior_weight: 0.01,
         spectrum_prior_weight: 0.01,
+        band_prior_weight: 0.01,
         spectrum_prior_phases: Vec::new(),
         checkpoint_every: 0,
         seed: 3,
@@ -120,6 +121,7 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         "spectrum (prior) {}",
         first.spectrum_prior
     );
+    assert!(first.band_prior > 0.0 && first.band_prior.is_finite(), "band (prior) {}", first.band_prior);
     assert!(
         last.vertices < first.vertices && first.vertices > 0.0,
         "vertex loss {} -> {}",

@@ -10,6 +10,10 @@ use crate::motion::kinematics::{JointTransforms, forward};
 use crate::motion::skeleton::{JOINT_COUNT, joint::*, within_limits};
 use crate::performer::ground::{Stance, foot_point};
 
+/// Where a shake's tremor begins: its signature asks for most of the glitch's motion energy
+/// above it (the performer's tremor is at 5-6 Hz, each joint a little off it).
+pub const SHAKE_BAND_HZ: f32 = 4.0;
+
 /// A measure, its value, and whether it passes.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Measure {
@@ -167,7 +171,7 @@ fn signatures(clip: &Clip, fks: &[JointTransforms], ph: f32, out: &mut Vec<Measu
                 out.push(m("freeze_speed", v, v < 0.01, "< 0.01 m/s mid-glitch"));
             }
             Some("shake") => {
-                let frac = high_band_fraction(clip, fks, a, b, 4.0);
+                let frac = high_band_fraction(clip, fks, a, b, SHAKE_BAND_HZ);
                 out.push(m("shake_above_4hz", frac, frac > 0.4, "> 0.4 of motion energy above 4 Hz"));
             }
             Some("stumble") => {

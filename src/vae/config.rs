@@ -260,7 +260,15 @@ pub struct TrainSettings {
     /// glitch may come out still. The spectrum ignores the phase, so no timing is asked for.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub spectrum_prior_weight: f32,
-    /// The phases (by name) whose decoders the prior's spectrum term trains; empty: every phase.
+    /// Weight of the L1 between the share of the joints' velocity energy above
+    /// `dataset::check::SHAKE_BAND_HZ` of each fall drawn from the prior and of the trial whose
+    /// words and length it was drawn with: one number a fall, so which frequency of the band a
+    /// tremor takes is free, where the spectrum term per frequency pulls each to the median
+    /// over takes, which for a tremor spread over 4-7 Hz is next to nothing.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub band_prior_weight: f32,
+    /// The phases (by name) whose decoders the prior's spectrum and band terms train; empty:
+    /// every phase.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub spectrum_prior_phases: Vec<String>,
     /// Epochs between checkpoints (0: none).
@@ -307,6 +315,7 @@ impl TrainSettings {
         }
         if outside(&self.spectrum_prior_phases) {
             s.spectrum_prior_weight = 0.0;
+            s.band_prior_weight = 0.0;
         }
         s
     }
@@ -375,6 +384,8 @@ pub struct LogRow {
     pub floor_prior: f32,
     #[serde(default)]
     pub spectrum_prior: f32,
+    #[serde(default)]
+    pub band_prior: f32,
     pub steps_per_s: f32,
 }
 
@@ -437,17 +448,21 @@ mod tests {
         assert!(e.contains("limit_phases") && e.contains("\"falls\""), "{e}");
         let t = TrainFile::from_toml(
             "a.toml",
-            &format!("{base}spectrum_prior_weight = 0.5\nspectrum_prior_phases = [\"glitch\"]\n"),
+            &format!(
+                "{base}spectrum_prior_weight = 0.5\nband_prior_weight = 0.3\nspectrum_prior_phases = [\"glitch\"]\n"
+            ),
         )
         .unwrap();
         let spectrum = |p| t.train.in_phase(Some(p)).spectrum_prior_weight;
         assert_eq!((spectrum("impact"), spectrum("glitch"), spectrum("fall")), (0.0, 0.5, 0.0));
+        let band = |p| t.train.in_phase(Some(p)).band_prior_weight;
+        assert_eq!((band("impact"), band("glitch"), band("fall")), (0.0, 0.3, 0.0));
         let e = TrainFile::from_toml("a.toml", &format!("{base}spectrum_prior_phases = [\"shake\"]\n"))
             .unwrap_err()
             .to_string();
         assert!(e.contains("spectrum_prior_phases") && e.contains("\"shake\""), "{e}");
         // Off, the term stays out of a model's settings as written, as before it existed.
         let written = serde_json::to_string(&TrainFile::from_toml("a.toml", base).unwrap()).unwrap();
-        assert!(!written.contains("spectrum_prior"), "{written}");
+        assert!(!written.contains("spectrum_prior") && !written.contains("band_prior"), "{written}");
     }
 }

@@ -72,6 +72,7 @@ pub struct Losses {
     pub feet: f32,
     pub floor_prior: f32,
     pub spectrum_prior: f32,
+    pub band_prior: f32,
 }
 
 /// What a phase's losses look at beyond the frames: the skin sample and the critic.
@@ -298,6 +299,18 @@ fn spectrum_distance(pos: Tensor<4>, valid: Tensor<2>, trials: &((Tensor<3>, Ten
     (velocity_spectrum(pos, valid, &trials.0) - trials.1.clone()).abs().mean()
 }
 
+/// Each sequence's share of the velocity energy of a spectrum [B, K, C] (taken over `len`
+/// frames at `fps`) above `hz`, the constant bin left out: [B].
+fn band_share(spectrum: Tensor<3>, len: usize, fps: f32, hz: f32) -> Tensor<1> {
+    let [b, k, _] = spectrum.dims();
+    let (hi, all): (Vec<f32>, Vec<f32>) =
+        (0..k).map(|f| (f32::from(u8::from(f as f32 * fps / len as f32 > hz)), f32::from(u8::from(f > 0)))).unzip();
+    let device = spectrum.device();
+    let energy = spectrum.powi_scalar(2).sum_dim(2).reshape([b, k]);
+    let band = |m: Vec<f32>| (energy.clone() * Tensor::<1>::from_floats(m.as_slice(), &device).unsqueeze_dim::<2>(0)).sum_dim(1);
+    (band(hi) / band(all).add_scalar(1e-8)).reshape([b])
+}
+
 /// Where a step's dropout masks come from: Burn's one generator, shared by every thread, so
 /// each transformer call that draws holds [`DRAWS`] and first re-seeds it from the step's own
 /// stream (see [`train`]).
@@ -372,7 +385,8 @@ pub fn batch_loss(
     }
     // Forward kinematics once per sequence: the joints (on the reference skeleton) and the
     // skin (on the body) share the rotation chain.
-    let spectrum_prior = cfg.spectrum_prior_weight > 0.0;
+    // Both terms on the prior's draws compare their spectrum with the trials'.
+    let spectrum_prior = cfg.spectrum_prior_weight > 0.0 || cfg.band_prior_weight > 0.0;
     let needs_positions =
         cfg.joint_weight > 0.0 || cfg.spectrum_weight > 0.0 || cfg.feet_weight > 0.0 || spectrum_prior;
     let needs_chain = needs_positions || skin.is_some();
@@ -467,12 +481,24 @@ pub fn batch_loss(
         .as_ref()
         .filter(|c| (speed_ending && c.local.dims()[1] > 1) || spectrum_prior)
         .map(|c| Tensor::stack::<4>(c.positions(&crate::motion::kinematics::RestSkeleton::reference()), 2));
-    let mut spectrum_prior_loss = 0.0;
+    let (mut spectrum_prior_loss, mut band_prior) = (0.0, 0.0);
     if let (Some(got), Some(trials)) = (prior_joints.as_ref().filter(|_| spectrum_prior), trial_spectrum.as_ref()) {
-        // A fall drawn for a shake should tremble as the trial did, whenever it does.
-        let sp = spectrum_distance(got.clone(), valid2.clone(), trials);
-        spectrum_prior_loss = sp.clone().into_scalar();
-        total = total + sp.mul_scalar(cfg.spectrum_prior_weight);
+        if cfg.spectrum_prior_weight > 0.0 {
+            // A fall drawn for a shake should tremble as the trial did, whenever it does.
+            let sp = spectrum_distance(got.clone(), valid2.clone(), trials);
+            spectrum_prior_loss = sp.clone().into_scalar();
+            total = total + sp.mul_scalar(cfg.spectrum_prior_weight);
+        }
+        if cfg.band_prior_weight > 0.0 {
+            // As much of its motion in the tremor's band as the trial had, at whichever
+            // frequencies of the band.
+            let len = got.dims()[1] - 1;
+            let hz = crate::dataset::check::SHAKE_BAND_HZ;
+            let drawn = band_share(velocity_spectrum(got.clone(), valid2.clone(), &trials.0), len, extras.fps, hz);
+            let bp = (drawn - band_share(trials.1.clone(), len, extras.fps, hz)).abs().mean();
+            band_prior = bp.clone().into_scalar();
+            total = total + bp.mul_scalar(cfg.band_prior_weight);
+        }
     }
     // And one skinning of them, for the terms that look at the body's height: each frame's
     // pelvis and lowest vertex [B, T], on the skin's body.
@@ -564,6 +590,7 @@ pub fn batch_loss(
         feet,
         floor_prior,
         spectrum_prior: spectrum_prior_loss,
+        band_prior,
         total,
     }
 }
@@ -621,6 +648,7 @@ struct Sums {
     feet: f32,
     floor_prior: f32,
     spectrum_prior: f32,
+    band_prior: f32,
     steps: usize,
 }
 
@@ -643,6 +671,7 @@ impl Sums {
             feet: l.feet,
             floor_prior: l.floor_prior,
             spectrum_prior: l.spectrum_prior,
+            band_prior: l.band_prior,
             steps: 1,
         });
     }
@@ -664,6 +693,7 @@ impl Sums {
         self.feet += o.feet;
         self.floor_prior += o.floor_prior;
         self.spectrum_prior += o.spectrum_prior;
+        self.band_prior += o.band_prior;
         self.steps += o.steps;
     }
 }
@@ -925,6 +955,7 @@ pub fn train(
                 feet: total.feet / k,
                 floor_prior: total.floor_prior / k,
                 spectrum_prior: total.spectrum_prior / k,
+                band_prior: total.band_prior / k,
                 steps_per_s: total.steps as f32 / start.elapsed().as_secs_f32().max(1e-6),
             };
             start = std::time::Instant::now();
@@ -1109,6 +1140,33 @@ mod tests {
         let shift: f32 = (a.clone() - b).abs().mean().into_scalar();
         let gone: f32 = (a - still).abs().mean().into_scalar();
         assert!(shift < 0.2 * gone, "timing moved the spectrum by {shift}, stillness by {gone}");
+    }
+
+    /// The band term's share: a joint trembling at 6 Hz (at 15 fps) has nearly all its motion
+    /// above 4 Hz, a sway at 1 Hz next to none, and a slow sway with a tremor on it between.
+    #[test]
+    fn the_band_share_reads_a_tremor_whatever_its_frequency_in_the_band() {
+        let device = Device::flex();
+        let (t, fps) = (61usize, 15.0f32);
+        let wave = |parts: &[(f32, f32)]| {
+            let mut v = vec![0.0f32; t * 72];
+            for i in 0..t {
+                let s = i as f32 / fps;
+                v[i * 72 + 3 * 20] =
+                    parts.iter().map(|&(hz, a)| (std::f32::consts::TAU * hz * s).sin() * a).sum::<f32>();
+            }
+            Tensor::<4>::from_data(TensorData::new(v, [1, t, 24, 3]), &device)
+        };
+        let valid = Tensor::<2>::ones([1, t], &device);
+        let bases = dft_bases(1, t - 1, &device);
+        let share = |parts: &[(f32, f32)]| -> f32 {
+            band_share(velocity_spectrum(wave(parts), valid.clone(), &bases), t - 1, fps, 4.0).into_scalar()
+        };
+        let (tremor, other, sway) = (share(&[(6.0, 0.02)]), share(&[(5.0, 0.02)]), share(&[(1.0, 0.1)]));
+        assert!(tremor > 0.9 && other > 0.9, "a tremor at 6 Hz: {tremor}, at 5 Hz: {other}");
+        assert!(sway < 0.1, "a sway at 1 Hz: {sway}");
+        let both = share(&[(1.0, 0.1), (6.0, 0.02)]);
+        assert!(both > sway + 0.1 && both < tremor - 0.1, "a sway with a tremor: {both}");
     }
 
     /// The prior's floor term: the centimetre under the floor is free, deeper is linear, and
