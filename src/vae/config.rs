@@ -260,11 +260,12 @@ pub struct TrainSettings {
     /// glitch may come out still. The spectrum ignores the phase, so no timing is asked for.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub spectrum_prior_weight: f32,
-    /// Weight of the L1 between the share of the joints' velocity energy above
-    /// `dataset::check::SHAKE_BAND_HZ` of each fall drawn from the prior and of the trial whose
-    /// words and length it was drawn with: one number a fall, so which frequency of the band a
-    /// tremor takes is free, where the spectrum term per frequency pulls each to the median
-    /// over takes, which for a tremor spread over 4-7 Hz is next to nothing.
+    /// Weight of the L1 between the joints' velocity amplitude above
+    /// `dataset::check::SHAKE_BAND_HZ` (`training::band_amplitude`) of each fall drawn from the
+    /// prior and of the trial whose words and length it was drawn with: one number a fall, so
+    /// which frequency of the band a tremor takes is free, where the spectrum term per frequency
+    /// pulls each to the median over takes, which for a tremor spread over 4-7 Hz is next to
+    /// nothing.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub band_prior_weight: f32,
     /// The phases (by name) whose decoders the prior's spectrum and band terms train; empty:

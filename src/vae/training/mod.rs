@@ -299,16 +299,16 @@ fn spectrum_distance(pos: Tensor<4>, valid: Tensor<2>, trials: &((Tensor<3>, Ten
     (velocity_spectrum(pos, valid, &trials.0) - trials.1.clone()).abs().mean()
 }
 
-/// Each sequence's share of the velocity energy of a spectrum [B, K, C] (taken over `len`
-/// frames at `fps`) above `hz`, the constant bin left out: [B].
-fn band_share(spectrum: Tensor<3>, len: usize, fps: f32, hz: f32) -> Tensor<1> {
+/// Each sequence's velocity amplitude above `hz`: the root of the energy of a spectrum
+/// [B, K, C] (taken over `len` frames at `fps`) in the bins above it, summed over its
+/// channels: [B]. Not a share of the whole: a share is met by any jitter large enough, and
+/// session 34's candidate with it shook every word of the glitch (docs/choosing-the-model.md).
+fn band_amplitude(spectrum: Tensor<3>, len: usize, fps: f32, hz: f32) -> Tensor<1> {
     let [b, k, _] = spectrum.dims();
-    let (hi, all): (Vec<f32>, Vec<f32>) =
-        (0..k).map(|f| (f32::from(u8::from(f as f32 * fps / len as f32 > hz)), f32::from(u8::from(f > 0)))).unzip();
-    let device = spectrum.device();
+    let hi: Vec<f32> = (0..k).map(|f| f32::from(u8::from(f as f32 * fps / len as f32 > hz))).collect();
+    let hi = Tensor::<1>::from_floats(hi.as_slice(), &spectrum.device()).unsqueeze_dim::<2>(0);
     let energy = spectrum.powi_scalar(2).sum_dim(2).reshape([b, k]);
-    let band = |m: Vec<f32>| (energy.clone() * Tensor::<1>::from_floats(m.as_slice(), &device).unsqueeze_dim::<2>(0)).sum_dim(1);
-    (band(hi) / band(all).add_scalar(1e-8)).reshape([b])
+    (energy * hi).sum_dim(1).add_scalar(1e-8).sqrt().reshape([b])
 }
 
 /// Where a step's dropout masks come from: Burn's one generator, shared by every thread, so
@@ -490,12 +490,13 @@ pub fn batch_loss(
             total = total + sp.mul_scalar(cfg.spectrum_prior_weight);
         }
         if cfg.band_prior_weight > 0.0 {
-            // As much of its motion in the tremor's band as the trial had, at whichever
-            // frequencies of the band.
+            // As much motion in the tremor's band as the trial had, at whichever frequencies
+            // of the band, and no more.
             let len = got.dims()[1] - 1;
             let hz = crate::dataset::check::SHAKE_BAND_HZ;
-            let drawn = band_share(velocity_spectrum(got.clone(), valid2.clone(), &trials.0), len, extras.fps, hz);
-            let bp = (drawn - band_share(trials.1.clone(), len, extras.fps, hz)).abs().mean();
+            let drawn =
+                band_amplitude(velocity_spectrum(got.clone(), valid2.clone(), &trials.0), len, extras.fps, hz);
+            let bp = (drawn - band_amplitude(trials.1.clone(), len, extras.fps, hz)).abs().mean();
             band_prior = bp.clone().into_scalar();
             total = total + bp.mul_scalar(cfg.band_prior_weight);
         }
@@ -1142,10 +1143,11 @@ mod tests {
         assert!(shift < 0.2 * gone, "timing moved the spectrum by {shift}, stillness by {gone}");
     }
 
-    /// The band term's share: a joint trembling at 6 Hz (at 15 fps) has nearly all its motion
-    /// above 4 Hz, a sway at 1 Hz next to none, and a slow sway with a tremor on it between.
+    /// The band term's amplitude: a tremor reads the same at 5 Hz as at 6 Hz with the same
+    /// velocity, twice as large reads twice as much (a share of the whole would not), and a
+    /// slow sway adds next to nothing.
     #[test]
-    fn the_band_share_reads_a_tremor_whatever_its_frequency_in_the_band() {
+    fn the_band_amplitude_reads_a_tremor_whatever_its_frequency_in_the_band() {
         let device = Device::flex();
         let (t, fps) = (61usize, 15.0f32);
         let wave = |parts: &[(f32, f32)]| {
@@ -1159,14 +1161,17 @@ mod tests {
         };
         let valid = Tensor::<2>::ones([1, t], &device);
         let bases = dft_bases(1, t - 1, &device);
-        let share = |parts: &[(f32, f32)]| -> f32 {
-            band_share(velocity_spectrum(wave(parts), valid.clone(), &bases), t - 1, fps, 4.0).into_scalar()
+        let amp = |parts: &[(f32, f32)]| -> f32 {
+            band_amplitude(velocity_spectrum(wave(parts), valid.clone(), &bases), t - 1, fps, 4.0).into_scalar()
         };
-        let (tremor, other, sway) = (share(&[(6.0, 0.02)]), share(&[(5.0, 0.02)]), share(&[(1.0, 0.1)]));
-        assert!(tremor > 0.9 && other > 0.9, "a tremor at 6 Hz: {tremor}, at 5 Hz: {other}");
-        assert!(sway < 0.1, "a sway at 1 Hz: {sway}");
-        let both = share(&[(1.0, 0.1), (6.0, 0.02)]);
-        assert!(both > sway + 0.1 && both < tremor - 0.1, "a sway with a tremor: {both}");
+        let (six, five) = (amp(&[(6.0, 0.02)]), amp(&[(5.0, 0.024)]));
+        assert!((six - five).abs() < 0.15 * six, "a tremor at 6 Hz: {six}, at 5 Hz: {five}");
+        let twice = amp(&[(6.0, 0.04)]);
+        assert!((twice / six - 2.0).abs() < 0.2, "twice the tremor: {twice} against {six}");
+        let sway = amp(&[(1.0, 0.1)]);
+        assert!(sway < 0.1 * six, "a sway at 1 Hz: {sway}, the tremor {six}");
+        let both = amp(&[(1.0, 0.1), (6.0, 0.02)]);
+        assert!((both - six).abs() < 0.15 * six, "a sway with a tremor: {both}, the tremor alone {six}");
     }
 
     /// The prior's floor term: the centimetre under the floor is free, deeper is linear, and
