@@ -386,9 +386,9 @@ pub fn batch_loss(
     // Forward kinematics once per sequence: the joints (on the reference skeleton) and the
     // skin (on the body) share the rotation chain.
     // Both terms on the prior's draws compare their spectrum with the trials'.
-    let spectrum_prior = cfg.spectrum_prior_weight > 0.0 || cfg.band_prior_weight > 0.0;
+    let prior_spectra = cfg.spectrum_prior_weight > 0.0 || cfg.band_prior_weight > 0.0;
     let needs_positions =
-        cfg.joint_weight > 0.0 || cfg.spectrum_weight > 0.0 || cfg.feet_weight > 0.0 || spectrum_prior;
+        cfg.joint_weight > 0.0 || cfg.spectrum_weight > 0.0 || cfg.feet_weight > 0.0 || prior_spectra;
     let needs_chain = needs_positions || skin.is_some();
     let chains = needs_chain.then(|| {
         (super::kinematics::Chain::of(recon.clone()), super::kinematics::Chain::of(b.frames.clone()))
@@ -415,7 +415,7 @@ pub fn batch_loss(
         }
         let [bb, tt, _, _] = got.dims();
         // Once for both spectrum terms.
-        let trials = ((cfg.spectrum_weight > 0.0 || spectrum_prior) && tt > 2).then(|| {
+        let trials = ((cfg.spectrum_weight > 0.0 || prior_spectra) && tt > 2).then(|| {
             let bases = dft_bases(bb, tt - 1, &got.device());
             let of_trials = velocity_spectrum(want, valid2.clone(), &bases);
             (bases, of_trials)
@@ -428,7 +428,7 @@ pub fn batch_loss(
             spectrum = sp.clone().into_scalar();
             total = total + sp.mul_scalar(cfg.spectrum_weight);
         }
-        trial_spectrum = trials.filter(|_| spectrum_prior);
+        trial_spectrum = trials.filter(|_| prior_spectra);
     }
     let (mut vertices, mut floor) = (0.0, 0.0);
     if let (Some(skin), Some((got_chain, want_chain)), true) =
@@ -462,7 +462,7 @@ pub fn batch_loss(
     // Falls drawn from the prior, as generation draws them: what the label, limit and ending
     // terms look at.
     let [bb, d] = latent.mu.dims();
-    let sampled = (reads || cfg.limit_weight > 0.0 || ending.is_some() || cfg.floor_prior_weight > 0.0 || spectrum_prior)
+    let sampled = (reads || cfg.limit_weight > 0.0 || ending.is_some() || cfg.floor_prior_weight > 0.0 || prior_spectra)
         .then(|| {
         let eps: Vec<f32> = (0..bb * d).map(|_| rng.gauss()).collect();
         let z = Tensor::<2>::from_data(TensorData::new(eps, [bb, d]), &b.frames.device());
@@ -473,16 +473,16 @@ pub fn batch_loss(
     // One rotation chain for all these terms.
     let chain = sampled
         .as_ref()
-        .filter(|_| cfg.limit_weight > 0.0 || ending.is_some() || cfg.floor_prior_weight > 0.0 || spectrum_prior)
+        .filter(|_| cfg.limit_weight > 0.0 || ending.is_some() || cfg.floor_prior_weight > 0.0 || prior_spectra)
         .map(|s| super::kinematics::Chain::of(s.clone()));
     // Their joints on the reference skeleton, once, for the ending's speed and the spectrum.
     let speed_ending = ending.is_some() && cfg.ending_weight > 0.0;
     let prior_joints = chain
         .as_ref()
-        .filter(|c| (speed_ending && c.local.dims()[1] > 1) || spectrum_prior)
+        .filter(|c| (speed_ending && c.local.dims()[1] > 1) || prior_spectra)
         .map(|c| Tensor::stack::<4>(c.positions(&crate::motion::kinematics::RestSkeleton::reference()), 2));
     let (mut spectrum_prior_loss, mut band_prior) = (0.0, 0.0);
-    if let (Some(got), Some(trials)) = (prior_joints.as_ref().filter(|_| spectrum_prior), trial_spectrum.as_ref()) {
+    if let (Some(got), Some(trials)) = (prior_joints.as_ref().filter(|_| prior_spectra), trial_spectrum.as_ref()) {
         if cfg.spectrum_prior_weight > 0.0 {
             // A fall drawn for a shake should tremble as the trial did, whenever it does.
             let sp = spectrum_distance(got.clone(), valid2.clone(), trials);
