@@ -57,6 +57,7 @@ fn settings(epochs: usize, checkpoint_every: usize) -> TrainSettings {
         floor_prior_weight: 0.0,
         spectrum_prior_weight: 0.0,
         band_prior_weight: 0.0,
+        band_prior_floor: false,
         spectrum_prior_phases: Vec::new(),
         checkpoint_every,
         seed: 5,

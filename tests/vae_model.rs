@@ -64,6 +64,7 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         floor_prior_weight: 0.01,
         spectrum_prior_weight: 0.01,
         band_prior_weight: 0.01,
+        band_prior_floor: false,
         spectrum_prior_phases: Vec::new(),
         checkpoint_every: 0,
         seed: 3,

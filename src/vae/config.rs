@@ -268,6 +268,11 @@ pub struct TrainSettings {
     /// nothing.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub band_prior_weight: f32,
+    /// The band term asks only for the amplitude a draw lacks (`relu(trial - drawn)`), never
+    /// for less: as a two-sided L1 it taught the glitch that less motion of any kind lowers it
+    /// (docs/choosing-the-model.md, *A term on the tremor's band*).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub band_prior_floor: bool,
     /// The phases (by name) whose decoders the prior's spectrum and band terms train; empty:
     /// every phase.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]

@@ -311,6 +311,13 @@ fn band_amplitude(spectrum: Tensor<3>, len: usize, fps: f32, hz: f32) -> Tensor<
     (energy * hi).sum_dim(1).add_scalar(1e-8).sqrt().reshape([b])
 }
 
+/// The band term of drawn against wanted amplitudes [B]: their mean L1, or with `floor` the
+/// mean of only what the drawn lack.
+fn band_gap(drawn: Tensor<1>, wanted: Tensor<1>, floor: bool) -> Tensor<1> {
+    let gap = wanted - drawn;
+    if floor { gap.clamp_min(0.0).mean() } else { gap.abs().mean() }
+}
+
 /// Where a step's dropout masks come from: Burn's one generator, shared by every thread, so
 /// each transformer call that draws holds [`DRAWS`] and first re-seeds it from the step's own
 /// stream (see [`train`]).
@@ -496,7 +503,7 @@ pub fn batch_loss(
             let hz = crate::dataset::check::SHAKE_BAND_HZ;
             let drawn =
                 band_amplitude(velocity_spectrum(got.clone(), valid2.clone(), &trials.0), len, extras.fps, hz);
-            let bp = (drawn - band_amplitude(trials.1.clone(), len, extras.fps, hz)).abs().mean();
+            let bp = band_gap(drawn, band_amplitude(trials.1.clone(), len, extras.fps, hz), cfg.band_prior_floor);
             band_prior = bp.clone().into_scalar();
             total = total + bp.mul_scalar(cfg.band_prior_weight);
         }
@@ -1172,6 +1179,19 @@ mod tests {
         assert!(sway < 0.1 * six, "a sway at 1 Hz: {sway}, the tremor {six}");
         let both = amp(&[(1.0, 0.1), (6.0, 0.02)]);
         assert!((both - six).abs() < 0.15 * six, "a sway with a tremor: {both}, the tremor alone {six}");
+    }
+
+    /// The band term's floor asks nothing of a draw with more motion in the band than its
+    /// trial, and as much as the two-sided L1 of one with less.
+    #[test]
+    fn the_band_floor_asks_only_for_what_a_draw_lacks() {
+        let device = Device::flex();
+        let t = |v: &[f32]| Tensor::<1>::from_floats(v, &device);
+        let gap = |drawn: &[f32], wanted: &[f32], floor: bool| -> f32 { band_gap(t(drawn), t(wanted), floor).into_scalar() };
+        assert_eq!(gap(&[0.9, 0.5], &[0.3, 0.2], true), 0.0);
+        assert!((gap(&[0.9, 0.5], &[0.3, 0.2], false) - 0.45).abs() < 1e-6);
+        assert!((gap(&[0.1, 0.5], &[0.3, 0.2], true) - 0.1).abs() < 1e-6);
+        assert!((gap(&[0.1, 0.0], &[0.3, 0.2], true) - gap(&[0.1, 0.0], &[0.3, 0.2], false)).abs() < 1e-6);
     }
 
     /// The prior's floor term: the centimetre under the floor is free, deeper is linear, and
