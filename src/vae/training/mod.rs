@@ -293,10 +293,9 @@ fn velocity_spectrum(pos: Tensor<4>, valid: Tensor<2>, bases: &(Tensor<3>, Tenso
     (re.powi_scalar(2) + im.powi_scalar(2)).add_scalar(1e-10).sqrt()
 }
 
-/// The mean L1 between the velocity spectrum of positions [B, T, 24, 3] and the trials' (with
-/// the DFT bases it was taken with).
-fn spectrum_distance(pos: Tensor<4>, valid: Tensor<2>, trials: &((Tensor<3>, Tensor<3>), Tensor<3>)) -> Tensor<1> {
-    (velocity_spectrum(pos, valid, &trials.0) - trials.1.clone()).abs().mean()
+/// The mean L1 between a velocity spectrum and the trials'.
+fn spectrum_distance(spectrum: Tensor<3>, trials: &Tensor<3>) -> Tensor<1> {
+    (spectrum - trials.clone()).abs().mean()
 }
 
 /// Each sequence's velocity amplitude above `hz`: the root of the energy of a spectrum
@@ -431,7 +430,7 @@ pub fn batch_loss(
             // How much each joint moves at each frequency, whatever the timing: L2 alone is
             // best served by the mean of takes whose tremors and stings fall at different
             // times, which is no tremor and no sting.
-            let sp = spectrum_distance(got, valid2.clone(), trials);
+            let sp = spectrum_distance(velocity_spectrum(got, valid2.clone(), &trials.0), &trials.1);
             spectrum = sp.clone().into_scalar();
             total = total + sp.mul_scalar(cfg.spectrum_weight);
         }
@@ -490,9 +489,11 @@ pub fn batch_loss(
         .map(|c| Tensor::stack::<4>(c.positions(&crate::motion::kinematics::RestSkeleton::reference()), 2));
     let (mut spectrum_prior_loss, mut band_prior) = (0.0, 0.0);
     if let (Some(got), Some(trials)) = (prior_joints.as_ref().filter(|_| prior_spectra), trial_spectrum.as_ref()) {
+        // The draws' spectrum, once for both terms.
+        let drawn = velocity_spectrum(got.clone(), valid2.clone(), &trials.0);
         if cfg.spectrum_prior_weight > 0.0 {
             // A fall drawn for a shake should tremble as the trial did, whenever it does.
-            let sp = spectrum_distance(got.clone(), valid2.clone(), trials);
+            let sp = spectrum_distance(drawn.clone(), &trials.1);
             spectrum_prior_loss = sp.clone().into_scalar();
             total = total + sp.mul_scalar(cfg.spectrum_prior_weight);
         }
@@ -501,9 +502,11 @@ pub fn batch_loss(
             // of the band, and no more.
             let len = got.dims()[1] - 1;
             let hz = crate::dataset::check::SHAKE_BAND_HZ;
-            let drawn =
-                band_amplitude(velocity_spectrum(got.clone(), valid2.clone(), &trials.0), len, extras.fps, hz);
-            let bp = band_gap(drawn, band_amplitude(trials.1.clone(), len, extras.fps, hz), cfg.band_prior_floor);
+            let bp = band_gap(
+                band_amplitude(drawn, len, extras.fps, hz),
+                band_amplitude(trials.1.clone(), len, extras.fps, hz),
+                cfg.band_prior_floor,
+            );
             band_prior = bp.clone().into_scalar();
             total = total + bp.mul_scalar(cfg.band_prior_weight);
         }
