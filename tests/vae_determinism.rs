@@ -58,6 +58,7 @@ fn settings(epochs: usize, checkpoint_every: usize) -> TrainSettings {
         spectrum_prior_weight: 0.0,
         band_prior_weight: 0.0,
         band_prior_floor: false,
+        band_prior_per_joint: false,
         spectrum_prior_phases: Vec::new(),
         checkpoint_every,
         seed: 5,

@@ -65,6 +65,7 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         spectrum_prior_weight: 0.01,
         band_prior_weight: 0.01,
         band_prior_floor: false,
+        band_prior_per_joint: true,
         spectrum_prior_phases: Vec::new(),
         checkpoint_every: 0,
         seed: 3,

@@ -273,6 +273,12 @@ pub struct TrainSettings {
     /// (docs/choosing-the-model.md, *A term on the tremor's band*).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub band_prior_floor: bool,
+    /// The band term per joint: each joint's amplitude above the band's edge against the same
+    /// joint's in the trial, summed over joints. Over the whole body a draw's jitter in its legs
+    /// met the floor for a shake's missing arm and head tremor (session 34's floor candidate:
+    /// the term was 0 at 131 of 344 epochs).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub band_prior_per_joint: bool,
     /// The phases (by name) whose decoders the prior's spectrum and band terms train; empty:
     /// every phase.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]

@@ -299,22 +299,30 @@ fn spectrum_distance(spectrum: Tensor<3>, trials: &Tensor<3>) -> Tensor<1> {
 }
 
 /// Each sequence's velocity amplitude above `hz`: the root of the energy of a spectrum
-/// [B, K, C] (taken over `len` frames at `fps`) in the bins above it, summed over its
-/// channels: [B]. Not a share of the whole: a share is met by any jitter large enough, and
-/// session 34's candidate with it shook every word of the glitch (docs/choosing-the-model.md).
-fn band_amplitude(spectrum: Tensor<3>, len: usize, fps: f32, hz: f32) -> Tensor<1> {
-    let [b, k, _] = spectrum.dims();
+/// [B, K, 3J] (taken over `len` frames at `fps`) in the bins above it, over all its channels
+/// ([B, 1]) or, `per_joint`, over each joint's three ([B, J]). Not a share of the whole: a
+/// share is met by any jitter large enough, and session 34's candidate with it shook every word
+/// of the glitch (docs/choosing-the-model.md).
+fn band_amplitude(spectrum: Tensor<3>, len: usize, fps: f32, hz: f32, per_joint: bool) -> Tensor<2> {
+    let [b, k, c] = spectrum.dims();
     let hi: Vec<f32> = (0..k).map(|f| f32::from(u8::from(f as f32 * fps / len as f32 > hz))).collect();
-    let hi = Tensor::<1>::from_floats(hi.as_slice(), &spectrum.device()).unsqueeze_dim::<2>(0);
-    let energy = spectrum.powi_scalar(2).sum_dim(2).reshape([b, k]);
-    (energy * hi).sum_dim(1).add_scalar(1e-8).sqrt().reshape([b])
+    let hi = Tensor::<1>::from_floats(hi.as_slice(), &spectrum.device());
+    if per_joint {
+        let energy = spectrum.powi_scalar(2).reshape([b, k, c / 3, 3]).sum_dim(3).reshape([b, k, c / 3]);
+        let hi = hi.unsqueeze_dim::<2>(0).unsqueeze_dim::<3>(2);
+        (energy * hi).sum_dim(1).add_scalar(1e-8).sqrt().reshape([b, c / 3])
+    } else {
+        let energy = spectrum.powi_scalar(2).sum_dim(2).reshape([b, k]);
+        (energy * hi.unsqueeze_dim::<2>(0)).sum_dim(1).add_scalar(1e-8).sqrt()
+    }
 }
 
-/// The band term of drawn against wanted amplitudes [B]: their mean L1, or with `floor` the
-/// mean of only what the drawn lack.
-fn band_gap(drawn: Tensor<1>, wanted: Tensor<1>, floor: bool) -> Tensor<1> {
+/// The band term of drawn against wanted amplitudes [B, G]: per sequence the sum over its G
+/// groups of their L1, or with `floor` of only what the drawn lack; the mean over sequences.
+fn band_gap(drawn: Tensor<2>, wanted: Tensor<2>, floor: bool) -> Tensor<1> {
     let gap = wanted - drawn;
-    if floor { gap.clamp_min(0.0).mean() } else { gap.abs().mean() }
+    let gap = if floor { gap.clamp_min(0.0) } else { gap.abs() };
+    gap.sum_dim(1).mean()
 }
 
 /// Where a step's dropout masks come from: Burn's one generator, shared by every thread, so
@@ -503,8 +511,8 @@ pub fn batch_loss(
             let len = got.dims()[1] - 1;
             let hz = crate::dataset::check::SHAKE_BAND_HZ;
             let bp = band_gap(
-                band_amplitude(drawn, len, extras.fps, hz),
-                band_amplitude(trials.1.clone(), len, extras.fps, hz),
+                band_amplitude(drawn, len, extras.fps, hz, cfg.band_prior_per_joint),
+                band_amplitude(trials.1.clone(), len, extras.fps, hz, cfg.band_prior_per_joint),
                 cfg.band_prior_floor,
             );
             band_prior = bp.clone().into_scalar();
@@ -1172,7 +1180,7 @@ mod tests {
         let valid = Tensor::<2>::ones([1, t], &device);
         let bases = dft_bases(1, t - 1, &device);
         let amp = |parts: &[(f32, f32)]| -> f32 {
-            band_amplitude(velocity_spectrum(wave(parts), valid.clone(), &bases), t - 1, fps, 4.0).into_scalar()
+            band_amplitude(velocity_spectrum(wave(parts), valid.clone(), &bases), t - 1, fps, 4.0, false).into_scalar()
         };
         let (six, five) = (amp(&[(6.0, 0.02)]), amp(&[(5.0, 0.024)]));
         assert!((six - five).abs() < 0.15 * six, "a tremor at 6 Hz: {six}, at 5 Hz: {five}");
@@ -1184,17 +1192,50 @@ mod tests {
         assert!((both - six).abs() < 0.15 * six, "a sway with a tremor: {both}, the tremor alone {six}");
     }
 
+    /// Per joint, the band's amplitude is each joint's own: a tremor of one joint reads at
+    /// that joint alone, as over the whole body, and another joint's jitter does not meet a
+    /// floor that asks for it.
+    #[test]
+    fn the_band_amplitude_per_joint_keeps_each_joint_apart() {
+        let device = Device::flex();
+        let (t, fps) = (61usize, 15.0f32);
+        let tremor = |joint: usize, axis: usize| {
+            let mut v = vec![0.0f32; t * 72];
+            for i in 0..t {
+                v[i * 72 + 3 * joint + axis] = (std::f32::consts::TAU * 6.0 * i as f32 / fps).sin() * 0.02;
+            }
+            Tensor::<4>::from_data(TensorData::new(v, [1, t, 24, 3]), &device)
+        };
+        let valid = Tensor::<2>::ones([1, t], &device);
+        let bases = dft_bases(1, t - 1, &device);
+        let amp = |pos, per_joint| band_amplitude(velocity_spectrum(pos, valid.clone(), &bases), t - 1, fps, 4.0, per_joint);
+        let (wrist, whole) = (amp(tremor(20, 1), true), amp(tremor(20, 1), false));
+        assert_eq!(wrist.dims(), [1, 24]);
+        let per: Vec<f32> = wrist.clone().into_data().try_to_vec::<f32>().unwrap();
+        let whole: f32 = whole.into_scalar();
+        assert!((per[20] - whole).abs() < 1e-3 * whole, "the wrist alone {} against the whole {whole}", per[20]);
+        assert!(per.iter().enumerate().all(|(j, &a)| j == 20 || a < 1e-3 * whole), "{per:?}");
+        let knee = amp(tremor(4, 1), true);
+        let asked: f32 = band_gap(knee.clone(), wrist.clone(), true).into_scalar();
+        assert!((asked - whole).abs() < 1e-2 * whole, "a knee's jitter for a wrist's tremor: {asked} asked, {whole} lacked");
+        let over_all: f32 = band_gap(amp(tremor(4, 1), false), amp(tremor(20, 1), false), true).into_scalar();
+        assert!(over_all < 1e-2 * whole, "over the whole body the knee meets it: {over_all}");
+    }
+
     /// The band term's floor asks nothing of a draw with more motion in the band than its
-    /// trial, and as much as the two-sided L1 of one with less.
+    /// trial, and as much as the two-sided L1 of one with less; per sequence it sums its groups.
     #[test]
     fn the_band_floor_asks_only_for_what_a_draw_lacks() {
         let device = Device::flex();
-        let t = |v: &[f32]| Tensor::<1>::from_floats(v, &device);
+        let t = |v: &[f32]| Tensor::<1>::from_floats(v, &device).unsqueeze_dim::<2>(1);
         let gap = |drawn: &[f32], wanted: &[f32], floor: bool| -> f32 { band_gap(t(drawn), t(wanted), floor).into_scalar() };
         assert_eq!(gap(&[0.9, 0.5], &[0.3, 0.2], true), 0.0);
         assert!((gap(&[0.9, 0.5], &[0.3, 0.2], false) - 0.45).abs() < 1e-6);
         assert!((gap(&[0.1, 0.5], &[0.3, 0.2], true) - 0.1).abs() < 1e-6);
         assert!((gap(&[0.1, 0.0], &[0.3, 0.2], true) - gap(&[0.1, 0.0], &[0.3, 0.2], false)).abs() < 1e-6);
+        let groups = |v: &[f32]| Tensor::<1>::from_floats(v, &device).reshape([2, 2]);
+        let summed: f32 = band_gap(groups(&[0.0, 0.1, 0.5, 0.5]), groups(&[0.2, 0.3, 0.2, 0.2]), true).into_scalar();
+        assert!((summed - 0.2).abs() < 1e-6, "two groups a sequence, (0.2 + 0.2 + 0 + 0) / 2: {summed}");
     }
 
     /// The prior's floor term: the centimetre under the floor is free, deeper is linear, and
