@@ -60,6 +60,7 @@ fn settings(epochs: usize, checkpoint_every: usize) -> TrainSettings {
         band_prior_floor: false,
         band_prior_per_joint: false,
         spectrum_prior_phases: Vec::new(),
+        exposure_epochs: Vec::new(),
         checkpoint_every,
         seed: 5,
         augment: false,
@@ -89,12 +90,14 @@ fn training_does_not_depend_on_the_thread_order() {
                 first_epoch: 0,
                 optimizers: Vec::new(),
                 workers: Some(workers),
+                until: None,
                 dropout: dropout > 0.0,
                 progress: &mut |_| {},
                 checkpoint: &mut |_, _, _| {},
             };
             let extras = Extras { skin: None, critics: &[], fps: 15.0, sides: None, phase_names: &[] };
-            let (model, log) = train(model, &phases, &settings, true, &device, &|_, _| None, extras, hooks);
+            let (model, log, _) =
+                train(model, &phases, &settings, true, &device, &|_, _| None, extras, hooks);
             // The weights, through what they generate (the saved bytes also hold Burn's random
             // parameter ids).
             let req: Vec<PhaseRequest> = phases
@@ -135,7 +138,7 @@ fn a_run_resumed_from_its_checkpoint_goes_on_as_if_never_stopped() {
         cfg.init(&device)
     };
     let mut checkpoints: Vec<(usize, Vec<u8>, Vec<u8>)> = Vec::new();
-    let (_, whole) = train(
+    let (_, whole, _) = train(
         fresh(),
         &phases,
         &settings,
@@ -147,6 +150,7 @@ fn a_run_resumed_from_its_checkpoint_goes_on_as_if_never_stopped() {
             first_epoch: 0,
             optimizers: Vec::new(),
             workers: None,
+            until: None,
             dropout: true,
             progress: &mut |_| {},
             checkpoint: &mut |m: &FallVae, epoch, states| {
@@ -165,6 +169,7 @@ fn a_run_resumed_from_its_checkpoint_goes_on_as_if_never_stopped() {
             first_epoch: *at,
             optimizers,
             workers: None,
+            until: None,
             dropout: true,
             progress: &mut |_| {},
             checkpoint: &mut |_, _, _| {},
@@ -197,6 +202,42 @@ fn a_run_resumed_from_its_checkpoint_goes_on_as_if_never_stopped() {
     );
 }
 
+/// A run stopped before an epoch (`Hooks::until`, as exposure stops one to draw its poses) and
+/// given back its model and optimisers goes on as the run that never stopped: the same losses.
+#[test]
+fn a_run_stopped_and_given_back_its_optimisers_goes_on_as_if_never_stopped() {
+    let o = Ontology::falls();
+    let phases = samples(&o, 4);
+    let mut cfg = tiny(&o);
+    cfg.model.dropout = 0.1;
+    let settings = settings(6, 0);
+    let _alone = ALONE.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    let device = Device::flex().autodiff();
+    let extras = || Extras { skin: None, critics: &[], fps: 15.0, sides: None, phase_names: &[] };
+    let rows = |log: &[fallgen::vae::config::LogRow]| {
+        log.iter().map(|r| (r.epoch, r.params, r.kl, r.limits)).collect::<Vec<_>>()
+    };
+    let run = |model, first_epoch, optimizers, until| {
+        let hooks = Hooks {
+            first_epoch,
+            optimizers,
+            workers: None,
+            until,
+            dropout: true,
+            progress: &mut |_| {},
+            checkpoint: &mut |_, _, _| {},
+        };
+        train(model, &phases, &settings, true, &device, &|_, _| None, extras(), hooks)
+    };
+    device.seed(1);
+    let (_, whole, _) = run(cfg.init(&device), 0, Vec::new(), None);
+    device.seed(1);
+    let (model, first, optimizers) = run(cfg.init(&device), 0, Vec::new(), Some(3));
+    assert_eq!(first.len(), 3, "stopped before epoch 3");
+    let (_, rest, _) = run(model, 3, optimizers, None);
+    assert_eq!(rows(&[first, rest].concat()), rows(&whole), "stopped and gone on: the same run");
+}
+
 /// The optimisers' file is checked before any length in it is trusted: cut short, changed, of
 /// another epoch or another model, it is an error with the file's name, never a panic.
 #[test]
@@ -227,6 +268,9 @@ fn a_damaged_optimisers_file_is_an_error() {
     assert!(refused(&long, 25, 77, 3).contains("past the end"));
 }
 
+/// A checkpoint's files (the drawn poses only where the run draws them).
+const CHECKPOINT_FILES: [&str; 5] = ["bin", "json", "csv", "adam", "exposure.json"];
+
 /// What a run tells its caller, kept for the test; at `keep`, the checkpoint's files copied
 /// aside, as a run killed just after it would have left them.
 struct Watch {
@@ -248,9 +292,11 @@ impl Sink for Watch {
     fn checkpoint(&mut self, epoch: usize, path: &Path, written: Result<(), &fallgen::vae::VaeError>) {
         written.expect("the checkpoint is written");
         if epoch == self.keep {
-            for ext in ["bin", "json", "csv", "adam"] {
-                std::fs::copy(with_ext(path, ext), self.aside.join(format!("ckpt.{ext}")))
-                    .expect("copied aside");
+            for ext in CHECKPOINT_FILES {
+                let from = with_ext(path, ext);
+                if ext != "exposure.json" || from.exists() {
+                    std::fs::copy(from, self.aside.join(format!("ckpt.{ext}"))).expect("copied aside");
+                }
             }
         }
     }
@@ -262,49 +308,19 @@ impl Sink for Watch {
 /// file damaged, it says so and goes on from the weights with fresh moments.
 #[test]
 fn a_killed_run_resumed_from_its_files_writes_the_uninterrupted_log() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let dir = std::env::temp_dir().join(format!("fallgen-resume-{}", std::process::id()));
     let aside = dir.join("aside");
     std::fs::create_dir_all(&aside).unwrap();
-    let config = dir.join("tiny.toml");
-    std::fs::write(
-        &config,
-        "[model]\ncombine = \"concat\"\nd_model = 16\nd_ff = 32\nheads = 2\nlayers = 1\ndropout = 0.1\n\
-         max_frames = 200\nfps = 15.0\nresidual = true\n\n[train]\nepochs = 3\nbatch = 64\n\
-         learning_rate = 0.003\nkl_weight = 0.01\ninitial_weight = 1.0\njoint_weight = 1.0\n\
-         limit_weight = 0.1\ncheckpoint_every = 1\nseed = 7\naugment = false\n",
-    )
-    .unwrap();
-    let bodies = fallgen::dataset::load_bodies(&root.join("data/bodies")).unwrap();
     let _alone = ALONE.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
-    let train_into = |out: &Path, resume: bool, watch: &mut Watch| {
-        let run = Run::new(
-            &config,
-            out,
-            false,
-            &root.join("data/dataset"),
-            &bodies,
-            None,
-            Device::flex().autodiff(),
-        )
-        .expect("the tiny config reads");
-        run.train(resume, watch).expect("the run trains");
-        // Every column but the last (the speed).
-        let log = std::fs::read_to_string(with_ext(out, "csv")).unwrap();
-        log.lines().map(|l| l.rsplit_once(',').map_or(l, |(a, _)| a).to_string()).collect::<Vec<_>>()
-    };
+    let train_into = tiny_run(&dir, "");
     let mut watch = Watch { keep: 1, aside: aside.clone(), resumed: None };
-    let whole = train_into(&dir.join("whole"), false, &mut watch);
+    let whole = train_into(&dir.join("whole"), false, &mut watch).expect("the run trains");
     assert_eq!(whole.len(), 4, "a header and three epochs: {whole:?}");
-    let put_back = |out: &Path| {
-        for ext in ["bin", "json", "csv", "adam"] {
-            std::fs::copy(aside.join(format!("ckpt.{ext}")), with_ext(out, &format!("ckpt.{ext}"))).unwrap();
-        }
-    };
+    let put_back = |out: &Path| put_back(&aside, out);
     let out = dir.join("killed");
     put_back(&out);
     let mut watch = Watch { keep: 0, aside: aside.clone(), resumed: None };
-    let resumed = train_into(&out, true, &mut watch);
+    let resumed = train_into(&out, true, &mut watch).expect("the run resumes");
     assert_eq!(watch.resumed, Some(Ok(())), "resumed with its optimisers");
     assert_eq!(resumed, whole, "the resumed run's log is the uninterrupted one's");
     assert!(!with_ext(&out, "ckpt.adam").exists(), "a finished run leaves no checkpoint");
@@ -316,10 +332,98 @@ fn a_killed_run_resumed_from_its_files_writes_the_uninterrupted_log() {
     let bytes = std::fs::read(&adam).unwrap();
     std::fs::write(&adam, &bytes[..bytes.len() / 2]).unwrap();
     let mut watch = Watch { keep: 0, aside: aside.clone(), resumed: None };
-    let fresh = train_into(&out, true, &mut watch);
+    let fresh = train_into(&out, true, &mut watch).expect("the run resumes");
     let said = watch.resumed.expect("the run says how it resumed").expect_err("not exactly");
     assert!(said.contains("ckpt.adam") && said.contains("hash"), "{said}");
     assert_eq!(fresh[..2], whole[..2], "the log up to the checkpoint is kept");
     assert_ne!(fresh[2..], whole[2..], "fresh moments: another run from there");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// Trains the tiny config (with `extra` lines in its `[train]`) through `training::run`, as
+/// `fallgen train` does, into `out`; the loss log without its speed column.
+fn tiny_run(dir: &Path, extra: &str) -> impl Fn(&Path, bool, &mut Watch) -> Result<Vec<String>, String> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let config = dir.join(format!("tiny-{}.toml", fnv1a(extra.as_bytes())));
+    std::fs::write(
+        &config,
+        format!(
+            "[model]\ncombine = \"concat\"\nd_model = 16\nd_ff = 32\nheads = 2\nlayers = 1\ndropout = 0.1\n\
+             max_frames = 200\nfps = 15.0\nresidual = true\n\n[train]\nepochs = 3\nbatch = 64\n\
+             learning_rate = 0.003\nkl_weight = 0.01\ninitial_weight = 1.0\njoint_weight = 1.0\n\
+             limit_weight = 0.1\ncheckpoint_every = 1\nseed = 7\naugment = false\n{extra}"
+        ),
+    )
+    .unwrap();
+    let bodies = fallgen::dataset::load_bodies(&root.join("data/bodies")).unwrap();
+    move |out: &Path, resume: bool, watch: &mut Watch| {
+        let run = Run::new(
+            &config,
+            out,
+            false,
+            &root.join("data/dataset"),
+            &bodies,
+            None,
+            Device::flex().autodiff(),
+        )
+        .expect("the tiny config reads");
+        run.train(resume, watch).map_err(|e| e.to_string())?;
+        // Every column but the last (the speed).
+        let log = std::fs::read_to_string(with_ext(out, "csv")).unwrap();
+        Ok(log.lines().map(|l| l.rsplit_once(',').map_or(l, |(a, _)| a).to_string()).collect())
+    }
+}
+
+/// The checkpoint's files copied aside by a [`Watch`], put back beside `out`.
+fn put_back(aside: &Path, out: &Path) {
+    for ext in CHECKPOINT_FILES {
+        let from = aside.join(format!("ckpt.{ext}"));
+        if from.exists() {
+            std::fs::copy(from, with_ext(out, &format!("ckpt.{ext}"))).unwrap();
+        }
+    }
+}
+
+/// With exposure (the prior's draws from the poses generation starts each phase from, drawn
+/// at epoch 1), the run is another run from then on (the limit term on the prior's draws sees
+/// other falls), and killed after epoch 2 and resumed, it goes on with the poses drawn at
+/// epoch 1, kept beside the checkpoint: the uninterrupted log to the last bit. With that file
+/// damaged, resuming stops with the file's name and nothing is written.
+#[test]
+fn an_exposed_run_resumed_from_its_files_writes_the_uninterrupted_log() {
+    let dir = std::env::temp_dir().join(format!("fallgen-exposure-{}", std::process::id()));
+    let aside = dir.join("aside");
+    std::fs::create_dir_all(&aside).unwrap();
+    let _alone = ALONE.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    let plain = tiny_run(&dir, "")(
+        &dir.join("plain"),
+        false,
+        &mut Watch { keep: 0, aside: aside.clone(), resumed: None },
+    )
+    .expect("the run trains");
+    let exposed = tiny_run(&dir, "exposure_epochs = [1]\n");
+    let mut watch = Watch { keep: 2, aside: aside.clone(), resumed: None };
+    let whole = exposed(&dir.join("whole"), false, &mut watch).expect("the run trains");
+    assert_eq!(whole[..2], plain[..2], "the same run up to the epoch the poses are drawn at");
+    assert_ne!(whole[2..], plain[2..], "then the prior's draws start elsewhere");
+    assert!(aside.join("ckpt.exposure.json").exists(), "the drawn poses are kept with the checkpoint");
+    let out = dir.join("killed");
+    put_back(&aside, &out);
+    let mut watch = Watch { keep: 0, aside: aside.clone(), resumed: None };
+    let resumed = exposed(&out, true, &mut watch).expect("the run resumes");
+    assert_eq!(resumed, whole, "the resumed run's log is the uninterrupted one's");
+    assert!(!with_ext(&out, "ckpt.exposure.json").exists(), "a finished run leaves no checkpoint");
+
+    let out = dir.join("damaged");
+    put_back(&aside, &out);
+    let poses = with_ext(&out, "ckpt.exposure.json");
+    let text = std::fs::read_to_string(&poses).unwrap();
+    for damaged in [&text[..text.len() / 2], "[[null]]", &text.replacen("0.", "1e99", 1)] {
+        std::fs::write(&poses, damaged).unwrap();
+        let e = exposed(&out, true, &mut Watch { keep: 0, aside: aside.clone(), resumed: None })
+            .expect_err("refused");
+        assert!(e.contains("ckpt.exposure.json"), "{e}");
+        assert!(!with_ext(&out, "csv").exists(), "nothing written: {e}");
+    }
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -67,6 +67,7 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         band_prior_floor: false,
         band_prior_per_joint: true,
         spectrum_prior_phases: Vec::new(),
+        exposure_epochs: Vec::new(),
         checkpoint_every: 0,
         seed: 3,
         augment: false,
@@ -79,11 +80,12 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         first_epoch: 0,
         optimizers: Vec::new(),
         workers: None,
+        until: None,
         dropout: false,
         progress: &mut |_| {},
         checkpoint: &mut |_, _, _| {},
     };
-    let (model, log) = train(
+    let (model, log, _) = train(
         model,
         &phases,
         &settings,

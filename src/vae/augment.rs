@@ -195,7 +195,8 @@ pub fn augment(
     if !plausible(body, capsules, &turned[1..], original_depth) {
         return None;
     }
-    Some(PhaseSample { initial: turned[0], frames: turned[1..].to_vec(), ..s.clone() })
+    let drawn_initial = s.drawn_initial.map(|d| yaw_rotate(&[d], angle)[0]);
+    Some(PhaseSample { initial: turned[0], frames: turned[1..].to_vec(), drawn_initial, ..s.clone() })
 }
 
 /// Augmentation for a split's training samples: each trial's body, the bodies' capsules, and

@@ -283,6 +283,16 @@ pub struct TrainSettings {
     /// every phase.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub spectrum_prior_phases: Vec<String>,
+    /// Exposure: at each of these epochs (strictly rising, each within the run) every training
+    /// trial's fall is drawn phase by phase from the model as it then is, as generation draws
+    /// it (from the start pose, at the trial's words and phase lengths, latents from the
+    /// prior), and until the next, the prior's draws of each phase after the first start from
+    /// the pose its previous phase ended in (`PhaseSample::drawn_initial`) instead of the
+    /// trial's: the label, limit, ending and floor terms then look at falls as the page chains
+    /// them. The posterior's path keeps the trial's pose (teacher forcing): its target starts
+    /// there. Empty: off.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub exposure_epochs: Vec<usize>,
     /// Epochs between checkpoints (0: none).
     #[serde(default)]
     pub checkpoint_every: usize,
@@ -308,6 +318,13 @@ impl TrainSettings {
             if let Some(bad) = list.iter().find(|n| !names.contains(&n.as_str())) {
                 return Err(format!("{key}: no phase {bad:?} (the phases: {})", names.join(", ")));
             }
+        }
+        let e = &self.exposure_epochs;
+        if e.windows(2).any(|w| w[0] >= w[1]) || e.iter().any(|&x| x == 0 || x >= self.epochs) {
+            return Err(format!(
+                "exposure_epochs {e:?}: need strictly rising epochs after the first and before the last ({})",
+                self.epochs
+            ));
         }
         Ok(())
     }
@@ -476,5 +493,21 @@ mod tests {
         // Off, the term stays out of a model's settings as written, as before it existed.
         let written = serde_json::to_string(&TrainFile::from_toml("a.toml", base).unwrap()).unwrap();
         assert!(!written.contains("spectrum_prior") && !written.contains("band_prior"), "{written}");
+        assert!(!written.contains("exposure"), "{written}");
+    }
+
+    /// Exposure's epochs rise strictly and fall inside the run: a pose drawn at epoch 0 would
+    /// be an untrained model's, and one at the last epoch or after is never used.
+    #[test]
+    fn exposure_epochs_lie_inside_the_run() {
+        let base = "[model]\ncombine = \"concat\"\nd_model = 16\nd_ff = 32\nheads = 2\nlayers = 1\ndropout = 0.0\n\
+                    max_frames = 200\n\n[train]\nepochs = 10\nbatch = 4\nlearning_rate = 0.001\n\
+                    kl_weight = 0.01\ninitial_weight = 1.0\nseed = 1\naugment = false\n";
+        let read = |e: &str| TrainFile::from_toml("a.toml", &format!("{base}exposure_epochs = {e}\n"));
+        assert_eq!(read("[3, 7]").unwrap().train.exposure_epochs, vec![3, 7]);
+        for bad in ["[0]", "[10]", "[7, 3]", "[3, 3]"] {
+            let e = read(bad).unwrap_err().to_string();
+            assert!(e.contains("a.toml") && e.contains("exposure_epochs"), "{bad}: {e}");
+        }
     }
 }

@@ -86,6 +86,11 @@ pub struct PhaseSample {
     /// the decoder starts from. The phase's frames and this pose are moved together so that
     /// this pose stands above the origin.
     pub initial: Frame,
+    /// The pose generation started this phase from for this trial, drawn phase by phase from
+    /// the model in training (`TrainSettings::exposure_epochs`), moved above the origin like
+    /// `initial`: the prior's draws start from it, the posterior's from `initial`. None: from
+    /// `initial` too.
+    pub drawn_initial: Option<Frame>,
 }
 
 /// Cuts a labelled clip into phase samples.
@@ -103,6 +108,7 @@ pub fn phase_samples(o: &Ontology, trial: &str, clip: &Clip, labels: &LabelSet) 
                 labels: labels.choices[p].clone(),
                 frames: relative_to(&frames[span.start..span.end], &initial),
                 initial: relative_to(&[initial], &initial)[0],
+                drawn_initial: None,
             })
         })
         .collect()
@@ -132,6 +138,7 @@ pub fn whole_sample(trial: &str, clip: &Clip, labels: &LabelSet) -> PhaseSample 
         phase: 0,
         labels: labels.choices.iter().flatten().copied().collect(),
         initial: frames[0],
+        drawn_initial: None,
         frames,
     }
 }

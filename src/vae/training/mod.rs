@@ -1,7 +1,8 @@
 //! Training: batches of phase samples (padded, masked), teacher forcing with the ground-truth
-//! initial pose, masked L2 on the parameters + KL + initial-pose continuity, Adam, on-the-fly
-//! augmentation, a log row per epoch.
+//! initial pose (the prior's draws, with exposure, from generation's), masked L2 on the
+//! parameters + KL + initial-pose continuity, Adam, on-the-fly augmentation, a log row per epoch.
 
+pub mod exposure;
 pub mod run;
 
 use burn::optim::{AdamConfig, GradientsParams};
@@ -18,6 +19,8 @@ pub struct Batch {
     pub pad: Tensor<2, Bool>,
     pub labels: Tensor<2, Int>,
     pub initial: Tensor<2>,
+    /// Where the prior's draws start: each sample's `drawn_initial`, else its `initial`.
+    pub drawn_initial: Tensor<2>,
     /// Each sample's frames before the padding.
     pub lengths: Vec<usize>,
 }
@@ -44,11 +47,14 @@ pub fn batch(samples: &[&PhaseSample], device: &Device) -> Batch {
     let g = samples[0].labels.len();
     let labels: Vec<i64> = samples.iter().flat_map(|s| s.labels.iter().map(|&v| v as i64)).collect();
     let initial: Vec<f32> = samples.iter().flat_map(|s| flat(&s.initial).collect::<Vec<_>>()).collect();
+    let drawn: Vec<f32> =
+        samples.iter().flat_map(|s| flat(s.drawn_initial.as_ref().unwrap_or(&s.initial)).collect::<Vec<_>>()).collect();
     Batch {
         frames: Tensor::from_data(TensorData::new(frames, [b, t, FEATURES]), device),
         pad: Tensor::from_data(TensorData::new(pad, [b, t]), device),
         labels: Tensor::from_data(TensorData::new(labels, [b, g]), device),
         initial: Tensor::from_data(TensorData::new(initial, [b, FEATURES]), device),
+        drawn_initial: Tensor::from_data(TensorData::new(drawn, [b, FEATURES]), device),
         lengths: samples.iter().map(|s| s.frames.len()).collect(),
     }
 }
@@ -372,7 +378,7 @@ pub fn batch_loss(
     let latent = drawing(&mut draws, || phase.encoder.encode(b.frames.clone(), b.pad.clone(), &b.labels));
     let z = reparameterise_with(&latent, rng);
     let initial = uses_initial.then(|| b.initial.clone());
-    let recon = drawing(&mut draws, || phase.decoder.decode(z, &b.labels, initial.clone(), b.pad.clone()));
+    let recon = drawing(&mut draws, || phase.decoder.decode(z, &b.labels, initial, b.pad.clone()));
     let valid2 = b.pad.clone().bool_not().float();
     let valid = valid2.clone().unsqueeze_dim::<3>(2);
     let params = ((recon.clone() - b.frames.clone()).powi_scalar(2) * valid.clone()).sum()
@@ -480,7 +486,9 @@ pub fn batch_loss(
         .then(|| {
         let eps: Vec<f32> = (0..bb * d).map(|_| rng.gauss()).collect();
         let z = Tensor::<2>::from_data(TensorData::new(eps, [bb, d]), &b.frames.device());
-        drawing(&mut draws, || phase.decoder.decode(z, &b.labels, initial, b.pad.clone()))
+        // From where generation starts the phase, once the run has drawn it (exposure).
+        let start = uses_initial.then(|| b.drawn_initial.clone());
+        drawing(&mut draws, || phase.decoder.decode(z, &b.labels, start, b.pad.clone()))
     });
     let (mut limits, mut ending_loss, mut ending_low, mut ending_side_loss) = (0.0, 0.0, 0.0, 0.0);
     let mut floor_prior = 0.0;
@@ -640,6 +648,10 @@ pub struct Hooks<'a> {
     pub dropout: bool,
     /// How many worker threads share the phases (at most one a phase); None: as many as cores.
     pub workers: Option<usize>,
+    /// The epoch to stop before (None: the run's last). The learning rate follows the whole
+    /// run's schedule, so a run stopped and given back its model and optimisers (the returned
+    /// ones) from there goes on as if it had not stopped.
+    pub until: Option<usize>,
     /// Sees each epoch's row.
     pub progress: &'a mut dyn FnMut(&LogRow),
     /// Called every `checkpoint_every` epochs with the model (off the autodiff device), the
@@ -761,8 +773,8 @@ impl<'a> PhaseRun<'a> {
         }
     }
 
-    fn finished(&self, cfg: &TrainSettings) -> bool {
-        self.epoch >= cfg.epochs
+    fn finished(&self, until: usize) -> bool {
+        self.epoch >= until
     }
 
     /// How far along the run is, in epochs (every phase runs the same ones): who runs next.
@@ -814,6 +826,8 @@ struct StepContext<'a> {
     augment: &'a (dyn Fn(&PhaseSample, &mut Rng) -> Option<PhaseSample> + Sync),
     uses_initial: bool,
     dropout: bool,
+    /// The epoch the workers stop before (`Hooks::until`).
+    until: usize,
 }
 
 /// Trains `model` on per-phase sample lists (`phases[p]` holds phase p's samples).
@@ -844,13 +858,14 @@ pub fn train(
     augment: &(dyn Fn(&PhaseSample, &mut Rng) -> Option<PhaseSample> + Sync),
     extras: Extras,
     hooks: Hooks,
-) -> (FallVae, Vec<LogRow>) {
+) -> (FallVae, Vec<LogRow>, Vec<burn::optim::ModuleOptimizer>) {
     let mut log = Vec::new();
-    let epochs = hooks.first_epoch..cfg.epochs;
+    let until = hooks.until.unwrap_or(cfg.epochs).min(cfg.epochs);
+    let epochs = hooks.first_epoch..until;
     device.seed(Rng::new(cfg.seed).fork("device").next_u64());
     let (tx, rx) = std::sync::mpsc::channel::<EpochReport>();
     let phase_count = model.phases.len();
-    let ctx = StepContext { cfg, device, augment, uses_initial, dropout: hooks.dropout };
+    let ctx = StepContext { cfg, device, augment, uses_initial, dropout: hooks.dropout, until };
     let mut optimizers = hooks.optimizers.into_iter();
     let runs: Vec<PhaseRun> = model
         .phases
@@ -897,7 +912,7 @@ pub fn train(
                                 let next = held
                                     .iter()
                                     .enumerate()
-                                    .filter_map(|(i, r)| r.as_ref().filter(|r| !r.finished(ctx.cfg)).map(|r| (i, r.progress(ctx.cfg))))
+                                    .filter_map(|(i, r)| r.as_ref().filter(|r| !r.finished(ctx.until)).map(|r| (i, r.progress(ctx.cfg))))
                                     .min_by(|a, b| a.1.total_cmp(&b.1));
                                 if let Some((i, _)) = next {
                                     break held[i].take().expect("a free slot holds its run");
@@ -990,13 +1005,16 @@ pub fn train(
             h.join().expect("a training worker panicked");
         }
     });
-    let trained = slots
+    let (trained, optimizers) = slots
         .into_inner()
         .unwrap_or_else(std::sync::PoisonError::into_inner)
         .into_iter()
-        .map(|r| r.and_then(|r| r.pair).expect("every phase's model is back when the workers are done"))
-        .collect();
-    (FallVae { phases: trained }, log)
+        .map(|r| {
+            let r = r.expect("every phase's run is back when the workers are done");
+            (r.pair.expect("and its model"), r.optim)
+        })
+        .unzip();
+    (FallVae { phases: trained }, log, optimizers)
 }
 
 /// Where one training step's time goes, in milliseconds, over `steps` steps of phase `p`:

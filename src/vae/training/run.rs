@@ -225,53 +225,84 @@ impl<'a> Run<'a> {
         let log = std::cell::RefCell::new(log);
         let sink = std::cell::RefCell::new(sink);
         let phase_names = self.phase_names();
-        let (model, _) = super::train(
-            model,
-            &self.split.train,
-            &self.file.train,
-            !self.baseline,
-            &self.device,
-            &augment,
-            Extras {
-                skin: Some(&skin),
-                critics: &critics,
-                fps: self.file.model.fps,
-                sides: super::EndSides::of(&self.meta.ontology),
-                phase_names: &phase_names,
-            },
-            Hooks {
-                first_epoch,
-                optimizers,
-                workers: None,
-                dropout: self.file.model.dropout > 0.0,
-                progress: &mut |row| {
-                    let done = (row.epoch - first_epoch).max(1) as f32;
-                    let seconds_left = started.elapsed().as_secs_f32() / done * (epochs - row.epoch) as f32;
-                    csv_row(&mut log.borrow_mut(), row);
-                    *last_row.borrow_mut() = Some(row.clone());
-                    sink.borrow_mut().epoch(row, &Progress { epochs, steps_per_epoch, seconds_left });
+        // Exposure splits the run at its epochs: the poses are drawn from the model there, and
+        // the run goes on with the same optimisers, as if it had not stopped.
+        let exposure = with_ext(&ckpt, "exposure.json");
+        let exposure_epochs = &self.file.train.exposure_epochs;
+        let mut drawn = None;
+        if first_epoch > 0 && exposure_epochs.iter().any(|&e| e <= first_epoch) {
+            drawn = Some(super::exposure::read(&exposure, &self.split.train)?);
+        }
+        let mut stops: Vec<usize> = exposure_epochs.iter().copied().filter(|&e| e > first_epoch).collect();
+        stops.push(epochs);
+        let mut from = first_epoch;
+        for until in stops {
+            let samples = drawn.as_ref().map(|d| super::exposure::apply(&self.split.train, d));
+            let (trained, _, optims) = super::train(
+                model,
+                samples.as_ref().unwrap_or(&self.split.train),
+                &self.file.train,
+                !self.baseline,
+                &self.device,
+                &augment,
+                Extras {
+                    skin: Some(&skin),
+                    critics: &critics,
+                    fps: self.file.model.fps,
+                    sides: super::EndSides::of(&self.meta.ontology),
+                    phase_names: &phase_names,
                 },
-                checkpoint: &mut |m, epoch, states| {
-                    let mut meta = self.meta.clone();
-                    meta.final_losses = last_row.borrow().clone();
-                    meta.training_seconds = seconds_before + started.elapsed().as_secs_f32();
-                    // The model first, then its optimisers' file, which names the model's bytes
-                    // by their hash: a run killed between the two leaves an optimisers' file
-                    // that resuming sets aside, never one that loads as if it were this one's.
-                    let written = weights::write_checkpoint(&meta, m, &ckpt)
-                        .and_then(|()| write_optimizers(&ckpt, epoch, &states))
-                        .and_then(|()| {
-                        // The csv writer keeps rows in its own buffer until flushed: the log
-                        // so far, not what happened to reach the Vec.
-                        let mut log = log.borrow_mut();
-                        log.flush().map_err(|e| error::IoError::new(&with_ext(&ckpt, "csv"), e))?;
-                        let bytes = log.get_ref().clone();
-                        Ok(error::write(&with_ext(&ckpt, "csv"), bytes)?)
-                    });
-                    sink.borrow_mut().checkpoint(epoch, &ckpt, written.as_ref().map(|_| ()));
+                Hooks {
+                    first_epoch: from,
+                    optimizers,
+                    workers: None,
+                    dropout: self.file.model.dropout > 0.0,
+                    until: Some(until),
+                    progress: &mut |row| {
+                        let done = (row.epoch - first_epoch).max(1) as f32;
+                        let seconds_left = started.elapsed().as_secs_f32() / done * (epochs - row.epoch) as f32;
+                        csv_row(&mut log.borrow_mut(), row);
+                        *last_row.borrow_mut() = Some(row.clone());
+                        sink.borrow_mut().epoch(row, &Progress { epochs, steps_per_epoch, seconds_left });
+                    },
+                    checkpoint: &mut |m, epoch, states| {
+                        let mut meta = self.meta.clone();
+                        meta.final_losses = last_row.borrow().clone();
+                        meta.training_seconds = seconds_before + started.elapsed().as_secs_f32();
+                        // The model first, then its optimisers' file, which names the model's bytes
+                        // by their hash: a run killed between the two leaves an optimisers' file
+                        // that resuming sets aside, never one that loads as if it were this one's.
+                        let written = weights::write_checkpoint(&meta, m, &ckpt)
+                            .and_then(|()| write_optimizers(&ckpt, epoch, &states))
+                            .and_then(|()| match &drawn {
+                                Some(d) => super::exposure::write(&exposure, d),
+                                None => Ok(()),
+                            })
+                            .and_then(|()| {
+                                // The csv writer keeps rows in its own buffer until flushed: the log
+                                // so far, not what happened to reach the Vec.
+                                let mut log = log.borrow_mut();
+                                log.flush().map_err(|e| error::IoError::new(&with_ext(&ckpt, "csv"), e))?;
+                                let bytes = log.get_ref().clone();
+                                Ok(error::write(&with_ext(&ckpt, "csv"), bytes)?)
+                            });
+                        sink.borrow_mut().checkpoint(epoch, &ckpt, written.as_ref().map(|_| ()));
+                    },
                 },
-            },
-        );
+            );
+            if until < epochs {
+                let decoders = trained.valid().to_device(&Device::flex()).decoders();
+                drawn = Some(super::exposure::draw(
+                    &decoders,
+                    &self.split.train,
+                    &self.meta.start_frame,
+                    self.file.train.seed,
+                    until,
+                    &Device::flex(),
+                ));
+            }
+            (model, optimizers, from) = (trained, optims, until);
+        }
         let model = model.valid().to_device(&Device::flex());
         let mut meta = self.meta;
         // A dataset of a few trials of one's own may hold none out: no number then, not 0 mm.
@@ -285,7 +316,7 @@ impl<'a> Run<'a> {
         weights::write_checkpoint(&meta, &model, &with_ext(&self.out, "vae"))?;
         let log = log.into_inner().into_inner().expect("writing to memory cannot fail");
         error::write(&with_ext(&self.out, "csv"), log)?;
-        for ext in ["ckpt.bin", "ckpt.json", "ckpt.csv", "ckpt.adam", "ckpt.adam.part"] {
+        for ext in ["ckpt.bin", "ckpt.json", "ckpt.csv", "ckpt.adam", "ckpt.adam.part", "ckpt.exposure.json"] {
             let _ = std::fs::remove_file(with_ext(&self.out, ext));
         }
         Ok(Trained { meta, out: self.out })

@@ -1,0 +1,85 @@
+//! Exposure: the poses generation starts each phase from, drawn for every training trial from
+//! the model in training (`TrainSettings::exposure_epochs`), and kept with a checkpoint.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use burn::prelude::*;
+
+use crate::error;
+use crate::vae::VaeError;
+use crate::vae::data::{Frame, PhaseSample, relative_to};
+use crate::vae::inference::{decode_phase_batch, place_phase};
+use crate::vae::model::FallDecoder;
+
+/// Each training trial's fall drawn as the page draws one: from `start`, phase by phase, at
+/// the trial's words and phase lengths, each phase's latent from the prior (seeded by `seed`,
+/// the epoch, the trial and the phase), each phase from where the last one ended. What each
+/// sample's prior draws then start from, in `phases`' order (`phases[p][i]`); a trial's
+/// phases after one it lacks keep their own pose (None).
+pub fn draw(
+    model: &FallDecoder,
+    phases: &[Vec<PhaseSample>],
+    start: &Frame,
+    seed: u64,
+    epoch: usize,
+    device: &Device,
+) -> Vec<Vec<Option<Frame>>> {
+    let mut out: Vec<Vec<Option<Frame>>> = phases.iter().map(|p| vec![None; p.len()]).collect();
+    let index: Vec<BTreeMap<&str, usize>> =
+        phases.iter().map(|p| p.iter().enumerate().map(|(i, s)| (s.trial.as_str(), i)).collect()).collect();
+    let Some(first) = phases.first() else { return out };
+    for trial in first.iter().map(|s| s.trial.as_str()) {
+        let mut initial = *start;
+        for (p, at) in index.iter().enumerate() {
+            let Some(&i) = at.get(trial) else { break };
+            let s = &phases[p][i];
+            out[p][i] = Some(relative_to(&[initial], &initial)[0]);
+            let draw = crate::rng::Rng::new(seed).fork(&format!("exposure {epoch} {trial} {p}")).next_u64();
+            let values = decode_phase_batch(model, p, &s.labels, s.frames.len(), &[(draw, initial)], 1.0, true, device)
+                .into_data()
+                .try_to_vec::<f32>()
+                .unwrap_or_default();
+            match place_phase(&values, &initial).last() {
+                Some(last) => initial = *last,
+                None => break,
+            }
+        }
+    }
+    out
+}
+
+/// The samples with their drawn poses (`drawn[p][i]` for `phases[p][i]`).
+pub fn apply(phases: &[Vec<PhaseSample>], drawn: &[Vec<Option<Frame>>]) -> Vec<Vec<PhaseSample>> {
+    phases
+        .iter()
+        .zip(drawn)
+        .map(|(p, d)| p.iter().zip(d).map(|(s, d)| PhaseSample { drawn_initial: *d, ..s.clone() }).collect())
+        .collect()
+}
+
+/// Writes the drawn poses beside a checkpoint: a run resumed from it goes on with them.
+pub fn write(path: &Path, drawn: &[Vec<Option<Frame>>]) -> Result<(), VaeError> {
+    let text = serde_json::to_vec(drawn).map_err(|e| VaeError::Settings {
+        file: path.display().to_string(),
+        what: format!("the drawn poses would not serialise ({e})"),
+    })?;
+    Ok(error::write(path, text)?)
+}
+
+/// Reads drawn poses written by [`write`], checked against the samples they are for: one
+/// list a phase, one pose (or none) a sample, every number finite.
+pub fn read(path: &Path, phases: &[Vec<PhaseSample>]) -> Result<Vec<Vec<Option<Frame>>>, VaeError> {
+    let bad = |what: String| VaeError::Settings { file: path.display().to_string(), what };
+    let drawn: Vec<Vec<Option<Frame>>> = serde_json::from_slice(&error::read(path)?)
+        .map_err(|e| bad(format!("not the drawn poses of a run ({e})")))?;
+    let want: Vec<usize> = phases.iter().map(Vec::len).collect();
+    let found: Vec<usize> = drawn.iter().map(Vec::len).collect();
+    if want != found {
+        return Err(bad(format!("poses for {found:?} samples a phase; this run has {want:?}")));
+    }
+    if drawn.iter().flatten().flatten().flatten().flatten().any(|x| !x.is_finite()) {
+        return Err(bad("a pose with a number that is not finite".into()));
+    }
+    Ok(drawn)
+}
