@@ -386,9 +386,10 @@ fn put_back(aside: &Path, out: &Path) {
 
 /// With exposure (the prior's draws from the poses generation starts each phase from, drawn
 /// at epoch 1), the run is another run from then on (the limit term on the prior's draws sees
-/// other falls), and killed after epoch 2 and resumed, it goes on with the poses drawn at
-/// epoch 1, kept beside the checkpoint: the uninterrupted log to the last bit. With that file
-/// damaged, resuming stops with the file's name and nothing is written.
+/// other falls). Killed after epoch 2 and resumed, it goes on with the poses drawn at epoch 1,
+/// kept beside the checkpoint; killed after epoch 1, it draws them from the checkpoint's model:
+/// either way the uninterrupted log to the last bit. With the kept poses damaged, resuming
+/// stops with the file's name and nothing is written.
 #[test]
 fn an_exposed_run_resumed_from_its_files_writes_the_uninterrupted_log() {
     let dir = std::env::temp_dir().join(format!("fallgen-exposure-{}", std::process::id()));
@@ -402,17 +403,27 @@ fn an_exposed_run_resumed_from_its_files_writes_the_uninterrupted_log() {
     )
     .expect("the run trains");
     let exposed = tiny_run(&dir, "exposure_epochs = [1]\n");
-    let mut watch = Watch { keep: 2, aside: aside.clone(), resumed: None };
-    let whole = exposed(&dir.join("whole"), false, &mut watch).expect("the run trains");
-    assert_eq!(whole[..2], plain[..2], "the same run up to the epoch the poses are drawn at");
-    assert_ne!(whole[2..], plain[2..], "then the prior's draws start elsewhere");
-    assert!(aside.join("ckpt.exposure.json").exists(), "the drawn poses are kept with the checkpoint");
-    let out = dir.join("killed");
-    put_back(&aside, &out);
-    let mut watch = Watch { keep: 0, aside: aside.clone(), resumed: None };
-    let resumed = exposed(&out, true, &mut watch).expect("the run resumes");
-    assert_eq!(resumed, whole, "the resumed run's log is the uninterrupted one's");
-    assert!(!with_ext(&out, "ckpt.exposure.json").exists(), "a finished run leaves no checkpoint");
+    for keep in [1, 2] {
+        let _ = std::fs::remove_file(aside.join("ckpt.exposure.json"));
+        let mut watch = Watch { keep, aside: aside.clone(), resumed: None };
+        let whole = exposed(&dir.join("whole"), false, &mut watch).expect("the run trains");
+        assert_eq!(whole[..2], plain[..2], "the same run up to the epoch the poses are drawn at");
+        assert_ne!(whole[2..], plain[2..], "then the prior's draws start elsewhere");
+        assert_eq!(
+            aside.join("ckpt.exposure.json").exists(),
+            keep == 2,
+            "the poses drawn before the checkpoint are kept with it"
+        );
+        let out = dir.join(format!("killed-{keep}"));
+        put_back(&aside, &out);
+        let mut watch = Watch { keep: 0, aside: aside.clone(), resumed: None };
+        let resumed = exposed(&out, true, &mut watch).expect("the run resumes");
+        assert_eq!(
+            resumed, whole,
+            "killed after epoch {keep}: the resumed run's log is the uninterrupted one's"
+        );
+        assert!(!with_ext(&out, "ckpt.exposure.json").exists(), "a finished run leaves no checkpoint");
+    }
 
     let out = dir.join("damaged");
     put_back(&aside, &out);

@@ -229,9 +229,24 @@ impl<'a> Run<'a> {
         // the run goes on with the same optimisers, as if it had not stopped.
         let exposure = with_ext(&ckpt, "exposure.json");
         let exposure_epochs = &self.file.train.exposure_epochs;
+        let draw = |model: &crate::vae::model::FallVae, epoch| {
+            super::exposure::draw(
+                &model.valid().to_device(&Device::flex()).decoders(),
+                &self.split.train,
+                &self.meta.start_frame,
+                self.file.train.seed,
+                epoch,
+                &Device::flex(),
+            )
+        };
+        // Resumed: the poses drawn before the checkpoint were kept beside it; those due at its
+        // epoch are drawn from it, as the run that did not stop drew them from the same model.
         let mut drawn = None;
-        if first_epoch > 0 && exposure_epochs.iter().any(|&e| e <= first_epoch) {
+        if exposure_epochs.iter().any(|&e| e < first_epoch) {
             drawn = Some(super::exposure::read(&exposure, &self.split.train)?);
+        }
+        if first_epoch > 0 && exposure_epochs.contains(&first_epoch) {
+            drawn = Some(draw(&model, first_epoch));
         }
         let mut stops: Vec<usize> = exposure_epochs.iter().copied().filter(|&e| e > first_epoch).collect();
         stops.push(epochs);
@@ -291,15 +306,7 @@ impl<'a> Run<'a> {
                 },
             );
             if until < epochs {
-                let decoders = trained.valid().to_device(&Device::flex()).decoders();
-                drawn = Some(super::exposure::draw(
-                    &decoders,
-                    &self.split.train,
-                    &self.meta.start_frame,
-                    self.file.train.seed,
-                    until,
-                    &Device::flex(),
-                ));
+                drawn = Some(draw(&trained, until));
             }
             (model, optimizers, from) = (trained, optims, until);
         }
