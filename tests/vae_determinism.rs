@@ -59,6 +59,7 @@ fn settings(epochs: usize, checkpoint_every: usize) -> TrainSettings {
         band_prior_weight: 0.0,
         band_prior_floor: false,
         band_prior_per_joint: false,
+        band_prior_windows: 0,
         spectrum_prior_phases: Vec::new(),
         exposure_epochs: Vec::new(),
         checkpoint_every,

@@ -66,6 +66,7 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         band_prior_weight: 0.01,
         band_prior_floor: false,
         band_prior_per_joint: true,
+        band_prior_windows: 2,
         spectrum_prior_phases: Vec::new(),
         exposure_epochs: Vec::new(),
         checkpoint_every: 0,

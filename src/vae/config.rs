@@ -279,6 +279,13 @@ pub struct TrainSettings {
     /// the term was 0 at 131 of 344 epochs).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub band_prior_per_joint: bool,
+    /// The band term window by window: the phase cut into this many equal stretches, the
+    /// band's amplitude taken in each and the gaps summed, so that the trial's tremor is asked
+    /// for all through the phase (0 or 1: over the whole phase). Over the whole phase one step
+    /// meets it (a spike's spectrum is flat): session 35's per-joint floor jumped into the
+    /// glitch's first frame.
+    #[serde(default, skip_serializing_if = "is_zero_count")]
+    pub band_prior_windows: usize,
     /// The phases (by name) whose decoders the prior's spectrum and band terms train; empty:
     /// every phase.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -348,6 +355,11 @@ impl TrainSettings {
         }
         s
     }
+}
+
+/// A count left out of a file: as before it existed.
+fn is_zero_count(n: &usize) -> bool {
+    *n == 0
 }
 
 /// A weight left out of a file: the term is off (files written before it existed read the same).

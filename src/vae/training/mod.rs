@@ -289,14 +289,38 @@ fn dft_bases(b: usize, t: usize, device: &Device) -> (Tensor<3>, Tensor<3>) {
 /// The magnitude spectrum over time of joint velocities: positions [B, T, 24, 3], valid
 /// [B, T] as floats; [B, K, 72].
 fn velocity_spectrum(pos: Tensor<4>, valid: Tensor<2>, bases: &(Tensor<3>, Tensor<3>)) -> Tensor<3> {
+    magnitude_spectrum(velocities(pos, valid), bases)
+}
+
+/// Joint velocities a frame, zero where either frame is padding: positions [B, T, 24, 3],
+/// valid [B, T]; [B, T - 1, 72].
+fn velocities(pos: Tensor<4>, valid: Tensor<2>) -> Tensor<3> {
     let [b, t, j, c] = pos.dims();
     let flat = pos.reshape([b, t, j * c]);
     let both = valid.clone().slice(s![.., 1..t]) * valid.slice(s![.., 0..t - 1]);
-    let vel = (flat.clone().slice(s![.., 1..t, ..]) - flat.slice(s![.., 0..t - 1, ..]))
-        * both.unsqueeze_dim::<3>(2);
-    let re = bases.0.clone().matmul(vel.clone());
-    let im = bases.1.clone().matmul(vel);
+    (flat.clone().slice(s![.., 1..t, ..]) - flat.slice(s![.., 0..t - 1, ..])) * both.unsqueeze_dim::<3>(2)
+}
+
+/// The magnitude over time of each channel's DFT: [B, T, C] on bases [B, K, T]; [B, K, C].
+fn magnitude_spectrum(x: Tensor<3>, bases: &(Tensor<3>, Tensor<3>)) -> Tensor<3> {
+    let re = bases.0.clone().matmul(x.clone());
+    let im = bases.1.clone().matmul(x);
     (re.powi_scalar(2) + im.powi_scalar(2)).add_scalar(1e-10).sqrt()
+}
+
+/// The band's amplitude (`band_amplitude`) in each of `windows` equal stretches of the
+/// velocities [B, T, C] (the last frames that do not fill one left out): [B, windows x G]. One
+/// step meets the band's amplitude over the whole phase (a spike's spectrum is flat: session
+/// 35's per-joint floor jumped into the glitch's first frame); in every window, only motion
+/// that goes on does.
+fn windowed_band_amplitude(vel: Tensor<3>, windows: usize, fps: f32, hz: f32, per_joint: bool) -> Tensor<2> {
+    let [b, t, c] = vel.dims();
+    let len = t / windows;
+    let cut = vel.slice(s![.., 0..windows * len, ..]).reshape([b * windows, len, c]);
+    let bases = dft_bases(b * windows, len, &cut.device());
+    let amp = band_amplitude(magnitude_spectrum(cut, &bases), len, fps, hz, per_joint);
+    let g = amp.dims()[1];
+    amp.reshape([b, windows * g])
 }
 
 /// The mean L1 between a velocity spectrum and the trials'.
@@ -416,6 +440,8 @@ pub fn batch_loss(
     let (mut joints, mut spectrum, mut feet) = (0.0, 0.0, 0.0);
     // The trials' spectrum (and its bases), for the prior's spectrum term below.
     let mut trial_spectrum = None;
+    // And the trials' velocities, for the band term taken window by window.
+    let mut trial_velocities = None;
     if let Some((got_chain, want_chain)) = chains.as_ref().filter(|_| needs_positions) {
         // The body, not just its parameters: world joint positions of both sequences.
         let rest = crate::motion::kinematics::RestSkeleton::reference();
@@ -434,6 +460,9 @@ pub fn batch_loss(
             total = total + f.mul_scalar(cfg.feet_weight);
         }
         let [bb, tt, _, _] = got.dims();
+        if cfg.band_prior_weight > 0.0 && cfg.band_prior_windows > 1 {
+            trial_velocities = Some(velocities(want.clone(), valid2.clone()));
+        }
         // Once for both spectrum terms.
         let trials = ((cfg.spectrum_weight > 0.0 || prior_spectra) && tt > 2).then(|| {
             let bases = dft_bases(bb, tt - 1, &got.device());
@@ -518,11 +547,20 @@ pub fn batch_loss(
             // of the band, and no more.
             let len = got.dims()[1] - 1;
             let hz = crate::dataset::check::SHAKE_BAND_HZ;
-            let bp = band_gap(
-                band_amplitude(drawn, len, extras.fps, hz, cfg.band_prior_per_joint),
-                band_amplitude(trials.1.clone(), len, extras.fps, hz, cfg.band_prior_per_joint),
-                cfg.band_prior_floor,
-            );
+            let (windows, per_joint) = (cfg.band_prior_windows, cfg.band_prior_per_joint);
+            // A window of at least 4 frames has a bin above the band's edge at 15 fps.
+            let windowed = trial_velocities.as_ref().filter(|_| windows > 1 && len / windows >= 4);
+            let (drawn, wanted) = match windowed {
+                Some(trial) => (
+                    windowed_band_amplitude(velocities(got.clone(), valid2.clone()), windows, extras.fps, hz, per_joint),
+                    windowed_band_amplitude(trial.clone(), windows, extras.fps, hz, per_joint),
+                ),
+                None => (
+                    band_amplitude(drawn, len, extras.fps, hz, per_joint),
+                    band_amplitude(trials.1.clone(), len, extras.fps, hz, per_joint),
+                ),
+            };
+            let bp = band_gap(drawn, wanted, cfg.band_prior_floor);
             band_prior = bp.clone().into_scalar();
             total = total + bp.mul_scalar(cfg.band_prior_weight);
         }
@@ -1238,6 +1276,37 @@ mod tests {
         assert!((asked - whole).abs() < 1e-2 * whole, "a knee's jitter for a wrist's tremor: {asked} asked, {whole} lacked");
         let over_all: f32 = band_gap(amp(tremor(4, 1), false), amp(tremor(20, 1), false), true).into_scalar();
         assert!(over_all < 1e-2 * whole, "over the whole body the knee meets it: {over_all}");
+    }
+
+    /// Window by window, one step does not stand for a tremor: a step at the phase's start
+    /// scaled to the tremor's band amplitude over the whole phase meets the whole-phase floor,
+    /// and leaves the windows after the first lacking all of theirs.
+    #[test]
+    fn the_band_floor_by_windows_asks_for_the_tremor_all_through() {
+        let device = Device::flex();
+        let (t, fps, joint) = (61usize, 15.0f32, 20usize);
+        let series = |f: &dyn Fn(usize) -> f32| {
+            let mut v = vec![0.0f32; t * 72];
+            for i in 0..t {
+                v[i * 72 + 3 * joint] = f(i);
+            }
+            Tensor::<4>::from_data(TensorData::new(v, [1, t, 24, 3]), &device)
+        };
+        let valid = Tensor::<2>::ones([1, t], &device);
+        let bases = dft_bases(1, t - 1, &device);
+        let whole = |pos: Tensor<4>| band_amplitude(velocity_spectrum(pos, valid.clone(), &bases), t - 1, fps, 4.0, true);
+        let by_windows = |pos: Tensor<4>| windowed_band_amplitude(velocities(pos, valid.clone()), 3, fps, 4.0, true);
+        let tremor = series(&|i| (std::f32::consts::TAU * 6.0 * i as f32 / fps).sin() * 0.02);
+        let unit: f32 = whole(series(&|i| f32::from(u8::from(i > 0)))).slice(s![.., joint..joint + 1]).into_scalar();
+        let wanted: f32 = whole(tremor.clone()).slice(s![.., joint..joint + 1]).into_scalar();
+        let step = series(&|i| if i > 0 { wanted / unit } else { 0.0 });
+        let over_phase: f32 = band_gap(whole(step.clone()), whole(tremor.clone()), true).into_scalar();
+        assert!(over_phase < 0.01 * wanted, "over the whole phase the step meets it: {over_phase} of {wanted}");
+        let asked: Vec<f32> = by_windows(tremor.clone()).into_data().try_to_vec::<f32>().unwrap();
+        assert_eq!(asked.len(), 3 * 24);
+        let later: f32 = asked[24 + joint] + asked[48 + joint];
+        let lacking: f32 = band_gap(by_windows(step), by_windows(tremor), true).into_scalar();
+        assert!(lacking > 0.9 * later && later > 0.0, "by windows the step lacks {lacking}, the later windows' tremor {later}");
     }
 
     /// The band term's floor asks nothing of a draw with more motion in the band than its
