@@ -389,8 +389,8 @@ fn put_back(aside: &Path, out: &Path) {
 /// at epoch 1), the run is another run from then on (the limit term on the prior's draws sees
 /// other falls). Killed after epoch 2 and resumed, it goes on with the poses drawn at epoch 1,
 /// kept beside the checkpoint; killed after epoch 1, it draws them from the checkpoint's model:
-/// either way the uninterrupted log to the last bit. With the kept poses damaged, resuming
-/// stops with the file's name and nothing is written.
+/// either way the uninterrupted log to the last bit. With the kept poses damaged or of another
+/// epoch, resuming stops with the file's name and nothing is written.
 #[test]
 fn an_exposed_run_resumed_from_its_files_writes_the_uninterrupted_log() {
     let dir = std::env::temp_dir().join(format!("fallgen-exposure-{}", std::process::id()));
@@ -430,7 +430,10 @@ fn an_exposed_run_resumed_from_its_files_writes_the_uninterrupted_log() {
     put_back(&aside, &out);
     let poses = with_ext(&out, "ckpt.exposure.json");
     let text = std::fs::read_to_string(&poses).unwrap();
-    for damaged in [&text[..text.len() / 2], "[[null]]", &text.replacen("0.", "1e99", 1)] {
+    let other_epoch = text.replacen("\"epoch\":1", "\"epoch\":2", 1);
+    assert_ne!(other_epoch, text, "the file names its epoch");
+    let few = text.replacen("[[", "[[null],[", 1);
+    for damaged in [&text[..text.len() / 2], &few, &text.replacen("0.", "1e99", 1), &other_epoch] {
         std::fs::write(&poses, damaged).unwrap();
         let e = exposed(&out, true, &mut Watch { keep: 0, aside: aside.clone(), resumed: None })
             .expect_err("refused");

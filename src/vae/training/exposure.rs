@@ -5,12 +5,20 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use burn::prelude::*;
+use serde::{Deserialize, Serialize};
 
 use crate::error;
 use crate::vae::VaeError;
 use crate::vae::data::{Frame, PhaseSample, relative_to};
 use crate::vae::inference::{decode_phase_batch, place_phase};
 use crate::vae::model::FallDecoder;
+
+/// The poses drawn at one epoch: `poses[p][i]` for the run's sample `i` of phase `p`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Drawn {
+    pub epoch: usize,
+    pub poses: Vec<Vec<Option<Frame>>>,
+}
 
 /// Each training trial's fall drawn as the page draws one: from `start`, phase by phase, at
 /// the trial's words and phase lengths, each phase's latent from the prior (seeded by `seed`,
@@ -24,11 +32,11 @@ pub fn draw(
     seed: u64,
     epoch: usize,
     device: &Device,
-) -> Vec<Vec<Option<Frame>>> {
+) -> Drawn {
     let mut out: Vec<Vec<Option<Frame>>> = phases.iter().map(|p| vec![None; p.len()]).collect();
     let index: Vec<BTreeMap<&str, usize>> =
         phases.iter().map(|p| p.iter().enumerate().map(|(i, s)| (s.trial.as_str(), i)).collect()).collect();
-    let Some(first) = phases.first() else { return out };
+    let Some(first) = phases.first() else { return Drawn { epoch, poses: out } };
     for trial in first.iter().map(|s| s.trial.as_str()) {
         let mut initial = *start;
         for (p, at) in index.iter().enumerate() {
@@ -46,20 +54,20 @@ pub fn draw(
             }
         }
     }
-    out
+    Drawn { epoch, poses: out }
 }
 
-/// The samples with their drawn poses (`drawn[p][i]` for `phases[p][i]`).
-pub fn apply(phases: &[Vec<PhaseSample>], drawn: &[Vec<Option<Frame>>]) -> Vec<Vec<PhaseSample>> {
+/// The samples with their drawn poses.
+pub fn apply(phases: &[Vec<PhaseSample>], drawn: &Drawn) -> Vec<Vec<PhaseSample>> {
     phases
         .iter()
-        .zip(drawn)
+        .zip(&drawn.poses)
         .map(|(p, d)| p.iter().zip(d).map(|(s, d)| PhaseSample { drawn_initial: *d, ..s.clone() }).collect())
         .collect()
 }
 
 /// Writes the drawn poses beside a checkpoint: a run resumed from it goes on with them.
-pub fn write(path: &Path, drawn: &[Vec<Option<Frame>>]) -> Result<(), VaeError> {
+pub fn write(path: &Path, drawn: &Drawn) -> Result<(), VaeError> {
     let text = serde_json::to_vec(drawn).map_err(|e| VaeError::Settings {
         file: path.display().to_string(),
         what: format!("the drawn poses would not serialise ({e})"),
@@ -67,18 +75,22 @@ pub fn write(path: &Path, drawn: &[Vec<Option<Frame>>]) -> Result<(), VaeError> 
     Ok(error::write(path, text)?)
 }
 
-/// Reads drawn poses written by [`write`], checked against the samples they are for: one
-/// list a phase, one pose (or none) a sample, every number finite.
-pub fn read(path: &Path, phases: &[Vec<PhaseSample>]) -> Result<Vec<Vec<Option<Frame>>>, VaeError> {
+/// Reads drawn poses written by [`write`], checked against the run they are for: drawn at
+/// `epoch` (a run killed between a checkpoint's files may leave an earlier epoch's), one list a
+/// phase, one pose (or none) a sample, every number finite.
+pub fn read(path: &Path, phases: &[Vec<PhaseSample>], epoch: usize) -> Result<Drawn, VaeError> {
     let bad = |what: String| VaeError::Settings { file: path.display().to_string(), what };
-    let drawn: Vec<Vec<Option<Frame>>> = serde_json::from_slice(&error::read(path)?)
+    let drawn: Drawn = serde_json::from_slice(&error::read(path)?)
         .map_err(|e| bad(format!("not the drawn poses of a run ({e})")))?;
+    if drawn.epoch != epoch {
+        return Err(bad(format!("poses drawn at epoch {}; the checkpoint goes on from those of epoch {epoch}", drawn.epoch)));
+    }
     let want: Vec<usize> = phases.iter().map(Vec::len).collect();
-    let found: Vec<usize> = drawn.iter().map(Vec::len).collect();
+    let found: Vec<usize> = drawn.poses.iter().map(Vec::len).collect();
     if want != found {
         return Err(bad(format!("poses for {found:?} samples a phase; this run has {want:?}")));
     }
-    if drawn.iter().flatten().flatten().flatten().flatten().any(|x| !x.is_finite()) {
+    if drawn.poses.iter().flatten().flatten().flatten().flatten().any(|x| !x.is_finite()) {
         return Err(bad("a pose with a number that is not finite".into()));
     }
     Ok(drawn)

@@ -242,8 +242,8 @@ impl<'a> Run<'a> {
         // Resumed: the poses drawn before the checkpoint were kept beside it; those due at its
         // epoch are drawn from it, as the run that did not stop drew them from the same model.
         let mut drawn = None;
-        if exposure_epochs.iter().any(|&e| e < first_epoch) {
-            drawn = Some(super::exposure::read(&exposure, &self.split.train)?);
+        if let Some(&last) = exposure_epochs.iter().filter(|&&e| e < first_epoch).max() {
+            drawn = Some(super::exposure::read(&exposure, &self.split.train, last)?);
         }
         if first_epoch > 0 && exposure_epochs.contains(&first_epoch) {
             drawn = Some(draw(&model, first_epoch));
