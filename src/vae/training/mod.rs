@@ -438,10 +438,9 @@ pub fn batch_loss(
         (super::kinematics::Chain::of(recon.clone()), super::kinematics::Chain::of(b.frames.clone()))
     });
     let (mut joints, mut spectrum, mut feet) = (0.0, 0.0, 0.0);
-    // The trials' spectrum (and its bases), for the prior's spectrum term below.
+    // The trials' spectrum (with its bases and the velocities it was taken of), for the
+    // prior's spectrum and band terms below.
     let mut trial_spectrum = None;
-    // And the trials' velocities, for the band term taken window by window.
-    let mut trial_velocities = None;
     if let Some((got_chain, want_chain)) = chains.as_ref().filter(|_| needs_positions) {
         // The body, not just its parameters: world joint positions of both sequences.
         let rest = crate::motion::kinematics::RestSkeleton::reference();
@@ -460,14 +459,12 @@ pub fn batch_loss(
             total = total + f.mul_scalar(cfg.feet_weight);
         }
         let [bb, tt, _, _] = got.dims();
-        if cfg.band_prior_weight > 0.0 && cfg.band_prior_windows > 1 {
-            trial_velocities = Some(velocities(want.clone(), valid2.clone()));
-        }
         // Once for both spectrum terms.
         let trials = ((cfg.spectrum_weight > 0.0 || prior_spectra) && tt > 2).then(|| {
             let bases = dft_bases(bb, tt - 1, &got.device());
-            let of_trials = velocity_spectrum(want, valid2.clone(), &bases);
-            (bases, of_trials)
+            let vel = velocities(want, valid2.clone());
+            let of_trials = magnitude_spectrum(vel.clone(), &bases);
+            (bases, of_trials, vel)
         });
         if let Some(trials) = trials.as_ref().filter(|_| cfg.spectrum_weight > 0.0) {
             // How much each joint moves at each frequency, whatever the timing: L2 alone is
@@ -534,9 +531,15 @@ pub fn batch_loss(
         .map(|c| Tensor::stack::<4>(c.positions(&crate::motion::kinematics::RestSkeleton::reference()), 2));
     let (mut spectrum_prior_loss, mut band_prior) = (0.0, 0.0);
     if let (Some(got), Some(trials)) = (prior_joints.as_ref().filter(|_| prior_spectra), trial_spectrum.as_ref()) {
-        // The draws' spectrum, once for both terms.
-        let drawn = velocity_spectrum(got.clone(), valid2.clone(), &trials.0);
-        if cfg.spectrum_prior_weight > 0.0 {
+        let len = got.dims()[1] - 1;
+        let windows = cfg.band_prior_windows;
+        // A window of at least 4 frames has a bin above the band's edge at 15 fps.
+        let windowed = cfg.band_prior_weight > 0.0 && windows > 1 && len / windows >= 4;
+        // The draws' velocities and, where a term reads it, their spectrum: once for both terms.
+        let drawn_vel = velocities(got.clone(), valid2.clone());
+        let needs_spectrum = cfg.spectrum_prior_weight > 0.0 || (cfg.band_prior_weight > 0.0 && !windowed);
+        let drawn = needs_spectrum.then(|| magnitude_spectrum(drawn_vel.clone(), &trials.0));
+        if let Some(drawn) = drawn.as_ref().filter(|_| cfg.spectrum_prior_weight > 0.0) {
             // A fall drawn for a shake should tremble as the trial did, whenever it does.
             let sp = spectrum_distance(drawn.clone(), &trials.1);
             spectrum_prior_loss = sp.clone().into_scalar();
@@ -545,19 +548,16 @@ pub fn batch_loss(
         if cfg.band_prior_weight > 0.0 {
             // As much motion in the tremor's band as the trial had, at whichever frequencies
             // of the band, and no more.
-            let len = got.dims()[1] - 1;
             let hz = crate::dataset::check::SHAKE_BAND_HZ;
-            let (windows, per_joint) = (cfg.band_prior_windows, cfg.band_prior_per_joint);
-            // A window of at least 4 frames has a bin above the band's edge at 15 fps.
-            let windowed = trial_velocities.as_ref().filter(|_| windows > 1 && len / windows >= 4);
-            let (drawn, wanted) = match windowed {
-                Some(trial) => (
-                    windowed_band_amplitude(velocities(got.clone(), valid2.clone()), windows, extras.fps, hz, per_joint),
-                    windowed_band_amplitude(trial.clone(), windows, extras.fps, hz, per_joint),
-                ),
-                None => (
+            let per_joint = cfg.band_prior_per_joint;
+            let (drawn, wanted) = match drawn {
+                Some(drawn) if !windowed => (
                     band_amplitude(drawn, len, extras.fps, hz, per_joint),
                     band_amplitude(trials.1.clone(), len, extras.fps, hz, per_joint),
+                ),
+                _ => (
+                    windowed_band_amplitude(drawn_vel, windows, extras.fps, hz, per_joint),
+                    windowed_band_amplitude(trials.2.clone(), windows, extras.fps, hz, per_joint),
                 ),
             };
             let bp = band_gap(drawn, wanted, cfg.band_prior_floor);

@@ -157,6 +157,22 @@ impl<'a> Run<'a> {
         if self.baseline { Vec::new() } else { self.meta.ontology.phases.iter().map(|p| p.name.clone()).collect() }
     }
 
+    /// What the loss terms read besides the batch, for training and for the profile alike.
+    fn extras<'s>(
+        &self,
+        skin: &'s crate::vae::kinematics::SkinSample,
+        critics: &'s [crate::vae::critic::Critic],
+        phase_names: &'s [String],
+    ) -> Extras<'s> {
+        Extras {
+            skin: Some(skin),
+            critics,
+            fps: self.file.model.fps,
+            sides: super::EndSides::of(&self.meta.ontology),
+            phase_names,
+        }
+    }
+
     /// The skin losses look at a sample of the male body's vertices (the reference's size).
     fn skin(&self) -> crate::vae::kinematics::SkinSample {
         crate::vae::kinematics::SkinSample::new(
@@ -260,13 +276,7 @@ impl<'a> Run<'a> {
                 !self.baseline,
                 &self.device,
                 &augment,
-                Extras {
-                    skin: Some(&skin),
-                    critics: &critics,
-                    fps: self.file.model.fps,
-                    sides: super::EndSides::of(&self.meta.ontology),
-                    phase_names: &phase_names,
-                },
+                self.extras(&skin, &critics, &phase_names),
                 Hooks {
                     first_epoch: from,
                     optimizers,
@@ -350,13 +360,7 @@ impl<'a> Run<'a> {
             !self.baseline,
             &self.device,
             &augment,
-            Extras {
-                skin: Some(&skin),
-                critics: &critics,
-                fps: self.file.model.fps,
-                sides: super::EndSides::of(&self.meta.ontology),
-                phase_names: &phase_names,
-            },
+            self.extras(&skin, &critics, &phase_names),
             steps,
         );
         Ok(Profile {
