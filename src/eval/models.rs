@@ -12,7 +12,7 @@ use crate::vae::weights::{Weights, read_checkpoint, with_ext};
 
 /// The table's models: its row name, the weights' name, and whether it gets the diagnostic
 /// rows (temperature 0 and 0.5, reconstruction, best of k).
-pub const TABLE: [(&str, &str, bool); 15] = [
+pub const TABLE: [(&str, &str, bool); 16] = [
     ("ACTOR baseline", "baseline", false),
     ("Ours (addition)", "add", false),
     ("Ours (concatenation)", "concat", false),
@@ -52,9 +52,14 @@ pub const TABLE: [(&str, &str, bool); 15] = [
     ("Ours (concatenation), five critics, stop and onset gates", "concat-critic-ensemble5-long-gate-onset", false),
     // The 600-epoch three-critic model with the stop gate, the full band in the glitch decoder
     // and the limit term on the fall phase (configs/concat-critic-ensemble-longer-gate-band-limit.toml; session 32): the rule's sixth
-    // version passed it on both seeds; the page's since session 32, so the diagnostic rows
-    // (temperatures, best of k, reconstruction) are its.
-    ("Ours (concatenation), three critics, 600 epochs, stop gate, glitch band, fall limits", "concat-critic-ensemble-longer-gate-band-limit", true),
+    // version passed it on both seeds; the page's in sessions 32 to 35, so its diagnostic rows
+    // in docs/eval.* are from its evaluation of session 33.
+    ("Ours (concatenation), three critics, 600 epochs, stop gate, glitch band, fall limits", "concat-critic-ensemble-longer-gate-band-limit", false),
+    // It with exposure to the initial poses its own chaining gives, drawn at epochs 300, 400
+    // and 500 (configs/concat-critic-ensemble-longer-gate-band-limit-exposure.toml; session 35):
+    // the rule's sixth version passed it on both seeds; the page's since session 36, so the
+    // diagnostic rows (temperatures, best of k, reconstruction) are its.
+    ("Ours (concatenation), three critics, 600 epochs, stop gate, glitch band, fall limits, exposure", "concat-critic-ensemble-longer-gate-band-limit-exposure", true),
 ];
 
 /// One model of the table with every seed found.
