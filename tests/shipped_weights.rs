@@ -390,3 +390,34 @@ fn folding_the_cross_attention_output_into_its_value_moves_no_joint() {
         eprintln!("{name}: folded within {:.5} mm", worst * 1000.0);
     }
 }
+
+/// The page's index.html names its weights by hand (Trunk copies files by path), so a switch of
+/// `APP_MODEL` must reach it: Trunk copies the model and the reader, the page preloads the model,
+/// and no other weights file is copied or fetched there.
+#[test]
+fn the_page_copies_and_preloads_the_weights_the_app_reads() {
+    use fallgen::vae::weights::{APP_MODEL, READER};
+    let html = std::fs::read_to_string(root().join("www/index.html")).unwrap();
+    for name in [APP_MODEL, READER] {
+        for ext in ["json", "bin"] {
+            let copy = format!(
+                "<link data-trunk rel=\"copy-file\" href=\"../{name}.{ext}\" data-target-path=\"weights\" />"
+            );
+            assert!(html.contains(&copy), "www/index.html does not copy {name}.{ext}");
+        }
+    }
+    for ext in ["json", "bin"] {
+        let preload = format!("<link rel=\"preload\" href=\"{APP_MODEL}.{ext}\" as=\"fetch\" crossorigin>");
+        assert!(html.contains(&preload), "www/index.html does not preload {APP_MODEL}.{ext}");
+    }
+    let named: Vec<&str> =
+        html.match_indices("weights/").map(|(i, _)| html[i..].split(['"', '\'']).next().unwrap()).collect();
+    for path in &named {
+        let stem = path.trim_end_matches(".json").trim_end_matches(".bin");
+        assert!(
+            stem == APP_MODEL || stem == READER,
+            "www/index.html names {path}, which the app does not read"
+        );
+    }
+    assert_eq!(named.len(), 6, "{named:?}");
+}
