@@ -62,11 +62,14 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         feet_weight: 1e-4,
         feet_phases: Vec::new(),
         floor_prior_weight: 0.01,
+        floor_prior_phases: Vec::new(),
         spectrum_prior_weight: 0.01,
         band_prior_weight: 0.01,
         band_prior_floor: false,
         band_prior_per_joint: true,
         band_prior_windows: 2,
+        speed_prior_weight: 0.01,
+        speed_prior_windows: 2,
         spectrum_prior_phases: Vec::new(),
         exposure_epochs: Vec::new(),
         checkpoint_every: 0,
@@ -127,6 +130,8 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         first.spectrum_prior
     );
     assert!(first.band_prior > 0.0 && first.band_prior.is_finite(), "band (prior) {}", first.band_prior);
+    // And at other speeds.
+    assert!(first.speed_prior > 0.0 && first.speed_prior.is_finite(), "speed (prior) {}", first.speed_prior);
     assert!(
         last.vertices < first.vertices && first.vertices > 0.0,
         "vertex loss {} -> {}",

@@ -57,13 +57,14 @@ pub const TABLE: [(&str, &str, bool); 17] = [
     ("Ours (concatenation), three critics, 600 epochs, stop gate, glitch band, fall limits", "concat-critic-ensemble-longer-gate-band-limit", false),
     // It with exposure to the initial poses its own chaining gives, drawn at epochs 300, 400
     // and 500 (configs/concat-critic-ensemble-longer-gate-band-limit-exposure.toml; session 35):
-    // the rule's sixth version passed it on both seeds; the page's in sessions 36 and 37, so its
-    // diagnostic rows in docs/eval.* are from its evaluation of session 36.
-    ("Ours (concatenation), three critics, 600 epochs, stop gate, glitch band, fall limits, exposure", "concat-critic-ensemble-longer-gate-band-limit-exposure", false),
+    // the rule's sixth version passed it on both seeds; the page's since session 36, so the
+    // diagnostic rows (temperatures, best of k, reconstruction) are its.
+    ("Ours (concatenation), three critics, 600 epochs, stop gate, glitch band, fall limits, exposure", "concat-critic-ensemble-longer-gate-band-limit-exposure", true),
     // It with the floor term at a tenth on its prior draws (configs/concat-critic-ensemble-longer-gate-band-limit-exposure-floor.toml;
-    // sessions 37 and 38): the rule's sixth version passed it on both seeds; the page's since
-    // session 38, so the diagnostic rows (temperatures, best of k, reconstruction) are its.
-    ("Ours (concatenation), three critics, 600 epochs, stop gate, glitch band, fall limits, exposure, prior's floor", "concat-critic-ensemble-longer-gate-band-limit-exposure-floor", true),
+    // sessions 37 and 38): the rule's sixth version passed it on both seeds, and
+    // `scripts/train-weights` made it in 4,064 s, past the hour the page's weights must train in,
+    // so the page did not switch (docs/choosing-the-model.md).
+    ("Ours (concatenation), three critics, 600 epochs, stop gate, glitch band, fall limits, exposure, prior's floor", "concat-critic-ensemble-longer-gate-band-limit-exposure-floor", false),
 ];
 
 /// One model of the table with every seed found.

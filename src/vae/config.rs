@@ -253,6 +253,12 @@ pub struct TrainSettings {
     /// down, and before settling most generated falls go more than 2 cm below the floor.
     #[serde(default)]
     pub floor_prior_weight: f32,
+    /// The phases (by name) whose decoders the prior's floor term trains; empty: every phase.
+    /// Every frame of the page's falls more than 2 cm below the floor is in the fall phase, the
+    /// lying body sinking, and the term's skinning of every phase's draws cost the page's run
+    /// past its hour (docs/choosing-the-model.md, session 38).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub floor_prior_phases: Vec<String>,
     /// Weight of the L1 between the magnitude spectra (over time) of the joints' velocities of
     /// falls drawn from the prior and of the trials whose words and lengths they were drawn
     /// with: the posterior path's spectrum term (`spectrum_weight`) teaches a tremor only from
@@ -286,8 +292,20 @@ pub struct TrainSettings {
     /// glitch's first frame.
     #[serde(default, skip_serializing_if = "is_zero_count")]
     pub band_prior_windows: usize,
-    /// The phases (by name) whose decoders the prior's spectrum and band terms train; empty:
-    /// every phase.
+    /// Weight of the L1 between each joint's mean speed (m/s) in falls drawn from the prior and
+    /// in the trial whose words and length each was drawn with, window by window
+    /// (`speed_prior_windows`; `training::windowed_speed`): the band term asks for a tremor, and
+    /// nothing asks a draw for a trial's pace, so a freeze wobbles at 0.04-0.07 m/s where the
+    /// data is still and a fast glitch reads as a medium one.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub speed_prior_weight: f32,
+    /// The speed term window by window: the phase cut into this many equal stretches, each
+    /// joint's mean speed taken in each (0 or 1: over the whole phase), so that a stop within the
+    /// phase is asked for where the trial stops.
+    #[serde(default, skip_serializing_if = "is_zero_count")]
+    pub speed_prior_windows: usize,
+    /// The phases (by name) whose decoders the prior's spectrum, band and speed terms train;
+    /// empty: every phase.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub spectrum_prior_phases: Vec<String>,
     /// Exposure: at each of these epochs (strictly rising, each within the run) every training
@@ -321,6 +339,7 @@ impl TrainSettings {
             ("feet_phases", &self.feet_phases),
             ("limit_phases", &self.limit_phases),
             ("spectrum_prior_phases", &self.spectrum_prior_phases),
+            ("floor_prior_phases", &self.floor_prior_phases),
         ] {
             if let Some(bad) = list.iter().find(|n| !names.contains(&n.as_str())) {
                 return Err(format!("{key}: no phase {bad:?} (the phases: {})", names.join(", ")));
@@ -349,9 +368,13 @@ impl TrainSettings {
         if outside(&self.limit_phases) {
             s.limit_weight = 0.0;
         }
+        if outside(&self.floor_prior_phases) {
+            s.floor_prior_weight = 0.0;
+        }
         if outside(&self.spectrum_prior_phases) {
             s.spectrum_prior_weight = 0.0;
             s.band_prior_weight = 0.0;
+            s.speed_prior_weight = 0.0;
         }
         s
     }
@@ -427,6 +450,8 @@ pub struct LogRow {
     pub spectrum_prior: f32,
     #[serde(default)]
     pub band_prior: f32,
+    #[serde(default)]
+    pub speed_prior: f32,
     pub steps_per_s: f32,
 }
 
@@ -490,7 +515,7 @@ mod tests {
         let t = TrainFile::from_toml(
             "a.toml",
             &format!(
-                "{base}spectrum_prior_weight = 0.5\nband_prior_weight = 0.3\nspectrum_prior_phases = [\"glitch\"]\n"
+                "{base}spectrum_prior_weight = 0.5\nband_prior_weight = 0.3\nspeed_prior_weight = 0.2\nspectrum_prior_phases = [\"glitch\"]\n"
             ),
         )
         .unwrap();
@@ -498,13 +523,32 @@ mod tests {
         assert_eq!((spectrum("impact"), spectrum("glitch"), spectrum("fall")), (0.0, 0.5, 0.0));
         let band = |p| t.train.in_phase(Some(p)).band_prior_weight;
         assert_eq!((band("impact"), band("glitch"), band("fall")), (0.0, 0.3, 0.0));
+        let speed = |p| t.train.in_phase(Some(p)).speed_prior_weight;
+        assert_eq!((speed("impact"), speed("glitch"), speed("fall")), (0.0, 0.2, 0.0));
+        let t = TrainFile::from_toml(
+            "a.toml",
+            &format!("{base}floor_prior_weight = 0.1\nfloor_prior_phases = [\"fall\"]\n"),
+        )
+        .unwrap();
+        let floor = |p| t.train.in_phase(Some(p)).floor_prior_weight;
+        assert_eq!((floor("impact"), floor("glitch"), floor("fall")), (0.0, 0.0, 0.1));
+        let e = TrainFile::from_toml("a.toml", &format!("{base}floor_prior_phases = [\"lying\"]\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("floor_prior_phases") && e.contains("\"lying\""), "{e}");
         let e = TrainFile::from_toml("a.toml", &format!("{base}spectrum_prior_phases = [\"shake\"]\n"))
             .unwrap_err()
             .to_string();
         assert!(e.contains("spectrum_prior_phases") && e.contains("\"shake\""), "{e}");
         // Off, the term stays out of a model's settings as written, as before it existed.
         let written = serde_json::to_string(&TrainFile::from_toml("a.toml", base).unwrap()).unwrap();
-        assert!(!written.contains("spectrum_prior") && !written.contains("band_prior"), "{written}");
+        assert!(
+            !written.contains("spectrum_prior")
+                && !written.contains("band_prior")
+                && !written.contains("speed_prior")
+                && !written.contains("floor_prior_phases"),
+            "{written}"
+        );
         assert!(!written.contains("exposure"), "{written}");
     }
 

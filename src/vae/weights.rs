@@ -18,11 +18,10 @@ use crate::score::ontology::Ontology;
 /// origin alike: the concatenation variant (the paper's better one) trained with three critics'
 /// label loss for 600 epochs, with a stop gate, the full-band time table in its glitch decoder
 /// and the limit term on its fall phase, trained with exposure to the initial poses its own
-/// chaining gives (`exposure_epochs`) and the floor term on its prior draws
-/// (`floor_prior_weight`), chosen by the README's rule (`generate-check` on both
+/// chaining gives (`exposure_epochs`), chosen by the README's rule (`generate-check` on both
 /// training seeds: signatures, plausibility, three positions readers it never trained
 /// against), not by the evaluation table (README, *Choosing the page's model*).
-pub const APP_MODEL: &str = "weights/concat-critic-ensemble-longer-gate-band-limit-exposure-floor";
+pub const APP_MODEL: &str = "weights/concat-critic-ensemble-longer-gate-band-limit-exposure";
 
 /// The first critic, the one every critic-trained model's label loss reads (`fallgen
 /// train-critic`'s default).

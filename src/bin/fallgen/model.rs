@@ -165,7 +165,7 @@ impl Sink for Terminal {
     fn epoch(&mut self, row: &fallgen::vae::config::LogRow, p: &Progress) {
         let bar = (row.epoch * 20 / p.epochs.max(1)).min(20);
         eprintln!(
-            "[{}{}] epoch {:>4}/{}  params {:.5}  kl {:.3}  initial {:.5} ({:.5} on the skin)  joints {:.5}  vertices {:.5}  floor {:.6}  spectrum {:.5}  critic {:.4}  limits {:.5}  ending {:.4}  low {:.5}  side {:.5}  feet {:.5}  floor (prior) {:.5}  spectrum (prior) {:.5}  band (prior) {:.5}  {:.1} steps/s ({} an epoch)  {:.0} s left",
+            "[{}{}] epoch {:>4}/{}  params {:.5}  kl {:.3}  initial {:.5} ({:.5} on the skin)  joints {:.5}  vertices {:.5}  floor {:.6}  spectrum {:.5}  critic {:.4}  limits {:.5}  ending {:.4}  low {:.5}  side {:.5}  feet {:.5}  floor (prior) {:.5}  spectrum (prior) {:.5}  band (prior) {:.5}  speed (prior) {:.5}  {:.1} steps/s ({} an epoch)  {:.0} s left",
             "#".repeat(bar),
             " ".repeat(20 - bar),
             row.epoch,
@@ -187,6 +187,7 @@ impl Sink for Terminal {
             row.floor_prior,
             row.spectrum_prior,
             row.band_prior,
+            row.speed_prior,
             row.steps_per_s,
             p.steps_per_epoch,
             p.seconds_left

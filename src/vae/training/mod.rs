@@ -79,6 +79,7 @@ pub struct Losses {
     pub floor_prior: f32,
     pub spectrum_prior: f32,
     pub band_prior: f32,
+    pub speed_prior: f32,
 }
 
 /// What a phase's losses look at beyond the frames: the skin sample and the critic.
@@ -323,6 +324,24 @@ fn windowed_band_amplitude(vel: Tensor<3>, windows: usize, fps: f32, hz: f32, pe
     amp.reshape([b, windows * g])
 }
 
+/// Each joint's mean speed (m/s at `fps`) in each of `windows` equal stretches of the
+/// velocities [B, T, 3J] a frame (the last frames that do not fill one left out; padding,
+/// zero in both a draw's velocities and its trial's, counts as still in both): [B, windows x J].
+fn windowed_speed(vel: Tensor<3>, windows: usize, fps: f32) -> Tensor<2> {
+    let [b, t, c] = vel.dims();
+    let windows = windows.clamp(1, t.max(1));
+    let len = t / windows;
+    let j = c / 3;
+    let cut = vel.slice(s![.., 0..windows * len, ..]).reshape([b * windows, len, j, 3]);
+    let speed = cut.powi_scalar(2).sum_dim(3).add_scalar(1e-10).sqrt().mul_scalar(fps);
+    speed.mean_dim(1).reshape([b, windows * j])
+}
+
+/// The speed term of drawn against wanted speeds [B, G]: the mean L1 over groups and sequences.
+fn speed_gap(drawn: Tensor<2>, wanted: Tensor<2>) -> Tensor<1> {
+    (drawn - wanted).abs().mean()
+}
+
 /// The mean L1 between a velocity spectrum and the trials'.
 fn spectrum_distance(spectrum: Tensor<3>, trials: &Tensor<3>) -> Tensor<1> {
     (spectrum - trials.clone()).abs().mean()
@@ -429,8 +448,8 @@ pub fn batch_loss(
     }
     // Forward kinematics once per sequence: the joints (on the reference skeleton) and the
     // skin (on the body) share the rotation chain.
-    // Both terms on the prior's draws compare their spectrum with the trials'.
-    let prior_spectra = cfg.spectrum_prior_weight > 0.0 || cfg.band_prior_weight > 0.0;
+    // The terms on the prior's draws that compare their joints' motion with the trials'.
+    let prior_spectra = cfg.spectrum_prior_weight > 0.0 || cfg.band_prior_weight > 0.0 || cfg.speed_prior_weight > 0.0;
     let needs_positions =
         cfg.joint_weight > 0.0 || cfg.spectrum_weight > 0.0 || cfg.feet_weight > 0.0 || prior_spectra;
     let needs_chain = needs_positions || skin.is_some();
@@ -529,7 +548,7 @@ pub fn batch_loss(
         .as_ref()
         .filter(|c| (speed_ending && c.local.dims()[1] > 1) || prior_spectra)
         .map(|c| Tensor::stack::<4>(c.positions(&crate::motion::kinematics::RestSkeleton::reference()), 2));
-    let (mut spectrum_prior_loss, mut band_prior) = (0.0, 0.0);
+    let (mut spectrum_prior_loss, mut band_prior, mut speed_prior) = (0.0, 0.0, 0.0);
     if let (Some(got), Some(trials)) = (prior_joints.as_ref().filter(|_| prior_spectra), trial_spectrum.as_ref()) {
         let len = got.dims()[1] - 1;
         let windows = cfg.band_prior_windows;
@@ -544,6 +563,17 @@ pub fn batch_loss(
             let sp = spectrum_distance(drawn.clone(), &trials.1);
             spectrum_prior_loss = sp.clone().into_scalar();
             total = total + sp.mul_scalar(cfg.spectrum_prior_weight);
+        }
+        if cfg.speed_prior_weight > 0.0 {
+            // As fast as the trial, joint by joint and stretch by stretch, whatever the
+            // frequency: a freeze still where the trial is, a fast glitch fast.
+            let windows = cfg.speed_prior_windows;
+            let sp = speed_gap(
+                windowed_speed(drawn_vel.clone(), windows, extras.fps),
+                windowed_speed(trials.2.clone(), windows, extras.fps),
+            );
+            speed_prior = sp.clone().into_scalar();
+            total = total + sp.mul_scalar(cfg.speed_prior_weight);
         }
         if cfg.band_prior_weight > 0.0 {
             // As much motion in the tremor's band as the trial had, at whichever frequencies
@@ -656,6 +686,7 @@ pub fn batch_loss(
         floor_prior,
         spectrum_prior: spectrum_prior_loss,
         band_prior,
+        speed_prior,
         total,
     }
 }
@@ -718,6 +749,7 @@ struct Sums {
     floor_prior: f32,
     spectrum_prior: f32,
     band_prior: f32,
+    speed_prior: f32,
     steps: usize,
 }
 
@@ -741,6 +773,7 @@ impl Sums {
             floor_prior: l.floor_prior,
             spectrum_prior: l.spectrum_prior,
             band_prior: l.band_prior,
+            speed_prior: l.speed_prior,
             steps: 1,
         });
     }
@@ -763,6 +796,7 @@ impl Sums {
         self.floor_prior += o.floor_prior;
         self.spectrum_prior += o.spectrum_prior;
         self.band_prior += o.band_prior;
+        self.speed_prior += o.speed_prior;
         self.steps += o.steps;
     }
 }
@@ -1028,6 +1062,7 @@ pub fn train(
                 floor_prior: total.floor_prior / k,
                 spectrum_prior: total.spectrum_prior / k,
                 band_prior: total.band_prior / k,
+                speed_prior: total.speed_prior / k,
                 steps_per_s: total.steps as f32 / start.elapsed().as_secs_f32().max(1e-6),
             };
             start = std::time::Instant::now();
@@ -1307,6 +1342,50 @@ mod tests {
         let later: f32 = asked[24 + joint] + asked[48 + joint];
         let lacking: f32 = band_gap(by_windows(step), by_windows(tremor), true).into_scalar();
         assert!(lacking > 0.9 * later && later > 0.0, "by windows the step lacks {lacking}, the later windows' tremor {later}");
+    }
+
+    /// The speed term reads each joint's pace stretch by stretch: a joint moving 0.3 m a
+    /// frame at 15 fps runs at 4.5 m/s in the windows it moves in and 0 where it is still, a
+    /// still draw lacks the moving trial's speed in full, and the gap is the mean over joints,
+    /// windows and sequences.
+    #[test]
+    fn the_speed_term_asks_for_the_trials_pace_stretch_by_stretch() {
+        let device = Device::flex();
+        let (t, fps, joint) = (31usize, 15.0f32, 7usize);
+        let series = |f: &dyn Fn(usize) -> f32| {
+            let mut v = vec![0.0f32; t * 72];
+            for i in 0..t {
+                v[i * 72 + 3 * joint + 1] = f(i);
+            }
+            Tensor::<4>::from_data(TensorData::new(v, [1, t, 24, 3]), &device)
+        };
+        let valid = Tensor::<2>::ones([1, t], &device);
+        // Moving for the first 20 frames' velocities, then still: 10 frames a window of three.
+        let moving = series(&|i| 0.3 * i.min(20) as f32);
+        let still = series(&|_| 0.0);
+        let speeds: Vec<f32> = windowed_speed(velocities(moving.clone(), valid.clone()), 3, fps)
+            .into_data()
+            .try_to_vec::<f32>()
+            .unwrap();
+        assert_eq!(speeds.len(), 3 * 24);
+        let at = |w: usize| speeds[w * 24 + joint];
+        // (Still reads as 1.5e-4 m/s: the root's epsilon, the same in a draw and its trial.)
+        assert!((at(0) - 4.5).abs() < 1e-3 && (at(1) - 4.5).abs() < 1e-3 && at(2).abs() < 1e-3, "{speeds:?}");
+        assert!(speeds.iter().enumerate().all(|(k, &v)| k % 24 == joint || v.abs() < 1e-3), "{speeds:?}");
+        let whole: f32 = windowed_speed(velocities(moving.clone(), valid.clone()), 0, fps).slice(s![.., joint..joint + 1]).into_scalar();
+        assert!((whole - 3.0).abs() < 1e-3, "over the whole phase: 20 of 30 frames at 4.5 m/s: {whole}");
+        let gap: f32 = speed_gap(
+            windowed_speed(velocities(still, valid.clone()), 3, fps),
+            windowed_speed(velocities(moving.clone(), valid.clone()), 3, fps),
+        )
+        .into_scalar();
+        assert!((gap - 9.0 / 72.0).abs() < 1e-4, "two windows of 4.5 m/s lacked, over 72 groups: {gap}");
+        let same: f32 = speed_gap(
+            windowed_speed(velocities(moving.clone(), valid.clone()), 3, fps),
+            windowed_speed(velocities(moving, valid), 3, fps),
+        )
+        .into_scalar();
+        assert!(same.abs() < 1e-6, "{same}");
     }
 
     /// The band term's floor asks nothing of a draw with more motion in the band than its
