@@ -1369,7 +1369,7 @@ mod tests {
             .unwrap();
         assert_eq!(speeds.len(), 3 * 24);
         let at = |w: usize| speeds[w * 24 + joint];
-        // (Still reads as 1.5e-4 m/s: the root's epsilon, the same in a draw and its trial.)
+        // (Still reads as 1.5e-4 m/s: the square root's epsilon, the same in a draw and its trial.)
         assert!((at(0) - 4.5).abs() < 1e-3 && (at(1) - 4.5).abs() < 1e-3 && at(2).abs() < 1e-3, "{speeds:?}");
         assert!(speeds.iter().enumerate().all(|(k, &v)| k % 24 == joint || v.abs() < 1e-3), "{speeds:?}");
         let whole: f32 = windowed_speed(velocities(moving.clone(), valid.clone()), 0, fps).slice(s![.., joint..joint + 1]).into_scalar();
