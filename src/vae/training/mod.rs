@@ -337,6 +337,13 @@ fn windowed_speed(vel: Tensor<3>, windows: usize, fps: f32) -> Tensor<2> {
     speed.mean_dim(1).reshape([b, windows * j])
 }
 
+/// Whether the band term is taken window by window over velocities of `len` frames: a window
+/// of at least 4 frames has a bin above the band's edge at 15 fps; shorter, the whole phase.
+fn band_windowed(cfg: &TrainSettings, len: usize) -> bool {
+    let windows = cfg.band_prior_windows;
+    cfg.band_prior_weight > 0.0 && windows > 1 && len / windows >= 4
+}
+
 /// The speed term of drawn against wanted speeds [B, G]: the mean L1 over groups and sequences.
 fn speed_gap(drawn: Tensor<2>, wanted: Tensor<2>) -> Tensor<1> {
     (drawn - wanted).abs().mean()
@@ -457,9 +464,9 @@ pub fn batch_loss(
         (super::kinematics::Chain::of(recon.clone()), super::kinematics::Chain::of(b.frames.clone()))
     });
     let (mut joints, mut spectrum, mut feet) = (0.0, 0.0, 0.0);
-    // The trials' spectrum (with its bases and the velocities it was taken of), for the
-    // prior's spectrum and band terms below.
-    let mut trial_spectrum = None;
+    // The trials' velocities and, where a term reads it, their spectrum (with its bases), for
+    // the prior's spectrum, band and speed terms below.
+    let mut trial_motion = None;
     if let Some((got_chain, want_chain)) = chains.as_ref().filter(|_| needs_positions) {
         // The body, not just its parameters: world joint positions of both sequences.
         let rest = crate::motion::kinematics::RestSkeleton::reference();
@@ -478,22 +485,29 @@ pub fn batch_loss(
             total = total + f.mul_scalar(cfg.feet_weight);
         }
         let [bb, tt, _, _] = got.dims();
-        // Once for both spectrum terms.
+        // Once for every term that reads them; the spectrum only where one reads it (the
+        // windowed band and the speed terms read the velocities alone).
         let trials = ((cfg.spectrum_weight > 0.0 || prior_spectra) && tt > 2).then(|| {
-            let bases = dft_bases(bb, tt - 1, &got.device());
             let vel = velocities(want, valid2.clone());
-            let of_trials = magnitude_spectrum(vel.clone(), &bases);
-            (bases, of_trials, vel)
+            let spectra = cfg.spectrum_weight > 0.0
+                || cfg.spectrum_prior_weight > 0.0
+                || (cfg.band_prior_weight > 0.0 && !band_windowed(cfg, tt - 1));
+            let spectrum = spectra.then(|| {
+                let bases = dft_bases(bb, tt - 1, &got.device());
+                let of_trials = magnitude_spectrum(vel.clone(), &bases);
+                (bases, of_trials)
+            });
+            (spectrum, vel)
         });
-        if let Some(trials) = trials.as_ref().filter(|_| cfg.spectrum_weight > 0.0) {
+        if let Some((bases, of_trials)) = trials.as_ref().and_then(|t| t.0.as_ref()).filter(|_| cfg.spectrum_weight > 0.0) {
             // How much each joint moves at each frequency, whatever the timing: L2 alone is
             // best served by the mean of takes whose tremors and stings fall at different
             // times, which is no tremor and no sting.
-            let sp = spectrum_distance(velocity_spectrum(got, valid2.clone(), &trials.0), &trials.1);
+            let sp = spectrum_distance(velocity_spectrum(got, valid2.clone(), bases), of_trials);
             spectrum = sp.clone().into_scalar();
             total = total + sp.mul_scalar(cfg.spectrum_weight);
         }
-        trial_spectrum = trials.filter(|_| prior_spectra);
+        trial_motion = trials.filter(|_| prior_spectra);
     }
     let (mut vertices, mut floor) = (0.0, 0.0);
     if let (Some(skin), Some((got_chain, want_chain)), true) =
@@ -549,18 +563,23 @@ pub fn batch_loss(
         .filter(|c| (speed_ending && c.local.dims()[1] > 1) || prior_spectra)
         .map(|c| Tensor::stack::<4>(c.positions(&crate::motion::kinematics::RestSkeleton::reference()), 2));
     let (mut spectrum_prior_loss, mut band_prior, mut speed_prior) = (0.0, 0.0, 0.0);
-    if let (Some(got), Some(trials)) = (prior_joints.as_ref().filter(|_| prior_spectra), trial_spectrum.as_ref()) {
+    if let (Some(got), Some((trial_spectrum, trial_vel))) =
+        (prior_joints.as_ref().filter(|_| prior_spectra), trial_motion.as_ref())
+    {
         let len = got.dims()[1] - 1;
         let windows = cfg.band_prior_windows;
-        // A window of at least 4 frames has a bin above the band's edge at 15 fps.
-        let windowed = cfg.band_prior_weight > 0.0 && windows > 1 && len / windows >= 4;
-        // The draws' velocities and, where a term reads it, their spectrum: once for both terms.
+        let windowed = band_windowed(cfg, len);
+        // The draws' velocities and, where a term reads it, their spectrum (taken where the
+        // trials' is): once for every term.
         let drawn_vel = velocities(got.clone(), valid2.clone());
         let needs_spectrum = cfg.spectrum_prior_weight > 0.0 || (cfg.band_prior_weight > 0.0 && !windowed);
-        let drawn = needs_spectrum.then(|| magnitude_spectrum(drawn_vel.clone(), &trials.0));
-        if let Some(drawn) = drawn.as_ref().filter(|_| cfg.spectrum_prior_weight > 0.0) {
+        let drawn = trial_spectrum
+            .as_ref()
+            .filter(|_| needs_spectrum)
+            .map(|(bases, of_trials)| (magnitude_spectrum(drawn_vel.clone(), bases), of_trials));
+        if let Some((drawn, of_trials)) = drawn.as_ref().filter(|_| cfg.spectrum_prior_weight > 0.0) {
             // A fall drawn for a shake should tremble as the trial did, whenever it does.
-            let sp = spectrum_distance(drawn.clone(), &trials.1);
+            let sp = spectrum_distance(drawn.clone(), of_trials);
             spectrum_prior_loss = sp.clone().into_scalar();
             total = total + sp.mul_scalar(cfg.spectrum_prior_weight);
         }
@@ -570,7 +589,7 @@ pub fn batch_loss(
             let windows = cfg.speed_prior_windows;
             let sp = speed_gap(
                 windowed_speed(drawn_vel.clone(), windows, extras.fps),
-                windowed_speed(trials.2.clone(), windows, extras.fps),
+                windowed_speed(trial_vel.clone(), windows, extras.fps),
             );
             speed_prior = sp.clone().into_scalar();
             total = total + sp.mul_scalar(cfg.speed_prior_weight);
@@ -581,13 +600,13 @@ pub fn batch_loss(
             let hz = crate::dataset::check::SHAKE_BAND_HZ;
             let per_joint = cfg.band_prior_per_joint;
             let (drawn, wanted) = match drawn {
-                Some(drawn) if !windowed => (
+                Some((drawn, of_trials)) if !windowed => (
                     band_amplitude(drawn, len, extras.fps, hz, per_joint),
-                    band_amplitude(trials.1.clone(), len, extras.fps, hz, per_joint),
+                    band_amplitude(of_trials.clone(), len, extras.fps, hz, per_joint),
                 ),
                 _ => (
                     windowed_band_amplitude(drawn_vel, windows, extras.fps, hz, per_joint),
-                    windowed_band_amplitude(trials.2.clone(), windows, extras.fps, hz, per_joint),
+                    windowed_band_amplitude(trial_vel.clone(), windows, extras.fps, hz, per_joint),
                 ),
             };
             let bp = band_gap(drawn, wanted, cfg.band_prior_floor);
