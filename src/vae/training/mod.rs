@@ -1332,6 +1332,16 @@ mod tests {
         assert!(over_all < 1e-2 * whole, "over the whole body the knee meets it: {over_all}");
     }
 
+    /// One sequence of `t` frames [1, t, 24, 3] where only `joint`'s coordinate `axis` moves,
+    /// to `f(frame)`.
+    fn one_joint(t: usize, joint: usize, axis: usize, f: &dyn Fn(usize) -> f32, device: &Device) -> Tensor<4> {
+        let mut v = vec![0.0f32; t * 72];
+        for i in 0..t {
+            v[i * 72 + 3 * joint + axis] = f(i);
+        }
+        Tensor::<4>::from_data(TensorData::new(v, [1, t, 24, 3]), device)
+    }
+
     /// Window by window, one step does not stand for a tremor: a step at the phase's start
     /// scaled to the tremor's band amplitude over the whole phase meets the whole-phase floor,
     /// and leaves the windows after the first lacking all of theirs.
@@ -1339,13 +1349,7 @@ mod tests {
     fn the_band_floor_by_windows_asks_for_the_tremor_all_through() {
         let device = Device::flex();
         let (t, fps, joint) = (61usize, 15.0f32, 20usize);
-        let series = |f: &dyn Fn(usize) -> f32| {
-            let mut v = vec![0.0f32; t * 72];
-            for i in 0..t {
-                v[i * 72 + 3 * joint] = f(i);
-            }
-            Tensor::<4>::from_data(TensorData::new(v, [1, t, 24, 3]), &device)
-        };
+        let series = |f: &dyn Fn(usize) -> f32| one_joint(t, joint, 0, f, &device);
         let valid = Tensor::<2>::ones([1, t], &device);
         let bases = dft_bases(1, t - 1, &device);
         let whole = |pos: Tensor<4>| band_amplitude(velocity_spectrum(pos, valid.clone(), &bases), t - 1, fps, 4.0, true);
@@ -1371,13 +1375,7 @@ mod tests {
     fn the_speed_term_asks_for_the_trials_pace_stretch_by_stretch() {
         let device = Device::flex();
         let (t, fps, joint) = (31usize, 15.0f32, 7usize);
-        let series = |f: &dyn Fn(usize) -> f32| {
-            let mut v = vec![0.0f32; t * 72];
-            for i in 0..t {
-                v[i * 72 + 3 * joint + 1] = f(i);
-            }
-            Tensor::<4>::from_data(TensorData::new(v, [1, t, 24, 3]), &device)
-        };
+        let series = |f: &dyn Fn(usize) -> f32| one_joint(t, joint, 1, f, &device);
         let valid = Tensor::<2>::ones([1, t], &device);
         // Moving for the first 20 frames' velocities, then still: 10 frames a window of three.
         let moving = series(&|i| 0.3 * i.min(20) as f32);
