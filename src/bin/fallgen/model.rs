@@ -37,6 +37,10 @@ pub enum Command {
         /// print where a step's time goes (Markdown).
         #[arg(long)]
         profile: Option<usize>,
+        /// Threads sharing the phases' steps (at most one a phase; default: as many as cores).
+        /// The weights do not depend on it: only how busy the cores are.
+        #[arg(long)]
+        workers: Option<usize>,
     },
     /// Train the critic (a per-phase temporal CNN that reads labels, for the label loss on
     /// prior samples; not the evaluation's recognizer).
@@ -211,10 +215,11 @@ fn dotted<T: std::str::FromStr>(what: &str, text: &str) -> anyhow::Result<Vec<T>
 
 pub fn run(command: Command) -> anyhow::Result<()> {
     match command {
-        Command::Train { config, out, baseline, data, epochs, resume, backend, profile } => {
+        Command::Train { config, out, baseline, data, epochs, resume, backend, profile, workers } => {
             let bodies = data.bodies.load_all()?;
             let device = backend.device()?.autodiff();
-            let run = Run::new(&config, &out, baseline, data.dir(), &bodies, epochs, device)?;
+            let mut run = Run::new(&config, &out, baseline, data.dir(), &bodies, epochs, device)?;
+            run.workers = workers;
             if let Some(steps) = profile {
                 say!("{}", run.profile(steps)?.markdown());
                 return Ok(());

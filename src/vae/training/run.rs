@@ -45,6 +45,8 @@ pub struct Run<'a> {
     pub split: Split,
     pub bodies: &'a BTreeMap<BodyKind, Body>,
     pub device: Device,
+    /// Threads sharing the phases' steps (`Hooks::workers`; None: as many as cores).
+    pub workers: Option<usize>,
     meta: WeightsMeta,
 }
 
@@ -114,7 +116,7 @@ impl<'a> Run<'a> {
             held_out_joint_error_mm: None,
             training_seconds: 0.0,
         };
-        Ok(Run { config_name, file, out: out.to_path_buf(), baseline, split, bodies, device, meta })
+        Ok(Run { config_name, file, out: out.to_path_buf(), baseline, split, bodies, device, workers: None, meta })
     }
 
     /// The critics the label loss reads, when the config asks for them.
@@ -280,7 +282,7 @@ impl<'a> Run<'a> {
                 Hooks {
                     first_epoch: from,
                     optimizers,
-                    workers: None,
+                    workers: self.workers,
                     dropout: self.file.model.dropout > 0.0,
                     until: Some(until),
                     progress: &mut |row| {
