@@ -445,3 +445,27 @@ fn an_exposed_run_resumed_from_its_files_writes_the_uninterrupted_log() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Exposure's poses are drawn trial by trial, each from its own seed, so sharing the trials
+/// among threads (as a run does, one a core) gives the poses one thread gives.
+#[test]
+fn exposure_draws_the_same_poses_on_any_number_of_threads() {
+    let o = Ontology::falls();
+    let phases = samples(&o, 5);
+    let _alone = ALONE.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    let device = Device::flex();
+    device.seed(3);
+    let model = tiny(&o).init(&device).decoders();
+    let start = phases[0][0].initial;
+    let draw =
+        |threads| fallgen::vae::training::exposure::draw(&model, &phases, &start, 7, 300, threads, &device);
+    // One thread first: Burn makes a fresh model's parameters when they are first used.
+    let one = draw(1);
+    assert_eq!(
+        one.poses.iter().flatten().filter(|p| p.is_some()).count(),
+        phases.iter().map(Vec::len).sum::<usize>()
+    );
+    assert_eq!(draw(2), one, "two threads");
+    assert_eq!(draw(4), one, "more threads than cores");
+    assert_eq!(draw(9), one, "more threads than trials");
+}

@@ -24,25 +24,32 @@ pub struct Drawn {
 /// the trial's words and phase lengths, each phase's latent from the prior (seeded by `seed`,
 /// the epoch, the trial and the phase), each phase from where the last one ended. What each
 /// sample's prior draws then start from, in `phases`' order (`phases[p][i]`); a trial's
-/// phases after one it lacks keep their own pose (None).
+/// phases after one it lacks keep their own pose (None). The trials are shared by `threads`
+/// threads: a trial's draw depends on its own seed alone, so the poses do not depend on how
+/// many (drawn on one thread, they left a core idle for 20 to 45 s at each epoch of a run on
+/// two, docs/train-weights-cpu-floor-fall.svg).
 pub fn draw(
     model: &FallDecoder,
     phases: &[Vec<PhaseSample>],
     start: &Frame,
     seed: u64,
     epoch: usize,
+    threads: usize,
     device: &Device,
 ) -> Drawn {
     let mut out: Vec<Vec<Option<Frame>>> = phases.iter().map(|p| vec![None; p.len()]).collect();
     let index: Vec<BTreeMap<&str, usize>> =
         phases.iter().map(|p| p.iter().enumerate().map(|(i, s)| (s.trial.as_str(), i)).collect()).collect();
     let Some(first) = phases.first() else { return Drawn { epoch, poses: out } };
-    for trial in first.iter().map(|s| s.trial.as_str()) {
+    let trials: Vec<&str> = first.iter().map(|s| s.trial.as_str()).collect();
+    // One trial's poses: (phase, sample, the pose its phase starts from).
+    let trial_poses = |trial: &str| {
+        let mut poses = Vec::new();
         let mut initial = *start;
         for (p, at) in index.iter().enumerate() {
             let Some(&i) = at.get(trial) else { break };
             let s = &phases[p][i];
-            out[p][i] = Some(relative_to(&[initial], &initial)[0]);
+            poses.push((p, i, relative_to(&[initial], &initial)[0]));
             let draw = crate::rng::Rng::new(seed).fork(&format!("exposure {epoch} {trial} {p}")).next_u64();
             let values = decode_phase_batch(model, p, &s.labels, s.frames.len(), &[(draw, initial)], 1.0, true, device)
                 .into_data()
@@ -53,6 +60,18 @@ pub fn draw(
                 None => break,
             }
         }
+        poses
+    };
+    let per_thread = trials.len().div_ceil(threads.max(1)).max(1);
+    let drawn: Vec<(usize, usize, Frame)> = std::thread::scope(|scope| {
+        let handles: Vec<_> = trials
+            .chunks(per_thread)
+            .map(|part| scope.spawn(|| part.iter().flat_map(|t| trial_poses(t)).collect::<Vec<_>>()))
+            .collect();
+        handles.into_iter().flat_map(|h| h.join().expect("an exposure thread panicked")).collect()
+    });
+    for (p, i, pose) in drawn {
+        out[p][i] = Some(pose);
     }
     Drawn { epoch, poses: out }
 }

@@ -254,6 +254,7 @@ impl<'a> Run<'a> {
                 &self.meta.start_frame,
                 self.file.train.seed,
                 epoch,
+                std::thread::available_parallelism().map_or(1, std::num::NonZero::get),
                 &Device::flex(),
             )
         };
