@@ -254,9 +254,9 @@ pub struct TrainSettings {
     #[serde(default)]
     pub floor_prior_weight: f32,
     /// The phases (by name) whose decoders the prior's floor term trains; empty: every phase.
-    /// Every frame of the page's falls more than 2 cm below the floor is in the fall phase, the
-    /// lying body sinking, and the term's skinning of every phase's draws cost the page's run
-    /// past its hour (docs/choosing-the-model.md, session 38).
+    /// The term skins every named phase's draws each step, which on every phase took the page's
+    /// run past its hour (docs/choosing-the-model.md, session 38); on the fall alone, where most
+    /// of the page's frames below the floor are, the glitch's still sink (session 39).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub floor_prior_phases: Vec<String>,
     /// Weight of the L1 between the magnitude spectra (over time) of the joints' velocities of

@@ -586,10 +586,9 @@ pub fn batch_loss(
         if cfg.speed_prior_weight > 0.0 {
             // As fast as the trial, joint by joint and stretch by stretch, whatever the
             // frequency: a freeze still where the trial is, a fast glitch fast.
-            let windows = cfg.speed_prior_windows;
             let sp = speed_gap(
-                windowed_speed(drawn_vel.clone(), windows, extras.fps),
-                windowed_speed(trial_vel.clone(), windows, extras.fps),
+                windowed_speed(drawn_vel.clone(), cfg.speed_prior_windows, extras.fps),
+                windowed_speed(trial_vel.clone(), cfg.speed_prior_windows, extras.fps),
             );
             speed_prior = sp.clone().into_scalar();
             total = total + sp.mul_scalar(cfg.speed_prior_weight);
