@@ -304,6 +304,11 @@ pub struct TrainSettings {
     /// phase is asked for where the trial stops.
     #[serde(default, skip_serializing_if = "is_zero_count")]
     pub speed_prior_windows: usize,
+    /// The speed term only where the trial is still: at each window and joint whose speed in
+    /// the trial is under this (m/s; `training::still_speed_gap`); 0: everywhere. Asked
+    /// everywhere, the term took the shakes' tremor with the freeze's wobble (session 39).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub speed_prior_still_below: f32,
     /// The phases (by name) whose decoders the prior's spectrum, band and speed terms train;
     /// empty: every phase.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]

@@ -349,6 +349,16 @@ fn speed_gap(drawn: Tensor<2>, wanted: Tensor<2>) -> Tensor<1> {
     (drawn - wanted).abs().mean()
 }
 
+/// The speed term where the trial is still: the L1 of drawn against wanted speeds [B, G] over
+/// only the groups whose wanted speed is under `below` (m/s), their mean (0 where none is).
+/// Asked everywhere, the term let a shake's tremor go for a drift at the same mean speed
+/// (session 39's speed candidate: shake 0.00); a still stretch has one speed, its stillness.
+fn still_speed_gap(drawn: Tensor<2>, wanted: Tensor<2>, below: f32) -> Tensor<1> {
+    let still = wanted.clone().lower_elem(below).float();
+    let count = still.clone().sum().clamp_min(1.0);
+    ((drawn - wanted).abs() * still).sum() / count
+}
+
 /// The mean L1 between a velocity spectrum and the trials'.
 fn spectrum_distance(spectrum: Tensor<3>, trials: &Tensor<3>) -> Tensor<1> {
     (spectrum - trials.clone()).abs().mean()
@@ -586,10 +596,12 @@ pub fn batch_loss(
         if cfg.speed_prior_weight > 0.0 {
             // As fast as the trial, joint by joint and stretch by stretch, whatever the
             // frequency: a freeze still where the trial is, a fast glitch fast.
-            let sp = speed_gap(
-                windowed_speed(drawn_vel.clone(), cfg.speed_prior_windows, extras.fps),
-                windowed_speed(trial_vel.clone(), cfg.speed_prior_windows, extras.fps),
-            );
+            let drawn = windowed_speed(drawn_vel.clone(), cfg.speed_prior_windows, extras.fps);
+            let wanted = windowed_speed(trial_vel.clone(), cfg.speed_prior_windows, extras.fps);
+            let sp = match cfg.speed_prior_still_below {
+                below if below > 0.0 => still_speed_gap(drawn, wanted, below),
+                _ => speed_gap(drawn, wanted),
+            };
             speed_prior = sp.clone().into_scalar();
             total = total + sp.mul_scalar(cfg.speed_prior_weight);
         }
@@ -1398,10 +1410,25 @@ mod tests {
         assert!((gap - 9.0 / 72.0).abs() < 1e-4, "two windows of 4.5 m/s lacked, over 72 groups: {gap}");
         let same: f32 = speed_gap(
             windowed_speed(velocities(moving.clone(), valid.clone()), 3, fps),
-            windowed_speed(velocities(moving, valid), 3, fps),
+            windowed_speed(velocities(moving.clone(), valid.clone()), 3, fps),
         )
         .into_scalar();
         assert!(same.abs() < 1e-6, "{same}");
+        // Where the trial is still only: 70 of its 72 groups (the other joints, and this one's
+        // last window); a draw that wobbles this joint there at 0.15 m/s lacks that in one.
+        let trial = windowed_speed(velocities(moving, valid.clone()), 3, fps);
+        let fidget = series(&|i| 0.01 * (i % 2) as f32);
+        let still_gap: f32 =
+            still_speed_gap(windowed_speed(velocities(fidget, valid.clone()), 3, fps), trial.clone(), 0.02).into_scalar();
+        let wobble = 0.01 * fps;
+        assert!((still_gap - wobble / 70.0).abs() < 1e-4, "a 0.15 m/s wobble in 1 of 70 still groups: {still_gap}");
+        let still_draw: f32 = still_speed_gap(
+            windowed_speed(velocities(series(&|_| 0.0), valid), 3, fps),
+            trial,
+            0.02,
+        )
+        .into_scalar();
+        assert!(still_draw.abs() < 1e-4, "a still draw lacks the moving windows' pace, which it does not ask: {still_draw}");
     }
 
     /// The band term's floor asks nothing of a draw with more motion in the band than its
