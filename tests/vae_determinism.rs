@@ -64,6 +64,7 @@ fn settings(epochs: usize, checkpoint_every: usize) -> TrainSettings {
         speed_prior_weight: 0.0,
         speed_prior_windows: 0,
         speed_prior_still_below: 0.0,
+        speed_prior_still_body: false,
         spectrum_prior_phases: Vec::new(),
         exposure_epochs: Vec::new(),
         checkpoint_every,

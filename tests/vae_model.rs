@@ -71,6 +71,7 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         speed_prior_weight: 0.01,
         speed_prior_windows: 2,
         speed_prior_still_below: 0.0,
+        speed_prior_still_body: false,
         spectrum_prior_phases: Vec::new(),
         exposure_epochs: Vec::new(),
         checkpoint_every: 0,

@@ -309,6 +309,12 @@ pub struct TrainSettings {
     /// everywhere, the term took the shakes' tremor with the freeze's wobble (session 39).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub speed_prior_still_below: f32,
+    /// The still bound read on the body: a window is still where the mean of its joints' speeds
+    /// in the trial is under `speed_prior_still_below`, and then every joint of it is asked
+    /// (`training::still_speed_gap`). Read joint by joint, a shake's still joints were asked,
+    /// and its tremor went (session 40).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub speed_prior_still_body: bool,
     /// The phases (by name) whose decoders the prior's spectrum, band and speed terms train;
     /// empty: every phase.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]

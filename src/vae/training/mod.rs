@@ -349,12 +349,22 @@ fn speed_gap(drawn: Tensor<2>, wanted: Tensor<2>) -> Tensor<1> {
     (drawn - wanted).abs().mean()
 }
 
-/// The speed term where the trial is still: the L1 of drawn against wanted speeds [B, G] over
-/// only the groups whose wanted speed is under `below` (m/s), their mean (0 where none is).
-/// Asked everywhere, the term let a shake's tremor go for a drift at the same mean speed
-/// (session 39's speed candidate: shake 0.00); a still stretch has one speed, its stillness.
-fn still_speed_gap(drawn: Tensor<2>, wanted: Tensor<2>, below: f32) -> Tensor<1> {
-    let still = wanted.clone().lower_elem(below).float();
+/// The speed term where the trial is still: the L1 of drawn against wanted speeds [B, G]
+/// (`windowed_speed`'s window-major groups) over only the groups whose wanted speed is under
+/// `below` (m/s), their mean (0 where none is); `body`: over the windows where the body's mean
+/// speed over its joints is under it, every joint of them. Asked everywhere, the term let a
+/// shake's tremor go for a drift at the same mean speed (session 39's speed candidate: shake
+/// 0.00); asked joint by joint, the shake went too (session 40: its trials' still joints).
+fn still_speed_gap(drawn: Tensor<2>, wanted: Tensor<2>, below: f32, body: bool) -> Tensor<1> {
+    let still = if body {
+        let [b, g] = wanted.dims();
+        let j = crate::motion::skeleton::JOINT_COUNT;
+        let w = g / j;
+        let whole = wanted.clone().reshape([b, w, j]).mean_dim(2).lower_elem(below).float();
+        whole.expand([b, w, j]).reshape([b, g])
+    } else {
+        wanted.clone().lower_elem(below).float()
+    };
     let count = still.clone().sum().clamp_min(1.0);
     ((drawn - wanted).abs() * still).sum() / count
 }
@@ -599,7 +609,7 @@ pub fn batch_loss(
             let drawn = windowed_speed(drawn_vel.clone(), cfg.speed_prior_windows, extras.fps);
             let wanted = windowed_speed(trial_vel.clone(), cfg.speed_prior_windows, extras.fps);
             let sp = match cfg.speed_prior_still_below {
-                below if below > 0.0 => still_speed_gap(drawn, wanted, below),
+                below if below > 0.0 => still_speed_gap(drawn, wanted, below, cfg.speed_prior_still_body),
                 _ => speed_gap(drawn, wanted),
             };
             speed_prior = sp.clone().into_scalar();
@@ -1419,13 +1429,21 @@ mod tests {
         let trial = windowed_speed(velocities(moving, valid.clone()), 3, fps);
         let fidget = series(&|i| 0.01 * (i % 2) as f32);
         let still_gap: f32 =
-            still_speed_gap(windowed_speed(velocities(fidget, valid.clone()), 3, fps), trial.clone(), 0.02).into_scalar();
+            still_speed_gap(windowed_speed(velocities(fidget.clone(), valid.clone()), 3, fps), trial.clone(), 0.02, false)
+                .into_scalar();
         let wobble = 0.01 * fps;
         assert!((still_gap - wobble / 70.0).abs() < 1e-4, "a 0.15 m/s wobble in 1 of 70 still groups: {still_gap}");
+        // Read on the body: its first two windows move (one joint of 24 at 4.5 m/s, 0.19 m/s
+        // over the body), so only the last window's 24 groups are asked.
+        let body_gap: f32 =
+            still_speed_gap(windowed_speed(velocities(fidget, valid.clone()), 3, fps), trial.clone(), 0.02, true)
+                .into_scalar();
+        assert!((body_gap - wobble / 24.0).abs() < 1e-4, "a 0.15 m/s wobble in 1 of 24 still groups: {body_gap}");
         let still_draw: f32 = still_speed_gap(
             windowed_speed(velocities(series(&|_| 0.0), valid), 3, fps),
             trial,
             0.02,
+            false,
         )
         .into_scalar();
         assert!(still_draw.abs() < 1e-4, "a still draw lacks the moving windows' pace, which it does not ask: {still_draw}");
