@@ -363,6 +363,11 @@ impl TrainSettings {
                 self.epochs
             ));
         }
+        if self.speed_prior_still_body && self.speed_prior_still_below <= 0.0 {
+            return Err(
+                "speed_prior_still_body: reads the bound speed_prior_still_below, which is not set".into()
+            );
+        }
         Ok(())
     }
 
@@ -551,6 +556,13 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("spectrum_prior_phases") && e.contains("\"shake\""), "{e}");
+        let e = TrainFile::from_toml(
+            "a.toml",
+            &format!("{base}speed_prior_weight = 0.2\nspeed_prior_still_body = true\n"),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("speed_prior_still_below"), "{e}");
         // Off, the term stays out of a model's settings as written, as before it existed.
         let written = serde_json::to_string(&TrainFile::from_toml("a.toml", base).unwrap()).unwrap();
         assert!(

@@ -605,7 +605,8 @@ pub fn batch_loss(
         }
         if cfg.speed_prior_weight > 0.0 {
             // As fast as the trial, joint by joint and stretch by stretch, whatever the
-            // frequency: a freeze still where the trial is, a fast glitch fast.
+            // frequency: a freeze still where the trial is, a fast glitch fast; with a still
+            // bound, as still as the trial where it is still, and nothing asked elsewhere.
             let drawn = windowed_speed(drawn_vel.clone(), cfg.speed_prior_windows, extras.fps);
             let wanted = windowed_speed(trial_vel.clone(), cfg.speed_prior_windows, extras.fps);
             let sp = match cfg.speed_prior_still_below {
