@@ -607,11 +607,13 @@ pub fn batch_loss(
             // As fast as the trial, joint by joint and stretch by stretch, whatever the
             // frequency: a freeze still where the trial is, a fast glitch fast; with a still
             // bound, as still as the trial where it is still, and nothing asked elsewhere.
-            let drawn = windowed_speed(drawn_vel.clone(), cfg.speed_prior_windows, extras.fps);
-            let wanted = windowed_speed(trial_vel.clone(), cfg.speed_prior_windows, extras.fps);
+            let drawn_speed = windowed_speed(drawn_vel.clone(), cfg.speed_prior_windows, extras.fps);
+            let trial_speed = windowed_speed(trial_vel.clone(), cfg.speed_prior_windows, extras.fps);
             let sp = match cfg.speed_prior_still_below {
-                below if below > 0.0 => still_speed_gap(drawn, wanted, below, cfg.speed_prior_still_body),
-                _ => speed_gap(drawn, wanted),
+                below if below > 0.0 => {
+                    still_speed_gap(drawn_speed, trial_speed, below, cfg.speed_prior_still_body)
+                }
+                _ => speed_gap(drawn_speed, trial_speed),
             };
             speed_prior = sp.clone().into_scalar();
             total = total + sp.mul_scalar(cfg.speed_prior_weight);
