@@ -56,6 +56,7 @@ fn settings(epochs: usize, checkpoint_every: usize) -> TrainSettings {
         feet_phases: Vec::new(),
         floor_prior_weight: 0.0,
         floor_prior_phases: Vec::new(),
+        floor_prior_every: 0,
         spectrum_prior_weight: 0.0,
         band_prior_weight: 0.0,
         band_prior_floor: false,

@@ -63,6 +63,7 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         feet_phases: Vec::new(),
         floor_prior_weight: 0.01,
         floor_prior_phases: Vec::new(),
+        floor_prior_every: 0,
         spectrum_prior_weight: 0.01,
         band_prior_weight: 0.01,
         band_prior_floor: false,

@@ -259,6 +259,12 @@ pub struct TrainSettings {
     /// of the page's frames below the floor are, the glitch's still sink (session 39).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub floor_prior_phases: Vec<String>,
+    /// The prior's floor term on every this-many-th frame of the draws (0 or 1: every frame):
+    /// forward kinematics and the skin are per frame, so the term's cost falls with the frames
+    /// it reads, and a sink lasts many frames. On every phase at every frame the term took the
+    /// page's run past its hour (session 38).
+    #[serde(default, skip_serializing_if = "is_zero_count")]
+    pub floor_prior_every: usize,
     /// Weight of the L1 between the magnitude spectra (over time) of the joints' velocities of
     /// falls drawn from the prior and of the trials whose words and lengths they were drawn
     /// with: the posterior path's spectrum term (`spectrum_weight`) teaches a tremor only from

@@ -190,6 +190,54 @@ impl SkinSample {
         }
     }
 
+    /// Each frame's lowest sampled vertex [B, T] (metres above the floor) for feature rows
+    /// [B, T, 150]: the same linear blend skinning as [`SkinSample::skin_chain`], with only
+    /// the heights carried. A height needs only the second row of each world rotation, so the
+    /// chain carries that row ([B, T, 1, 3] a joint, by broadcast products where the whole
+    /// chain makes a 3 x 3 matrix product per frame), and the blend of the 24 joints' rows
+    /// over the vertices is one matrix product over all frames. The prior's floor term reads
+    /// this: on every phase through the whole chain and skin, it took the page's run past its
+    /// hour (session 38).
+    pub fn lowest(&self, frames: Tensor<3>) -> Tensor<2> {
+        let [b, t, f] = frames.dims();
+        assert_eq!(f, FEATURES);
+        let device = frames.device();
+        let v = self.vertices;
+        let root_y = frames
+            .clone()
+            .reshape([b, t, JOINT_COUNT + 1, 6])
+            .slice(s![.., .., JOINT_COUNT..JOINT_COUNT + 1, 1..2])
+            .reshape([b, t]);
+        let local = local_rotations(frames);
+        let vec3 = |x: glam::Vec3| Tensor::<1>::from_floats([x.x, x.y, x.z], &device).reshape([1, 1, 1, 3]);
+        let dot = |u: &Tensor<4>, x: glam::Vec3| (u.clone() * vec3(x)).sum_dim(3).reshape([b, t]);
+        // Per joint: the second row of its world rotation and its height.
+        let mut up: Vec<Tensor<4>> = Vec::with_capacity(JOINT_COUNT);
+        let mut height: Vec<Tensor<2>> = Vec::with_capacity(JOINT_COUNT);
+        let mut rows: Vec<Tensor<3>> = Vec::with_capacity(JOINT_COUNT);
+        for j in 0..JOINT_COUNT {
+            let r = local.clone().slice(s![.., .., j..j + 1, .., ..]).reshape([b, t, 3, 3]);
+            let (u, y) = match PARENTS[j] {
+                None => (r.slice(s![.., .., 1..2, ..]), root_y.clone().add_scalar(self.rest.joints[0].y)),
+                Some(p) => (
+                    (up[p].clone().swap_dims(2, 3) * r).sum_dim(2),
+                    height[p].clone() + dot(&up[p], self.rest.offset(j)),
+                ),
+            };
+            // The second row of A_j = [G_j | p_j - G_j J_j].
+            let shift = (y.clone() - dot(&u, self.rest.joints[j])).reshape([b, t, 1]);
+            rows.push(Tensor::cat(vec![u.clone().reshape([b, t, 3]), shift], 2));
+            up.push(u);
+            height.push(y);
+        }
+        let a = Tensor::stack::<4>(rows, 2).reshape([b * t, JOINT_COUNT * 4]);
+        // Vertex v's height is sum over joint j and column c of w[v, j] x[v, c] a[j, c].
+        let k = (self.weights.clone().reshape([v, JOINT_COUNT, 1]) * self.rest_positions.clone().reshape([v, 1, 4]))
+            .reshape([v, JOINT_COUNT * 4])
+            .transpose();
+        a.matmul(k).min_dim(1).reshape([b, t])
+    }
+
     /// Skinned positions [B, T, V, 3] of the sampled vertices (linear blend skinning). The
     /// joints' 3x4 transforms are blended per vertex in one matrix product, then applied:
     /// a handful of large operations instead of a few per joint.
@@ -283,6 +331,30 @@ mod tests {
                 assert!((glam::Vec3::new(g[0], g[1], g[2]) - want[j]).length() < 1e-4, "frame {f} joint {j}");
             }
         }
+    }
+
+    /// The heights-only skin (what the prior's floor term reads) finds each frame's lowest
+    /// vertex where the whole skin does.
+    #[test]
+    fn the_lowest_vertex_is_the_whole_skins_lowest() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/data/bodies/female.glb");
+        let body = crate::motion::body::Body::from_glb(path, &std::fs::read(path).unwrap()).unwrap();
+        let clip = crate::motion::demo::demo_clip();
+        let frames = crate::vae::data::encode(&clip);
+        let device = Device::flex();
+        let flat: Vec<f32> = frames.iter().flat_map(|f| f.iter().flat_map(|r| r.iter().copied())).collect();
+        let x = Tensor::<3>::from_data(TensorData::new(flat, [1, frames.len(), FEATURES]), &device);
+        let sample = SkinSample::new(&body, 50, &device);
+        let [b, t] = [1, frames.len()];
+        let whole = sample.skin(x.clone()).slice(s![.., .., .., 1..2]).min_dim(2).reshape([b, t]);
+        let whole: Vec<f32> = whole.into_data().try_to_vec::<f32>().unwrap();
+        let got: Vec<f32> = sample.lowest(x).into_data().try_to_vec::<f32>().unwrap();
+        assert_eq!(got.len(), whole.len());
+        for (f, (g, w)) in got.iter().zip(&whole).enumerate() {
+            assert!((g - w).abs() < 1e-5, "frame {f}: {g} against the whole skin's {w}");
+        }
+        let (low, high) = whole.iter().fold((f32::MAX, f32::MIN), |(l, h), &y| (l.min(y), h.max(y)));
+        assert!(high - low > 0.05, "the clip's lowest point moves ({low} to {high})");
     }
 
     /// The smooth limit penalty agrees with the measure it stands for: zero for joints

@@ -571,10 +571,10 @@ pub fn batch_loss(
     });
     let (mut limits, mut ending_loss, mut ending_low, mut ending_side_loss) = (0.0, 0.0, 0.0, 0.0);
     let mut floor_prior = 0.0;
-    // One rotation chain for all these terms.
+    // One rotation chain for all these terms (the floor's reads heights its own way).
     let chain = sampled
         .as_ref()
-        .filter(|_| cfg.limit_weight > 0.0 || ending.is_some() || cfg.floor_prior_weight > 0.0 || prior_spectra)
+        .filter(|_| cfg.limit_weight > 0.0 || ending.is_some() || prior_spectra)
         .map(|s| super::kinematics::Chain::of(s.clone()));
     // Their joints on the reference skeleton, once, for the ending's speed and the spectrum.
     let speed_ending = ending.is_some() && cfg.ending_weight > 0.0;
@@ -638,10 +638,10 @@ pub fn batch_loss(
             total = total + bp.mul_scalar(cfg.band_prior_weight);
         }
     }
-    // And one skinning of them, for the terms that look at the body's height: each frame's
-    // pelvis and lowest vertex [B, T], on the skin's body.
+    // And one skinning of them for the lying term: each frame's pelvis and lowest vertex
+    // [B, T], on the skin's body.
     let lying = ending.is_some() && cfg.ending_low_weight > 0.0;
-    let heights = chain.as_ref().zip(skin).filter(|_| lying || cfg.floor_prior_weight > 0.0).map(|(chain, skin)| {
+    let heights = chain.as_ref().zip(skin).filter(|_| lying).map(|(chain, skin)| {
         let joints = chain.positions(skin.rest());
         let skinned = skin.skin_posed(chain, &joints);
         let [bb, tt, _] = joints[0].dims();
@@ -649,10 +649,20 @@ pub fn batch_loss(
         let lowest = skinned.slice(s![.., .., .., 1..2]).min_dim(2).reshape([bb, tt]);
         (pelvis, lowest)
     });
-    if let (Some((_, lowest)), true) = (heights.as_ref(), cfg.floor_prior_weight > 0.0) {
+    if let (Some(sampled), Some(skin), true) = (sampled.as_ref(), skin, cfg.floor_prior_weight > 0.0) {
         // Nor do the prior's falls go through the floor: what generation draws, unlike the
-        // posterior path's floor term.
-        let f = below_floor(lowest.clone(), valid2.clone());
+        // posterior path's floor term. Read at every `floor_prior_every`-th frame.
+        let every = cfg.floor_prior_every.max(1);
+        let (draws, valid) = match every {
+            1 => (sampled.clone(), valid2.clone()),
+            _ => {
+                let frames: Vec<i64> = (0..sampled.dims()[1] as i64).step_by(every).collect();
+                let n = frames.len();
+                let frames = Tensor::<1, Int>::from_data(TensorData::new(frames, [n]), &sampled.device());
+                (sampled.clone().select(1, frames.clone()), valid2.clone().select(1, frames))
+            }
+        };
+        let f = below_floor(skin.lowest(draws), valid);
         floor_prior = f.clone().into_scalar();
         total = total + f.mul_scalar(cfg.floor_prior_weight);
     }
