@@ -57,6 +57,7 @@ fn settings(epochs: usize, checkpoint_every: usize) -> TrainSettings {
         floor_prior_weight: 0.0,
         floor_prior_phases: Vec::new(),
         floor_prior_every: 0,
+        broadcast_kinematics: false,
         spectrum_prior_weight: 0.0,
         band_prior_weight: 0.0,
         band_prior_floor: false,

@@ -64,6 +64,7 @@ fn a_tiny_model_learns_saves_loads_and_generates() {
         floor_prior_weight: 0.01,
         floor_prior_phases: Vec::new(),
         floor_prior_every: 0,
+        broadcast_kinematics: false,
         spectrum_prior_weight: 0.01,
         band_prior_weight: 0.01,
         band_prior_floor: false,

@@ -259,10 +259,12 @@ pub struct TrainSettings {
     /// of the page's frames below the floor are, the glitch's still sink (session 39).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub floor_prior_phases: Vec<String>,
-    /// The prior's floor term on every this-many-th frame of the draws (0 or 1: every frame):
-    /// forward kinematics and the skin are per frame, so the term's cost falls with the frames
-    /// it reads, and a sink lasts many frames. On every phase at every frame the term took the
-    /// page's run past its hour (session 38).
+    /// The prior's floor term on every this-many-th frame of the draws, each read through the
+    /// heights alone (`kinematics::SkinSample::lowest`; 1: every frame). 0: every frame through
+    /// the whole rotation chain and skin, as the configs before this setting were trained
+    /// (the same term to 1e-5, not to the bit). Through the whole skin on every phase, the term
+    /// took the page's run past its hour (session 38); the skin is per frame and a sink lasts
+    /// many frames.
     #[serde(default, skip_serializing_if = "is_zero_count")]
     pub floor_prior_every: usize,
     /// Weight of the L1 between the magnitude spectra (over time) of the joints' velocities of
@@ -335,6 +337,13 @@ pub struct TrainSettings {
     /// there. Empty: off.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub exposure_epochs: Vec<usize>,
+    /// The losses' forward kinematics and skin by broadcast products and sums, and the skin's
+    /// blend as one matrix product over all frames (`kinematics::Chain::with`), where Burn's
+    /// batched `matmul` makes one gemm call a frame for each 3 x 3 product: the same numbers
+    /// to 1e-6, not to the bit, so the configs trained before it leave it off and keep their
+    /// weights.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub broadcast_kinematics: bool,
     /// Epochs between checkpoints (0: none).
     #[serde(default)]
     pub checkpoint_every: usize,

@@ -99,10 +99,35 @@ pub struct Chain {
     pub local: Tensor<5>,
     world: Vec<Tensor<4>>,
     trans: Tensor<3>,
+    /// Its little products (and its positions' and skin's) by broadcast and sum ([`Chain::with`]).
+    broadcast: bool,
+}
+
+/// `a b` for 3 x 3 matrices a frame ([B, T, 3, 3]), as a broadcast product and a sum over k
+/// of `a[i, k] b[k, j]`: Burn's batched `matmul` calls gemm once a frame, forward and twice
+/// backward, which for 3 x 3 matrices is mostly the call (docs/train-profile.md).
+fn mat3_mul(a: Tensor<4>, b: Tensor<4>) -> Tensor<4> {
+    let [bb, t, _, _] = a.dims();
+    (a.unsqueeze_dim::<5>(4) * b.unsqueeze_dim::<5>(2)).sum_dim(3).reshape([bb, t, 3, 3])
+}
+
+/// `a v` for 3 x 3 matrices a frame ([B, T, 3, 3]) and one vector: [B, T, 3].
+fn mat3_vec(a: Tensor<4>, v: glam::Vec3) -> Tensor<3> {
+    let [bb, t, _, _] = a.dims();
+    let v = Tensor::<1>::from_floats([v.x, v.y, v.z], &a.device()).reshape([1, 1, 1, 3]);
+    (a * v).sum_dim(3).reshape([bb, t, 3])
 }
 
 impl Chain {
+    /// The chain through Burn's batched `matmul`, as every config before
+    /// `broadcast_kinematics` trained with.
     pub fn of(frames: Tensor<3>) -> Chain {
+        Chain::with(frames, false)
+    }
+
+    /// The chain, its products by broadcast and sum where `broadcast` (the same numbers to
+    /// 1e-6, not to the bit: `TrainSettings::broadcast_kinematics`), else through `matmul`.
+    pub fn with(frames: Tensor<3>, broadcast: bool) -> Chain {
         let [b, t, f] = frames.dims();
         assert_eq!(f, FEATURES);
         let trans = frames
@@ -116,11 +141,12 @@ impl Chain {
             let r = local.clone().slice(s![.., .., j..j + 1, .., ..]).reshape([b, t, 3, 3]);
             let w = match PARENTS[j] {
                 None => r,
+                Some(p) if broadcast => mat3_mul(world[p].clone(), r),
                 Some(p) => world[p].clone().matmul(r),
             };
             world.push(w);
         }
-        Chain { local, world, trans }
+        Chain { local, world, trans, broadcast }
     }
 
     /// World joint positions ([B, T, 3] a joint) on `rest`.
@@ -134,6 +160,9 @@ impl Chain {
                     let r0 = rest.joints[0];
                     let base = Tensor::<1>::from_floats([r0.x, r0.y, r0.z], &device).reshape([1, 1, 3]);
                     pos.push(self.trans.clone() + base);
+                }
+                Some(p) if self.broadcast => {
+                    pos.push(pos[p].clone() + mat3_vec(self.world[p].clone(), rest.offset(j)));
                 }
                 Some(p) => {
                     let off = rest.offset(j);
@@ -155,6 +184,9 @@ pub struct SkinSample {
     rest_positions: Tensor<2>,
     /// Skinning weights [V, 24].
     weights: Tensor<2>,
+    /// `w[v, j] x[v, c]` [24 4, V]: a vertex's place is its joints' transforms (their rows
+    /// [24, 4]) against this, one matrix product over all frames and rows.
+    blend: Tensor<2>,
     rest: RestSkeleton,
     pub vertices: usize,
 }
@@ -182,12 +214,12 @@ impl SkinSample {
                 w[i * JOINT_COUNT + body.joints[p][k] as usize] += body.weights[p][k];
             }
         }
-        SkinSample {
-            rest_positions: Tensor::from_data(TensorData::new(rest_positions, [v, 4]), device),
-            weights: Tensor::from_data(TensorData::new(w, [v, JOINT_COUNT]), device),
-            rest: body.rest.clone(),
-            vertices: v,
-        }
+        let rest_positions = Tensor::<2>::from_data(TensorData::new(rest_positions, [v, 4]), device);
+        let weights = Tensor::<2>::from_data(TensorData::new(w, [v, JOINT_COUNT]), device);
+        let blend = (weights.clone().reshape([v, JOINT_COUNT, 1]) * rest_positions.clone().reshape([v, 1, 4]))
+            .reshape([v, JOINT_COUNT * 4])
+            .transpose();
+        SkinSample { rest_positions, weights, blend, rest: body.rest.clone(), vertices: v }
     }
 
     /// Each frame's lowest sampled vertex [B, T] (metres above the floor) for feature rows
@@ -202,7 +234,6 @@ impl SkinSample {
         let [b, t, f] = frames.dims();
         assert_eq!(f, FEATURES);
         let device = frames.device();
-        let v = self.vertices;
         let root_y = frames
             .clone()
             .reshape([b, t, JOINT_COUNT + 1, 6])
@@ -230,12 +261,9 @@ impl SkinSample {
             up.push(u);
             height.push(y);
         }
+        // Vertex v's height is the sum over joint j and column c of w[v, j] x[v, c] a[j, c].
         let a = Tensor::stack::<4>(rows, 2).reshape([b * t, JOINT_COUNT * 4]);
-        // Vertex v's height is sum over joint j and column c of w[v, j] x[v, c] a[j, c].
-        let k = (self.weights.clone().reshape([v, JOINT_COUNT, 1]) * self.rest_positions.clone().reshape([v, 1, 4]))
-            .reshape([v, JOINT_COUNT * 4])
-            .transpose();
-        a.matmul(k).min_dim(1).reshape([b, t])
+        a.matmul(self.blend.clone()).min_dim(1).reshape([b, t])
     }
 
     /// Skinned positions [B, T, V, 3] of the sampled vertices (linear blend skinning). The
@@ -257,6 +285,18 @@ impl SkinSample {
         let device = chain.trans.device();
         let rot = &chain.world;
         let v = self.vertices;
+        if chain.broadcast {
+            // Each joint's A_j rows [B, T, 3, 4], stacked to [B, T, 3, 24, 4]: coordinate c
+            // of vertex v is the sum over j and k of A_j[c, k] w[v, j] x[v, k], one product.
+            let transforms: Vec<Tensor<4>> = (0..JOINT_COUNT)
+                .map(|j| {
+                    let offset = pos[j].clone() - mat3_vec(rot[j].clone(), self.rest.joints[j]);
+                    Tensor::cat(vec![rot[j].clone(), offset.unsqueeze_dim::<4>(3)], 3)
+                })
+                .collect();
+            let a = Tensor::stack::<5>(transforms, 3).reshape([b * t * 3, JOINT_COUNT * 4]);
+            return a.matmul(self.blend.clone()).reshape([b, t, 3, v]).swap_dims(2, 3);
+        }
         // A_j = [G_j | p_j - G_j J_j]: carries a rest vertex to its place as joint j moves.
         let transforms: Vec<Tensor<4>> = (0..JOINT_COUNT)
             .map(|j| {
@@ -301,13 +341,18 @@ mod tests {
         let flat: Vec<f32> = frames.iter().flat_map(|f| f.iter().flat_map(|r| r.iter().copied())).collect();
         let x = Tensor::<3>::from_data(TensorData::new(flat, [1, frames.len(), FEATURES]), &device);
         let sample = SkinSample::new(&body, 97, &device);
-        let got: Vec<f32> = sample.skin(x).into_data().try_to_vec::<f32>().unwrap();
-        let v = sample.vertices;
-        for f in [0, 60, frames.len() - 1] {
-            let (cpu, _) = body.skin(&forward(&body.rest, &clip.frame(f)));
-            for (i, p) in (0..body.positions.len()).step_by(97).enumerate() {
-                let g = &got[(f * v + i) * 3..(f * v + i) * 3 + 3];
-                assert!((glam::Vec3::new(g[0], g[1], g[2]) - cpu[p]).length() < 1e-4, "frame {f} vertex {p}");
+        // Through `matmul` and by broadcast (`broadcast_kinematics`).
+        for broadcast in [false, true] {
+            let chain = Chain::with(x.clone(), broadcast);
+            let got: Vec<f32> = sample.skin_chain(&chain).into_data().try_to_vec::<f32>().unwrap();
+            let v = sample.vertices;
+            for f in [0, 60, frames.len() - 1] {
+                let (cpu, _) = body.skin(&forward(&body.rest, &clip.frame(f)));
+                for (i, p) in (0..body.positions.len()).step_by(97).enumerate() {
+                    let g = &got[(f * v + i) * 3..(f * v + i) * 3 + 3];
+                    let off = (glam::Vec3::new(g[0], g[1], g[2]) - cpu[p]).length();
+                    assert!(off < 1e-4, "broadcast {broadcast}: frame {f} vertex {p} {off} m off");
+                }
             }
         }
     }
@@ -320,15 +365,19 @@ mod tests {
         let device = Device::flex();
         let flat: Vec<f32> = frames.iter().flat_map(|f| f.iter().flat_map(|r| r.iter().copied())).collect();
         let x = Tensor::<3>::from_data(TensorData::new(flat, [1, frames.len(), FEATURES]), &device);
-        let got: Vec<f32> = joint_positions(x, &rest).into_data().try_to_vec::<f32>().unwrap();
         let origin = glam::Vec3::new(clip.trans[0].x, 0.0, clip.trans[0].z);
-        for f in [0, 40, 100, frames.len() - 1] {
-            let mut pose = clip.frame(f);
-            pose.trans -= origin;
-            let want = forward(&rest, &pose).positions;
-            for j in 0..JOINT_COUNT {
-                let g = &got[(f * JOINT_COUNT + j) * 3..(f * JOINT_COUNT + j) * 3 + 3];
-                assert!((glam::Vec3::new(g[0], g[1], g[2]) - want[j]).length() < 1e-4, "frame {f} joint {j}");
+        for broadcast in [false, true] {
+            let chain = Chain::with(x.clone(), broadcast);
+            let got: Vec<f32> = Tensor::stack::<4>(chain.positions(&rest), 2).into_data().try_to_vec::<f32>().unwrap();
+            for f in [0, 40, 100, frames.len() - 1] {
+                let mut pose = clip.frame(f);
+                pose.trans -= origin;
+                let want = forward(&rest, &pose).positions;
+                for j in 0..JOINT_COUNT {
+                    let g = &got[(f * JOINT_COUNT + j) * 3..(f * JOINT_COUNT + j) * 3 + 3];
+                    let off = (glam::Vec3::new(g[0], g[1], g[2]) - want[j]).length();
+                    assert!(off < 1e-4, "broadcast {broadcast}: frame {f} joint {j} {off} m off");
+                }
             }
         }
     }

@@ -481,7 +481,10 @@ pub fn batch_loss(
         cfg.joint_weight > 0.0 || cfg.spectrum_weight > 0.0 || cfg.feet_weight > 0.0 || prior_spectra;
     let needs_chain = needs_positions || skin.is_some();
     let chains = needs_chain.then(|| {
-        (super::kinematics::Chain::of(recon.clone()), super::kinematics::Chain::of(b.frames.clone()))
+        (
+            super::kinematics::Chain::with(recon.clone(), cfg.broadcast_kinematics),
+            super::kinematics::Chain::with(b.frames.clone(), cfg.broadcast_kinematics),
+        )
     });
     let (mut joints, mut spectrum, mut feet) = (0.0, 0.0, 0.0);
     // The trials' velocities and, where a term reads it, their spectrum (with its bases), for
@@ -571,11 +574,13 @@ pub fn batch_loss(
     });
     let (mut limits, mut ending_loss, mut ending_low, mut ending_side_loss) = (0.0, 0.0, 0.0, 0.0);
     let mut floor_prior = 0.0;
-    // One rotation chain for all these terms (the floor's reads heights its own way).
+    // One rotation chain for all these terms (the floor's, with `floor_prior_every` set,
+    // reads heights its own way).
+    let whole_floor = cfg.floor_prior_weight > 0.0 && cfg.floor_prior_every == 0;
     let chain = sampled
         .as_ref()
-        .filter(|_| cfg.limit_weight > 0.0 || ending.is_some() || prior_spectra)
-        .map(|s| super::kinematics::Chain::of(s.clone()));
+        .filter(|_| cfg.limit_weight > 0.0 || ending.is_some() || whole_floor || prior_spectra)
+        .map(|s| super::kinematics::Chain::with(s.clone(), cfg.broadcast_kinematics));
     // Their joints on the reference skeleton, once, for the ending's speed and the spectrum.
     let speed_ending = ending.is_some() && cfg.ending_weight > 0.0;
     let prior_joints = chain
@@ -638,10 +643,10 @@ pub fn batch_loss(
             total = total + bp.mul_scalar(cfg.band_prior_weight);
         }
     }
-    // And one skinning of them for the lying term: each frame's pelvis and lowest vertex
-    // [B, T], on the skin's body.
+    // And one skinning of them, for the terms that look at the body's height: each frame's
+    // pelvis and lowest vertex [B, T], on the skin's body.
     let lying = ending.is_some() && cfg.ending_low_weight > 0.0;
-    let heights = chain.as_ref().zip(skin).filter(|_| lying).map(|(chain, skin)| {
+    let heights = chain.as_ref().zip(skin).filter(|_| lying || whole_floor).map(|(chain, skin)| {
         let joints = chain.positions(skin.rest());
         let skinned = skin.skin_posed(chain, &joints);
         let [bb, tt, _] = joints[0].dims();
@@ -651,18 +656,19 @@ pub fn batch_loss(
     });
     if let (Some(sampled), Some(skin), true) = (sampled.as_ref(), skin, cfg.floor_prior_weight > 0.0) {
         // Nor do the prior's falls go through the floor: what generation draws, unlike the
-        // posterior path's floor term. Read at every `floor_prior_every`-th frame.
-        let every = cfg.floor_prior_every.max(1);
-        let (draws, valid) = match every {
-            1 => (sampled.clone(), valid2.clone()),
-            _ => {
-                let frames: Vec<i64> = (0..sampled.dims()[1] as i64).step_by(every).collect();
+        // posterior path's floor term. Without `floor_prior_every`, through the whole skin, as
+        // the configs before it were trained (their weights stay reproducible).
+        let (lowest, valid) = match (cfg.floor_prior_every, heights.as_ref()) {
+            (0, Some((_, lowest))) => (lowest.clone(), valid2.clone()),
+            (1, _) => (skin.lowest(sampled.clone()), valid2.clone()),
+            (every, _) => {
+                let frames: Vec<i64> = (0..sampled.dims()[1] as i64).step_by(every.max(1)).collect();
                 let n = frames.len();
                 let frames = Tensor::<1, Int>::from_data(TensorData::new(frames, [n]), &sampled.device());
-                (sampled.clone().select(1, frames.clone()), valid2.clone().select(1, frames))
+                (skin.lowest(sampled.clone().select(1, frames.clone())), valid2.clone().select(1, frames))
             }
         };
-        let f = below_floor(skin.lowest(draws), valid);
+        let f = below_floor(lowest, valid);
         floor_prior = f.clone().into_scalar();
         total = total + f.mul_scalar(cfg.floor_prior_weight);
     }
