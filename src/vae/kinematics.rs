@@ -184,7 +184,7 @@ pub struct SkinSample {
     rest_positions: Tensor<2>,
     /// Skinning weights [V, 24].
     weights: Tensor<2>,
-    /// `w[v, j] x[v, c]` [24 4, V]: a vertex's place is its joints' transforms (their rows
+    /// `w[v, j] x[v, c]` [24 x 4, V], joint-major: a vertex's place is its joints' transforms (their rows
     /// [24, 4]) against this, one matrix product over all frames and rows.
     blend: Tensor<2>,
     rest: RestSkeleton,
