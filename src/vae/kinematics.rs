@@ -103,19 +103,20 @@ pub struct Chain {
     broadcast: bool,
 }
 
-/// `a b` for 3 x 3 matrices a frame ([B, T, 3, 3]), as a broadcast product and a sum over k
-/// of `a[i, k] b[k, j]`: Burn's batched `matmul` calls gemm once a frame, forward and twice
-/// backward, which for 3 x 3 matrices is mostly the call (docs/train-profile.md).
+/// `a b` for R x 3 rows a frame ([B, T, R, 3]; R = 3 for a whole rotation) by 3 x 3 matrices
+/// a frame, as a broadcast product and a sum over k of `a[i, k] b[k, j]`: Burn's batched
+/// `matmul` calls gemm once a frame, forward and twice backward, which for 3 x 3 matrices is
+/// mostly the call (docs/train-profile.md).
 fn mat3_mul(a: Tensor<4>, b: Tensor<4>) -> Tensor<4> {
-    let [bb, t, _, _] = a.dims();
-    (a.unsqueeze_dim::<5>(4) * b.unsqueeze_dim::<5>(2)).sum_dim(3).reshape([bb, t, 3, 3])
+    let [bb, t, r, _] = a.dims();
+    (a.unsqueeze_dim::<5>(4) * b.unsqueeze_dim::<5>(2)).sum_dim(3).reshape([bb, t, r, 3])
 }
 
-/// `a v` for 3 x 3 matrices a frame ([B, T, 3, 3]) and one vector: [B, T, 3].
+/// `a v` for R x 3 rows a frame ([B, T, R, 3]) and one vector: [B, T, R].
 fn mat3_vec(a: Tensor<4>, v: glam::Vec3) -> Tensor<3> {
-    let [bb, t, _, _] = a.dims();
+    let [bb, t, r, _] = a.dims();
     let v = Tensor::<1>::from_floats([v.x, v.y, v.z], &a.device()).reshape([1, 1, 1, 3]);
-    (a * v).sum_dim(3).reshape([bb, t, 3])
+    (a * v).sum_dim(3).reshape([bb, t, r])
 }
 
 impl Chain {
@@ -233,15 +234,13 @@ impl SkinSample {
     pub fn lowest(&self, frames: Tensor<3>) -> Tensor<2> {
         let [b, t, f] = frames.dims();
         assert_eq!(f, FEATURES);
-        let device = frames.device();
         let root_y = frames
             .clone()
             .reshape([b, t, JOINT_COUNT + 1, 6])
             .slice(s![.., .., JOINT_COUNT..JOINT_COUNT + 1, 1..2])
             .reshape([b, t]);
         let local = local_rotations(frames);
-        let vec3 = |x: glam::Vec3| Tensor::<1>::from_floats([x.x, x.y, x.z], &device).reshape([1, 1, 1, 3]);
-        let dot = |u: &Tensor<4>, x: glam::Vec3| (u.clone() * vec3(x)).sum_dim(3).reshape([b, t]);
+        let dot = |u: &Tensor<4>, x: glam::Vec3| mat3_vec(u.clone(), x).reshape([b, t]);
         // Per joint: the second row of its world rotation and its height.
         let mut up: Vec<Tensor<4>> = Vec::with_capacity(JOINT_COUNT);
         let mut height: Vec<Tensor<2>> = Vec::with_capacity(JOINT_COUNT);
@@ -251,7 +250,7 @@ impl SkinSample {
             let (u, y) = match PARENTS[j] {
                 None => (r.slice(s![.., .., 1..2, ..]), root_y.clone().add_scalar(self.rest.joints[0].y)),
                 Some(p) => (
-                    (up[p].clone().swap_dims(2, 3) * r).sum_dim(2),
+                    mat3_mul(up[p].clone(), r),
                     height[p].clone() + dot(&up[p], self.rest.offset(j)),
                 ),
             };
