@@ -64,6 +64,7 @@ fn every_variant_generates_a_spread_of_combinations_cleanly() {
         ("concat-critic-ensemble-longer-gate-band-limit", false),
         ("concat-critic-ensemble-longer-gate-band-limit-exposure", false),
         ("concat-critic-ensemble-longer-gate-band-limit-exposure-floor", false),
+        ("concat-critic-ensemble-longer-gate-band-limit-exposure-floor-sparse-broadcast", false),
         ("add", false),
         ("baseline", true),
     ] {
@@ -286,6 +287,7 @@ fn half_precision_decoders_generate_within_tolerance_of_f32() {
         "concat-critic-ensemble-longer-gate-band-limit",
         "concat-critic-ensemble-longer-gate-band-limit-exposure",
         "concat-critic-ensemble-longer-gate-band-limit-exposure-floor",
+        "concat-critic-ensemble-longer-gate-band-limit-exposure-floor-sparse-broadcast",
     ] {
         let half = read(name);
         let bin = std::fs::read(with_ext(&root().join("weights").join(name), "bin")).unwrap();

@@ -12,7 +12,7 @@ use crate::vae::weights::{Weights, read_checkpoint, with_ext};
 
 /// The table's models: its row name, the weights' name, and whether it gets the diagnostic
 /// rows (temperature 0 and 0.5, reconstruction, best of k).
-pub const TABLE: [(&str, &str, bool); 17] = [
+pub const TABLE: [(&str, &str, bool); 18] = [
     ("ACTOR baseline", "baseline", false),
     ("Ours (addition)", "add", false),
     ("Ours (concatenation)", "concat", false),
@@ -57,14 +57,21 @@ pub const TABLE: [(&str, &str, bool); 17] = [
     ("Ours (concatenation), three critics, 600 epochs, stop gate, glitch band, fall limits", "concat-critic-ensemble-longer-gate-band-limit", false),
     // It with exposure to the initial poses its own chaining gives, drawn at epochs 300, 400
     // and 500 (configs/concat-critic-ensemble-longer-gate-band-limit-exposure.toml; session 35):
-    // the rule's sixth version passed it on both seeds; the page's since session 36, so the
-    // diagnostic rows (temperatures, best of k, reconstruction) are its.
-    ("Ours (concatenation), three critics, 600 epochs, stop gate, glitch band, fall limits, exposure", "concat-critic-ensemble-longer-gate-band-limit-exposure", true),
+    // the rule's sixth version passed it on both seeds; the page's in sessions 36 to 41, so its
+    // diagnostic rows in docs/eval.* are from its evaluation of session 36.
+    ("Ours (concatenation), three critics, 600 epochs, stop gate, glitch band, fall limits, exposure", "concat-critic-ensemble-longer-gate-band-limit-exposure", false),
     // It with the floor term at a tenth on its prior draws (configs/concat-critic-ensemble-longer-gate-band-limit-exposure-floor.toml;
     // sessions 37 and 38): the rule's sixth version passed it on both seeds, and
     // `scripts/train-weights` made it in 4,064 s, past the hour the page's weights must train in,
     // so the page did not switch (docs/choosing-the-model.md).
     ("Ours (concatenation), three critics, 600 epochs, stop gate, glitch band, fall limits, exposure, prior's floor", "concat-critic-ensemble-longer-gate-band-limit-exposure-floor", false),
+    // It with the floor term read through the skin's heights alone at every second frame and
+    // the losses' kinematics by broadcast products
+    // (configs/concat-critic-ensemble-longer-gate-band-limit-exposure-floor-sparse-broadcast.toml;
+    // sessions 41 and 42): the rule's sixth version passed it on both seeds and
+    // `scripts/train-weights` made it in 3,344 s; the page's since session 42, so the diagnostic
+    // rows (temperatures, best of k, reconstruction) are its.
+    ("Ours (concatenation), three critics, 600 epochs, stop gate, glitch band, fall limits, exposure, prior's floor at every second frame", "concat-critic-ensemble-longer-gate-band-limit-exposure-floor-sparse-broadcast", true),
 ];
 
 /// One model of the table with every seed found.

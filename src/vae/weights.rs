@@ -18,10 +18,15 @@ use crate::score::ontology::Ontology;
 /// origin alike: the concatenation variant (the paper's better one) trained with three critics'
 /// label loss for 600 epochs, with a stop gate, the full-band time table in its glitch decoder
 /// and the limit term on its fall phase, trained with exposure to the initial poses its own
-/// chaining gives (`exposure_epochs`), chosen by the README's rule (`generate-check` on both
-/// training seeds: signatures, plausibility, three positions readers it never trained
-/// against), not by the evaluation table (README, *Choosing the page's model*).
-pub const APP_MODEL: &str = "weights/concat-critic-ensemble-longer-gate-band-limit-exposure";
+/// chaining gives (`exposure_epochs`) and the floor term on its prior draws, read through the
+/// skin's heights alone at every second frame (`floor_prior_weight`, `floor_prior_every`), its
+/// losses' kinematics by broadcast products (`broadcast_kinematics`), chosen by the README's
+/// rule (`generate-check` on both training seeds: signatures, plausibility, three positions
+/// readers it never trained against), not by the evaluation table (README, *Choosing the page's
+/// model*).
+// On one line: scripts/train-weights and tests/browser/lib.mjs read the name from it.
+#[rustfmt::skip]
+pub const APP_MODEL: &str = "weights/concat-critic-ensemble-longer-gate-band-limit-exposure-floor-sparse-broadcast";
 
 /// The first critic, the one every critic-trained model's label loss reads (`fallgen
 /// train-critic`'s default).
